@@ -1,0 +1,77 @@
+cmake_minimum_required(VERSION 3.25)
+project(kiln VERSION 0.1.0 LANGUAGES CXX)
+
+# Every dependency is a Debian 12 package (README: "Set-up"); nothing is vendored.
+option(KILN_BUILD_TESTS "Build the test suite" ON)
+option(KILN_WERROR "Treat compiler warnings as errors (CI)" OFF)
+
+set(CMAKE_CXX_STANDARD 23)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+# NOTES.md: Threads must be found before glslang, or glslang::OSDependent is missing.
+find_package(Threads REQUIRED)
+find_package(Vulkan REQUIRED COMPONENTS glslangValidator)
+find_package(OpenImageIO CONFIG REQUIRED)
+find_package(OpenEXR CONFIG REQUIRED)
+find_package(Imath CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_package(glm CONFIG REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+
+# NOTES.md: Debian's OpenImageIO config names a non-existent /usr/include/opencv4.
+get_target_property(_oiio_includes OpenImageIO::OpenImageIO INTERFACE_INCLUDE_DIRECTORIES)
+if(_oiio_includes)
+  list(FILTER _oiio_includes EXCLUDE REGEX "opencv4")
+  set_target_properties(OpenImageIO::OpenImageIO PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_oiio_includes}")
+endif()
+
+# One place for warnings (STYLE.md 9).
+add_library(kiln_warnings INTERFACE)
+target_compile_options(kiln_warnings INTERFACE
+  -Wall -Wextra -Wshadow -Wimplicit-fallthrough
+  -Wno-missing-field-initializers   # every VkFoo x{VK_STRUCTURE_TYPE_...} (NOTES.md)
+  $<$<BOOL:${KILN_WERROR}>:-Werror>)
+
+include(cmake/KilnShaders.cmake)
+kiln_add_shader(height_normal_half  compute/height_normal.comp DEFINES KILN_OUTPUT_FORMAT=rgba16f)
+kiln_add_shader(height_normal_float compute/height_normal.comp DEFINES KILN_OUTPUT_FORMAT=rgba32f)
+
+configure_file(src/version.h.in ${CMAKE_BINARY_DIR}/generated/kiln_version.h @ONLY)
+
+add_library(kiln_core STATIC
+  src/bake.cpp
+  src/bench.cpp
+  src/exr_writer.cpp
+  src/hash.cpp
+  src/height_map.cpp
+  src/height_normal.cpp
+  src/output_file.cpp
+  src/plan.cpp
+  src/report.cpp
+  src/shaders.cpp
+  src/tiling.cpp
+  src/version.cpp
+  src/vk_context.cpp
+  ${KILN_SHADER_HEADERS})
+target_include_directories(kiln_core
+  PUBLIC src
+  PRIVATE ${CMAKE_BINARY_DIR}/generated ${CMAKE_BINARY_DIR}/shaders compute)
+target_link_libraries(kiln_core
+  PUBLIC Threads::Threads
+  PRIVATE kiln_warnings Vulkan::Vulkan OpenImageIO::OpenImageIO OpenEXR::OpenEXR Imath::Imath
+          nlohmann_json::nlohmann_json glm::glm PkgConfig::XXHASH)
+
+add_executable(kiln cli/main.cpp)
+target_link_libraries(kiln PRIVATE kiln_core kiln_warnings CLI11::CLI11)
+
+if(KILN_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,293 @@
+// kiln: the command-line front end. Parses options (CLI11) into the library's request, calls it, and
+// maps the result to an exit code (docs/cli.md). Nothing else lives here.
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <map>
+#include <string>
+
+#include "kiln/kiln.h"
+
+namespace {
+
+// Exit codes (docs/cli.md).
+constexpr int kExitOk = 0;
+constexpr int kExitInternal = 1;
+constexpr int kExitUsage = 2;
+constexpr int kExitInput = 3;
+constexpr int kExitDevice = 4;
+constexpr int kExitOutput = 5;
+constexpr int kExitCancelled = 130;
+
+int exit_code(kiln::ErrorCode code) {
+  switch (code) {
+    case kiln::ErrorCode::usage: return kExitUsage;
+    case kiln::ErrorCode::input: return kExitInput;
+    case kiln::ErrorCode::device: return kExitDevice;
+    case kiln::ErrorCode::output: return kExitOutput;
+    case kiln::ErrorCode::cancelled: return kExitCancelled;
+    case kiln::ErrorCode::internal: return kExitInternal;
+  }
+  return kExitInternal;
+}
+
+int report_error(const kiln::Error& e) {
+  std::fprintf(stderr, "error: %s\n", e.describe().c_str());
+  return exit_code(e.code);
+}
+
+std::atomic<bool> interrupted{false};
+extern "C" void on_interrupt(int) { interrupted = true; }
+
+template <class E>
+std::map<std::string, E> names(std::initializer_list<E> values) {
+  std::map<std::string, E> m;
+  for (E v : values) m.emplace(std::string(kiln::to_string(v)), v);
+  return m;
+}
+
+// An option taking one of an enum's names (case-insensitive), its default shown in --help.
+template <class E>
+CLI::Option* add_choice(CLI::App* app, const std::string& flag, E& target, std::initializer_list<E> values,
+                        const std::string& help) {
+  std::map<std::string, E> by_name = names(values);
+  std::vector<std::string> keys;
+  for (E v : values) {
+    keys.emplace_back(kiln::to_string(v));
+  }
+  return app
+      ->add_option_function<std::string>(
+          flag, [&target, by_name](const std::string& v) { target = by_name.at(v); }, help)
+      ->check(CLI::IsMember(keys, CLI::ignore_case))
+      ->default_str(std::string(kiln::to_string(target)));
+}
+
+bool env_flag(const char* name) {
+  const char* v = std::getenv(name);
+  return v && *v && std::string(v) != "0";
+}
+
+std::string join_args(int argc, char** argv) {
+  std::string s;
+  for (int i = 0; i < argc; ++i) {
+    if (i) s += ' ';
+    s += argv[i];
+  }
+  return s;
+}
+
+void print_devices(const std::vector<kiln::DeviceInfo>& devices) {
+  for (const kiln::DeviceInfo& d : devices) {
+    std::printf("%d: %s\n", d.index, d.name.c_str());
+    std::printf("   type %s, driver %s %s, Vulkan %s\n", d.type.c_str(), d.driver_name.c_str(),
+                d.driver_info.c_str(), d.api_version.c_str());
+    std::printf("   workgroup: %u invocations, size %ux%ux%u, count %ux%ux%u; subgroup size %u\n",
+                d.max_workgroup_invocations, d.max_workgroup_size[0], d.max_workgroup_size[1],
+                d.max_workgroup_size[2], d.max_workgroup_count[0], d.max_workgroup_count[1],
+                d.max_workgroup_count[2], d.subgroup_size);
+    std::printf("   storage buffer range %llu MiB, 2D image side %u, push constants %u bytes\n",
+                static_cast<unsigned long long>(d.max_storage_buffer_range >> 20), d.max_image_dimension_2d,
+                d.max_push_constants_size);
+    std::printf("   %s\n", d.usable ? "usable" : ("rejected: " + d.rejected_because).c_str());
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"kiln: bakes normal maps from height maps with Vulkan compute (docs/cli.md)", "kiln"};
+  app.require_subcommand(0, 1);
+  bool show_version = false;
+  app.add_flag("--version", show_version, "Print the versions of kiln, Vulkan, the device drivers, OpenImageIO, "
+                                          "OpenEXR and glslang");
+
+  // kiln bake
+  kiln::BakeRequest request;
+  std::string size_text;
+  std::string report_path;
+  bool quiet = false;
+  CLI::App* bake = app.add_subcommand("bake", "Bake maps from a height map (on the unit quad in kiln 0.1)");
+  bake->add_option("--height", request.height_path, "Height map (EXR, PNG 8/16-bit, TIFF, ...), read as data")
+      ->required()
+      ->group("Inputs");
+  add_choice(bake, "--height-channel", request.height_channel, {kiln::HeightChannel::first, kiln::HeightChannel::r, kiln::HeightChannel::g, kiln::HeightChannel::b,
+                 kiln::HeightChannel::a, kiln::HeightChannel::luma}, "Channel holding the height")
+      ->group("Inputs");
+  bake->add_flag("--invert-height", request.invert_height, "Use 1 - h (dark is high)")->group("Inputs");
+  bake->add_option("--max-size", request.max_size, "Largest accepted input side, checked before decoding")
+      ->check(CLI::Range(1, 32768))
+      ->capture_default_str()
+      ->group("Inputs");
+  bake->add_option("--normal-ts", request.normal_ts_path, "Tangent-space normal map to write (.exr)")
+      ->required()
+      ->group("Outputs");
+  bake->add_option("--size", size_text, "Output size WxH; default: the height map's size (another size samples "
+                                        "the derivatives bilinearly). Each side 1..32768")
+      ->group("Outputs");
+  add_choice(bake, "--format", request.format, {kiln::PixelFormat::half, kiln::PixelFormat::float32}, "EXR pixel type")
+      ->group("Outputs");
+  add_choice(bake, "--compression", request.compression, {kiln::Compression::none, kiln::Compression::rle, kiln::Compression::zips, kiln::Compression::zip,
+                 kiln::Compression::piz, kiln::Compression::pxr24, kiln::Compression::b44, kiln::Compression::b44a,
+                 kiln::Compression::dwaa, kiln::Compression::dwab}, "EXR compression")
+      ->group("Outputs");
+  bake->add_option("--report", report_path, "Write a JSON report of the bake (inputs, options, device, stages, "
+                                            "files, error figures) to FILE, or - for stdout")
+      ->group("Outputs");
+  bake->add_option("--height-scale", request.height_scale,
+                   "World units of displacement per unit of height (the unit quad is 1 wide)")
+      ->check(CLI::Range(-1e6, 1e6))
+      ->capture_default_str()
+      ->group("Bake");
+  add_choice(bake, "--filter", request.filter, {kiln::Filter::central, kiln::Filter::sobel, kiln::Filter::scharr, kiln::Filter::prewitt}, "Height derivative stencil (docs/conventions.md)")
+      ->group("Bake");
+  add_choice(bake, "--wrap", request.wrap, {kiln::Wrap::repeat, kiln::Wrap::clamp, kiln::Wrap::mirror}, "Texel addressing at the borders")
+      ->group("Bake");
+  add_choice(bake, "--normal-y", request.normal_y, {kiln::NormalY::up, kiln::NormalY::down}, "Green channel: up (OpenGL, glTF) or down (DirectX: stores -y)")
+      ->group("Bake");
+  add_choice(bake, "--encoding", request.encoding, {kiln::Encoding::unorm, kiln::Encoding::signed_values}, "unorm: rgb = 0.5 n + 0.5; signed: rgb = n")
+      ->group("Bake");
+  bake->add_option("--device", request.device, "Vulkan device: index or part of its name (`kiln devices`); "
+                                               "default: discrete, then integrated, then CPU")
+      ->group("Device");
+  bake->add_flag("--validate", request.validate,
+                 "Enable the Vulkan validation layer and fail on any message (also KILN_VALIDATE=1)")
+      ->group("Device");
+  bake->add_option("--tile-width", request.max_tile_width,
+                   "Most output texels per tile row; default: the device's image limit")
+      ->check(CLI::Range(1, 32768))
+      ->group("Advanced");
+  bake->add_option("--band-texels", request.max_band_texels,
+                   "Output texels per band handed to the writer; default 2097152")
+      ->check(CLI::Range(std::int64_t(1), std::int64_t(1) << 30))
+      ->group("Advanced");
+  bake->add_flag("--quiet", quiet, "Print nothing but errors");
+
+  // kiln devices
+  bool devices_json = false;
+  bool devices_validate = false;
+  CLI::App* devices = app.add_subcommand("devices", "List the Vulkan devices, their limits, and why any is rejected");
+  devices->add_flag("--json", devices_json, "Print JSON");
+  devices->add_flag("--validate", devices_validate, "Enable the Vulkan validation layer");
+
+  // kiln bench
+  kiln::BenchOptions bench_options;
+  std::string bench_out = "bench-out";
+  CLI::App* bench = app.add_subcommand("bench", "Measure run time against error (docs/benchmarks.md)");
+  bench->add_flag("--quick", bench_options.quick, "A short suite (under a minute on 2 cores)");
+  bench->add_flag("--full", bench_options.full, "Add the 16384x16384 bake (wall time, peak memory)");
+  bench->add_option("--out", bench_out, "Folder for inputs, outputs and results (bench.json, bench.csv)")
+      ->capture_default_str();
+  bench->add_option("--device", bench_options.device, "Vulkan device: index or part of its name");
+  bench->add_flag("--validate", bench_options.validate, "Enable the Vulkan validation layer");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    std::fprintf(stderr, "       run `%s --help` for the options\n", argv[0]);
+    return kExitUsage;
+  }
+
+  if (show_version) {
+    kiln::VersionInfo v = kiln::version_info();
+    std::printf("kiln %s\n", v.kiln.c_str());
+    std::printf("Vulkan loader %s, headers %s\n", v.vulkan_loader.c_str(), v.vulkan_headers.c_str());
+    for (const std::string& d : v.drivers) std::printf("device %s\n", d.c_str());
+    std::printf("OpenImageIO %s\nOpenEXR %s\nglslang %s\n", v.openimageio.c_str(), v.openexr.c_str(),
+                v.glslang.c_str());
+    return kExitOk;
+  }
+
+  if (*devices) {
+    auto list = kiln::list_devices(devices_validate || env_flag("KILN_VALIDATE"));
+    if (!list) return report_error(list.error());
+    if (devices_json) {
+      kiln::BakeResult shell;
+      shell.devices_considered = *list;
+      std::printf("%s", kiln::report_json(shell).c_str());
+    } else {
+      print_devices(*list);
+    }
+    return kExitOk;
+  }
+
+  if (*bench) {
+    bench_options.work_dir = bench_out;
+    bench_options.kiln_exe = "/proc/self/exe";
+    bench_options.validate = bench_options.validate || env_flag("KILN_VALIDATE");
+    auto result = kiln::run_bench(bench_options, [](const kiln::BenchRow&) {});
+    if (!result) return report_error(result.error());
+    return kExitOk;
+  }
+
+  if (!*bake) {
+    std::printf("%s", app.help().c_str());
+    return kExitUsage;
+  }
+
+  if (!size_text.empty()) {
+    int w = 0, h = 0;
+    char x = 0, rest = 0;
+    if (std::sscanf(size_text.c_str(), "%d%c%d%c", &w, &x, &h, &rest) != 3 || (x != 'x' && x != 'X')) {
+      std::fprintf(stderr, "error: --size %s: expected WxH, e.g. --size 2048x2048\n", size_text.c_str());
+      return kExitUsage;
+    }
+    request.output_width = w;
+    request.output_height = h;
+  }
+  request.validate = request.validate || env_flag("KILN_VALIDATE");
+  request.command_line = join_args(argc, argv);
+
+  std::signal(SIGINT, on_interrupt);
+  std::signal(SIGTERM, on_interrupt);
+  const bool show_progress = !quiet && isatty(STDERR_FILENO);
+  kiln::ProgressFn progress = [&](std::string_view stage, double fraction) {
+    if (show_progress) {
+      std::fprintf(stderr, "\r\033[Kkiln: %-14.*s %3d%%", int(stage.size()), stage.data(), int(fraction * 100));
+      if (fraction >= 1.0) std::fprintf(stderr, "\r\033[K");
+      std::fflush(stderr);
+    }
+    return !interrupted.load();
+  };
+
+  auto result = kiln::bake(request, progress);
+  if (show_progress) std::fprintf(stderr, "\r\033[K");
+  if (!result) {
+    if (!report_path.empty() && report_path != "-")  // a failed bake still leaves an account for machines
+      (void)kiln::write_file_atomically(report_path, kiln::error_report_json(result.error(), request.command_line));
+    return report_error(result.error());
+  }
+  for (const std::string& m : result->validation_messages)
+    std::fprintf(stderr, "warning: vulkan validation: %s\n", m.c_str());
+
+  const std::string json = kiln::report_json(*result);
+  if (report_path == "-") {
+    std::printf("%s", json.c_str());
+  } else if (!report_path.empty()) {
+    auto written = kiln::write_file_atomically(report_path, json);
+    if (!written) return report_error(written.error());
+  }
+  if (!quiet && report_path != "-") {
+    for (const kiln::OutputReport& o : result->outputs)
+      std::printf("kiln: wrote %s (%dx%d %s %s, %.1f MiB) in %.2f s on %s; file loss: mean %.4f deg, "
+                  "p99 %.4f deg, max %.4f deg\n",
+                  o.path.c_str(), o.width, o.height, o.pixel_type.c_str(), o.compression.c_str(),
+                  double(o.bytes) / (1 << 20), result->seconds, result->device.name.c_str(), o.file_loss.mean_deg,
+                  o.file_loss.p99_deg, o.file_loss.max_deg);
+  }
+  if (request.validate && !result->validation_messages.empty()) {
+    std::fprintf(stderr, "error: the Vulkan validation layer reported %zu message(s); this is a bug in kiln\n",
+                 result->validation_messages.size());
+    return kExitDevice;
+  }
+  return kExitOk;
+}

@@ -1,0 +1,301 @@
+// bake: the library's entry point. Validates the whole request before any work, runs the plan's
+// stages, and turns every internal failure into a returned Error.
+#include <chrono>
+#include <cmath>
+#include <new>
+#include <system_error>
+
+#include <nlohmann/json.hpp>
+
+#include "exr_writer.h"
+#include "failure.h"
+#include "hash.h"
+#include "height_map.h"
+#include "height_normal.h"
+#include "kiln/kiln.h"
+#include "kiln_version.h"
+#include "output_file.h"
+#include "plan.h"
+#include "vk_context.h"
+
+namespace kiln {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+std::string lower_extension(const fs::path& p) {
+  std::string e = p.extension().string();
+  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return e;
+}
+
+// Same file, whether or not the output exists yet.
+bool same_file(const fs::path& a, const fs::path& b) {
+  std::error_code ec;
+  if (fs::exists(a, ec) && fs::exists(b, ec)) return fs::equivalent(a, b, ec);
+  return fs::weakly_canonical(fs::absolute(a, ec), ec) == fs::weakly_canonical(fs::absolute(b, ec), ec);
+}
+
+void validate_request(const BakeRequest& r) {
+  if (r.height_path.empty() && !r.height_field)
+    fail(ErrorCode::usage, "", "no height map given; pass --height FILE");
+  if (!r.height_path.empty() && r.height_field)
+    fail(ErrorCode::usage, "", "both a height file and an in-memory height field were given; pass one");
+  if (r.normal_ts_path.empty())
+    fail(ErrorCode::usage, "", "nothing to bake; ask for an output such as --normal-ts OUT.exr");
+  if (lower_extension(r.normal_ts_path) != ".exr")
+    fail(ErrorCode::usage, r.normal_ts_path.string(),
+         "normal maps are written as OpenEXR; give a file name ending in .exr");
+  if (!std::isfinite(r.height_scale) || std::fabs(r.height_scale) > 1e6f)
+    fail(ErrorCode::usage, "", "--height-scale must be finite and within [-1e6, 1e6]");
+  if (r.max_size < 1 || r.max_size > kMaxSideLimit)
+    fail(ErrorCode::usage, "", "--max-size must be within [1, " + std::to_string(kMaxSideLimit) + "]");
+  const bool size_given = r.output_width != 0 || r.output_height != 0;
+  if (size_given && (r.output_width < 1 || r.output_height < 1 || r.output_width > kMaxSideLimit ||
+                     r.output_height > kMaxSideLimit))
+    fail(ErrorCode::usage, "",
+         "--size must be WxH with each side within [1, " + std::to_string(kMaxSideLimit) + "]");
+  if (!r.height_path.empty() && same_file(r.height_path, r.normal_ts_path))
+    fail(ErrorCode::usage, r.normal_ts_path.string(),
+         "is also the height map input; choose another output name");
+}
+
+nlohmann::json options_json(const BakeRequest& r, int out_w, int out_h) {
+  return {
+      {"height_scale", r.height_scale},
+      {"filter", to_string(r.filter)},
+      {"wrap", to_string(r.wrap)},
+      {"normal_y", to_string(r.normal_y)},
+      {"encoding", to_string(r.encoding)},
+      {"invert_height", r.invert_height},
+      {"height_channel", to_string(r.height_channel)},
+      {"size", {out_w, out_h}},
+      {"format", to_string(r.format)},
+      {"compression", to_string(r.compression)},
+      {"max_size", r.max_size},
+      {"samples", 1},
+      {"space", "tangent"},
+      {"tangents", "unit-quad"},
+  };
+}
+
+ExrAttribute text(std::string name, std::string value) {
+  return {ExrAttribute::Kind::string, std::move(name), std::move(value), 0.0f, 0};
+}
+ExrAttribute number(std::string name, float value) {
+  return {ExrAttribute::Kind::float32, std::move(name), {}, value, 0};
+}
+ExrAttribute integer(std::string name, int value) {
+  return {ExrAttribute::Kind::int32, std::move(name), {}, 0.0f, value};
+}
+
+BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
+  const Clock::time_point start = Clock::now();
+  validate_request(request);
+  check_output_location(request.normal_ts_path);
+
+  BakeResult result;
+  result.kiln_version = KILN_VERSION_STRING;
+  result.command_line = request.command_line;
+  std::vector<PlannedStage> plan = plan_bake(request);
+  auto stage = [&](std::string_view name) -> StageReport& {
+    for (StageReport& s : result.stages)
+      if (s.name == name) return s;
+    throw Failure(Error{ErrorCode::internal, "", "unknown stage " + std::string(name)});
+  };
+  for (const PlannedStage& p : plan) result.stages.push_back({p.name, p.run, p.reason, 0.0, -1.0});
+  auto report_progress = [&](std::string_view name, double fraction) {
+    if (progress && !progress(name, fraction)) fail(ErrorCode::cancelled, "", "cancelled");
+  };
+
+  // Inputs.
+  Clock::time_point t = Clock::now();
+  report_progress("read_height", 0.0);
+  LoadedHeight height = load_height(request);
+  stage("read_height").seconds = seconds_since(t);
+  result.inputs.push_back(height.report);
+  const int out_w = request.output_width ? request.output_width : height.field.width;
+  const int out_h = request.output_height ? request.output_height : height.field.height;
+  const nlohmann::json options = options_json(request, out_w, out_h);
+  result.options_json = options.dump();
+
+  // Device.
+  t = Clock::now();
+  report_progress("device", 0.0);
+  std::unique_ptr<VulkanContext> context = VulkanContext::create({request.device, request.validate});
+  stage("device").seconds = seconds_since(t);
+  result.device = context->device_info();
+  result.devices_considered = context->devices_considered();
+
+  // Output header: everything a reader needs to use the file (docs/conventions.md, "EXR files").
+  // Names only, never absolute paths, so files are the same on every machine.
+  ExrLayout layout;
+  layout.width = out_w;
+  layout.height = out_h;
+  layout.channels = {"R", "G", "B"};
+  layout.format = request.format;
+  layout.compression = request.compression;
+  const std::string input_name = request.height_field ? request.height_field->name
+                                                      : request.height_path.filename().string();
+  layout.attributes = {
+      text("kiln:version", KILN_VERSION_STRING),
+      text("kiln:map", "normal"),
+      text("kiln:space", "tangent"),
+      text("kiln:tangents", "unit-quad"),
+      text("kiln:bitangent", "vertex"),
+      text("kiln:normalY", std::string(to_string(request.normal_y))),
+      text("kiln:encoding", std::string(to_string(request.encoding))),
+      text("kiln:filter", std::string(to_string(request.filter))),
+      text("kiln:wrap", std::string(to_string(request.wrap))),
+      number("kiln:heightScale", request.height_scale),
+      integer("kiln:invertHeight", request.invert_height ? 1 : 0),
+      text("kiln:heightChannel", height.report.channel_used),
+      integer("kiln:samples", 1),
+      text("kiln:inputHash", height.report.hash),
+      text("kiln:inputs", "height=" + input_name + " " + height.report.hash),
+      text("kiln:optionsHash", hash_bytes(result.options_json.data(), result.options_json.size())),
+  };
+
+  // The bake, streamed into the writer.
+  ExrWriter writer(request.normal_ts_path, layout);
+  HeightNormalJob job;
+  job.height = &height.field;
+  job.output_width = out_w;
+  job.output_height = out_h;
+  job.height_scale = request.invert_height ? -request.height_scale : request.height_scale;
+  job.filter = request.filter;
+  job.wrap = request.wrap;
+  job.normal_y = request.normal_y;
+  job.encoding = request.encoding;
+  job.format = request.format;
+  job.max_tile_width = request.max_tile_width;
+  job.max_band_texels = request.max_band_texels;
+  BandSink sink = [&](int y0, int rows, const void* texels, std::size_t texel_stride, std::size_t row_stride) {
+    writer.write_rows(y0, rows, texels, texel_stride, row_stride);
+  };
+  HeightNormalStats stats = bake_height_normals(*context, job, sink, progress);
+  Clock::time_point finish_start = Clock::now();
+  const std::uint64_t bytes = writer.finish();
+  StageReport& normal_stage = stage("height_normal");
+  normal_stage.seconds = stats.host_seconds - stats.writer_seconds;
+  normal_stage.device_seconds = stats.device_seconds;
+  StageReport& write_stage = stage("write_exr");
+  write_stage.seconds = stats.writer_seconds + seconds_since(finish_start);
+  result.tiles = stats.tiles;
+  result.bands = stats.bands;
+
+  OutputReport out;
+  out.role = "normal-ts";
+  out.path = request.normal_ts_path.string();
+  out.width = out_w;
+  out.height = out_h;
+  out.channels = "RGB";
+  out.pixel_type = std::string(to_string(request.format));
+  out.compression = std::string(to_string(request.compression));
+  out.bytes = bytes;
+  out.file_loss = stats.file_loss;
+  result.outputs.push_back(out);
+
+  result.validation_messages = context->take_validation_messages();
+  result.seconds = seconds_since(start);
+  report_progress("done", 1.0);
+  return result;
+}
+
+template <class F>
+auto guarded(F&& body) -> std::expected<decltype(body()), Error> {
+  try {
+    return body();
+  } catch (const Failure& f) {
+    return std::unexpected(f.error());
+  } catch (const std::bad_alloc&) {
+    return std::unexpected(Error{ErrorCode::input, "", "out of memory; bake a smaller image or free memory"});
+  } catch (const std::exception& e) {
+    return std::unexpected(Error{ErrorCode::internal, "", std::string("unexpected failure: ") + e.what()});
+  }
+}
+
+}  // namespace
+
+std::string Error::describe() const { return file.empty() ? message : file + ": " + message; }
+
+std::expected<BakeResult, Error> bake(const BakeRequest& request, const ProgressFn& progress) {
+  return guarded([&] { return run_bake(request, progress); });
+}
+
+std::expected<std::vector<DeviceInfo>, Error> list_devices(bool validate) {
+  return guarded([&] { return enumerate_devices(validate); });
+}
+
+std::expected<void, Error> write_file_atomically(const std::filesystem::path& path, std::string_view text) {
+  auto written = guarded([&] {
+    OutputFile file(path);
+    file.write_at(0, text.data(), text.size());
+    file.commit();
+    return 0;
+  });
+  if (!written) return std::unexpected(written.error());
+  return {};
+}
+
+std::string_view to_string(ErrorCode v) {
+  switch (v) {
+    case ErrorCode::usage: return "usage";
+    case ErrorCode::input: return "input";
+    case ErrorCode::device: return "device";
+    case ErrorCode::output: return "output";
+    case ErrorCode::cancelled: return "cancelled";
+    case ErrorCode::internal: return "internal";
+  }
+  return "internal";
+}
+std::string_view to_string(Filter v) {
+  switch (v) {
+    case Filter::central: return "central";
+    case Filter::sobel: return "sobel";
+    case Filter::scharr: return "scharr";
+    case Filter::prewitt: return "prewitt";
+  }
+  return "central";
+}
+std::string_view to_string(Wrap v) {
+  switch (v) {
+    case Wrap::repeat: return "repeat";
+    case Wrap::clamp: return "clamp";
+    case Wrap::mirror: return "mirror";
+  }
+  return "repeat";
+}
+std::string_view to_string(NormalY v) { return v == NormalY::up ? "up" : "down"; }
+std::string_view to_string(Encoding v) { return v == Encoding::unorm ? "unorm" : "signed"; }
+std::string_view to_string(HeightChannel v) {
+  switch (v) {
+    case HeightChannel::first: return "first";
+    case HeightChannel::r: return "R";
+    case HeightChannel::g: return "G";
+    case HeightChannel::b: return "B";
+    case HeightChannel::a: return "A";
+    case HeightChannel::luma: return "luma";
+  }
+  return "first";
+}
+std::string_view to_string(PixelFormat v) { return v == PixelFormat::half ? "half" : "float"; }
+std::string_view to_string(Compression v) {
+  switch (v) {
+    case Compression::none: return "none";
+    case Compression::rle: return "rle";
+    case Compression::zips: return "zips";
+    case Compression::zip: return "zip";
+    case Compression::piz: return "piz";
+    case Compression::pxr24: return "pxr24";
+    case Compression::b44: return "b44";
+    case Compression::b44a: return "b44a";
+    case Compression::dwaa: return "dwaa";
+    case Compression::dwab: return "dwab";
+  }
+  return "zip";
+}
+
+}  // namespace kiln

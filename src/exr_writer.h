@@ -1,0 +1,57 @@
+// exr_writer: streams scanline bands into an OpenEXR file (OpenEXR library, its thread pool for
+// compression), through an OutputFile so the result appears only when complete.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "kiln/kiln.h"
+
+namespace kiln {
+
+struct ExrAttribute {
+  enum class Kind { string, float32, int32 } kind = Kind::string;
+  std::string name;
+  std::string text;
+  float number = 0.0f;
+  int integer = 0;
+};
+
+struct ExrLayout {
+  int width = 0;
+  int height = 0;
+  std::vector<std::string> channels;  // e.g. {"R", "G", "B"}
+  PixelFormat format = PixelFormat::half;
+  Compression compression = Compression::zip;
+  std::vector<ExrAttribute> attributes;  // kiln:* header attributes (docs/conventions.md)
+};
+
+class ExrWriter {
+ public:
+  // Throws Failure(ErrorCode::output).
+  ExrWriter(const std::filesystem::path& destination, const ExrLayout& layout);
+  ~ExrWriter();  // without finish(): the output is discarded
+
+  // Writes rows [y0, y0 + rows). The texels are interleaved: channel c of texel (i, y) is at
+  // data + (y - y0) * row_stride + i * texel_stride + c * channel_bytes, where channel_bytes is 2
+  // (half) or 4 (float). Rows must arrive in increasing order.
+  void write_rows(int y0, int rows, const void* data, std::size_t texel_stride, std::size_t row_stride);
+
+  // Closes the file and makes it visible; returns its size in bytes.
+  std::uint64_t finish();
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
+
+// Sets OpenEXR's global thread count to the machine's (compression is single-threaded otherwise).
+void configure_exr_threads();
+
+std::string_view exr_compression_name(Compression c);
+
+}  // namespace kiln

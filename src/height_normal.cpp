@@ -1,0 +1,440 @@
+// height_normal: height field -> tangent-space normal map on the device (compute/height_normal.comp),
+// tiled to the device's limits and pipelined with the writer: three slots, each with its own upload
+// buffer, images and readback buffer, so that band k + 1 is gathered and computed while band k is
+// encoded on the writer thread.
+#include "height_normal.h"
+
+#include <Imath/half.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <condition_variable>
+#include <cstring>
+#include <deque>
+#include <exception>
+#include <mutex>
+#include <thread>
+
+#include "failure.h"
+#include "layouts.h"
+#include "shaders.h"
+#include "tiling.h"
+
+namespace kiln {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+constexpr int kSlots = 3;
+constexpr std::int64_t kDefaultBandTexels = std::int64_t(2) << 20;
+
+// Filter denominators of docs/conventions.md: a linear ramp gives its exact slope.
+float filter_denominator(Filter f) {
+  switch (f) {
+    case Filter::central: return 2.0f;
+    case Filter::sobel: return 8.0f;
+    case Filter::scharr: return 32.0f;
+    case Filter::prewitt: return 6.0f;
+  }
+  return 2.0f;
+}
+
+std::uint32_t filter_id(Filter f) {
+  switch (f) {
+    case Filter::central: return KILN_FILTER_CENTRAL;
+    case Filter::sobel: return KILN_FILTER_SOBEL;
+    case Filter::scharr: return KILN_FILTER_SCHARR;
+    case Filter::prewitt: return KILN_FILTER_PREWITT;
+  }
+  return KILN_FILTER_CENTRAL;
+}
+
+struct Slot {
+  Buffer upload;
+  Buffer readback;
+  Image source;
+  Image normals;
+  VkDescriptorSet set = VK_NULL_HANDLE;
+  VkCommandBuffer commands = VK_NULL_HANDLE;
+  VkFence fence = VK_NULL_HANDLE;
+  VkQueryPool queries = VK_NULL_HANDLE;
+  int band = -1;       // the band it holds, -1 when free
+  int tiles = 0;       // tiles recorded (two timestamps each)
+};
+
+void image_barrier(VkCommandBuffer cb, VkImage image, VkImageLayout from, VkImageLayout to,
+                   VkPipelineStageFlags src_stage, VkAccessFlags src_access, VkPipelineStageFlags dst_stage,
+                   VkAccessFlags dst_access) {
+  VkImageMemoryBarrier b{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
+  b.srcAccessMask = src_access;
+  b.dstAccessMask = dst_access;
+  b.oldLayout = from;
+  b.newLayout = to;
+  b.srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+  b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+  b.image = image;
+  b.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+  vkCmdPipelineBarrier(cb, src_stage, dst_stage, 0, 0, nullptr, 0, nullptr, 1, &b);
+}
+
+// Hands finished bands to the sink on its own thread, in order, and frees their slots.
+class BandWriter {
+ public:
+  BandWriter(const BandSink& sink, PixelFormat format) : sink_(sink), half_(format == PixelFormat::half) {
+    thread_ = std::thread([this] { run(); });
+  }
+  ~BandWriter() {
+    // Unwinding after a failure: drop what is queued, the output is discarded anyway.
+    {
+      std::lock_guard lock(mutex_);
+      queue_.clear();
+    }
+    stop();
+  }
+
+  void push(Slot* slot, int y0, int rows, std::size_t row_stride) {
+    std::lock_guard lock(mutex_);
+    queue_.push_back({slot, y0, rows, row_stride});
+    wake_.notify_all();
+  }
+
+  // Waits until the writer has released `slot`; rethrows a writer failure.
+  void wait_free(const Slot& slot) {
+    std::unique_lock lock(mutex_);
+    freed_.wait(lock, [&] { return slot.band < 0 || failure_; });
+    if (failure_) std::rethrow_exception(failure_);
+  }
+
+  // Waits for every queued band; rethrows a writer failure.
+  void finish() {
+    stop();
+    if (failure_) std::rethrow_exception(failure_);
+  }
+
+  const AngleHistogram& histogram() const { return histogram_; }
+  double seconds() const { return seconds_; }
+
+ private:
+  struct Job {
+    Slot* slot;
+    int y0, rows;
+    std::size_t row_stride;
+  };
+
+  void stop() {
+    {
+      std::lock_guard lock(mutex_);
+      stopping_ = true;
+      wake_.notify_all();
+    }
+    if (thread_.joinable()) thread_.join();
+  }
+
+  void run() {
+    for (;;) {
+      Job job;
+      {
+        std::unique_lock lock(mutex_);
+        wake_.wait(lock, [&] { return !queue_.empty() || stopping_; });
+        if (queue_.empty()) return;
+        job = queue_.front();
+        queue_.pop_front();
+      }
+      if (!failure_) {
+        try {
+          Clock::time_point start = Clock::now();
+          const char* texels = static_cast<const char*>(job.slot->readback.mapped);
+          sink_(job.y0, job.rows, texels, half_ ? 8 : 16, job.row_stride);
+          accumulate(texels, job.rows, job.row_stride);
+          seconds_ += seconds_since(start);
+        } catch (...) {
+          std::lock_guard lock(mutex_);
+          failure_ = std::current_exception();
+        }
+      }
+      std::lock_guard lock(mutex_);
+      job.slot->band = -1;
+      freed_.notify_all();
+    }
+  }
+
+  // The alpha channel holds each texel's file loss in degrees.
+  void accumulate(const char* texels, int rows, std::size_t row_stride) {
+    const std::size_t texel_stride = half_ ? 8 : 16;
+    const std::size_t width = row_stride / texel_stride;
+    for (int r = 0; r < rows; ++r) {
+      const char* row = texels + std::size_t(r) * row_stride;
+      for (std::size_t i = 0; i < width; ++i) {
+        if (half_) {
+          std::uint16_t bits;
+          std::memcpy(&bits, row + i * 8 + 6, 2);
+          histogram_.add_half_bits(bits);
+        } else {
+          float loss;
+          std::memcpy(&loss, row + i * 16 + 12, 4);
+          histogram_.add(loss);
+        }
+      }
+    }
+  }
+
+  const BandSink& sink_;
+  const bool half_;
+  std::thread thread_;
+  std::mutex mutex_;
+  std::condition_variable wake_, freed_;
+  std::deque<Job> queue_;
+  bool stopping_ = false;
+  std::exception_ptr failure_;
+  AngleHistogram histogram_;
+  double seconds_ = 0.0;
+};
+
+}  // namespace
+
+void AngleHistogram::add_half_bits(std::uint16_t bits) {
+  bits &= 0x7fff;  // angles are >= 0; a -0 counts as 0
+  if (bits > 0x7c00) bits = 0x7c00;  // NaN counts as the worst (never produced: guarded upstream)
+  ++bins_[bits];
+  Imath::half h;
+  h.setBits(bits);
+  const float v = float(h);
+  sum_ += v;
+  max_ = std::max(max_, v);
+  ++count_;
+}
+
+void AngleHistogram::add(float degrees) {
+  const std::uint16_t bits = Imath::half(std::max(degrees, 0.0f)).bits() & 0x7fff;
+  ++bins_[std::min<std::uint16_t>(bits, 0x7c00)];
+  sum_ += degrees;
+  max_ = std::max(max_, degrees);
+  ++count_;
+}
+
+void AngleHistogram::merge(const AngleHistogram& other) {
+  for (std::size_t i = 0; i < bins_.size(); ++i) bins_[i] += other.bins_[i];
+  sum_ += other.sum_;
+  max_ = std::max(max_, other.max_);
+  count_ += other.count_;
+}
+
+AngleStats AngleHistogram::stats() const {
+  AngleStats s;
+  s.count = count_;
+  if (count_ == 0) return s;
+  s.mean_deg = sum_ / double(count_);
+  s.max_deg = max_;
+  // p99: the smallest value with at least 99% of the texels at or below it.
+  const std::uint64_t target = (count_ * 99 + 99) / 100;
+  std::uint64_t seen = 0;
+  for (std::size_t i = 0; i < bins_.size(); ++i) {
+    seen += bins_[i];
+    if (seen >= target) {
+      Imath::half h;
+      h.setBits(static_cast<std::uint16_t>(i));
+      s.p99_deg = std::min<double>(float(h), s.max_deg);
+      break;
+    }
+  }
+  return s;
+}
+
+HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormalJob& job, const BandSink& sink,
+                                      const ProgressFn& progress) {
+  const Clock::time_point start = Clock::now();
+  const HeightField& height = *job.height;
+  const int out_w = job.output_width, out_h = job.output_height;
+  const bool resample = out_w != height.width || out_h != height.height;
+  const bool half = job.format == PixelFormat::half;
+  const std::size_t texel_bytes = half ? 8 : 16;
+
+  TileLimits limits;
+  limits.max_image_side = int(context.device_info().max_image_dimension_2d);
+  limits.max_tile_width = job.max_tile_width;
+  limits.max_band_texels = job.max_band_texels > 0 ? job.max_band_texels : kDefaultBandTexels;
+  limits.row_multiple = KILN_STRIP_ROWS;
+  const TilePlan plan = plan_tiles(out_w, out_h, height.width, height.height, limits);
+
+  // Only the variant this bake needs is built (specialization constants; lavapipe compiles at the
+  // first dispatch).
+  const SpecializationConstant constants[] = {
+      {KILN_SPEC_FILTER, filter_id(job.filter)},
+      {KILN_SPEC_ENCODING, job.encoding == Encoding::unorm ? std::uint32_t(KILN_ENCODING_UNORM)
+                                                          : std::uint32_t(KILN_ENCODING_SIGNED)},
+      {KILN_SPEC_Y_DOWN, job.normal_y == NormalY::down ? 1u : 0u},
+      {KILN_SPEC_HALF_OUTPUT, half ? 1u : 0u},
+      {KILN_SPEC_RESAMPLE, resample ? 1u : 0u},
+  };
+  ComputePipeline pipeline = context.create_compute_pipeline(
+      shader_code(half ? ShaderId::height_normal_half : ShaderId::height_normal_float), 2,
+      sizeof(gpu::HeightNormalPush), constants);
+  struct PipelineGuard {
+    VulkanContext& c;
+    ComputePipeline& p;
+    ~PipelineGuard() { c.destroy(p); }
+  } pipeline_guard{context, pipeline};
+
+  std::size_t max_upload_texels = 0;
+  std::size_t max_tiles_per_band = 0;
+  for (const Band& band : plan.bands) {
+    std::size_t texels = 0;
+    for (const Tile& t : band.tiles) texels += std::size_t(t.source_width) * std::size_t(t.source_height);
+    max_upload_texels = std::max(max_upload_texels, texels);
+    max_tiles_per_band = std::max(max_tiles_per_band, band.tiles.size());
+  }
+  const std::size_t slots_used = std::min<std::size_t>(kSlots, plan.bands.size());
+  std::array<Slot, kSlots> slots;
+  struct SlotGuard {
+    VulkanContext& c;
+    std::array<Slot, kSlots>& s;
+    ~SlotGuard() {
+      vkDeviceWaitIdle(c.device());
+      for (Slot& slot : s) c.destroy_fence(slot.fence);
+    }
+  } slot_guard{context, slots};
+  const VkFormat out_format = half ? VK_FORMAT_R16G16B16A16_SFLOAT : VK_FORMAT_R32G32B32A32_SFLOAT;
+  for (std::size_t i = 0; i < slots_used; ++i) {
+    Slot& s = slots[i];
+    s.upload = context.create_buffer(max_upload_texels * sizeof(float), VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true, false);
+    s.readback = context.create_buffer(std::size_t(plan.max_band_texels) * texel_bytes,
+                                       VK_BUFFER_USAGE_TRANSFER_DST_BIT, true, true);
+    s.source = context.create_storage_image(std::uint32_t(plan.max_source_width),
+                                            std::uint32_t(plan.max_source_height), VK_FORMAT_R32_SFLOAT,
+                                            VK_IMAGE_USAGE_TRANSFER_DST_BIT);
+    s.normals = context.create_storage_image(std::uint32_t(plan.max_tile_width), std::uint32_t(plan.max_tile_height),
+                                             out_format, VK_IMAGE_USAGE_TRANSFER_SRC_BIT);
+    const Image* images[] = {&s.source, &s.normals};
+    s.set = context.allocate_descriptor_set(pipeline, images);
+    s.commands = context.allocate_command_buffer();
+    s.fence = context.create_fence(false);
+    s.queries = context.create_timestamp_pool(std::uint32_t(2 * max_tiles_per_band));
+  }
+
+  HeightNormalStats stats;
+  stats.bands = int(plan.bands.size());
+  const float scale_u = job.height_scale * float(height.width) / filter_denominator(job.filter);
+  const float scale_v = job.height_scale * float(height.height) / filter_denominator(job.filter);
+
+  auto record = [&](Slot& s, const Band& band) {
+    VkCommandBuffer cb = s.commands;
+    VulkanContext::check(vkResetCommandBuffer(cb, 0), "vkResetCommandBuffer");
+    VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+    begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+    VulkanContext::check(vkBeginCommandBuffer(cb, &begin), "vkBeginCommandBuffer");
+    if (s.queries) vkCmdResetQueryPool(cb, s.queries, 0, std::uint32_t(2 * band.tiles.size()));
+    vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.pipeline);
+    vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout, 0, 1, &s.set, 0, nullptr);
+    std::size_t upload_offset = 0;
+    for (std::size_t ti = 0; ti < band.tiles.size(); ++ti) {
+      const Tile& t = band.tiles[ti];
+      // Height region in: the previous tile's reads must be done before it is overwritten.
+      image_barrier(cb, s.source.handle, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
+                    VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, VK_PIPELINE_STAGE_TRANSFER_BIT,
+                    VK_ACCESS_TRANSFER_WRITE_BIT);
+      VkBufferImageCopy in{};
+      in.bufferOffset = upload_offset * sizeof(float);
+      in.bufferRowLength = std::uint32_t(t.source_width);
+      in.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+      in.imageExtent = {std::uint32_t(t.source_width), std::uint32_t(t.source_height), 1};
+      vkCmdCopyBufferToImage(cb, s.upload.handle, s.source.handle, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &in);
+      upload_offset += std::size_t(t.source_width) * std::size_t(t.source_height);
+      image_barrier(cb, s.source.handle, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, VK_IMAGE_LAYOUT_GENERAL,
+                    VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                    VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
+      // Normals out: the previous tile's copy-out must have read them.
+      image_barrier(cb, s.normals.handle, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_GENERAL,
+                    VK_PIPELINE_STAGE_TRANSFER_BIT, 0, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                    VK_ACCESS_SHADER_WRITE_BIT);
+      gpu::HeightNormalPush push{};
+      push.tile_origin_x = t.x0;
+      push.tile_origin_y = t.y0;
+      push.tile_width = t.width;
+      push.tile_height = t.height;
+      push.output_width = out_w;
+      push.output_height = out_h;
+      push.height_width = height.width;
+      push.height_height = height.height;
+      push.source_origin_x = t.source_x0;
+      push.source_origin_y = t.source_y0;
+      push.scale_u = scale_u;
+      push.scale_v = scale_v;
+      vkCmdPushConstants(cb, pipeline.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof push, &push);
+      if (s.queries)
+        vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, s.queries, std::uint32_t(2 * ti));
+      vkCmdDispatch(cb, std::uint32_t((t.width + KILN_WORKGROUP_X - 1) / KILN_WORKGROUP_X),
+                    std::uint32_t((t.height + KILN_STRIP_ROWS - 1) / KILN_STRIP_ROWS), 1);
+      if (s.queries)
+        vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, s.queries, std::uint32_t(2 * ti + 1));
+      image_barrier(cb, s.normals.handle, VK_IMAGE_LAYOUT_GENERAL, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
+                    VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT,
+                    VK_ACCESS_TRANSFER_READ_BIT);
+      VkBufferImageCopy out{};
+      out.bufferOffset = std::size_t(t.x0) * texel_bytes;
+      out.bufferRowLength = std::uint32_t(out_w);
+      out.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+      out.imageExtent = {std::uint32_t(t.width), std::uint32_t(t.height), 1};
+      vkCmdCopyImageToBuffer(cb, s.normals.handle, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, s.readback.handle, 1, &out);
+    }
+    VkBufferMemoryBarrier to_host{VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER};
+    to_host.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+    to_host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+    to_host.srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+    to_host.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+    to_host.buffer = s.readback.handle;
+    to_host.size = VK_WHOLE_SIZE;
+    vkCmdPipelineBarrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 0, nullptr, 1, &to_host,
+                         0, nullptr);
+    VulkanContext::check(vkEndCommandBuffer(cb), "vkEndCommandBuffer");
+    s.tiles = int(band.tiles.size());
+  };
+
+  BandWriter writer(sink, job.format);
+  double device_seconds = 0.0;
+  const std::size_t row_stride = std::size_t(out_w) * texel_bytes;
+
+  // Band b is done on the device: collect its timings and hand it to the writer.
+  auto hand_over = [&](std::size_t b) {
+    Slot& s = slots[b % slots_used];
+    context.wait(s.fence);
+    if (s.queries)
+      for (int ti = 0; ti < s.tiles; ++ti)
+        device_seconds += context.timestamp_seconds(s.queries, std::uint32_t(2 * ti), std::uint32_t(2 * ti + 1));
+    context.invalidate(s.readback);
+    writer.push(&s, plan.bands[b].y0, plan.bands[b].height, row_stride);
+  };
+
+  for (std::size_t b = 0; b < plan.bands.size(); ++b) {
+    Slot& s = slots[b % slots_used];
+    writer.wait_free(s);
+    const Band& band = plan.bands[b];
+    float* upload = static_cast<float*>(s.upload.mapped);
+    for (const Tile& t : band.tiles) {
+      gather_height_region(height.texels.data(), height.width, height.height, job.wrap, t.source_x0, t.source_y0,
+                           t.source_width, t.source_height, upload);
+      upload += std::size_t(t.source_width) * std::size_t(t.source_height);
+    }
+    context.flush(s.upload);
+    record(s, band);
+    s.band = int(b);
+    context.submit(s.commands, s.fence);
+    stats.tiles += int(band.tiles.size());
+    if (b > 0) hand_over(b - 1);
+    if (progress && !progress("height_normal", double(b + 1) / double(plan.bands.size() + 1))) {
+      writer.finish();
+      fail(ErrorCode::cancelled, "", "cancelled");
+    }
+  }
+  hand_over(plan.bands.size() - 1);
+  writer.finish();
+
+  stats.file_loss = writer.histogram().stats();
+  stats.device_seconds = context.has_timestamps() ? device_seconds : -1.0;
+  stats.writer_seconds = writer.seconds();
+  stats.host_seconds = seconds_since(start);
+  return stats;
+}
+
+}  // namespace kiln

@@ -1,0 +1,248 @@
+// kiln: a texture baker on Vulkan compute. The library's whole public interface.
+//
+// A caller fills a BakeRequest (every field has a documented default), calls bake(), and gets a
+// BakeResult or a typed Error. The library never reads argv, prints or exits (STYLE.md 1); the
+// `kiln` CLI, the tests and the benchmarks all go through these entry points.
+// Conventions (texel centres, the bump formula, encodings, EXR channels): docs/conventions.md.
+#pragma once
+
+#include <cstdint>
+#include <expected>
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace kiln {
+
+// ---------------------------------------------------------------------------------------------
+// Errors
+
+// What kind of thing went wrong; the CLI maps each to its own exit code (docs/cli.md).
+enum class ErrorCode {
+  usage,      // the request itself is inconsistent (bad option value, output that is also an input)
+  input,      // an input file is missing, unreadable, malformed, too large or holds NaN/Inf
+  device,     // no usable Vulkan device, or a Vulkan call failed
+  output,     // an output could not be written (missing folder, no permission, disk full)
+  cancelled,  // the progress callback asked to stop
+  internal,   // a bug in kiln
+};
+
+struct Error {
+  ErrorCode code = ErrorCode::internal;
+  std::string file;     // the file the problem is about; empty when none
+  std::string message;  // what is wrong, then "; " and what to do, e.g. "texel (3, 4) is NaN; ..."
+
+  // "FILE: message", or the message alone when no file is involved.
+  std::string describe() const;
+};
+
+std::string_view to_string(ErrorCode code);
+
+// ---------------------------------------------------------------------------------------------
+// Options (the words of docs/conventions.md)
+
+enum class Filter { central, sobel, scharr, prewitt };
+enum class Wrap { repeat, clamp, mirror };
+enum class NormalY { up, down };                // down: DirectX convention, stores -t.y
+enum class Encoding { unorm, signed_values };   // unorm: rgb = 0.5 t + 0.5; signed: rgb = t
+enum class HeightChannel { first, r, g, b, a, luma };
+enum class PixelFormat { half, float32 };
+enum class Compression { none, rle, zips, zip, piz, pxr24, b44, b44a, dwaa, dwab };
+
+std::string_view to_string(Filter v);
+std::string_view to_string(Wrap v);
+std::string_view to_string(NormalY v);
+std::string_view to_string(Encoding v);
+std::string_view to_string(HeightChannel v);
+std::string_view to_string(PixelFormat v);
+std::string_view to_string(Compression v);
+
+// A height field already in memory (tests, benchmarks, future bindings): row 0 is the top row,
+// texel (i, j) at texels[j * width + i], heights as stored (no scaling).
+struct HeightField {
+  int width = 0;
+  int height = 0;
+  std::vector<float> texels;
+  std::string name = "memory";  // shown in messages and reports in place of a file name
+};
+
+struct BakeRequest {
+  // Inputs: exactly one of height_path / height_field.
+  std::filesystem::path height_path;         // height map read with OpenImageIO (EXR, PNG, TIFF, ...)
+  std::optional<HeightField> height_field;   // in-memory alternative to height_path
+  HeightChannel height_channel = HeightChannel::first;  // which channel holds the height
+  bool invert_height = false;                // use 1 - h
+  int max_size = 16384;                      // largest accepted input side in texels, checked before decoding
+
+  // Outputs.
+  std::filesystem::path normal_ts_path;      // tangent-space normal map (.exr); empty: not wanted
+  int output_width = 0;                      // 0: the height map's size; another size resamples
+  int output_height = 0;                     //   the derivatives bilinearly at each texel centre
+  PixelFormat format = PixelFormat::half;
+  Compression compression = Compression::zip;
+
+  // The bake.
+  float height_scale = 0.05f;   // world units per unit of h (the unit quad is 1 wide); range (-1e6, 1e6)
+  Filter filter = Filter::central;
+  Wrap wrap = Wrap::repeat;
+  NormalY normal_y = NormalY::up;
+  Encoding encoding = Encoding::unorm;
+
+  // The device.
+  std::string device;           // "": best device (discrete, integrated, virtual, CPU); else index or name
+  bool validate = false;        // enable VK_LAYER_KHRONOS_validation and record its messages
+
+  // Work split. 0: chosen from the device limits. Tests set small values to exercise tiling.
+  int max_tile_width = 0;       // output texels per tile row (clamped to the device's image limit)
+  std::int64_t max_band_texels = 0;  // output texels per band of rows handed to the writer
+
+  // Free text recorded in the report (the CLI passes its command line).
+  std::string command_line;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Results
+
+struct DeviceInfo {
+  int index = 0;
+  std::string name;
+  std::string type;              // "discrete", "integrated", "virtual", "cpu", "other"
+  std::string driver_name;
+  std::string driver_info;
+  std::string api_version;       // "1.3.230"
+  std::uint32_t vendor_id = 0;
+  std::uint32_t device_id = 0;
+  std::uint32_t max_workgroup_invocations = 0;
+  std::uint32_t max_workgroup_size[3] = {0, 0, 0};
+  std::uint32_t max_workgroup_count[3] = {0, 0, 0};
+  std::uint32_t subgroup_size = 0;
+  std::uint64_t max_storage_buffer_range = 0;
+  std::uint32_t max_image_dimension_2d = 0;
+  std::uint32_t max_push_constants_size = 0;
+  bool usable = false;
+  std::string rejected_because;  // why kiln cannot use it; empty when usable
+};
+
+struct StageReport {
+  std::string name;
+  bool ran = false;
+  std::string reason;            // why it ran or why it was skipped
+  double seconds = 0.0;          // wall time on the host (device time where stated)
+  double device_seconds = -1.0;  // time measured with device timestamps; < 0 when not measured
+};
+
+// Angles between two normals, in degrees.
+struct AngleStats {
+  double mean_deg = 0.0;
+  double p99_deg = 0.0;
+  double max_deg = 0.0;
+  std::uint64_t count = 0;       // texels measured
+};
+
+struct InputReport {
+  std::string role;              // "height"
+  std::string path;              // as given
+  std::string hash;              // "xxh3-128:<32 hex digits>" of the file bytes (or of the texels)
+  int width = 0;
+  int height = 0;
+  int channels = 0;
+  std::string pixel_type;        // "uint8", "uint16", "half", "float", ...
+  std::string channel_used;
+};
+
+struct OutputReport {
+  std::string role;              // "normal-ts"
+  std::string path;
+  int width = 0;
+  int height = 0;
+  std::string channels;          // "RGB"
+  std::string pixel_type;        // "half" or "float"
+  std::string compression;
+  std::uint64_t bytes = 0;
+  // What the written file loses: the angle between the normal kiln computed (float32) and the normal
+  // an engine decodes from the stored values (docs/conventions.md, "Error figures").
+  AngleStats file_loss;
+};
+
+struct BakeResult {
+  std::string kiln_version;
+  DeviceInfo device;
+  std::vector<DeviceInfo> devices_considered;
+  std::vector<InputReport> inputs;
+  std::vector<OutputReport> outputs;
+  std::vector<StageReport> stages;
+  std::vector<std::string> validation_messages;  // empty unless validation found problems
+  int tiles = 0;
+  int bands = 0;
+  double seconds = 0.0;          // whole bake, host wall time
+  std::string options_json;      // the options that shaped the result, as a JSON object
+  std::string command_line;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Entry points
+
+// Called with the stage name and its progress in [0, 1]; return false to cancel the bake. May be
+// called from the thread that called bake() only.
+using ProgressFn = std::function<bool(std::string_view stage, double fraction)>;
+
+// Runs the bake the request describes. Everything is validated before any work; on error nothing is
+// written (outputs go to a hidden temporary file that is linked in only when complete).
+std::expected<BakeResult, Error> bake(const BakeRequest& request, const ProgressFn& progress = {});
+
+// Every Vulkan physical device, whether kiln can use it and why not.
+std::expected<std::vector<DeviceInfo>, Error> list_devices(bool validate = false);
+
+// The report of a bake as JSON (docs/report.md describes the fields).
+std::string report_json(const BakeResult& result);
+// The report of a failed bake: {"status": "error", "error": {"kind", "file", "message"}}.
+std::string error_report_json(const Error& error, const std::string& command_line);
+
+// Writes `text` to `path` so that it appears only when complete (the report file of the CLI).
+std::expected<void, Error> write_file_atomically(const std::filesystem::path& path, std::string_view text);
+
+struct VersionInfo {
+  std::string kiln;
+  std::string vulkan_loader;   // vkEnumerateInstanceVersion
+  std::string vulkan_headers;  // the headers kiln was built with
+  std::string openimageio;
+  std::string openexr;
+  std::string glslang;         // the glslang that compiled kiln's shaders
+  std::vector<std::string> drivers;  // "device name: driver name driver info", one per device
+};
+VersionInfo version_info();
+
+// ---------------------------------------------------------------------------------------------
+// Benchmarks (`kiln bench`): run time against error, printed side by side.
+
+struct BenchOptions {
+  bool quick = false;                 // a smaller suite that runs in well under a minute
+  bool full = false;                  // adds the 16384² bake
+  std::filesystem::path work_dir;     // scratch folder for inputs and outputs (created)
+  std::filesystem::path kiln_exe;     // the kiln executable, timed as whole processes
+  std::string device;
+  bool validate = false;
+};
+
+struct BenchRow {
+  std::string name;        // what was measured
+  std::string config;      // its configuration (filter, size, ...)
+  double seconds = 0.0;    // -1: not run
+  double mtexel_per_s = 0.0;
+  double peak_rss_mib = 0.0;
+  AngleStats error;        // against analytic truth where the input is analytic
+  std::string note;
+};
+
+struct BenchResult {
+  std::vector<BenchRow> rows;
+  std::string machine;     // device and CPU description
+};
+
+std::expected<BenchResult, Error> run_bench(const BenchOptions& options,
+                                            const std::function<void(const BenchRow&)>& on_row = {});
+
+}  // namespace kiln

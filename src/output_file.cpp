@@ -1,0 +1,122 @@
+// output_file: outputs that appear atomically and only when complete.
+#include "output_file.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <random>
+
+#include "failure.h"
+
+namespace kiln {
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path folder_of(const fs::path& destination) {
+  fs::path folder = destination.parent_path();
+  return folder.empty() ? fs::path(".") : folder;
+}
+
+std::string errno_text(int error) { return std::strerror(error); }
+
+// A hidden name beside the destination, unique to this process and call.
+fs::path temporary_name(const fs::path& destination) {
+  static thread_local std::mt19937_64 random{std::random_device{}()};
+  char suffix[32];
+  std::snprintf(suffix, sizeof suffix, ".%d.%016llx.tmp", int(getpid()),
+                static_cast<unsigned long long>(random()));
+  return folder_of(destination) / ("." + destination.filename().string() + suffix);
+}
+
+}  // namespace
+
+void check_output_location(const fs::path& destination) {
+  const std::string name = destination.string();
+  if (destination.filename().empty())
+    fail(ErrorCode::output, name, "is a folder name, not a file name; give the output's file name");
+  fs::path folder = folder_of(destination);
+  std::error_code ec;
+  if (!fs::exists(folder, ec))
+    fail(ErrorCode::output, name,
+         "its folder " + folder.string() + " does not exist; create it first (mkdir -p " + folder.string() + ")");
+  if (!fs::is_directory(folder, ec))
+    fail(ErrorCode::output, name, "its folder " + folder.string() + " is not a folder");
+  if (access(folder.c_str(), W_OK | X_OK) != 0)
+    fail(ErrorCode::output, name,
+         "its folder " + folder.string() + " is not writable (" + errno_text(errno) + "); choose another output");
+  if (fs::is_directory(destination, ec))
+    fail(ErrorCode::output, name, "is a folder; give the output's file name");
+}
+
+OutputFile::OutputFile(fs::path destination) : destination_(std::move(destination)) {
+  check_output_location(destination_);
+  const fs::path folder = folder_of(destination_);
+  fd_ = ::open(folder.c_str(), O_TMPFILE | O_RDWR | O_CLOEXEC, 0666);
+  if (fd_ < 0) {
+    // No O_TMPFILE on this file system: fall back to a hidden named temporary.
+    named_temporary_ = temporary_name(destination_);
+    fd_ = ::open(named_temporary_.c_str(), O_CREAT | O_EXCL | O_RDWR | O_CLOEXEC, 0666);
+    if (fd_ < 0) {
+      int error = errno;
+      named_temporary_.clear();
+      fail(ErrorCode::output, destination_.string(), "cannot create a file in " + folder.string() + " (" +
+                                                         errno_text(error) + "); choose another output");
+    }
+  }
+}
+
+OutputFile::~OutputFile() {
+  if (!committed_) discard();
+}
+
+void OutputFile::discard() {
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+  if (!named_temporary_.empty()) {
+    std::error_code ec;
+    fs::remove(named_temporary_, ec);
+    named_temporary_.clear();
+  }
+}
+
+void OutputFile::write_at(std::uint64_t offset, const void* data, std::size_t size) {
+  const char* bytes = static_cast<const char*>(data);
+  while (size > 0) {
+    ssize_t n = ::pwrite(fd_, bytes, size, static_cast<off_t>(offset));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0)
+      fail(ErrorCode::output, destination_.string(),
+           "writing failed (" + errno_text(n < 0 ? errno : ENOSPC) + "); free space or choose another output");
+    bytes += n;
+    offset += static_cast<std::uint64_t>(n);
+    size -= static_cast<std::size_t>(n);
+    size_ = std::max(size_, offset);
+  }
+}
+
+void OutputFile::commit() {
+  const std::string name = destination_.string();
+  if (named_temporary_.empty()) {
+    // Link the unnamed file under a hidden name, then rename it over the destination in one step.
+    fs::path hidden = temporary_name(destination_);
+    std::string proc = "/proc/self/fd/" + std::to_string(fd_);
+    if (::linkat(AT_FDCWD, proc.c_str(), AT_FDCWD, hidden.c_str(), AT_SYMLINK_FOLLOW) != 0)
+      fail(ErrorCode::output, name, "cannot link the finished file into its folder (" + errno_text(errno) + ")");
+    named_temporary_ = hidden;
+  }
+  if (::close(fd_) != 0) {
+    fd_ = -1;
+    fail(ErrorCode::output, name, "closing the finished file failed (" + errno_text(errno) + ")");
+  }
+  fd_ = -1;
+  if (std::rename(named_temporary_.c_str(), destination_.c_str()) != 0)
+    fail(ErrorCode::output, name, "cannot rename the finished file into place (" + errno_text(errno) + ")");
+  named_temporary_.clear();
+  committed_ = true;
+}
+
+}  // namespace kiln

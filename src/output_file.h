@@ -1,0 +1,43 @@
+// output_file: an output that appears under its name only when complete. Data goes to an unnamed
+// file in the destination folder (O_TMPFILE), linked in and renamed over the destination by commit();
+// a failed, cancelled or killed run leaves neither a partial output nor a temporary behind. Where
+// the file system lacks O_TMPFILE, a hidden named temporary is used and removed on failure.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+namespace kiln {
+
+class OutputFile {
+ public:
+  // Throws Failure(ErrorCode::output) naming `destination` when its folder cannot take a file.
+  explicit OutputFile(std::filesystem::path destination);
+  ~OutputFile();  // discards the data unless committed
+  OutputFile(const OutputFile&) = delete;
+  OutputFile& operator=(const OutputFile&) = delete;
+
+  // Writes `size` bytes at `offset`; throws Failure(ErrorCode::output) on a short write.
+  void write_at(std::uint64_t offset, const void* data, std::size_t size);
+  // Makes the file visible under its destination name, replacing any older file.
+  void commit();
+
+  const std::filesystem::path& destination() const { return destination_; }
+  std::uint64_t size() const { return size_; }
+
+ private:
+  void discard();
+
+  std::filesystem::path destination_;
+  std::filesystem::path named_temporary_;  // only when O_TMPFILE is unavailable
+  int fd_ = -1;
+  std::uint64_t size_ = 0;
+  bool committed_ = false;
+};
+
+// Checks, before any work, that `destination` could be created: its folder exists, is a folder
+// and is writable. Throws Failure(ErrorCode::output).
+void check_output_location(const std::filesystem::path& destination);
+
+}  // namespace kiln

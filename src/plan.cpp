@@ -1,0 +1,22 @@
+// plan: which stages a bake runs, and why.
+#include "plan.h"
+
+namespace kiln {
+
+std::vector<PlannedStage> plan_bake(const BakeRequest& request) {
+  const bool normals = !request.normal_ts_path.empty();
+  std::vector<PlannedStage> stages;
+  stages.push_back({"read_height", normals,
+                    normals ? "the tangent-space normal map is computed from it" : "no output needs a height map"});
+  stages.push_back({"mesh", false, "no mesh given: the bake is on the unit quad (docs/conventions.md)"});
+  stages.push_back({"tangents", false, "the unit quad's frame is constant: T = +x, B = +y, N = +z"});
+  stages.push_back({"uv_raster", false, "the unit quad covers every texel with one surface"});
+  stages.push_back({"device", normals, normals ? "height_normal runs on the device" : "no device stage needed"});
+  stages.push_back({"height_normal", normals,
+                    normals ? "--normal-ts asked for, filter " + std::string(to_string(request.filter))
+                            : "no normal map asked for"});
+  stages.push_back({"write_exr", normals, normals ? "streamed band by band while the device computes" : ""});
+  return stages;
+}
+
+}  // namespace kiln

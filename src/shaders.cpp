@@ -1,0 +1,19 @@
+// shaders: embedded SPIR-V (cmake/KilnShaders.cmake writes the headers).
+#include "shaders.h"
+
+#include <cstdint>
+
+#include "height_normal_float.spv.h"
+#include "height_normal_half.spv.h"
+
+namespace kiln {
+
+std::span<const std::uint32_t> shader_code(ShaderId id) {
+  switch (id) {
+    case ShaderId::height_normal_half: return kiln_spirv_height_normal_half;
+    case ShaderId::height_normal_float: return kiln_spirv_height_normal_float;
+  }
+  return {};
+}
+
+}  // namespace kiln

@@ -1,0 +1,13 @@
+// shaders: the SPIR-V of compute/*.comp, compiled at build time and embedded in the binary.
+#pragma once
+
+#include <cstdint>
+#include <span>
+
+namespace kiln {
+
+enum class ShaderId { height_normal_half, height_normal_float };
+
+std::span<const std::uint32_t> shader_code(ShaderId id);
+
+}  // namespace kiln

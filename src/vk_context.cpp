@@ -1,0 +1,632 @@
+// vk_context: instance, device selection with reasons, and the resources of a compute baker.
+#include "vk_context.h"
+
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <charconv>
+#include <cstring>
+#include <utility>
+
+#include "failure.h"
+
+namespace kiln {
+namespace {
+
+constexpr const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
+
+// Formats kiln's stages use as storage images (compute/layouts.h).
+constexpr std::array kRequiredStorageFormats = {
+    std::pair{VK_FORMAT_R32_SFLOAT, "r32f"},
+    std::pair{VK_FORMAT_R16G16B16A16_SFLOAT, "rgba16f"},
+    std::pair{VK_FORMAT_R32G32B32A32_SFLOAT, "rgba32f"},
+};
+
+std::string_view device_type_name(VkPhysicalDeviceType type) {
+  switch (type) {
+    case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU: return "discrete";
+    case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU: return "integrated";
+    case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU: return "virtual";
+    case VK_PHYSICAL_DEVICE_TYPE_CPU: return "cpu";
+    default: return "other";
+  }
+}
+
+// Preference order: discrete, integrated, virtual, CPU, other (lower is better).
+int device_rank(std::string_view type) {
+  if (type == "discrete") return 0;
+  if (type == "integrated") return 1;
+  if (type == "virtual") return 2;
+  if (type == "cpu") return 3;
+  return 4;
+}
+
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+bool has_layer(const char* name) {
+  std::uint32_t count = 0;
+  vkEnumerateInstanceLayerProperties(&count, nullptr);
+  std::vector<VkLayerProperties> layers(count);
+  vkEnumerateInstanceLayerProperties(&count, layers.data());
+  return std::any_of(layers.begin(), layers.end(),
+                     [&](const VkLayerProperties& l) { return std::strcmp(l.layerName, name) == 0; });
+}
+
+int compute_queue_family(VkPhysicalDevice physical) {
+  std::uint32_t count = 0;
+  vkGetPhysicalDeviceQueueFamilyProperties(physical, &count, nullptr);
+  std::vector<VkQueueFamilyProperties> families(count);
+  vkGetPhysicalDeviceQueueFamilyProperties(physical, &count, families.data());
+  // Prefer a family with compute and graphics (the universal queue), then any compute family.
+  for (std::uint32_t i = 0; i < count; ++i)
+    if ((families[i].queueFlags & VK_QUEUE_COMPUTE_BIT) && (families[i].queueFlags & VK_QUEUE_GRAPHICS_BIT))
+      return static_cast<int>(i);
+  for (std::uint32_t i = 0; i < count; ++i)
+    if (families[i].queueFlags & VK_QUEUE_COMPUTE_BIT) return static_cast<int>(i);
+  return -1;
+}
+
+DeviceInfo describe_device(VkPhysicalDevice physical, int index) {
+  VkPhysicalDeviceSubgroupProperties subgroup{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};
+  VkPhysicalDeviceDriverProperties driver{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES};
+  subgroup.pNext = &driver;
+  VkPhysicalDeviceProperties2 props{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
+  props.pNext = &subgroup;
+  VkPhysicalDeviceProperties basic{};
+  vkGetPhysicalDeviceProperties(physical, &basic);
+  const bool v11 = basic.apiVersion >= VK_API_VERSION_1_1;
+  if (v11) vkGetPhysicalDeviceProperties2(physical, &props);
+  else props.properties = basic;
+  const VkPhysicalDeviceLimits& limits = props.properties.limits;
+
+  DeviceInfo info;
+  info.index = index;
+  info.name = props.properties.deviceName;
+  info.type = std::string(device_type_name(props.properties.deviceType));
+  info.api_version = vulkan_version_string(props.properties.apiVersion);
+  info.vendor_id = props.properties.vendorID;
+  info.device_id = props.properties.deviceID;
+  if (basic.apiVersion >= VK_API_VERSION_1_2) {
+    info.driver_name = driver.driverName;
+    info.driver_info = driver.driverInfo;
+  }
+  info.max_workgroup_invocations = limits.maxComputeWorkGroupInvocations;
+  for (int i = 0; i < 3; ++i) {
+    info.max_workgroup_size[i] = limits.maxComputeWorkGroupSize[i];
+    info.max_workgroup_count[i] = limits.maxComputeWorkGroupCount[i];
+  }
+  info.subgroup_size = v11 ? subgroup.subgroupSize : 0;
+  info.max_storage_buffer_range = limits.maxStorageBufferRange;
+  info.max_image_dimension_2d = limits.maxImageDimension2D;
+  info.max_push_constants_size = limits.maxPushConstantsSize;
+
+  // Each requirement of kiln's stages, with the reason a device fails it.
+  std::string why;
+  if (basic.apiVersion < VK_API_VERSION_1_2) {
+    why = "supports Vulkan " + info.api_version + ", kiln needs 1.2";
+  } else if (compute_queue_family(physical) < 0) {
+    why = "has no compute queue";
+  } else if (limits.maxComputeWorkGroupInvocations < 256 || limits.maxComputeWorkGroupSize[0] < 64) {
+    why = "allows only " + std::to_string(limits.maxComputeWorkGroupInvocations) +
+          " invocations per workgroup, kiln needs 256";
+  } else if (limits.maxImageDimension2D < 4096) {
+    why = "allows 2D images of only " + std::to_string(limits.maxImageDimension2D) + " texels, kiln needs 4096";
+  } else if (limits.maxPushConstantsSize < 128) {
+    why = "has only " + std::to_string(limits.maxPushConstantsSize) + " bytes of push constants, kiln needs 128";
+  } else {
+    for (auto [format, name] : kRequiredStorageFormats) {
+      VkFormatProperties fp{};
+      vkGetPhysicalDeviceFormatProperties(physical, format, &fp);
+      const VkFormatFeatureFlags need = VK_FORMAT_FEATURE_STORAGE_IMAGE_BIT | VK_FORMAT_FEATURE_TRANSFER_SRC_BIT |
+                                        VK_FORMAT_FEATURE_TRANSFER_DST_BIT;
+      if ((fp.optimalTilingFeatures & need) != need) {
+        why = std::string("cannot use ") + name + " as a storage image";
+        break;
+      }
+    }
+  }
+  info.usable = why.empty();
+  info.rejected_because = why;
+  return info;
+}
+
+struct InstanceHandle {
+  VkInstance instance = VK_NULL_HANDLE;
+  ~InstanceHandle() {
+    if (instance) vkDestroyInstance(instance, nullptr);
+  }
+};
+
+VkInstance make_instance(bool validate, bool debug_utils) {
+  VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
+  app.pApplicationName = "kiln";
+  app.applicationVersion = VK_MAKE_API_VERSION(0, 0, 1, 0);
+  app.pEngineName = "kiln";
+  app.apiVersion = VK_API_VERSION_1_2;
+  std::vector<const char*> layers;
+  std::vector<const char*> extensions;
+  if (validate) {
+    if (!has_layer(kValidationLayer))
+      fail(ErrorCode::device, "",
+           "validation was asked for but VK_LAYER_KHRONOS_validation is not installed; "
+           "install the vulkan-validationlayers package or drop --validate / KILN_VALIDATE");
+    layers.push_back(kValidationLayer);
+  }
+  if (debug_utils) extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
+  VkInstanceCreateInfo create{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
+  create.pApplicationInfo = &app;
+  create.enabledLayerCount = static_cast<std::uint32_t>(layers.size());
+  create.ppEnabledLayerNames = layers.data();
+  create.enabledExtensionCount = static_cast<std::uint32_t>(extensions.size());
+  create.ppEnabledExtensionNames = extensions.data();
+  VkInstance instance = VK_NULL_HANDLE;
+  VkResult r = vkCreateInstance(&create, nullptr, &instance);
+  if (r == VK_ERROR_INCOMPATIBLE_DRIVER || r == VK_ERROR_INITIALIZATION_FAILED)
+    fail(ErrorCode::device, "",
+         "no Vulkan driver could be loaded (vkCreateInstance: " + std::to_string(r) +
+             "); install mesa-vulkan-drivers for the CPU device lavapipe, or your GPU's driver");
+  VulkanContext::check(r, "vkCreateInstance");
+  return instance;
+}
+
+std::vector<VkPhysicalDevice> physical_devices(VkInstance instance) {
+  std::uint32_t count = 0;
+  VulkanContext::check(vkEnumeratePhysicalDevices(instance, &count, nullptr), "vkEnumeratePhysicalDevices");
+  std::vector<VkPhysicalDevice> devices(count);
+  VulkanContext::check(vkEnumeratePhysicalDevices(instance, &count, devices.data()), "vkEnumeratePhysicalDevices");
+  devices.resize(count);
+  return devices;
+}
+
+}  // namespace
+
+VkBool32 VKAPI_PTR record_validation_message(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
+                                             VkDebugUtilsMessageTypeFlagsEXT,
+                                             const VkDebugUtilsMessengerCallbackDataEXT* data, void* user) {
+  auto* context = static_cast<VulkanContext*>(user);
+  std::string text = (severity & VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT) ? "error: " : "warning: ";
+  text += data && data->pMessage ? data->pMessage : "(no message)";
+  std::lock_guard lock(context->messages_mutex_);
+  context->messages_.push_back(std::move(text));
+  return VK_FALSE;
+}
+
+std::string vulkan_version_string(std::uint32_t v) {
+  return std::to_string(VK_API_VERSION_MAJOR(v)) + "." + std::to_string(VK_API_VERSION_MINOR(v)) + "." +
+         std::to_string(VK_API_VERSION_PATCH(v));
+}
+
+void VulkanContext::check(VkResult result, const char* what) {
+  if (result == VK_SUCCESS) return;
+  std::string reason;
+  switch (result) {
+    case VK_ERROR_OUT_OF_HOST_MEMORY: reason = "out of host memory"; break;
+    case VK_ERROR_OUT_OF_DEVICE_MEMORY: reason = "out of device memory"; break;
+    case VK_ERROR_DEVICE_LOST: reason = "device lost"; break;
+    case VK_ERROR_INITIALIZATION_FAILED: reason = "initialization failed"; break;
+    case VK_ERROR_FEATURE_NOT_PRESENT: reason = "feature not present"; break;
+    case VK_ERROR_LAYER_NOT_PRESENT: reason = "layer not present"; break;
+    case VK_ERROR_EXTENSION_NOT_PRESENT: reason = "extension not present"; break;
+    default: reason = "VkResult " + std::to_string(static_cast<int>(result)); break;
+  }
+  fail(ErrorCode::device, "", std::string(what) + " failed: " + reason +
+                                  "; try another device (--device) or a smaller bake");
+}
+
+std::vector<DeviceInfo> enumerate_devices(bool validate) {
+  InstanceHandle handle;
+  handle.instance = make_instance(validate, false);
+  std::vector<DeviceInfo> devices;
+  int index = 0;
+  for (VkPhysicalDevice physical : physical_devices(handle.instance))
+    devices.push_back(describe_device(physical, index++));
+  return devices;
+}
+
+std::unique_ptr<VulkanContext> VulkanContext::create(const VulkanContextOptions& options) {
+  std::unique_ptr<VulkanContext> context(new VulkanContext());
+  VulkanContext& c = *context;
+  c.instance_ = make_instance(options.validate, options.validate);
+
+  if (options.validate) {
+    VkDebugUtilsMessengerCreateInfoEXT messenger{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
+    // NOTES.md: INFO would add ~70 loader lines; warnings and errors are what a test must fail on.
+    messenger.messageSeverity =
+        VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+    messenger.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT |
+                            VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
+                            VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
+    messenger.pfnUserCallback = record_validation_message;
+    messenger.pUserData = &c;
+    auto create_messenger = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
+        vkGetInstanceProcAddr(c.instance_, "vkCreateDebugUtilsMessengerEXT"));
+    if (!create_messenger) fail(ErrorCode::device, "", "VK_EXT_debug_utils is missing; cannot record validation");
+    check(create_messenger(c.instance_, &messenger, nullptr, &c.messenger_), "vkCreateDebugUtilsMessengerEXT");
+  }
+
+  std::vector<VkPhysicalDevice> physicals = physical_devices(c.instance_);
+  for (std::size_t i = 0; i < physicals.size(); ++i)
+    c.considered_.push_back(describe_device(physicals[i], static_cast<int>(i)));
+  if (physicals.empty())
+    fail(ErrorCode::device, "",
+         "Vulkan found no device; install mesa-vulkan-drivers for the CPU device lavapipe, or your GPU's driver");
+
+  int chosen = -1;
+  if (!options.device.empty()) {
+    int index = -1;
+    const std::string& d = options.device;
+    auto [end, ec] = std::from_chars(d.data(), d.data() + d.size(), index);
+    if (ec == std::errc() && end == d.data() + d.size()) {
+      if (index < 0 || index >= static_cast<int>(physicals.size()))
+        fail(ErrorCode::device, "",
+             "--device " + d + ": there are only " + std::to_string(physicals.size()) +
+                 " devices (0.." + std::to_string(physicals.size() - 1) + "); `kiln devices` lists them");
+    } else {
+      for (const DeviceInfo& info : c.considered_)
+        if (lower(info.name).find(lower(d)) != std::string::npos) {
+          index = info.index;
+          break;
+        }
+      if (index < 0)
+        fail(ErrorCode::device, "", "--device " + d + ": no device name contains it; `kiln devices` lists them");
+    }
+    if (!c.considered_[index].usable)
+      fail(ErrorCode::device, "",
+           "--device " + d + " (" + c.considered_[index].name + ") " + c.considered_[index].rejected_because);
+    chosen = index;
+  } else {
+    for (const DeviceInfo& info : c.considered_) {
+      if (!info.usable) continue;
+      if (chosen < 0 || device_rank(info.type) < device_rank(c.considered_[chosen].type)) chosen = info.index;
+    }
+    if (chosen < 0) {
+      std::string reasons;
+      for (const DeviceInfo& info : c.considered_)
+        reasons += (reasons.empty() ? "" : "; ") + info.name + " " + info.rejected_because;
+      fail(ErrorCode::device, "", "no usable Vulkan device: " + reasons);
+    }
+  }
+  c.physical_ = physicals[chosen];
+  c.info_ = c.considered_[chosen];
+  c.queue_family_ = static_cast<std::uint32_t>(compute_queue_family(c.physical_));
+  vkGetPhysicalDeviceMemoryProperties(c.physical_, &c.memory_properties_);
+
+  float priority = 1.0f;
+  VkDeviceQueueCreateInfo queue{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
+  queue.queueFamilyIndex = c.queue_family_;
+  queue.queueCount = 1;
+  queue.pQueuePriorities = &priority;
+  VkDeviceCreateInfo create{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+  create.queueCreateInfoCount = 1;
+  create.pQueueCreateInfos = &queue;
+  check(vkCreateDevice(c.physical_, &create, nullptr, &c.device_), "vkCreateDevice");
+  vkGetDeviceQueue(c.device_, c.queue_family_, 0, &c.queue_);
+
+  VkCommandPoolCreateInfo pool{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
+  pool.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
+  pool.queueFamilyIndex = c.queue_family_;
+  check(vkCreateCommandPool(c.device_, &pool, nullptr, &c.command_pool_), "vkCreateCommandPool");
+
+  VkDescriptorPoolSize sizes{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 64};
+  VkDescriptorPoolCreateInfo dpool{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+  dpool.maxSets = 32;
+  dpool.poolSizeCount = 1;
+  dpool.pPoolSizes = &sizes;
+  check(vkCreateDescriptorPool(c.device_, &dpool, nullptr, &c.descriptor_pool_), "vkCreateDescriptorPool");
+
+  std::uint32_t count = 0;
+  vkGetPhysicalDeviceQueueFamilyProperties(c.physical_, &count, nullptr);
+  std::vector<VkQueueFamilyProperties> families(count);
+  vkGetPhysicalDeviceQueueFamilyProperties(c.physical_, &count, families.data());
+  VkPhysicalDeviceProperties props{};
+  vkGetPhysicalDeviceProperties(c.physical_, &props);
+  if (families[c.queue_family_].timestampValidBits > 0 && props.limits.timestampPeriod > 0)
+    c.timestamp_period_ns_ = props.limits.timestampPeriod;
+  return context;
+}
+
+VulkanContext::~VulkanContext() {
+  if (device_) {
+    vkDeviceWaitIdle(device_);
+    for (VkQueryPool pool : query_pools_) vkDestroyQueryPool(device_, pool, nullptr);
+    if (descriptor_pool_) vkDestroyDescriptorPool(device_, descriptor_pool_, nullptr);
+    if (command_pool_) vkDestroyCommandPool(device_, command_pool_, nullptr);
+    vkDestroyDevice(device_, nullptr);
+  }
+  if (messenger_) {
+    auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
+        vkGetInstanceProcAddr(instance_, "vkDestroyDebugUtilsMessengerEXT"));
+    if (destroy) destroy(instance_, messenger_, nullptr);
+  }
+  if (instance_) vkDestroyInstance(instance_, nullptr);
+}
+
+std::vector<std::string> VulkanContext::take_validation_messages() {
+  std::lock_guard lock(messages_mutex_);
+  return std::exchange(messages_, {});
+}
+
+std::uint32_t VulkanContext::memory_type(std::uint32_t type_bits, VkMemoryPropertyFlags required,
+                                         VkMemoryPropertyFlags preferred) const {
+  int fallback = -1;
+  for (std::uint32_t i = 0; i < memory_properties_.memoryTypeCount; ++i) {
+    if (!(type_bits & (1u << i))) continue;
+    VkMemoryPropertyFlags flags = memory_properties_.memoryTypes[i].propertyFlags;
+    if ((flags & required) != required) continue;
+    if ((flags & preferred) == preferred) return i;
+    if (fallback < 0) fallback = static_cast<int>(i);
+  }
+  if (fallback < 0) fail(ErrorCode::device, "", "the device has no memory type for a kiln buffer or image");
+  return static_cast<std::uint32_t>(fallback);
+}
+
+Buffer VulkanContext::create_buffer(VkDeviceSize size, VkBufferUsageFlags usage, bool host_visible,
+                                    bool host_cached) {
+  Buffer buffer;
+  buffer.device_ = device_;
+  buffer.size = size;
+  VkBufferCreateInfo create{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
+  create.size = size;
+  create.usage = usage;
+  create.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
+  check(vkCreateBuffer(device_, &create, nullptr, &buffer.handle), "vkCreateBuffer");
+  VkMemoryRequirements req{};
+  vkGetBufferMemoryRequirements(device_, buffer.handle, &req);
+  VkMemoryPropertyFlags required = host_visible ? VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT
+                                                : VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT;
+  VkMemoryPropertyFlags preferred =
+      host_visible ? (host_cached ? VK_MEMORY_PROPERTY_HOST_CACHED_BIT : VK_MEMORY_PROPERTY_HOST_COHERENT_BIT) |
+                         VK_MEMORY_PROPERTY_HOST_COHERENT_BIT
+                   : VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT;
+  std::uint32_t type = memory_type(req.memoryTypeBits, required, preferred);
+  VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+  alloc.allocationSize = req.size;
+  alloc.memoryTypeIndex = type;
+  check(vkAllocateMemory(device_, &alloc, nullptr, &buffer.memory_), "vkAllocateMemory (buffer)");
+  check(vkBindBufferMemory(device_, buffer.handle, buffer.memory_, 0), "vkBindBufferMemory");
+  if (host_visible) {
+    buffer.coherent = memory_properties_.memoryTypes[type].propertyFlags & VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
+    check(vkMapMemory(device_, buffer.memory_, 0, VK_WHOLE_SIZE, 0, &buffer.mapped), "vkMapMemory");
+  }
+  return buffer;
+}
+
+Image VulkanContext::create_storage_image(std::uint32_t width, std::uint32_t height, VkFormat format,
+                                          VkImageUsageFlags extra_usage) {
+  Image image;
+  image.device_ = device_;
+  image.format = format;
+  image.width = width;
+  image.height = height;
+  VkImageCreateInfo create{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
+  create.imageType = VK_IMAGE_TYPE_2D;
+  create.format = format;
+  create.extent = {width, height, 1};
+  create.mipLevels = 1;
+  create.arrayLayers = 1;
+  create.samples = VK_SAMPLE_COUNT_1_BIT;
+  create.tiling = VK_IMAGE_TILING_OPTIMAL;
+  create.usage = VK_IMAGE_USAGE_STORAGE_BIT | extra_usage;
+  create.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
+  create.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+  check(vkCreateImage(device_, &create, nullptr, &image.handle), "vkCreateImage");
+  VkMemoryRequirements req{};
+  vkGetImageMemoryRequirements(device_, image.handle, &req);
+  VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+  alloc.allocationSize = req.size;
+  alloc.memoryTypeIndex =
+      memory_type(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
+  check(vkAllocateMemory(device_, &alloc, nullptr, &image.memory_), "vkAllocateMemory (image)");
+  check(vkBindImageMemory(device_, image.handle, image.memory_, 0), "vkBindImageMemory");
+  VkImageViewCreateInfo view{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
+  view.image = image.handle;
+  view.viewType = VK_IMAGE_VIEW_TYPE_2D;
+  view.format = format;
+  view.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+  check(vkCreateImageView(device_, &view, nullptr, &image.view), "vkCreateImageView");
+  return image;
+}
+
+ComputePipeline VulkanContext::create_compute_pipeline(std::span<const std::uint32_t> spirv,
+                                                       std::uint32_t storage_images,
+                                                       std::uint32_t push_constant_bytes,
+                                                       std::span<const SpecializationConstant> constants) {
+  ComputePipeline p;
+  p.storage_images = storage_images;
+  std::vector<VkDescriptorSetLayoutBinding> bindings(storage_images);
+  for (std::uint32_t i = 0; i < storage_images; ++i)
+    bindings[i] = {i, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
+  VkDescriptorSetLayoutCreateInfo set{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
+  set.bindingCount = storage_images;
+  set.pBindings = bindings.data();
+  check(vkCreateDescriptorSetLayout(device_, &set, nullptr, &p.set_layout), "vkCreateDescriptorSetLayout");
+
+  VkPushConstantRange range{VK_SHADER_STAGE_COMPUTE_BIT, 0, push_constant_bytes};
+  VkPipelineLayoutCreateInfo layout{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
+  layout.setLayoutCount = 1;
+  layout.pSetLayouts = &p.set_layout;
+  layout.pushConstantRangeCount = push_constant_bytes ? 1 : 0;
+  layout.pPushConstantRanges = &range;
+  check(vkCreatePipelineLayout(device_, &layout, nullptr, &p.layout), "vkCreatePipelineLayout");
+
+  VkShaderModuleCreateInfo module_info{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
+  module_info.codeSize = spirv.size_bytes();
+  module_info.pCode = spirv.data();
+  VkShaderModule module = VK_NULL_HANDLE;
+  check(vkCreateShaderModule(device_, &module_info, nullptr, &module), "vkCreateShaderModule");
+
+  std::vector<VkSpecializationMapEntry> entries;
+  std::vector<std::uint32_t> values;
+  for (const SpecializationConstant& c : constants) {
+    entries.push_back({c.id, static_cast<std::uint32_t>(values.size() * 4), 4});
+    values.push_back(c.value);
+  }
+  VkSpecializationInfo spec{static_cast<std::uint32_t>(entries.size()), entries.data(), values.size() * 4,
+                            values.data()};
+  VkComputePipelineCreateInfo create{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
+  create.stage = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO};
+  create.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
+  create.stage.module = module;
+  create.stage.pName = "main";
+  create.stage.pSpecializationInfo = entries.empty() ? nullptr : &spec;
+  create.layout = p.layout;
+  VkResult r = vkCreateComputePipelines(device_, VK_NULL_HANDLE, 1, &create, nullptr, &p.pipeline);
+  vkDestroyShaderModule(device_, module, nullptr);
+  check(r, "vkCreateComputePipelines");
+  return p;
+}
+
+void VulkanContext::destroy(ComputePipeline& p) {
+  if (p.pipeline) vkDestroyPipeline(device_, p.pipeline, nullptr);
+  if (p.layout) vkDestroyPipelineLayout(device_, p.layout, nullptr);
+  if (p.set_layout) vkDestroyDescriptorSetLayout(device_, p.set_layout, nullptr);
+  p = {};
+}
+
+VkDescriptorSet VulkanContext::allocate_descriptor_set(const ComputePipeline& pipeline,
+                                                       std::span<const Image* const> images) {
+  VkDescriptorSetAllocateInfo alloc{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+  alloc.descriptorPool = descriptor_pool_;
+  alloc.descriptorSetCount = 1;
+  alloc.pSetLayouts = &pipeline.set_layout;
+  VkDescriptorSet set = VK_NULL_HANDLE;
+  check(vkAllocateDescriptorSets(device_, &alloc, &set), "vkAllocateDescriptorSets");
+  std::vector<VkDescriptorImageInfo> infos(images.size());
+  std::vector<VkWriteDescriptorSet> writes(images.size());
+  for (std::size_t i = 0; i < images.size(); ++i) {
+    infos[i] = {VK_NULL_HANDLE, images[i]->view, VK_IMAGE_LAYOUT_GENERAL};
+    writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+    writes[i].dstSet = set;
+    writes[i].dstBinding = static_cast<std::uint32_t>(i);
+    writes[i].descriptorCount = 1;
+    writes[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
+    writes[i].pImageInfo = &infos[i];
+  }
+  vkUpdateDescriptorSets(device_, static_cast<std::uint32_t>(writes.size()), writes.data(), 0, nullptr);
+  return set;
+}
+
+void VulkanContext::flush(const Buffer& buffer) {
+  if (buffer.coherent || !buffer.mapped) return;
+  VkMappedMemoryRange range{VK_STRUCTURE_TYPE_MAPPED_MEMORY_RANGE};
+  range.memory = buffer.memory_;
+  range.size = VK_WHOLE_SIZE;
+  check(vkFlushMappedMemoryRanges(device_, 1, &range), "vkFlushMappedMemoryRanges");
+}
+
+void VulkanContext::invalidate(const Buffer& buffer) {
+  if (buffer.coherent || !buffer.mapped) return;
+  VkMappedMemoryRange range{VK_STRUCTURE_TYPE_MAPPED_MEMORY_RANGE};
+  range.memory = buffer.memory_;
+  range.size = VK_WHOLE_SIZE;
+  check(vkInvalidateMappedMemoryRanges(device_, 1, &range), "vkInvalidateMappedMemoryRanges");
+}
+
+VkCommandBuffer VulkanContext::allocate_command_buffer() {
+  VkCommandBufferAllocateInfo alloc{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
+  alloc.commandPool = command_pool_;
+  alloc.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+  alloc.commandBufferCount = 1;
+  VkCommandBuffer commands = VK_NULL_HANDLE;
+  check(vkAllocateCommandBuffers(device_, &alloc, &commands), "vkAllocateCommandBuffers");
+  return commands;
+}
+
+VkFence VulkanContext::create_fence(bool signaled) {
+  VkFenceCreateInfo create{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
+  if (signaled) create.flags = VK_FENCE_CREATE_SIGNALED_BIT;
+  VkFence fence = VK_NULL_HANDLE;
+  check(vkCreateFence(device_, &create, nullptr, &fence), "vkCreateFence");
+  return fence;
+}
+
+void VulkanContext::destroy_fence(VkFence fence) {
+  if (fence) vkDestroyFence(device_, fence, nullptr);
+}
+
+void VulkanContext::submit(VkCommandBuffer commands, VkFence fence) {
+  check(vkResetFences(device_, 1, &fence), "vkResetFences");
+  VkSubmitInfo submit{VK_STRUCTURE_TYPE_SUBMIT_INFO};
+  submit.commandBufferCount = 1;
+  submit.pCommandBuffers = &commands;
+  check(vkQueueSubmit(queue_, 1, &submit, fence), "vkQueueSubmit");
+}
+
+void VulkanContext::wait(VkFence fence) {
+  check(vkWaitForFences(device_, 1, &fence, VK_TRUE, UINT64_MAX), "vkWaitForFences");
+}
+
+VkQueryPool VulkanContext::create_timestamp_pool(std::uint32_t count) {
+  if (!has_timestamps()) return VK_NULL_HANDLE;
+  VkQueryPoolCreateInfo create{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
+  create.queryType = VK_QUERY_TYPE_TIMESTAMP;
+  create.queryCount = count;
+  VkQueryPool pool = VK_NULL_HANDLE;
+  check(vkCreateQueryPool(device_, &create, nullptr, &pool), "vkCreateQueryPool");
+  query_pools_.push_back(pool);
+  return pool;
+}
+
+double VulkanContext::timestamp_seconds(VkQueryPool pool, std::uint32_t first, std::uint32_t second) {
+  if (!pool) return -1.0;
+  std::uint64_t stamps[2] = {0, 0};
+  const std::uint32_t queries[2] = {first, second};
+  for (int k = 0; k < 2; ++k)
+    check(vkGetQueryPoolResults(device_, pool, queries[k], 1, sizeof(std::uint64_t), &stamps[k],
+                                sizeof(std::uint64_t), VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
+          "vkGetQueryPoolResults");
+  return static_cast<double>(stamps[1] - stamps[0]) * timestamp_period_ns_ * 1e-9;
+}
+
+Buffer& Buffer::operator=(Buffer&& other) noexcept {
+  if (this != &other) {
+    reset();
+    handle = std::exchange(other.handle, VK_NULL_HANDLE);
+    size = std::exchange(other.size, 0);
+    mapped = std::exchange(other.mapped, nullptr);
+    coherent = other.coherent;
+    device_ = std::exchange(other.device_, VK_NULL_HANDLE);
+    memory_ = std::exchange(other.memory_, VK_NULL_HANDLE);
+  }
+  return *this;
+}
+
+void Buffer::reset() {
+  if (!device_) return;
+  if (handle) vkDestroyBuffer(device_, handle, nullptr);
+  if (memory_) vkFreeMemory(device_, memory_, nullptr);
+  handle = VK_NULL_HANDLE;
+  memory_ = VK_NULL_HANDLE;
+  mapped = nullptr;
+  device_ = VK_NULL_HANDLE;
+}
+
+Image& Image::operator=(Image&& other) noexcept {
+  if (this != &other) {
+    reset();
+    handle = std::exchange(other.handle, VK_NULL_HANDLE);
+    view = std::exchange(other.view, VK_NULL_HANDLE);
+    format = other.format;
+    width = other.width;
+    height = other.height;
+    device_ = std::exchange(other.device_, VK_NULL_HANDLE);
+    memory_ = std::exchange(other.memory_, VK_NULL_HANDLE);
+  }
+  return *this;
+}
+
+void Image::reset() {
+  if (!device_) return;
+  if (view) vkDestroyImageView(device_, view, nullptr);
+  if (handle) vkDestroyImage(device_, handle, nullptr);
+  if (memory_) vkFreeMemory(device_, memory_, nullptr);
+  view = VK_NULL_HANDLE;
+  handle = VK_NULL_HANDLE;
+  memory_ = VK_NULL_HANDLE;
+  device_ = VK_NULL_HANDLE;
+}
+
+}  // namespace kiln

@@ -1,0 +1,162 @@
+// vk_context: Vulkan instance and device set-up, in the spirit of vk-bootstrap: every physical device
+// is examined, each rejection has a reason, and the best usable device is taken (discrete GPU, then
+// integrated, virtual, CPU such as lavapipe) unless the caller names one. Also the few resources a
+// baker needs: buffers, storage images, compute pipelines, one-shot command submission.
+#pragma once
+
+#include <vulkan/vulkan.h>
+
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "kiln/kiln.h"
+
+namespace kiln {
+
+struct VulkanContextOptions {
+  std::string device;     // "" best; a decimal index; or a case-insensitive part of the device name
+  bool validate = false;  // VK_LAYER_KHRONOS_validation with a messenger that records every message
+};
+
+class VulkanContext;
+
+// A buffer with its own memory, persistently mapped when host visible.
+class Buffer {
+ public:
+  Buffer() = default;
+  Buffer(const Buffer&) = delete;
+  Buffer& operator=(const Buffer&) = delete;
+  Buffer(Buffer&& other) noexcept { *this = std::move(other); }
+  Buffer& operator=(Buffer&& other) noexcept;
+  ~Buffer() { reset(); }
+  void reset();
+
+  VkBuffer handle = VK_NULL_HANDLE;
+  VkDeviceSize size = 0;
+  void* mapped = nullptr;  // non-null for host-visible buffers
+  bool coherent = true;
+
+ private:
+  friend class VulkanContext;
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkDeviceMemory memory_ = VK_NULL_HANDLE;
+};
+
+// A 2D image in device memory, with one view, used as a storage image in VK_IMAGE_LAYOUT_GENERAL.
+class Image {
+ public:
+  Image() = default;
+  Image(const Image&) = delete;
+  Image& operator=(const Image&) = delete;
+  Image(Image&& other) noexcept { *this = std::move(other); }
+  Image& operator=(Image&& other) noexcept;
+  ~Image() { reset(); }
+  void reset();
+
+  VkImage handle = VK_NULL_HANDLE;
+  VkImageView view = VK_NULL_HANDLE;
+  VkFormat format = VK_FORMAT_UNDEFINED;
+  std::uint32_t width = 0;
+  std::uint32_t height = 0;
+
+ private:
+  friend class VulkanContext;
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkDeviceMemory memory_ = VK_NULL_HANDLE;
+};
+
+// A compute pipeline whose descriptor set 0 holds `storage_images` storage images at bindings 0..n-1
+// and whose push constants are `push_constant_bytes` long.
+struct ComputePipeline {
+  VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;
+  VkPipelineLayout layout = VK_NULL_HANDLE;
+  VkPipeline pipeline = VK_NULL_HANDLE;
+  std::uint32_t storage_images = 0;
+};
+
+struct SpecializationConstant {
+  std::uint32_t id;
+  std::uint32_t value;  // int, uint, bool (0/1) or float bits
+};
+
+class VulkanContext {
+ public:
+  // Throws Failure (ErrorCode::device) when no usable device exists or the named one is unusable.
+  static std::unique_ptr<VulkanContext> create(const VulkanContextOptions& options);
+  ~VulkanContext();
+  VulkanContext(const VulkanContext&) = delete;
+  VulkanContext& operator=(const VulkanContext&) = delete;
+
+  const DeviceInfo& device_info() const { return info_; }
+  const std::vector<DeviceInfo>& devices_considered() const { return considered_; }
+  VkDevice device() const { return device_; }
+  VkQueue queue() const { return queue_; }
+
+  // Validation messages recorded so far (WARNING and ERROR severities), and clears them.
+  std::vector<std::string> take_validation_messages();
+
+  Buffer create_buffer(VkDeviceSize size, VkBufferUsageFlags usage, bool host_visible, bool host_cached);
+  Image create_storage_image(std::uint32_t width, std::uint32_t height, VkFormat format,
+                             VkImageUsageFlags extra_usage);
+  ComputePipeline create_compute_pipeline(std::span<const std::uint32_t> spirv,
+                                          std::uint32_t storage_images, std::uint32_t push_constant_bytes,
+                                          std::span<const SpecializationConstant> constants);
+  void destroy(ComputePipeline& pipeline);
+
+  VkDescriptorSet allocate_descriptor_set(const ComputePipeline& pipeline, std::span<const Image* const> images);
+
+  // For memory that is not host coherent: make host writes visible to the device / device writes
+  // visible to the host. No-ops for coherent memory.
+  void flush(const Buffer& buffer);
+  void invalidate(const Buffer& buffer);
+
+  VkCommandBuffer allocate_command_buffer();
+  VkFence create_fence(bool signaled);
+  void destroy_fence(VkFence fence);
+  void submit(VkCommandBuffer commands, VkFence fence);
+  void wait(VkFence fence);
+
+  // Timestamps: a query pool of `count` queries; seconds between two of them (< 0 when unsupported).
+  VkQueryPool create_timestamp_pool(std::uint32_t count);
+  double timestamp_seconds(VkQueryPool pool, std::uint32_t first, std::uint32_t second);
+  bool has_timestamps() const { return timestamp_period_ns_ > 0.0; }
+
+  // Throws Failure(ErrorCode::device) naming `what` when result is not VK_SUCCESS.
+  static void check(VkResult result, const char* what);
+
+ private:
+  VulkanContext() = default;
+  std::uint32_t memory_type(std::uint32_t type_bits, VkMemoryPropertyFlags required,
+                            VkMemoryPropertyFlags preferred) const;
+
+  VkInstance instance_ = VK_NULL_HANDLE;
+  VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
+  VkPhysicalDevice physical_ = VK_NULL_HANDLE;
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkQueue queue_ = VK_NULL_HANDLE;
+  std::uint32_t queue_family_ = 0;
+  VkCommandPool command_pool_ = VK_NULL_HANDLE;
+  VkDescriptorPool descriptor_pool_ = VK_NULL_HANDLE;
+  std::vector<VkQueryPool> query_pools_;
+  VkPhysicalDeviceMemoryProperties memory_properties_{};
+  double timestamp_period_ns_ = 0.0;
+  DeviceInfo info_;
+  std::vector<DeviceInfo> considered_;
+
+  std::mutex messages_mutex_;
+  std::vector<std::string> messages_;
+  friend VkBool32 VKAPI_PTR record_validation_message(VkDebugUtilsMessageSeverityFlagBitsEXT,
+                                                      VkDebugUtilsMessageTypeFlagsEXT,
+                                                      const VkDebugUtilsMessengerCallbackDataEXT*, void*);
+};
+
+// The devices of a fresh instance, each with its limits and whether kiln can use it.
+std::vector<DeviceInfo> enumerate_devices(bool validate);
+
+std::string vulkan_version_string(std::uint32_t version);
+
+}  // namespace kiln
