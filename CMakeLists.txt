@@ -40,8 +40,8 @@ target_compile_options(kiln_warnings INTERFACE
   $<$<BOOL:${KILN_WERROR}>:-Werror>)
 
 include(cmake/KilnShaders.cmake)
-kiln_add_shader(height_normal_half  compute/height_normal.comp DEFINES KILN_OUTPUT_FORMAT=rgba16f)
-kiln_add_shader(height_normal_float compute/height_normal.comp DEFINES KILN_OUTPUT_FORMAT=rgba32f)
+kiln_add_shader(height_normal_half  compute/height_normal.comp DEFINES KILN_HALF_OUTPUT=1)
+kiln_add_shader(height_normal_float compute/height_normal.comp DEFINES KILN_HALF_OUTPUT=0)
 
 configure_file(src/version.h.in ${CMAKE_BINARY_DIR}/generated/kiln_version.h @ONLY)
 

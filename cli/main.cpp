@@ -90,9 +90,10 @@ void print_devices(const std::vector<kiln::DeviceInfo>& devices) {
                 d.max_workgroup_invocations, d.max_workgroup_size[0], d.max_workgroup_size[1],
                 d.max_workgroup_size[2], d.max_workgroup_count[0], d.max_workgroup_count[1],
                 d.max_workgroup_count[2], d.subgroup_size);
-    std::printf("   storage buffer range %llu MiB, 2D image side %u, push constants %u bytes\n",
-                static_cast<unsigned long long>(d.max_storage_buffer_range >> 20), d.max_image_dimension_2d,
-                d.max_push_constants_size);
+    std::printf("   storage buffer range %llu MiB, texel buffer %u Mi elements, 2D image side %u, push constants %u "
+                "bytes\n",
+                static_cast<unsigned long long>(d.max_storage_buffer_range >> 20), d.max_texel_buffer_elements >> 20,
+                d.max_image_dimension_2d, d.max_push_constants_size);
     std::printf("   %s\n", d.usable ? "usable" : ("rejected: " + d.rejected_because).c_str());
   }
 }
@@ -224,8 +225,16 @@ int main(int argc, char** argv) {
     bench_options.work_dir = bench_out;
     bench_options.kiln_exe = "/proc/self/exe";
     bench_options.validate = bench_options.validate || env_flag("KILN_VALIDATE");
-    auto result = kiln::run_bench(bench_options, [](const kiln::BenchRow&) {});
+    std::printf("%-40s %-28s %9s %10s %10s %10s %10s  %s\n", "case", "configuration", "seconds", "Mtexel/s",
+                "mean deg", "p99 deg", "max deg", "note");
+    auto result = kiln::run_bench(bench_options, [](const kiln::BenchRow& r) {
+      std::printf("%-40s %-28s %9.3f %10.1f %10.5f %10.5f %10.5f  %s\n", r.name.c_str(), r.config.c_str(), r.seconds,
+                  r.mtexel_per_s, r.error.mean_deg, r.error.p99_deg, r.error.max_deg, r.note.c_str());
+      std::fflush(stdout);
+    });
     if (!result) return report_error(result.error());
+    std::printf("machine: %s\nresults: %s/bench.json, %s/bench.csv\n", result->machine.c_str(), bench_out.c_str(),
+                bench_out.c_str());
     return kExitOk;
   }
 

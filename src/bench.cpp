@@ -1,8 +1,365 @@
-// bench: `kiln bench`, run time against error (filled in below).
+// bench: `kiln bench`, run time and error side by side (docs/benchmarks.md). Every case bakes an
+// analytic height field whose exact derivatives are known, so each row's error is against the truth,
+// measured on the file as written (read back with OpenImageIO and decoded the engine's way).
+#include <OpenImageIO/imageio.h>
+#include <Imath/half.h>
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <numbers>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "exr_writer.h"
+#include "failure.h"
+#include "height_map.h"
+#include "height_normal.h"
 #include "kiln/kiln.h"
+#include "vk_context.h"
+
+extern char** environ;
 
 namespace kiln {
-std::expected<BenchResult, Error> run_bench(const BenchOptions&, const std::function<void(const BenchRow&)>&) {
-  return std::unexpected(Error{ErrorCode::internal, "", "not built yet"});
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// A periodic sum of sines: h(u, v) = 0.5 + sum_k a_k sin(2 pi (f_k u + g_k v) + p_k). Integer
+// frequencies make it tile, so `repeat` is exact at the borders.
+struct SineTerm {
+  double a, f, g, p;
+};
+struct AnalyticHeight {
+  std::string name;
+  std::vector<SineTerm> terms;
+  double height_scale;
+
+  double h(double u, double v) const {
+    double s = 0.5;
+    for (const SineTerm& t : terms) s += t.a * std::sin(2 * std::numbers::pi * (t.f * u + t.g * v) + t.p);
+    return s;
+  }
+  // Exact (h_u, h_v) of height_scale * h, per unit of u and v.
+  void derivatives(double u, double v, double& hu, double& hv) const {
+    hu = hv = 0;
+    for (const SineTerm& t : terms) {
+      double c = 2 * std::numbers::pi * t.a * std::cos(2 * std::numbers::pi * (t.f * u + t.g * v) + t.p);
+      hu += c * t.f;
+      hv += c * t.g;
+    }
+    hu *= height_scale;
+    hv *= height_scale;
+  }
+};
+
+AnalyticHeight smooth_sines() {
+  return {"smooth sines", {{0.20, 1, 2, 0.3}, {0.08, 3, -2, 1.1}, {0.03, 5, 7, 2.0}}, 0.05};
 }
+// Close to the Nyquist limit of a 512 map (a quarter of the sampling rate at 512²).
+AnalyticHeight high_frequency_sines() {
+  return {"high-frequency sines", {{0.10, 2, 1, 0.5}, {0.004, 64, 48, 0.2}, {0.002, 100, -90, 1.0}}, 0.05};
+}
+
+HeightField sample_height(const AnalyticHeight& a, int w, int h) {
+  HeightField f;
+  f.width = w;
+  f.height = h;
+  f.name = a.name;
+  f.texels.resize(std::size_t(w) * h);
+  for (int j = 0; j < h; ++j)
+    for (int i = 0; i < w; ++i) f.texels[std::size_t(j) * w + i] = float(a.h((i + 0.5) / w, (j + 0.5) / h));
+  return f;
+}
+
+// Reads an RGB EXR as float.
+std::vector<float> read_rgb(const fs::path& path, int& w, int& h) {
+  auto in = OIIO::ImageInput::open(path.string());
+  if (!in) fail(ErrorCode::input, path.string(), "cannot be read back: " + OIIO::geterror());
+  w = in->spec().width;
+  h = in->spec().height;
+  std::vector<float> rgb(std::size_t(w) * h * 3);
+  if (!in->read_image(0, 0, 0, 3, OIIO::TypeDesc::FLOAT, rgb.data()))
+    fail(ErrorCode::input, path.string(), "cannot be read back: " + in->geterror());
+  return rgb;
+}
+
+// Angles between the decoded file (unorm, Y up) and the exact bump normal at every texel centre.
+AngleStats error_against_truth(const fs::path& exr, const AnalyticHeight& a) {
+  int w = 0, h = 0;
+  std::vector<float> rgb = read_rgb(exr, w, h);
+  std::vector<float> angles(std::size_t(w) * h);
+  double sum = 0;
+  for (int j = 0; j < h; ++j)
+    for (int i = 0; i < w; ++i) {
+      const std::size_t k = std::size_t(j) * w + i;
+      double hu, hv;
+      a.derivatives((i + 0.5) / w, (j + 0.5) / h, hu, hv);
+      double t[3] = {-hu, hv, 1.0};
+      double d[3] = {2.0 * rgb[3 * k] - 1, 2.0 * rgb[3 * k + 1] - 1, 2.0 * rgb[3 * k + 2] - 1};
+      double tn = std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+      double dn = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+      double cx = t[1] * d[2] - t[2] * d[1], cy = t[2] * d[0] - t[0] * d[2], cz = t[0] * d[1] - t[1] * d[0];
+      double angle = std::atan2(std::sqrt(cx * cx + cy * cy + cz * cz), t[0] * d[0] + t[1] * d[1] + t[2] * d[2]);
+      (void)tn;
+      (void)dn;
+      angles[k] = float(angle * 180.0 / std::numbers::pi);
+      sum += angles[k];
+    }
+  AngleStats s;
+  s.count = angles.size();
+  s.mean_deg = sum / double(angles.size());
+  s.max_deg = *std::max_element(angles.begin(), angles.end());
+  const std::size_t p = std::min(angles.size() - 1, std::size_t(std::ceil(0.99 * double(angles.size()))) - 1);
+  std::nth_element(angles.begin(), angles.begin() + std::ptrdiff_t(p), angles.end());
+  s.p99_deg = angles[p];
+  return s;
+}
+
+struct ProcessResult {
+  int status = -1;
+  double seconds = 0;
+  double peak_rss_mib = 0;
+};
+
+// Runs a command as a child process: its wall time and peak resident memory (getrusage).
+ProcessResult run_process(const std::vector<std::string>& args) {
+  std::vector<char*> argv;
+  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+  ProcessResult r;
+  Clock::time_point start = Clock::now();
+  pid_t pid = 0;
+  if (posix_spawnp(&pid, argv[0], &actions, nullptr, argv.data(), environ) != 0) {
+    posix_spawn_file_actions_destroy(&actions);
+    return r;
+  }
+  posix_spawn_file_actions_destroy(&actions);
+  int status = 0;
+  struct rusage usage {};
+  wait4(pid, &status, 0, &usage);
+  r.seconds = seconds_since(start);
+  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.peak_rss_mib = double(usage.ru_maxrss) / 1024.0;
+  return r;
+}
+
+void write_png16(const fs::path& path, const HeightField& f) {
+  std::vector<std::uint16_t> texels(f.texels.size());
+  for (std::size_t k = 0; k < texels.size(); ++k)
+    texels[k] = std::uint16_t(std::lround(std::clamp(f.texels[k], 0.0f, 1.0f) * 65535.0f));
+  OIIO::ImageSpec spec(f.width, f.height, 1, OIIO::TypeDesc::UINT16);
+  spec.attribute("png:compressionLevel", 1);
+  auto out = OIIO::ImageOutput::create(path.string());
+  if (!out || !out->open(path.string(), spec) || !out->write_image(OIIO::TypeDesc::UINT16, texels.data()) ||
+      !out->close())
+    fail(ErrorCode::output, path.string(), "cannot write the benchmark input");
+}
+
+std::string size_name(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
+
+class Bench {
+ public:
+  Bench(const BenchOptions& o, const std::function<void(const BenchRow&)>& on_row) : options_(o), on_row_(on_row) {
+    fs::create_directories(o.work_dir);
+  }
+
+  void add(BenchRow row) {
+    if (on_row_) on_row_(row);
+    result_.rows.push_back(std::move(row));
+  }
+
+  BakeRequest request_for(const HeightField& field, const fs::path& out, Filter filter, PixelFormat format,
+                          float scale) {
+    BakeRequest r;
+    r.height_field = field;
+    r.normal_ts_path = out;
+    r.filter = filter;
+    r.format = format;
+    r.height_scale = scale;
+    r.device = options_.device;
+    r.validate = options_.validate;
+    return r;
+  }
+
+  // Each filter against the analytic derivatives, half and float files.
+  void filter_errors(const AnalyticHeight& a, const std::vector<int>& sizes) {
+    for (int size : sizes) {
+      const HeightField field = sample_height(a, size, size);
+      for (Filter filter : {Filter::central, Filter::sobel, Filter::scharr, Filter::prewitt})
+        for (PixelFormat format : {PixelFormat::half, PixelFormat::float32}) {
+          const fs::path out = options_.work_dir / ("filter_" + std::string(to_string(filter)) + ".exr");
+          Clock::time_point start = Clock::now();
+          auto baked = bake(request_for(field, out, filter, format, float(a.height_scale)));
+          const double seconds = seconds_since(start);
+          if (!baked) throw Failure(baked.error());
+          BenchRow row;
+          row.name = "filter error: " + a.name;
+          row.config = size_name(size, size) + " " + std::string(to_string(filter)) + " " +
+                       std::string(to_string(format));
+          row.seconds = seconds;
+          row.mtexel_per_s = double(size) * size / seconds * 1e-6;
+          row.error = error_against_truth(out, a);
+          row.note = "file loss p99 " + std::to_string(baked->outputs[0].file_loss.p99_deg) + " deg";
+          add(row);
+        }
+    }
+  }
+
+  // The compute stage alone: gather, upload, dispatch, readback; the sink discards. Best of 3, the
+  // pipeline compiled by a warm-up run first (Mesa's shader cache may be warm or cold: the first row
+  // says which it paid).
+  void compute_throughput(int size) {
+    const AnalyticHeight a = smooth_sines();
+    const HeightField field = sample_height(a, size, size);
+    auto context = VulkanContext::create({options_.device, options_.validate});
+    result_.machine = context->device_info().name + " (" + context->device_info().driver_info + "), " +
+                      std::to_string(std::thread::hardware_concurrency()) + " CPU threads";
+    for (Filter filter : {Filter::central, Filter::sobel}) {
+      HeightNormalJob job;
+      job.height = &field;
+      job.output_width = size;
+      job.output_height = size;
+      job.height_scale = float(a.height_scale);
+      job.filter = filter;
+      BandSink discard = [](int, int, const void*, std::size_t, std::size_t) {};
+      double best = 1e30, best_device = -1, first = 0;
+      for (int run = 0; run < 4; ++run) {
+        Clock::time_point start = Clock::now();
+        HeightNormalStats stats = bake_height_normals(*context, job, discard, {});
+        const double seconds = seconds_since(start);
+        if (run == 0) first = seconds;
+        else if (seconds < best) {
+          best = seconds;
+          best_device = stats.device_seconds;
+        }
+      }
+      BenchRow row;
+      row.name = "compute stage";
+      row.config = size_name(size, size) + " " + std::string(to_string(filter)) + " half";
+      row.seconds = best;
+      row.mtexel_per_s = double(size) * size / best * 1e-6;
+      row.note = "host wall, best of 3 (gather + upload + dispatch + readback); device timestamps " +
+                 (best_device >= 0 ? std::to_string(best_device) + " s" : std::string("n/a")) +
+                 "; first run with pipeline compile " + std::to_string(first) + " s";
+      add(row);
+    }
+  }
+
+  // 16-bit PNG -> half ZIP EXR, whole kiln process, against the I/O floor: reading the same PNG with
+  // the same reader and writing the same pixels with the same writer and compression.
+  void png_to_exr(int size, bool floor) {
+    const AnalyticHeight a = smooth_sines();
+    const fs::path png = options_.work_dir / ("height_" + std::to_string(size) + ".png");
+    const fs::path out = options_.work_dir / ("normal_" + std::to_string(size) + ".exr");
+    write_png16(png, sample_height(a, size, size));
+    const std::vector<std::string> command = {options_.kiln_exe.string(), "bake", "--height", png.string(),
+                                              "--normal-ts", out.string(), "--height-scale",
+                                              std::to_string(a.height_scale), "--quiet"};
+    std::vector<std::string> args = command;
+    if (!options_.device.empty()) args.insert(args.end(), {"--device", options_.device});
+    ProcessResult best;
+    best.seconds = 1e30;
+    for (int run = 0; run < (floor ? 3 : 1); ++run) {
+      ProcessResult r = run_process(args);
+      if (r.status != 0) fail(ErrorCode::internal, out.string(), "the benchmark bake failed");
+      if (r.seconds < best.seconds) best = r;
+    }
+    BenchRow row;
+    row.name = "png16 -> exr half zip (whole process)";
+    row.config = size_name(size, size);
+    row.seconds = best.seconds;
+    row.mtexel_per_s = double(size) * size / best.seconds * 1e-6;
+    row.peak_rss_mib = best.peak_rss_mib;
+    row.error = error_against_truth(out, a);
+    if (floor) {
+      // The floor: same read, same write of the same pixels, nothing else (in this process).
+      int w = 0, h = 0;
+      std::vector<float> rgb = read_rgb(out, w, h);
+      std::vector<std::uint16_t> halves(rgb.size());
+      for (std::size_t k = 0; k < rgb.size(); ++k) halves[k] = Imath::half(rgb[k]).bits();
+      double best_floor = 1e30;
+      for (int run = 0; run < 3; ++run) {
+        Clock::time_point start = Clock::now();
+        BakeRequest read;
+        read.height_path = png;
+        LoadedHeight loaded = load_height(read);
+        ExrLayout layout;
+        layout.width = w;
+        layout.height = h;
+        layout.channels = {"R", "G", "B"};
+        ExrWriter writer(options_.work_dir / "floor.exr", layout);
+        writer.write_rows(0, h, halves.data(), 6, std::size_t(w) * 6);
+        writer.finish();
+        best_floor = std::min(best_floor, seconds_since(start));
+        (void)loaded;
+      }
+      row.note = "I/O floor " + std::to_string(best_floor) + " s; kiln / floor = " +
+                 std::to_string(best.seconds / best_floor) + " (target <= 1.5); best of 3";
+    } else {
+      row.note = "peak resident memory " + std::to_string(int(best.peak_rss_mib)) + " MiB (target <= 2048)";
+    }
+    add(row);
+  }
+
+  BenchResult finish() {
+    nlohmann::json rows = nlohmann::json::array();
+    std::ofstream csv(options_.work_dir / "bench.csv");
+    csv << "name,config,seconds,mtexel_per_s,peak_rss_mib,mean_deg,p99_deg,max_deg,note\n";
+    for (const BenchRow& r : result_.rows) {
+      rows.push_back({{"name", r.name},
+                      {"config", r.config},
+                      {"seconds", r.seconds},
+                      {"mtexel_per_s", r.mtexel_per_s},
+                      {"peak_rss_mib", r.peak_rss_mib},
+                      {"error", {{"mean_deg", r.error.mean_deg}, {"p99_deg", r.error.p99_deg},
+                                 {"max_deg", r.error.max_deg}, {"texels", r.error.count}}},
+                      {"note", r.note}});
+      csv << '"' << r.name << "\",\"" << r.config << "\"," << r.seconds << ',' << r.mtexel_per_s << ','
+          << r.peak_rss_mib << ',' << r.error.mean_deg << ',' << r.error.p99_deg << ',' << r.error.max_deg << ",\""
+          << r.note << "\"\n";
+    }
+    std::ofstream(options_.work_dir / "bench.json") << nlohmann::json{{"machine", result_.machine}, {"rows", rows}}.dump(2)
+                                                    << "\n";
+    return result_;
+  }
+
+  BenchResult& result() { return result_; }
+
+ private:
+  BenchOptions options_;
+  std::function<void(const BenchRow&)> on_row_;
+  BenchResult result_;
+};
+
+}  // namespace
+
+std::expected<BenchResult, Error> run_bench(const BenchOptions& options,
+                                            const std::function<void(const BenchRow&)>& on_row) {
+  try {
+    Bench bench(options, on_row);
+    bench.compute_throughput(4096);
+    bench.filter_errors(smooth_sines(), options.quick ? std::vector<int>{512} : std::vector<int>{512, 2048, 4096});
+    bench.filter_errors(high_frequency_sines(), {512});
+    if (!options.quick) bench.png_to_exr(4096, true);
+    if (options.full) bench.png_to_exr(16384, false);
+    return bench.finish();
+  } catch (const Failure& f) {
+    return std::unexpected(f.error());
+  } catch (const std::exception& e) {
+    return std::unexpected(Error{ErrorCode::internal, "", std::string("benchmark failed: ") + e.what()});
+  }
+}
+
 }  // namespace kiln

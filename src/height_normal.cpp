@@ -1,7 +1,7 @@
 // height_normal: height field -> tangent-space normal map on the device (compute/height_normal.comp),
-// tiled to the device's limits and pipelined with the writer: three slots, each with its own upload
-// buffer, images and readback buffer, so that band k + 1 is gathered and computed while band k is
-// encoded on the writer thread.
+// tiled to the device's limits and pipelined with the writer: three slots, each with its own height
+// and normal texel buffers, so that band k + 1 is gathered and computed while band k is encoded on the
+// writer thread.
 #include "height_normal.h"
 
 #include <Imath/half.h>
@@ -28,7 +28,7 @@ using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 constexpr int kSlots = 3;
-constexpr std::int64_t kDefaultBandTexels = std::int64_t(2) << 20;
+constexpr std::int64_t kDefaultBandTexels = std::int64_t(1) << 19;
 
 // Filter denominators of docs/conventions.md: a linear ramp gives its exact slope.
 float filter_denominator(Filter f) {
@@ -52,10 +52,10 @@ std::uint32_t filter_id(Filter f) {
 }
 
 struct Slot {
-  Buffer upload;
-  Buffer readback;
-  Image source;
-  Image normals;
+  Buffer upload;          // height regions of the band's tiles, written by the host
+  Buffer readback;        // the band's normals, read by the host
+  Buffer device_heights;  // device-local copies, only on a discrete GPU (staged)
+  Buffer device_normals;
   VkDescriptorSet set = VK_NULL_HANDLE;
   VkCommandBuffer commands = VK_NULL_HANDLE;
   VkFence fence = VK_NULL_HANDLE;
@@ -64,19 +64,16 @@ struct Slot {
   int tiles = 0;       // tiles recorded (two timestamps each)
 };
 
-void image_barrier(VkCommandBuffer cb, VkImage image, VkImageLayout from, VkImageLayout to,
-                   VkPipelineStageFlags src_stage, VkAccessFlags src_access, VkPipelineStageFlags dst_stage,
-                   VkAccessFlags dst_access) {
-  VkImageMemoryBarrier b{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
+void buffer_barrier(VkCommandBuffer cb, VkBuffer buffer, VkPipelineStageFlags src_stage, VkAccessFlags src_access,
+                    VkPipelineStageFlags dst_stage, VkAccessFlags dst_access) {
+  VkBufferMemoryBarrier b{VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER};
   b.srcAccessMask = src_access;
   b.dstAccessMask = dst_access;
-  b.oldLayout = from;
-  b.newLayout = to;
   b.srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
   b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-  b.image = image;
-  b.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
-  vkCmdPipelineBarrier(cb, src_stage, dst_stage, 0, 0, nullptr, 0, nullptr, 1, &b);
+  b.buffer = buffer;
+  b.size = VK_WHOLE_SIZE;
+  vkCmdPipelineBarrier(cb, src_stage, dst_stage, 0, 0, nullptr, 1, &b, 0, nullptr);
 }
 
 // Hands finished bands to the sink on its own thread, in order, and frees their slots.
@@ -252,10 +249,15 @@ HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormal
   const std::size_t texel_bytes = half ? 8 : 16;
 
   TileLimits limits;
-  limits.max_image_side = int(context.device_info().max_image_dimension_2d);
+  limits.max_buffer_texels = std::int64_t(context.device_info().max_texel_buffer_elements);
   limits.max_tile_width = job.max_tile_width;
   limits.max_band_texels = job.max_band_texels > 0 ? job.max_band_texels : kDefaultBandTexels;
+  limits.max_band_texels = std::min<std::int64_t>(
+      {limits.max_band_texels, limits.max_buffer_texels,
+       std::int64_t(context.device_info().max_storage_buffer_range / texel_bytes)});
   limits.row_multiple = KILN_STRIP_ROWS;
+  limits.left_halo = resample ? 0 : KILN_SOURCE_LEFT_HALO;
+  limits.pitch_multiple = 4;
   const TilePlan plan = plan_tiles(out_w, out_h, height.width, height.height, limits);
 
   // Only the variant this bake needs is built (specialization constants; lavapipe compiles at the
@@ -265,11 +267,12 @@ HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormal
       {KILN_SPEC_ENCODING, job.encoding == Encoding::unorm ? std::uint32_t(KILN_ENCODING_UNORM)
                                                           : std::uint32_t(KILN_ENCODING_SIGNED)},
       {KILN_SPEC_Y_DOWN, job.normal_y == NormalY::down ? 1u : 0u},
-      {KILN_SPEC_HALF_OUTPUT, half ? 1u : 0u},
       {KILN_SPEC_RESAMPLE, resample ? 1u : 0u},
   };
+  const VkDescriptorType bindings[] = {VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
+                                       VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER};
   ComputePipeline pipeline = context.create_compute_pipeline(
-      shader_code(half ? ShaderId::height_normal_half : ShaderId::height_normal_float), 2,
+      shader_code(half ? ShaderId::height_normal_half : ShaderId::height_normal_float), bindings,
       sizeof(gpu::HeightNormalPush), constants);
   struct PipelineGuard {
     VulkanContext& c;
@@ -295,19 +298,33 @@ HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormal
       for (Slot& slot : s) c.destroy_fence(slot.fence);
     }
   } slot_guard{context, slots};
-  const VkFormat out_format = half ? VK_FORMAT_R16G16B16A16_SFLOAT : VK_FORMAT_R32G32B32A32_SFLOAT;
+  // On a CPU or integrated device the shader reads and writes the host-visible buffers themselves; a
+  // discrete GPU gets device-local copies and transfers.
+  const bool staged = context.device_info().type == "discrete" || context.device_info().type == "virtual";
+  const VkDeviceSize upload_bytes = max_upload_texels * sizeof(float);
+  const VkDeviceSize normal_bytes = std::size_t(plan.max_band_texels) * texel_bytes;
   for (std::size_t i = 0; i < slots_used; ++i) {
     Slot& s = slots[i];
-    s.upload = context.create_buffer(max_upload_texels * sizeof(float), VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true, false);
-    s.readback = context.create_buffer(std::size_t(plan.max_band_texels) * texel_bytes,
-                                       VK_BUFFER_USAGE_TRANSFER_DST_BIT, true, true);
-    s.source = context.create_storage_image(std::uint32_t(plan.max_source_width),
-                                            std::uint32_t(plan.max_source_height), VK_FORMAT_R32_SFLOAT,
-                                            VK_IMAGE_USAGE_TRANSFER_DST_BIT);
-    s.normals = context.create_storage_image(std::uint32_t(plan.max_tile_width), std::uint32_t(plan.max_tile_height),
-                                             out_format, VK_IMAGE_USAGE_TRANSFER_SRC_BIT);
-    const Image* images[] = {&s.source, &s.normals};
-    s.set = context.allocate_descriptor_set(pipeline, images);
+    const VkBufferUsageFlags texel_in = VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT;
+    const VkBufferUsageFlags storage_out = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
+    s.upload = context.create_buffer(upload_bytes, staged ? VK_BUFFER_USAGE_TRANSFER_SRC_BIT : texel_in, true, false);
+    s.readback = context.create_buffer(normal_bytes, staged ? VK_BUFFER_USAGE_TRANSFER_DST_BIT : storage_out, true,
+                                       true);
+    Buffer* heights = &s.upload;
+    Buffer* normals = &s.readback;
+    if (staged) {
+      s.device_heights = context.create_buffer(upload_bytes, texel_in | VK_BUFFER_USAGE_TRANSFER_DST_BIT, false, false);
+      s.device_normals =
+          context.create_buffer(normal_bytes, storage_out | VK_BUFFER_USAGE_TRANSFER_SRC_BIT, false, false);
+      heights = &s.device_heights;
+      normals = &s.device_normals;
+    }
+    context.create_texel_view(*heights, VK_FORMAT_R32_SFLOAT);
+    context.create_texel_view(*heights, VK_FORMAT_R32G32B32A32_SFLOAT, 1);
+    const DescriptorResource resources[] = {{VK_NULL_HANDLE, heights->view, VK_NULL_HANDLE},
+                                            {VK_NULL_HANDLE, VK_NULL_HANDLE, normals->handle},
+                                            {VK_NULL_HANDLE, heights->quad_view, VK_NULL_HANDLE}};
+    s.set = context.allocate_descriptor_set(pipeline, resources);
     s.commands = context.allocate_command_buffer();
     s.fence = context.create_fence(false);
     s.queries = context.create_timestamp_pool(std::uint32_t(2 * max_tiles_per_band));
@@ -325,29 +342,20 @@ HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormal
     begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
     VulkanContext::check(vkBeginCommandBuffer(cb, &begin), "vkBeginCommandBuffer");
     if (s.queries) vkCmdResetQueryPool(cb, s.queries, 0, std::uint32_t(2 * band.tiles.size()));
+    std::size_t upload_texels = 0;
+    for (const Tile& t : band.tiles) upload_texels += std::size_t(t.source_width) * std::size_t(t.source_height);
+    if (staged) {
+      VkBufferCopy copy{0, 0, upload_texels * sizeof(float)};
+      vkCmdCopyBuffer(cb, s.upload.handle, s.device_heights.handle, 1, &copy);
+      buffer_barrier(cb, s.device_heights.handle, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                     VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
+    }
     vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.pipeline);
     vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout, 0, 1, &s.set, 0, nullptr);
-    std::size_t upload_offset = 0;
+    // The tiles of a band read only heights and write disjoint columns of the band: no barriers between.
+    std::size_t source_offset = 0;
     for (std::size_t ti = 0; ti < band.tiles.size(); ++ti) {
       const Tile& t = band.tiles[ti];
-      // Height region in: the previous tile's reads must be done before it is overwritten.
-      image_barrier(cb, s.source.handle, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
-                    VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, VK_PIPELINE_STAGE_TRANSFER_BIT,
-                    VK_ACCESS_TRANSFER_WRITE_BIT);
-      VkBufferImageCopy in{};
-      in.bufferOffset = upload_offset * sizeof(float);
-      in.bufferRowLength = std::uint32_t(t.source_width);
-      in.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-      in.imageExtent = {std::uint32_t(t.source_width), std::uint32_t(t.source_height), 1};
-      vkCmdCopyBufferToImage(cb, s.upload.handle, s.source.handle, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &in);
-      upload_offset += std::size_t(t.source_width) * std::size_t(t.source_height);
-      image_barrier(cb, s.source.handle, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, VK_IMAGE_LAYOUT_GENERAL,
-                    VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
-                    VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
-      // Normals out: the previous tile's copy-out must have read them.
-      image_barrier(cb, s.normals.handle, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_GENERAL,
-                    VK_PIPELINE_STAGE_TRANSFER_BIT, 0, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
-                    VK_ACCESS_SHADER_WRITE_BIT);
       gpu::HeightNormalPush push{};
       push.tile_origin_x = t.x0;
       push.tile_origin_y = t.y0;
@@ -361,32 +369,31 @@ HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormal
       push.source_origin_y = t.source_y0;
       push.scale_u = scale_u;
       push.scale_v = scale_v;
+      push.source_offset = std::int32_t(source_offset);
+      push.source_pitch = t.source_width;
+      push.output_offset = t.x0;
+      push.output_pitch = out_w;
+      source_offset += std::size_t(t.source_width) * std::size_t(t.source_height);
       vkCmdPushConstants(cb, pipeline.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof push, &push);
       if (s.queries)
         vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, s.queries, std::uint32_t(2 * ti));
-      vkCmdDispatch(cb, std::uint32_t((t.width + KILN_WORKGROUP_X - 1) / KILN_WORKGROUP_X),
+      const int columns = resample ? t.width : (t.width + KILN_COLUMNS_PER_INVOCATION - 1) / KILN_COLUMNS_PER_INVOCATION;
+      vkCmdDispatch(cb, std::uint32_t((columns + KILN_WORKGROUP_X - 1) / KILN_WORKGROUP_X),
                     std::uint32_t((t.height + KILN_STRIP_ROWS - 1) / KILN_STRIP_ROWS), 1);
       if (s.queries)
         vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, s.queries, std::uint32_t(2 * ti + 1));
-      image_barrier(cb, s.normals.handle, VK_IMAGE_LAYOUT_GENERAL, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
-                    VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT,
-                    VK_ACCESS_TRANSFER_READ_BIT);
-      VkBufferImageCopy out{};
-      out.bufferOffset = std::size_t(t.x0) * texel_bytes;
-      out.bufferRowLength = std::uint32_t(out_w);
-      out.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-      out.imageExtent = {std::uint32_t(t.width), std::uint32_t(t.height), 1};
-      vkCmdCopyImageToBuffer(cb, s.normals.handle, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, s.readback.handle, 1, &out);
     }
-    VkBufferMemoryBarrier to_host{VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER};
-    to_host.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
-    to_host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
-    to_host.srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-    to_host.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-    to_host.buffer = s.readback.handle;
-    to_host.size = VK_WHOLE_SIZE;
-    vkCmdPipelineBarrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 0, nullptr, 1, &to_host,
-                         0, nullptr);
+    if (staged) {
+      buffer_barrier(cb, s.device_normals.handle, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+                     VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_READ_BIT);
+      VkBufferCopy copy{0, 0, std::size_t(band.height) * std::size_t(out_w) * texel_bytes};
+      vkCmdCopyBuffer(cb, s.device_normals.handle, s.readback.handle, 1, &copy);
+      buffer_barrier(cb, s.readback.handle, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                     VK_PIPELINE_STAGE_HOST_BIT, VK_ACCESS_HOST_READ_BIT);
+    } else {
+      buffer_barrier(cb, s.readback.handle, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+                     VK_PIPELINE_STAGE_HOST_BIT, VK_ACCESS_HOST_READ_BIT);
+    }
     VulkanContext::check(vkEndCommandBuffer(cb), "vkEndCommandBuffer");
     s.tiles = int(band.tiles.size());
   };

@@ -23,6 +23,7 @@ nlohmann::json device_json(const DeviceInfo& d) {
         {"subgroup_size", d.subgroup_size},
         {"max_storage_buffer_range", d.max_storage_buffer_range},
         {"max_image_dimension_2d", d.max_image_dimension_2d},
+        {"max_texel_buffer_elements", d.max_texel_buffer_elements},
         {"max_push_constants_size", d.max_push_constants_size}}},
       {"usable", d.usable},
       {"rejected_because", d.rejected_because},

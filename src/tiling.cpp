@@ -21,24 +21,23 @@ void source_interval(int a, int b, int output_size, int height_size, int& first,
 TilePlan plan_tiles(int output_width, int output_height, int height_width, int height_height,
                     const TileLimits& limits) {
   TilePlan plan;
-  const std::int64_t band_texels = limits.max_band_texels > 0 ? limits.max_band_texels : (std::int64_t(4) << 20);
-  const int side = std::max(limits.max_image_side, 64);
+  const std::int64_t band_texels = limits.max_band_texels > 0 ? limits.max_band_texels : (std::int64_t(2) << 20);
   const int multiple = std::max(limits.row_multiple, 1);
-
-  // Tile width: the widest whose source region fits the image limit (the source is ~ratio wider
-  // than the output, plus the stencil's halo of up to 2 texels either side).
   const double ratio_x = double(height_width) / output_width;
   const double ratio_y = double(height_height) / output_height;
-  int tile_width = std::min(output_width, int((side - 6) / std::max(ratio_x, 1e-9)));
-  if (limits.max_tile_width > 0) tile_width = std::min(tile_width, limits.max_tile_width);
-  tile_width = std::max(tile_width, 1);
+
+  int tile_width = limits.max_tile_width > 0 ? std::min(output_width, limits.max_tile_width) : output_width;
   const int columns = (output_width + tile_width - 1) / tile_width;
   tile_width = (output_width + columns - 1) / columns;  // even split
 
-  int band_rows = int(std::max<std::int64_t>(band_texels / output_width, 1));
-  band_rows = std::min(band_rows, int((side - 6) / std::max(ratio_y, 1e-9)));
+  // Band rows: as many as the band budget allows, fewer while the band's height regions (the source is
+  // ~ratio larger than the output, plus a halo of up to 3 texels) would overflow one texel buffer.
+  int band_rows = int(std::clamp<std::int64_t>(band_texels / output_width, 1, output_height));
+  auto source_texels = [&](int rows) {
+    return double(columns) * (tile_width * ratio_x + 4) * (rows * ratio_y + 4);
+  };
+  while (band_rows > 1 && source_texels(band_rows) > double(limits.max_buffer_texels)) band_rows /= 2;
   if (band_rows >= multiple) band_rows -= band_rows % multiple;
-  band_rows = std::clamp(band_rows, 1, output_height);
 
   for (int y0 = 0; y0 < output_height; y0 += band_rows) {
     Band band;
@@ -53,8 +52,12 @@ TilePlan plan_tiles(int output_width, int output_height, int height_width, int h
       t.height = band.height;
       int first = 0, last = 0;
       source_interval(t.x0, t.x0 + t.width, output_width, height_width, first, last);
+      if (limits.left_halo > 0) first = std::min(first, t.x0 - limits.left_halo);
       t.source_x0 = first;
-      t.source_width = last - first + 1;
+      // The vec4 path reads up to 4 texels past its last column group: whole groups plus 2 spare.
+      if (limits.left_halo > 0) last = std::max(last, t.x0 + 4 * ((t.width + 3) / 4) + 3);
+      const int pitch = std::max(limits.pitch_multiple, 1);
+      t.source_width = (last - first + 1 + pitch - 1) / pitch * pitch;
       source_interval(t.y0, t.y0 + t.height, output_height, height_height, first, last);
       t.source_y0 = first;
       t.source_height = last - first + 1;

@@ -1,5 +1,6 @@
 // tiling: splits an output image into bands of rows and bands into tiles that respect the device's
-// limits (image side, memory per band), and copies the height region a tile needs, wrap mode applied.
+// limits (texel buffer elements, memory per band), and copies the height region a tile needs, wrap
+// mode applied.
 #pragma once
 
 #include <cstdint>
@@ -32,10 +33,13 @@ struct TilePlan {
 };
 
 struct TileLimits {
-  int max_image_side = 16384;          // the device's maxImageDimension2D
-  int max_tile_width = 0;              // 0: as wide as the image limit allows
-  std::int64_t max_band_texels = 0;    // 0: the default (4 Mi texels)
+  std::int64_t max_buffer_texels = std::int64_t(1) << 27;  // the device's maxTexelBufferElements
+  int max_tile_width = 0;              // 0: the whole output width
+  std::int64_t max_band_texels = 0;    // 0: the default (2 Mi texels)
   int row_multiple = 16;               // band heights are multiples of this (KILN_STRIP_ROWS)
+  int left_halo = 0;                   // > 0: the source starts this many texels left of the tile
+                                       //   (instead of the stencil's own reach), as the vec4 path needs
+  int pitch_multiple = 1;              // source widths are rounded up to a multiple of this
 };
 
 // Source interval [first, last] of height texels read by output texels [a, b) along an axis of

@@ -15,10 +15,10 @@ namespace {
 
 constexpr const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
 
-// Formats kiln's stages use as storage images (compute/layouts.h).
-constexpr std::array kRequiredStorageFormats = {
+// Formats kiln's stages use as storage texel buffers (compute/height_normal.comp).
+constexpr std::uint32_t kMinTexelBufferElements = 1u << 22;
+constexpr std::array kRequiredTexelFormats = {
     std::pair{VK_FORMAT_R32_SFLOAT, "r32f"},
-    std::pair{VK_FORMAT_R16G16B16A16_SFLOAT, "rgba16f"},
     std::pair{VK_FORMAT_R32G32B32A32_SFLOAT, "rgba32f"},
 };
 
@@ -101,6 +101,7 @@ DeviceInfo describe_device(VkPhysicalDevice physical, int index) {
   info.subgroup_size = v11 ? subgroup.subgroupSize : 0;
   info.max_storage_buffer_range = limits.maxStorageBufferRange;
   info.max_image_dimension_2d = limits.maxImageDimension2D;
+  info.max_texel_buffer_elements = limits.maxTexelBufferElements;
   info.max_push_constants_size = limits.maxPushConstantsSize;
 
   // Each requirement of kiln's stages, with the reason a device fails it.
@@ -117,15 +118,15 @@ DeviceInfo describe_device(VkPhysicalDevice physical, int index) {
   } else if (limits.maxPushConstantsSize < 128) {
     why = "has only " + std::to_string(limits.maxPushConstantsSize) + " bytes of push constants, kiln needs 128";
   } else {
-    for (auto [format, name] : kRequiredStorageFormats) {
+    if (limits.maxTexelBufferElements < kMinTexelBufferElements)
+      why = "allows texel buffers of only " + std::to_string(limits.maxTexelBufferElements) +
+            " elements, kiln needs " + std::to_string(kMinTexelBufferElements);
+    for (auto [format, name] : kRequiredTexelFormats) {
+      if (!why.empty()) break;
       VkFormatProperties fp{};
       vkGetPhysicalDeviceFormatProperties(physical, format, &fp);
-      const VkFormatFeatureFlags need = VK_FORMAT_FEATURE_STORAGE_IMAGE_BIT | VK_FORMAT_FEATURE_TRANSFER_SRC_BIT |
-                                        VK_FORMAT_FEATURE_TRANSFER_DST_BIT;
-      if ((fp.optimalTilingFeatures & need) != need) {
-        why = std::string("cannot use ") + name + " as a storage image";
-        break;
-      }
+      if (!(fp.bufferFeatures & VK_FORMAT_FEATURE_STORAGE_TEXEL_BUFFER_BIT))
+        why = std::string("cannot use ") + name + " as a storage texel buffer";
     }
   }
   info.usable = why.empty();
@@ -310,11 +311,14 @@ std::unique_ptr<VulkanContext> VulkanContext::create(const VulkanContextOptions&
   pool.queueFamilyIndex = c.queue_family_;
   check(vkCreateCommandPool(c.device_, &pool, nullptr, &c.command_pool_), "vkCreateCommandPool");
 
-  VkDescriptorPoolSize sizes{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 64};
+  const VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 64},
+                                        {VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, 64},
+                                        {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 64}};
   VkDescriptorPoolCreateInfo dpool{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+  dpool.flags = VK_DESCRIPTOR_POOL_CREATE_FREE_DESCRIPTOR_SET_BIT;
   dpool.maxSets = 32;
-  dpool.poolSizeCount = 1;
-  dpool.pPoolSizes = &sizes;
+  dpool.poolSizeCount = 3;
+  dpool.pPoolSizes = sizes;
   check(vkCreateDescriptorPool(c.device_, &dpool, nullptr, &c.descriptor_pool_), "vkCreateDescriptorPool");
 
   std::uint32_t count = 0;
@@ -430,17 +434,27 @@ Image VulkanContext::create_storage_image(std::uint32_t width, std::uint32_t hei
   return image;
 }
 
+void VulkanContext::create_texel_view(Buffer& buffer, VkFormat format, int slot) {
+  VkBufferViewCreateInfo create{VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO};
+  create.buffer = buffer.handle;
+  create.format = format;
+  create.offset = 0;
+  create.range = VK_WHOLE_SIZE;
+  check(vkCreateBufferView(device_, &create, nullptr, slot == 0 ? &buffer.view : &buffer.quad_view),
+        "vkCreateBufferView");
+}
+
 ComputePipeline VulkanContext::create_compute_pipeline(std::span<const std::uint32_t> spirv,
-                                                       std::uint32_t storage_images,
+                                                       std::span<const VkDescriptorType> types,
                                                        std::uint32_t push_constant_bytes,
                                                        std::span<const SpecializationConstant> constants) {
   ComputePipeline p;
-  p.storage_images = storage_images;
-  std::vector<VkDescriptorSetLayoutBinding> bindings(storage_images);
-  for (std::uint32_t i = 0; i < storage_images; ++i)
-    bindings[i] = {i, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
+  p.bindings.assign(types.begin(), types.end());
+  std::vector<VkDescriptorSetLayoutBinding> bindings(types.size());
+  for (std::uint32_t i = 0; i < types.size(); ++i)
+    bindings[i] = {i, types[i], 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
   VkDescriptorSetLayoutCreateInfo set{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
-  set.bindingCount = storage_images;
+  set.bindingCount = std::uint32_t(bindings.size());
   set.pBindings = bindings.data();
   check(vkCreateDescriptorSetLayout(device_, &set, nullptr, &p.set_layout), "vkCreateDescriptorSetLayout");
 
@@ -487,23 +501,31 @@ void VulkanContext::destroy(ComputePipeline& p) {
 }
 
 VkDescriptorSet VulkanContext::allocate_descriptor_set(const ComputePipeline& pipeline,
-                                                       std::span<const Image* const> images) {
+                                                       std::span<const DescriptorResource> resources) {
   VkDescriptorSetAllocateInfo alloc{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
   alloc.descriptorPool = descriptor_pool_;
   alloc.descriptorSetCount = 1;
   alloc.pSetLayouts = &pipeline.set_layout;
   VkDescriptorSet set = VK_NULL_HANDLE;
   check(vkAllocateDescriptorSets(device_, &alloc, &set), "vkAllocateDescriptorSets");
-  std::vector<VkDescriptorImageInfo> infos(images.size());
-  std::vector<VkWriteDescriptorSet> writes(images.size());
-  for (std::size_t i = 0; i < images.size(); ++i) {
-    infos[i] = {VK_NULL_HANDLE, images[i]->view, VK_IMAGE_LAYOUT_GENERAL};
+  std::vector<VkDescriptorImageInfo> infos(resources.size());
+  std::vector<VkDescriptorBufferInfo> buffers(resources.size());
+  std::vector<VkWriteDescriptorSet> writes(resources.size());
+  for (std::size_t i = 0; i < resources.size(); ++i) {
     writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
     writes[i].dstSet = set;
     writes[i].dstBinding = static_cast<std::uint32_t>(i);
     writes[i].descriptorCount = 1;
-    writes[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
-    writes[i].pImageInfo = &infos[i];
+    writes[i].descriptorType = pipeline.bindings.at(i);
+    if (resources[i].image) {
+      infos[i] = {VK_NULL_HANDLE, resources[i].image, VK_IMAGE_LAYOUT_GENERAL};
+      writes[i].pImageInfo = &infos[i];
+    } else if (resources[i].buffer) {
+      buffers[i] = {resources[i].buffer, 0, VK_WHOLE_SIZE};
+      writes[i].pBufferInfo = &buffers[i];
+    } else {
+      writes[i].pTexelBufferView = &resources[i].texels;
+    }
   }
   vkUpdateDescriptorSets(device_, static_cast<std::uint32_t>(writes.size()), writes.data(), 0, nullptr);
   return set;
@@ -585,6 +607,8 @@ Buffer& Buffer::operator=(Buffer&& other) noexcept {
   if (this != &other) {
     reset();
     handle = std::exchange(other.handle, VK_NULL_HANDLE);
+    view = std::exchange(other.view, VK_NULL_HANDLE);
+    quad_view = std::exchange(other.quad_view, VK_NULL_HANDLE);
     size = std::exchange(other.size, 0);
     mapped = std::exchange(other.mapped, nullptr);
     coherent = other.coherent;
@@ -596,9 +620,13 @@ Buffer& Buffer::operator=(Buffer&& other) noexcept {
 
 void Buffer::reset() {
   if (!device_) return;
+  if (view) vkDestroyBufferView(device_, view, nullptr);
+  if (quad_view) vkDestroyBufferView(device_, quad_view, nullptr);
   if (handle) vkDestroyBuffer(device_, handle, nullptr);
   if (memory_) vkFreeMemory(device_, memory_, nullptr);
   handle = VK_NULL_HANDLE;
+  view = VK_NULL_HANDLE;
+  quad_view = VK_NULL_HANDLE;
   memory_ = VK_NULL_HANDLE;
   mapped = nullptr;
   device_ = VK_NULL_HANDLE;

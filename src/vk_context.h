@@ -36,6 +36,8 @@ class Buffer {
   void reset();
 
   VkBuffer handle = VK_NULL_HANDLE;
+  VkBufferView view = VK_NULL_HANDLE;       // texel views, when create_texel_view() made them
+  VkBufferView quad_view = VK_NULL_HANDLE;  //   (a second format over the same memory)
   VkDeviceSize size = 0;
   void* mapped = nullptr;  // non-null for host-visible buffers
   bool coherent = true;
@@ -69,13 +71,21 @@ class Image {
   VkDeviceMemory memory_ = VK_NULL_HANDLE;
 };
 
-// A compute pipeline whose descriptor set 0 holds `storage_images` storage images at bindings 0..n-1
+// A compute pipeline whose descriptor set 0 has one descriptor per binding 0..n-1, of the given types,
 // and whose push constants are `push_constant_bytes` long.
 struct ComputePipeline {
   VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;
   VkPipelineLayout layout = VK_NULL_HANDLE;
   VkPipeline pipeline = VK_NULL_HANDLE;
-  std::uint32_t storage_images = 0;
+  std::vector<VkDescriptorType> bindings;
+};
+
+// What one binding of a descriptor set points at: a storage image's view, a texel buffer's view, or
+// a whole storage buffer.
+struct DescriptorResource {
+  VkImageView image = VK_NULL_HANDLE;
+  VkBufferView texels = VK_NULL_HANDLE;
+  VkBuffer buffer = VK_NULL_HANDLE;
 };
 
 struct SpecializationConstant {
@@ -102,12 +112,16 @@ class VulkanContext {
   Buffer create_buffer(VkDeviceSize size, VkBufferUsageFlags usage, bool host_visible, bool host_cached);
   Image create_storage_image(std::uint32_t width, std::uint32_t height, VkFormat format,
                              VkImageUsageFlags extra_usage);
+  // A texel view of the whole buffer (storage texel buffer of `format`); owned by the buffer.
+  void create_texel_view(Buffer& buffer, VkFormat format, int slot = 0);
   ComputePipeline create_compute_pipeline(std::span<const std::uint32_t> spirv,
-                                          std::uint32_t storage_images, std::uint32_t push_constant_bytes,
+                                          std::span<const VkDescriptorType> bindings,
+                                          std::uint32_t push_constant_bytes,
                                           std::span<const SpecializationConstant> constants);
   void destroy(ComputePipeline& pipeline);
 
-  VkDescriptorSet allocate_descriptor_set(const ComputePipeline& pipeline, std::span<const Image* const> images);
+  VkDescriptorSet allocate_descriptor_set(const ComputePipeline& pipeline,
+                                          std::span<const DescriptorResource> resources);
 
   // For memory that is not host coherent: make host writes visible to the device / device writes
   // visible to the host. No-ops for coherent memory.

@@ -9,21 +9,46 @@ vec3 encode_normal(vec3 t, int encoding, bool y_down) {
   return encoding == KILN_ENCODING_UNORM ? 0.5 * t + 0.5 : t;
 }
 
-// Stored rgb -> unit tangent-space normal, as an engine decodes it.
-vec3 decode_normal(vec3 rgb, int encoding, bool y_down) {
+// Stored rgb -> tangent-space normal as an engine decodes it, before its normalization.
+vec3 decode_normal_unnormalized(vec3 rgb, int encoding, bool y_down) {
   vec3 t = encoding == KILN_ENCODING_UNORM ? 2.0 * rgb - 1.0 : rgb;
   if (y_down) t.y = -t.y;
-  return normalize(t);
+  return t;
 }
 
-// Round to what an rgba16f texel keeps (round to nearest even, as the store conversion does).
-vec3 quantize_half(vec3 v) {
-  return vec3(unpackHalf2x16(packHalf2x16(v.xy)), unpackHalf2x16(packHalf2x16(vec2(v.z, 0.0))).x);
+// Rounds to the nearest half-float value, ties to even, by integer arithmetic (packHalf2x16 is ~4x
+// slower on lavapipe). Valid for |x| <= 65504: normal halves keep 10 mantissa bits; below 2^-14 the
+// half grid is uniform with step 2^-24. The shader stores this value, so the file holds exactly what
+// the loss figure was computed from, whatever rounding the device's rgba16f store would use.
+float round_to_half(float x) {
+  uint bits = floatBitsToUint(x);
+  uint rounded = (bits + 0x0FFFu + ((bits >> 13) & 1u)) & 0xFFFFE000u;
+  float subnormal = roundEven(x * 16777216.0) * (1.0 / 16777216.0);
+  return abs(x) < 6.103515625e-05 ? subnormal : uintBitsToFloat(rounded);
+}
+vec3 quantize_half(vec3 v) { return vec3(round_to_half(v.x), round_to_half(v.y), round_to_half(v.z)); }
+
+// IEEE half bits of a value that round_to_half() returned (exactly representable, |x| <= 65504).
+uint half_bits(float x) {
+  uint bits = floatBitsToUint(x);
+  uint sign = (bits >> 16) & 0x8000u;
+  uint normal = ((bits & 0x7fffffffu) - 0x38000000u) >> 13;
+  uint subnormal = uint(abs(x) * 16777216.0);
+  return sign | (abs(x) < 6.103515625e-05 ? subnormal : normal);
 }
 
 // Angle between two unit vectors in degrees; atan2 form, accurate for tiny angles.
 float angle_degrees(vec3 a, vec3 b) {
   return degrees(atan(length(cross(a, b)), dot(a, b)));
+}
+
+// The angle in degrees between a unit vector t and a vector d (not normalized) less than 90 degrees
+// from it, cheaply: sin = |t x d| / |d| in one square root, then asin by its series x + x^3 / 6
+// (relative error below 1e-6 up to 5 degrees; file losses are hundredths of a degree).
+float small_angle_degrees(vec3 t, vec3 d) {
+  vec3 c = cross(t, d);
+  float s = sqrt(dot(c, c) / dot(d, d));
+  return degrees(s + s * s * s * (1.0 / 6.0));
 }
 
 #endif

@@ -96,8 +96,9 @@ struct BakeRequest {
   bool validate = false;        // enable VK_LAYER_KHRONOS_validation and record its messages
 
   // Work split. 0: chosen from the device limits. Tests set small values to exercise tiling.
-  int max_tile_width = 0;       // output texels per tile row (clamped to the device's image limit)
-  std::int64_t max_band_texels = 0;  // output texels per band of rows handed to the writer
+  int max_tile_width = 0;       // output texels per tile row
+  std::int64_t max_band_texels = 0;  // output texels per band of rows handed to the writer (clamped to
+                                     // the device's texel buffer limit)
 
   // Free text recorded in the report (the CLI passes its command line).
   std::string command_line;
@@ -121,6 +122,7 @@ struct DeviceInfo {
   std::uint32_t subgroup_size = 0;
   std::uint64_t max_storage_buffer_range = 0;
   std::uint32_t max_image_dimension_2d = 0;
+  std::uint32_t max_texel_buffer_elements = 0;
   std::uint32_t max_push_constants_size = 0;
   bool usable = false;
   std::string rejected_because;  // why kiln cannot use it; empty when usable
