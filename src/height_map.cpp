@@ -3,8 +3,12 @@
 
 #include <OpenImageIO/imageio.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cctype>
+#include <cstdio>
 #include <cmath>
 #include <system_error>
 
@@ -38,12 +42,48 @@ int find_channel(const OIIO::ImageSpec& spec, const char* name) {
 
 std::string pixel_type_name(const OIIO::TypeDesc& t) { return t.c_str(); }
 
+// OpenImageIO's error text, one line: its lines joined with "; ", repeats dropped.
 std::string oiio_error(OIIO::ImageInput* in) {
-  std::string e = in ? in->geterror() : OIIO::geterror();
-  while (!e.empty() && (e.back() == '\n' || e.back() == ' ')) e.pop_back();
-  // OpenImageIO repeats the file name; keep only the reason.
-  return e.empty() ? "unknown reason" : e;
+  std::string text = in ? in->geterror() : OIIO::geterror();
+  std::vector<std::string> lines;
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    std::size_t end = text.find('\n', start);
+    if (end == std::string::npos) end = text.size();
+    std::string line = text.substr(start, end - start);
+    while (!line.empty() && line.back() == ' ') line.pop_back();
+    if (!line.empty() && std::find(lines.begin(), lines.end(), line) == lines.end()) lines.push_back(line);
+    start = end + 1;
+  }
+  std::string joined;
+  for (const std::string& l : lines) joined += (joined.empty() ? "" : "; ") + l;
+  return joined.empty() ? "unknown reason" : joined;
 }
+
+// libpng (through OpenImageIO 2.4) prints its own "libpng error: ..." lines to stderr before OIIO
+// reports the same text as an error; silence stderr while a height map is decoded so that kiln's
+// one-line message is all the user sees. Scoped to the read, which runs before any other kiln thread.
+class QuietStderr {
+ public:
+  QuietStderr() {
+    std::fflush(stderr);
+    saved_ = ::dup(STDERR_FILENO);
+    int null = ::open("/dev/null", O_WRONLY | O_CLOEXEC);
+    if (saved_ >= 0 && null >= 0) ::dup2(null, STDERR_FILENO);
+    if (null >= 0) ::close(null);
+  }
+  ~QuietStderr() {
+    if (saved_ < 0) return;
+    std::fflush(stderr);
+    ::dup2(saved_, STDERR_FILENO);
+    ::close(saved_);
+  }
+  QuietStderr(const QuietStderr&) = delete;
+  QuietStderr& operator=(const QuietStderr&) = delete;
+
+ private:
+  int saved_ = -1;
+};
 
 // Converts `count` texels of one channel, read as `type`, to heights per docs/conventions.md.
 void convert_heights(const void* src, OIIO::TypeDesc type, std::size_t count, float* dst) {
@@ -103,6 +143,7 @@ LoadedHeight load_height(const BakeRequest& request) {
 
   OIIO::ImageSpec config;
   config.attribute("oiio:UnassociatedAlpha", 1);  // height is data: never premultiply by alpha
+  QuietStderr quiet;
   auto in = OIIO::ImageInput::open(name, &config);
   if (!in)
     fail(ErrorCode::input, name,

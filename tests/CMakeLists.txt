@@ -1,1 +1,27 @@
-# placeholder, filled below
+# Tests by kind (STYLE.md 7), selected with ctest labels:
+#   unit: no Vulkan;  gpu: any Vulkan device (lavapipe on CI), validation layer on;  cli: the kiln
+#   executable's exit codes, messages and files.
+find_package(GTest CONFIG REQUIRED)
+
+add_library(kiln_test_support STATIC reference.cpp test_support.cpp)
+target_include_directories(kiln_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(kiln_test_support PUBLIC kiln_core GTest::gtest OpenImageIO::OpenImageIO
+                      PRIVATE kiln_warnings)
+target_compile_definitions(kiln_test_support PRIVATE KILN_EXE="$<TARGET_FILE:kiln>")
+
+function(kiln_test name label)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE kiln_test_support kiln_core GTest::gtest_main kiln_warnings
+                        OpenImageIO::OpenImageIO OpenEXR::OpenEXR)
+  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/compute)
+  target_compile_definitions(${name} PRIVATE KILN_EXE="$<TARGET_FILE:kiln>"
+                             KILN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES LABELS ${label}
+                       ENVIRONMENT "KILN_VALIDATE=1;MESA_SHADER_CACHE_DIR=${CMAKE_BINARY_DIR}/mesa-shader-cache")
+endfunction()
+
+kiln_test(kiln_unit_tests unit unit_tiling.cpp unit_reference.cpp unit_misc.cpp)
+kiln_test(kiln_gpu_tests gpu gpu_height_normal.cpp)
+kiln_test(kiln_cli_tests cli cli_tests.cpp)
+add_dependencies(kiln_cli_tests kiln)

@@ -1,0 +1,374 @@
+// cli: the kiln executable's exit codes, messages and files (docs/cli.md). Every failure must exit with
+// its code, print `error: FILE: message`, and leave the output folder exactly as it was.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <signal.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <chrono>
+#include <csignal>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <initializer_list>
+#include <limits>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "test_support.h"
+
+using namespace kiln::test;
+namespace fs = std::filesystem;
+
+namespace {
+
+// Exit codes (docs/cli.md).
+constexpr int kOk = 0, kUsage = 2, kInput = 3, kOutput = 5, kCancelled = 130;
+
+bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
+
+// `kiln bake --height H --normal-ts OUT` followed by `extra`.
+std::vector<std::string> bake_args(const fs::path& height, const fs::path& out,
+                                   std::initializer_list<std::string> extra = {}) {
+  std::vector<std::string> args = {"bake", "--height", height.string(), "--normal-ts", out.string()};
+  args.insert(args.end(), extra);
+  return args;
+}
+
+// Checks exit code, "error: " prefix, the file named and one of the `phrases` (any of them).
+void expect_error(const CommandResult& r, int code, const fs::path& file,
+                  std::initializer_list<std::string> phrases) {
+  EXPECT_EQ(r.exit_code, code) << "stdout: " << r.out << "\nstderr: " << r.err;
+  EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one line expected: " << r.err;
+  EXPECT_TRUE(contains(r.err, file.string())) << "expected " << file << " in: " << r.err;
+  bool any = phrases.size() == 0;
+  for (const std::string& p : phrases) any = any || contains(r.err, p);
+  EXPECT_TRUE(any) << "expected one of the key phrases in: " << r.err;
+}
+
+void write_random_png(const fs::path& path, int width, int height, unsigned seed = 1) {
+  write_png(path, to_image(random_heights(width, height, seed)), 16);
+}
+
+bool has_temporary(const std::vector<std::string>& names) {
+  for (const std::string& n : names)
+    if (contains(n, ".tmp") || (!n.empty() && n[0] == '.')) return true;
+  return false;
+}
+
+// --- Hand-made PNG files -------------------------------------------------------------------------
+
+std::uint32_t crc32(const std::string& bytes) {
+  std::uint32_t crc = 0xffffffffu;
+  for (unsigned char b : bytes) {
+    crc ^= b;
+    for (int k = 0; k < 8; ++k) crc = (crc >> 1) ^ (0xedb88320u & (0u - (crc & 1u)));
+  }
+  return crc ^ 0xffffffffu;
+}
+
+std::string be32(std::uint32_t v) {
+  return {char(v >> 24), char((v >> 16) & 0xff), char((v >> 8) & 0xff), char(v & 0xff)};
+}
+
+std::string png_chunk(const std::string& type, const std::string& data) {
+  return be32(std::uint32_t(data.size())) + type + data + be32(crc32(type + data));
+}
+
+// A PNG with a header only: signature, IHDR (16-bit grey), an empty IDAT, IEND. No pixel data.
+void write_png_header_only(const fs::path& path, std::uint32_t width, std::uint32_t height) {
+  const std::string signature = "\x89PNG\r\n\x1a\n";
+  const std::string ihdr = be32(width) + be32(height) + std::string{16, 0, 0, 0, 0};  // depth, grey, ...
+  std::ofstream(path, std::ios::binary) << signature << png_chunk("IHDR", ihdr) << png_chunk("IDAT", "")
+                                        << png_chunk("IEND", "");
+}
+
+// --- Running kiln in the background --------------------------------------------------------------
+
+pid_t start_kiln(const std::vector<std::string>& args) {
+  pid_t pid = fork();
+  if (pid == 0) {
+    FILE* null = std::fopen("/dev/null", "w");
+    if (null) {
+      dup2(fileno(null), 1);
+      dup2(fileno(null), 2);
+    }
+    std::string exe = KILN_EXE;
+    std::vector<char*> argv = {exe.data()};
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(exe.c_str(), argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+// Waits for `pid`; returns its exit code, or 128 + signal when killed.
+int wait_exit(pid_t pid) {
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+// --- Input errors --------------------------------------------------------------------------------
+
+TEST(Cli, MissingHeightFile) {
+  TempDir tmp;
+  const auto before = tmp.entries();
+  CommandResult r = run_kiln(bake_args(tmp / "nothing.png", tmp / "n.exr"));
+  expect_error(r, kInput, tmp / "nothing.png", {"does not exist"});
+  EXPECT_EQ(tmp.entries(), before);
+}
+
+TEST(Cli, HeightFileNotAnImage) {
+  TempDir tmp;
+  std::ofstream(tmp / "h.png") << "this is not a PNG\n";
+  const auto before = tmp.entries();
+  CommandResult r = run_kiln(bake_args(tmp / "h.png", tmp / "n.exr"));
+  expect_error(r, kInput, tmp / "h.png", {"is not an image"});
+  EXPECT_EQ(tmp.entries(), before);
+}
+
+// libpng's own "libpng error: ..." line must not reach stderr before kiln's one-line message.
+TEST(Cli, TruncatedPng) {
+  TempDir tmp;
+  write_random_png(tmp / "h.png", 64, 64);
+  fs::resize_file(tmp / "h.png", fs::file_size(tmp / "h.png") / 2);
+  const auto before = tmp.entries();
+  CommandResult r = run_kiln(bake_args(tmp / "h.png", tmp / "n.exr"));
+  expect_error(r, kInput, tmp / "h.png", {"truncated or corrupt", "is not an image"});
+  EXPECT_EQ(tmp.entries(), before);
+}
+
+TEST(Cli, ZeroSizePng) {
+  TempDir tmp;
+  write_png_header_only(tmp / "h.png", 0, 16);
+  const auto before = tmp.entries();
+  CommandResult r = run_kiln(bake_args(tmp / "h.png", tmp / "n.exr"));
+  expect_error(r, kInput, tmp / "h.png", {"zero size", "is not an image"});
+  EXPECT_EQ(tmp.entries(), before);
+}
+
+TEST(Cli, LargerThanMaxSizeOption) {
+  TempDir tmp;
+  write_random_png(tmp / "h.png", 64, 64);
+  const auto before = tmp.entries();
+  CommandResult r = run_kiln(bake_args(tmp / "h.png", tmp / "n.exr", {"--max-size", "32"}));
+  expect_error(r, kInput, tmp / "h.png", {"larger than --max-size"});
+  EXPECT_EQ(tmp.entries(), before);
+}
+
+TEST(Cli, HugeHeaderRejectedBeforeDecoding) {
+  TempDir tmp;
+  write_png_header_only(tmp / "h.png", 100000, 100000);  // 20 GB of texels if decoded; the file holds none
+  const auto before = tmp.entries();
+  CommandResult r = run_kiln(bake_args(tmp / "h.png", tmp / "n.exr"));
+  expect_error(r, kInput, tmp / "h.png", {"larger than --max-size"});
+  EXPECT_EQ(tmp.entries(), before);
+}
+
+TEST(Cli, NaNTexel) {
+  TempDir tmp;
+  Image image = to_image(random_heights(8, 8, 3));
+  image.texels[5 * 8 + 3] = std::numeric_limits<float>::quiet_NaN();
+  write_exr(tmp / "h.exr", image);
+  const auto before = tmp.entries();
+  CommandResult r = run_kiln(bake_args(tmp / "h.exr", tmp / "n.exr"));
+  expect_error(r, kInput, tmp / "h.exr", {"is NaN"});
+  EXPECT_TRUE(contains(r.err, "(3, 5)")) << r.err;
+  EXPECT_EQ(tmp.entries(), before);
+}
+
+TEST(Cli, InfiniteTexel) {
+  TempDir tmp;
+  Image image = to_image(random_heights(8, 8, 4));
+  image.texels[2 * 8 + 6] = std::numeric_limits<float>::infinity();
+  write_exr(tmp / "h.exr", image);
+  const auto before = tmp.entries();
+  CommandResult r = run_kiln(bake_args(tmp / "h.exr", tmp / "n.exr"));
+  expect_error(r, kInput, tmp / "h.exr", {"infinite"});
+  EXPECT_TRUE(contains(r.err, "(6, 2)")) << r.err;
+  EXPECT_EQ(tmp.entries(), before);
+}
+
+TEST(Cli, MissingChannel) {
+  TempDir tmp;
+  write_random_png(tmp / "h.png", 16, 16);
+  const auto before = tmp.entries();
+  CommandResult r = run_kiln(bake_args(tmp / "h.png", tmp / "n.exr", {"--height-channel", "G"}));
+  expect_error(r, kInput, tmp / "h.png", {"has no channel G"});
+  EXPECT_EQ(tmp.entries(), before);
+}
+
+// --- Output errors -------------------------------------------------------------------------------
+
+TEST(Cli, OutputFolderMissing) {
+  TempDir tmp;
+  write_random_png(tmp / "h.png", 16, 16);
+  const auto before = tmp.entries();
+  const fs::path out = tmp / "missing" / "n.exr";
+  CommandResult r = run_kiln(bake_args(tmp / "h.png", out));
+  expect_error(r, kOutput, out, {"does not exist"});
+  EXPECT_EQ(tmp.entries(), before);
+}
+
+TEST(Cli, OutputFolderNotWritable) {
+  TempDir tmp;
+  write_random_png(tmp / "h.png", 16, 16);
+  const auto before = tmp.entries();
+  if (geteuid() == 0) {
+    // root may write anywhere a permission bit forbids; /proc takes no new files from anyone.
+    const fs::path out = "/proc/kiln_test_n.exr";
+    CommandResult r = run_kiln(bake_args(tmp / "h.png", out));
+    expect_error(r, kOutput, out, {});
+    EXPECT_FALSE(fs::exists(out));
+  } else {
+    fs::create_directory(tmp / "ro");
+    fs::permissions(tmp / "ro", fs::perms(0555));
+    const fs::path out = tmp / "ro" / "n.exr";
+    CommandResult r = run_kiln(bake_args(tmp / "h.png", out));
+    expect_error(r, kOutput, out, {"not writable"});
+    EXPECT_TRUE(fs::is_empty(tmp / "ro"));
+    fs::permissions(tmp / "ro", fs::perms(0755));
+    fs::remove(tmp / "ro");
+  }
+  EXPECT_EQ(tmp.entries(), before);
+}
+
+// --- Usage errors --------------------------------------------------------------------------------
+
+TEST(Cli, OutputIsAlsoTheInput) {
+  TempDir tmp;
+  write_exr(tmp / "h.exr", to_image(random_heights(16, 16, 5)));
+  const std::string bytes = read_file(tmp / "h.exr");
+  const auto before = tmp.entries();
+  CommandResult r = run_kiln(bake_args(tmp / "h.exr", tmp / "h.exr"));
+  expect_error(r, kUsage, tmp / "h.exr", {"is also the height map input"});
+  EXPECT_EQ(tmp.entries(), before);
+  EXPECT_TRUE(read_file(tmp / "h.exr") == bytes) << "the height map was modified";
+}
+
+TEST(Cli, OutputNotExr) {
+  TempDir tmp;
+  write_random_png(tmp / "h.png", 16, 16);
+  const auto before = tmp.entries();
+  CommandResult r = run_kiln(bake_args(tmp / "h.png", tmp / "n.png"));
+  expect_error(r, kUsage, tmp / "n.png", {".exr"});
+  EXPECT_EQ(tmp.entries(), before);
+}
+
+TEST(Cli, BadOptionValue) {
+  TempDir tmp;
+  write_random_png(tmp / "h.png", 16, 16);
+  const auto before = tmp.entries();
+  CommandResult r = run_kiln(bake_args(tmp / "h.png", tmp / "n.exr", {"--filter", "nope"}));
+  EXPECT_EQ(r.exit_code, kUsage) << r.err;
+  EXPECT_TRUE(contains(r.err, "error:")) << r.err;
+  EXPECT_EQ(tmp.entries(), before);
+}
+
+// --- Information -----------------------------------------------------------------------------------
+
+TEST(Cli, BakeHelpShowsDefaultsAndRanges) {
+  CommandResult r = run_kiln({"bake", "--help"});
+  EXPECT_EQ(r.exit_code, kOk) << r.err;
+  for (const char* part : {"--height-scale", "0.05", "central", "repeat", "[1 - 32768]", "16384"})
+    EXPECT_TRUE(contains(r.out, part)) << "missing " << part << " in:\n" << r.out;
+}
+
+TEST(Cli, Version) {
+  CommandResult r = run_kiln({"--version"});
+  EXPECT_EQ(r.exit_code, kOk) << r.err;
+  for (const char* part : {"kiln 0.1.0", "OpenImageIO", "OpenEXR", "glslang", "Vulkan"})
+    EXPECT_TRUE(contains(r.out, part)) << "missing " << part << " in:\n" << r.out;
+}
+
+TEST(Cli, Devices) {
+  CommandResult r = run_kiln({"devices"});
+  EXPECT_EQ(r.exit_code, kOk) << r.err;
+  EXPECT_TRUE(contains(r.out, "usable")) << r.out;
+  EXPECT_TRUE(contains(r.out, "subgroup size")) << r.out;
+}
+
+// --- Bakes ---------------------------------------------------------------------------------------
+
+TEST(Cli, SuccessfulBakeIsDeterministic) {
+  TempDir tmp;
+  write_random_png(tmp / "h.png", 40, 24, 7);
+  const auto args = bake_args(tmp / "h.png", tmp / "n.exr", {"--report", (tmp / "r.json").string()});
+  CommandResult r = run_kiln(args);
+  ASSERT_EQ(r.exit_code, kOk) << r.err;
+  EXPECT_FALSE(contains(r.err, "validation")) << r.err;
+  EXPECT_TRUE(contains(r.out, "wrote")) << r.out;
+  EXPECT_TRUE(contains(r.out, "file loss")) << r.out;
+  EXPECT_EQ(tmp.entries(), (std::vector<std::string>{"h.png", "n.exr", "r.json"}));
+
+  const std::string report = read_file(tmp / "r.json");
+  EXPECT_TRUE(contains(report, "\"status\": \"ok\"")) << report;
+  EXPECT_TRUE(contains(report, "height_normal")) << report;
+  EXPECT_TRUE(contains(report, "file_loss")) << report;
+
+  Image normals = read_image(tmp / "n.exr");
+  EXPECT_EQ(normals.channels, 3);
+  EXPECT_EQ(normals.width, 40);
+  EXPECT_EQ(normals.height, 24);
+
+  const std::string first = read_file(tmp / "n.exr");
+  fs::remove(tmp / "n.exr");
+  CommandResult again = run_kiln(args);
+  ASSERT_EQ(again.exit_code, kOk) << again.err;
+  EXPECT_TRUE(read_file(tmp / "n.exr") == first) << "a second identical bake wrote different bytes";
+}
+
+TEST(Cli, KilledBakeLeavesNothing) {
+  TempDir tmp;
+  write_random_png(tmp / "h.png", 2048, 2048, 9);
+  pid_t pid = start_kiln(bake_args(tmp / "h.png", tmp / "n.exr"));
+  ASSERT_GT(pid, 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  kill(pid, SIGKILL);
+  const int code = wait_exit(pid);
+  const auto after = tmp.entries();
+  EXPECT_FALSE(has_temporary(after)) << "a temporary file was left behind";
+  if (code == 128 + SIGKILL) {
+    EXPECT_EQ(after, std::vector<std::string>{"h.png"});
+  } else {  // finished before the kill: the output must be complete
+    EXPECT_EQ(code, kOk);
+    EXPECT_EQ(after, (std::vector<std::string>{"h.png", "n.exr"}));
+    EXPECT_EQ(read_image(tmp / "n.exr").width, 2048);
+  }
+}
+
+TEST(Cli, InterruptedBakeExits130AndLeavesNothing) {
+  TempDir tmp;
+  write_random_png(tmp / "h.png", 2048, 2048, 11);
+  pid_t pid = start_kiln(bake_args(tmp / "h.png", tmp / "n.exr"));
+  ASSERT_GT(pid, 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  kill(pid, SIGINT);
+  const int code = wait_exit(pid);
+  const auto after = tmp.entries();
+  EXPECT_TRUE(code == kCancelled || code == kOk) << "exit code " << code;
+  EXPECT_FALSE(has_temporary(after)) << "a temporary file was left behind";
+  if (code == kCancelled) {
+    EXPECT_EQ(after, std::vector<std::string>{"h.png"});
+  }
+}
+
+TEST(Cli, ReportOnFailure) {
+  TempDir tmp;
+  CommandResult r = run_kiln(bake_args(tmp / "nothing.png", tmp / "n.exr", {"--report", (tmp / "bad.json").string()}));
+  expect_error(r, kInput, tmp / "nothing.png", {"does not exist"});
+  EXPECT_EQ(tmp.entries(), std::vector<std::string>{"bad.json"});
+  const std::string report = read_file(tmp / "bad.json");
+  EXPECT_TRUE(contains(report, "\"status\": \"error\"")) << report;
+  EXPECT_TRUE(contains(report, "does not exist")) << report;
+}
+
+}  // namespace
