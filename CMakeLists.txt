@@ -37,6 +37,7 @@ add_library(kiln_warnings INTERFACE)
 target_compile_options(kiln_warnings INTERFACE
   -Wall -Wextra -Wshadow -Wimplicit-fallthrough
   -Wno-missing-field-initializers   # every VkFoo x{VK_STRUCTURE_TYPE_...} (NOTES.md)
+  -Wno-restrict                     # GCC 12 false positives inside std::string at -O3 (GCC bug 105329)
   $<$<BOOL:${KILN_WERROR}>:-Werror>)
 
 include(cmake/KilnShaders.cmake)

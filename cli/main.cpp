@@ -163,7 +163,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 32768))
       ->group("Advanced");
   bake->add_option("--band-texels", request.max_band_texels,
-                   "Output texels per band handed to the writer; default 2097152")
+                   "Output texels per band handed to the writer; default max(262144, 64 rows)")
       ->check(CLI::Range(std::int64_t(1), std::int64_t(1) << 30))
       ->group("Advanced");
   bake->add_flag("--quiet", quiet, "Print nothing but errors");

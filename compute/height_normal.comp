@@ -49,18 +49,16 @@ void store_normal(ivec2 texel, vec2 sums) {
   float h_v = p.scale_v * sums.y;
   vec3 t = normalize(vec3(-h_u, h_v, 1.0));
   vec3 stored = encode_normal(t, ENCODING, Y_DOWN);
-#if KILN_HALF_OUTPUT
-  vec3 kept = quantize_half(stored);
-#else
-  vec3 kept = stored;
-#endif
-  float loss = small_angle_degrees(t, decode_normal_unnormalized(kept, ENCODING, Y_DOWN));
   int index = p.output_offset + texel.y * p.output_pitch + texel.x;
 #if KILN_HALF_OUTPUT
-  normal_texels[index] = uvec2(half_bits(kept.x) | (half_bits(kept.y) << 16),
-                               half_bits(kept.z) | (half_bits(round_to_half(loss)) << 16));
+  vec3 kept;
+  uint hx = to_half(stored.x, kept.x), hy = to_half(stored.y, kept.y), hz = to_half(stored.z, kept.z);
+  float loss = small_angle_degrees(t, decode_normal_unnormalized(kept, ENCODING, Y_DOWN));
+  float kept_loss;
+  normal_texels[index] = uvec2(hx | (hy << 16), hz | (to_half(loss, kept_loss) << 16));
 #else
-  normal_texels[index] = vec4(kept, loss);
+  float loss = small_angle_degrees(t, decode_normal_unnormalized(stored, ENCODING, Y_DOWN));
+  normal_texels[index] = vec4(stored, loss);
 #endif
 }
 

@@ -1,6 +1,7 @@
 // bake: the library's entry point. Validates the whole request before any work, runs the plan's
 // stages, and turns every internal failure into a returned Error.
 #include <chrono>
+#include <future>
 #include <cmath>
 #include <new>
 #include <system_error>
@@ -110,6 +111,30 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
     if (progress && !progress(name, fraction)) fail(ErrorCode::cancelled, "", "cancelled");
   };
 
+  // The device is set up, and the bake's pipeline compiled, on another thread while the height map is
+  // read (lavapipe compiles at first dispatch: 25-130 ms). The variant is a guess until the height
+  // map's size is known: without --size it is always right.
+  HeightNormalVariant guess;
+  guess.filter = request.filter;
+  guess.encoding = request.encoding;
+  guess.normal_y = request.normal_y;
+  guess.format = request.format;
+  guess.resample = request.output_width != 0 || request.output_height != 0;
+  struct DeviceSetup {
+    std::unique_ptr<VulkanContext> context;
+    std::unique_ptr<HeightNormalPipeline> pipeline;  // destroyed before the context
+    double seconds = 0.0;
+  };
+  std::future<DeviceSetup> device_setup = std::async(std::launch::async, [&request, guess] {
+    Clock::time_point begin = Clock::now();
+    DeviceSetup setup;
+    setup.context = VulkanContext::create({request.device, request.validate});
+    setup.pipeline = std::make_unique<HeightNormalPipeline>(*setup.context, guess);
+    setup.pipeline->warm_up();
+    setup.seconds = seconds_since(begin);
+    return setup;
+  });
+
   // Inputs.
   Clock::time_point t = Clock::now();
   report_progress("read_height", 0.0);
@@ -122,10 +147,10 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
   result.options_json = options.dump();
 
   // Device.
-  t = Clock::now();
   report_progress("device", 0.0);
-  std::unique_ptr<VulkanContext> context = VulkanContext::create({request.device, request.validate});
-  stage("device").seconds = seconds_since(t);
+  DeviceSetup setup = device_setup.get();
+  std::unique_ptr<VulkanContext>& context = setup.context;
+  stage("device").seconds = setup.seconds;
   result.device = context->device_info();
   result.devices_considered = context->devices_considered();
 
@@ -175,7 +200,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
   BandSink sink = [&](int y0, int rows, const void* texels, std::size_t texel_stride, std::size_t row_stride) {
     writer.write_rows(y0, rows, texels, texel_stride, row_stride);
   };
-  HeightNormalStats stats = bake_height_normals(*context, job, sink, progress);
+  HeightNormalStats stats = bake_height_normals(*context, job, sink, progress, setup.pipeline.get());
   Clock::time_point finish_start = Clock::now();
   const std::uint64_t bytes = writer.finish();
   StageReport& normal_stage = stage("height_normal");

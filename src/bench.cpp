@@ -5,7 +5,6 @@
 #include <Imath/half.h>
 #include <fcntl.h>
 #include <spawn.h>
-#include <sys/resource.h>
 #include <sys/wait.h>
 
 #include <algorithm>
@@ -130,7 +129,18 @@ struct ProcessResult {
   double peak_rss_mib = 0;
 };
 
-// Runs a command as a child process: its wall time and peak resident memory (getrusage).
+// The peak resident memory of a running process: VmHWM of its address space. (wait4's ru_maxrss would
+// count the parent's memory too: posix_spawn's vfork-style child carries the parent's high-water mark
+// into the exec'd process.)
+double peak_resident_mib(pid_t pid) {
+  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(status, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;  // kB
+  return 0.0;
+}
+
+// Runs a command as a child process: its wall time and peak resident memory, sampled every 5 ms.
 ProcessResult run_process(const std::vector<std::string>& args) {
   std::vector<char*> argv;
   for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
@@ -141,17 +151,18 @@ ProcessResult run_process(const std::vector<std::string>& args) {
   ProcessResult r;
   Clock::time_point start = Clock::now();
   pid_t pid = 0;
-  if (posix_spawnp(&pid, argv[0], &actions, nullptr, argv.data(), environ) != 0) {
-    posix_spawn_file_actions_destroy(&actions);
-    return r;
-  }
+  const int spawned = posix_spawnp(&pid, argv[0], &actions, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
+  if (spawned != 0) return r;
   int status = 0;
-  struct rusage usage {};
-  wait4(pid, &status, 0, &usage);
+  for (;;) {
+    r.peak_rss_mib = std::max(r.peak_rss_mib, peak_resident_mib(pid));
+    pid_t done = waitpid(pid, &status, WNOHANG);
+    if (done == pid || done < 0) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
   r.seconds = seconds_since(start);
   r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.peak_rss_mib = double(usage.ru_maxrss) / 1024.0;
   return r;
 }
 
@@ -257,60 +268,86 @@ class Bench {
     }
   }
 
-  // 16-bit PNG -> half ZIP EXR, whole kiln process, against the I/O floor: reading the same PNG with
-  // the same reader and writing the same pixels with the same writer and compression.
-  void png_to_exr(int size, bool floor) {
+  // 16-bit PNG -> half ZIP EXR, whole kiln process, against two I/O floors: oiiotool reading the same
+  // PNG and writing an EXR of the same size, type and compression (a whole process, as kiln is), and
+  // this process reading the PNG with kiln's reader and writing kiln's own pixels with kiln's writer
+  // (no process start, no device: the strictest floor). Best of 3 each.
+  void png_to_exr(int size, bool floors) {
     const AnalyticHeight a = smooth_sines();
     const fs::path png = options_.work_dir / ("height_" + std::to_string(size) + ".png");
     const fs::path out = options_.work_dir / ("normal_" + std::to_string(size) + ".exr");
     write_png16(png, sample_height(a, size, size));
-    const std::vector<std::string> command = {options_.kiln_exe.string(), "bake", "--height", png.string(),
-                                              "--normal-ts", out.string(), "--height-scale",
-                                              std::to_string(a.height_scale), "--quiet"};
-    std::vector<std::string> args = command;
+    std::vector<std::string> args = {options_.kiln_exe.string(), "bake", "--height", png.string(), "--normal-ts",
+                                     out.string(), "--height-scale", std::to_string(a.height_scale), "--quiet"};
     if (!options_.device.empty()) args.insert(args.end(), {"--device", options_.device});
-    ProcessResult best;
-    best.seconds = 1e30;
-    for (int run = 0; run < (floor ? 3 : 1); ++run) {
-      ProcessResult r = run_process(args);
-      if (r.status != 0) fail(ErrorCode::internal, out.string(), "the benchmark bake failed");
-      if (r.seconds < best.seconds) best = r;
-    }
+    const int runs = floors ? 3 : 1;
+    auto best_of = [&](const std::vector<std::string>& command) {
+      ProcessResult best{-1, 1e30, 0};
+      for (int run = 0; run < runs; ++run) {
+        ProcessResult r = run_process(command);
+        if (r.status == 0 && r.seconds < best.seconds) best = r;
+      }
+      return best;
+    };
+    const ProcessResult kiln = best_of(args);
+    if (kiln.status != 0) fail(ErrorCode::internal, out.string(), "the benchmark bake failed");
+
     BenchRow row;
     row.name = "png16 -> exr half zip (whole process)";
-    row.config = size_name(size, size);
-    row.seconds = best.seconds;
-    row.mtexel_per_s = double(size) * size / best.seconds * 1e-6;
-    row.peak_rss_mib = best.peak_rss_mib;
+    row.config = size_name(size, size) + " kiln bake";
+    row.seconds = kiln.seconds;
+    row.mtexel_per_s = double(size) * size / kiln.seconds * 1e-6;
+    row.peak_rss_mib = kiln.peak_rss_mib;
     row.error = error_against_truth(out, a);
-    if (floor) {
-      // The floor: same read, same write of the same pixels, nothing else (in this process).
-      int w = 0, h = 0;
-      std::vector<float> rgb = read_rgb(out, w, h);
-      std::vector<std::uint16_t> halves(rgb.size());
-      for (std::size_t k = 0; k < rgb.size(); ++k) halves[k] = Imath::half(rgb[k]).bits();
-      double best_floor = 1e30;
-      for (int run = 0; run < 3; ++run) {
-        Clock::time_point start = Clock::now();
-        BakeRequest read;
-        read.height_path = png;
-        LoadedHeight loaded = load_height(read);
-        ExrLayout layout;
-        layout.width = w;
-        layout.height = h;
-        layout.channels = {"R", "G", "B"};
-        ExrWriter writer(options_.work_dir / "floor.exr", layout);
-        writer.write_rows(0, h, halves.data(), 6, std::size_t(w) * 6);
-        writer.finish();
-        best_floor = std::min(best_floor, seconds_since(start));
-        (void)loaded;
-      }
-      row.note = "I/O floor " + std::to_string(best_floor) + " s; kiln / floor = " +
-                 std::to_string(best.seconds / best_floor) + " (target <= 1.5); best of 3";
-    } else {
-      row.note = "peak resident memory " + std::to_string(int(best.peak_rss_mib)) + " MiB (target <= 2048)";
+    row.note = "peak resident memory " + std::to_string(int(kiln.peak_rss_mib)) + " MiB (target <= 2048)";
+    if (!floors) {
+      add(row);
+      return;
     }
+
+    const ProcessResult tool =
+        best_of({"oiiotool", "--threads", "0", png.string(), "--ch", "R=Y,G=Y,B=Y", "-d", "half", "--compression", "zip",
+                 "-o", (options_.work_dir / "oiiotool.exr").string()});
+    int w = 0, h = 0;
+    std::vector<float> rgb = read_rgb(out, w, h);
+    std::vector<std::uint16_t> halves(rgb.size());
+    for (std::size_t k = 0; k < rgb.size(); ++k) halves[k] = Imath::half(rgb[k]).bits();
+    double in_process = 1e30;
+    for (int run = 0; run < 3; ++run) {
+      Clock::time_point start = Clock::now();
+      BakeRequest read;
+      read.height_path = png;
+      const LoadedHeight loaded = load_height(read);
+      ExrLayout layout;
+      layout.width = w;
+      layout.height = h;
+      layout.channels = {"R", "G", "B"};
+      ExrWriter writer(options_.work_dir / "floor.exr", layout);
+      writer.write_rows(0, h, halves.data(), 6, std::size_t(w) * 6);
+      writer.finish();
+      in_process = std::min(in_process, seconds_since(start));
+    }
+    if (tool.status == 0)
+      row.note += "; kiln / oiiotool floor = " + std::to_string(kiln.seconds / tool.seconds) + " (target <= 1.5)";
+    row.note += "; kiln / in-process floor = " + std::to_string(kiln.seconds / in_process);
     add(row);
+    if (tool.status == 0) {
+      BenchRow t;
+      t.name = "png16 -> exr half zip (whole process)";
+      t.config = size_name(size, size) + " oiiotool floor";
+      t.seconds = tool.seconds;
+      t.mtexel_per_s = double(size) * size / tool.seconds * 1e-6;
+      t.peak_rss_mib = tool.peak_rss_mib;
+      t.note = "oiiotool --threads 0 PNG --ch R=Y,G=Y,B=Y -d half --compression zip: read + write only";
+      add(t);
+    }
+    BenchRow f;
+    f.name = "png16 -> exr half zip (in process)";
+    f.config = size_name(size, size) + " read + write floor";
+    f.seconds = in_process;
+    f.mtexel_per_s = double(size) * size / in_process * 1e-6;
+    f.note = "kiln's reader and writer on kiln's own pixels, no process start, no device";
+    add(f);
   }
 
   BenchResult finish() {

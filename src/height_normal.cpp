@@ -14,6 +14,7 @@
 #include <deque>
 #include <exception>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "failure.h"
@@ -28,7 +29,11 @@ using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 constexpr int kSlots = 3;
-constexpr std::int64_t kDefaultBandTexels = std::int64_t(1) << 19;
+// Bands of 256 Ki texels measured fastest on lavapipe (less fresh memory to fault in, better overlap
+// with the writer); at least 64 rows, so that OpenEXR has several 16-row ZIP blocks to compress in
+// parallel per band.
+constexpr std::int64_t kDefaultBandTexels = std::int64_t(1) << 18;
+constexpr int kMinDefaultBandRows = 64;
 
 // Filter denominators of docs/conventions.md: a linear ramp gives its exact slope.
 float filter_denominator(Filter f) {
@@ -239,8 +244,66 @@ AngleStats AngleHistogram::stats() const {
   return s;
 }
 
+HeightNormalVariant variant_of(const HeightNormalJob& job) {
+  HeightNormalVariant v;
+  v.filter = job.filter;
+  v.encoding = job.encoding;
+  v.normal_y = job.normal_y;
+  v.format = job.format;
+  v.resample = job.output_width != job.height->width || job.output_height != job.height->height;
+  return v;
+}
+
+HeightNormalPipeline::HeightNormalPipeline(VulkanContext& context, const HeightNormalVariant& variant)
+    : context_(context), variant_(variant) {
+  // Only the variant this bake needs is built (specialization constants).
+  const SpecializationConstant constants[] = {
+      {KILN_SPEC_FILTER, filter_id(variant.filter)},
+      {KILN_SPEC_ENCODING, variant.encoding == Encoding::unorm ? std::uint32_t(KILN_ENCODING_UNORM)
+                                                              : std::uint32_t(KILN_ENCODING_SIGNED)},
+      {KILN_SPEC_Y_DOWN, variant.normal_y == NormalY::down ? 1u : 0u},
+      {KILN_SPEC_RESAMPLE, variant.resample ? 1u : 0u},
+  };
+  const VkDescriptorType bindings[] = {VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
+                                       VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER};
+  const bool half = variant.format == PixelFormat::half;
+  pipeline_ = context.create_compute_pipeline(
+      shader_code(half ? ShaderId::height_normal_half : ShaderId::height_normal_float), bindings,
+      sizeof(gpu::HeightNormalPush), constants);
+}
+
+HeightNormalPipeline::~HeightNormalPipeline() { context_.destroy(pipeline_); }
+
+void HeightNormalPipeline::warm_up() {
+  // One workgroup over an empty tile: every invocation returns at once, but the driver compiles.
+  Buffer heights = context_.create_buffer(64, VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT, true, false);
+  Buffer normals = context_.create_buffer(64, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, true, false);
+  context_.create_texel_view(heights, VK_FORMAT_R32_SFLOAT);
+  context_.create_texel_view(heights, VK_FORMAT_R32G32B32A32_SFLOAT, 1);
+  const DescriptorResource resources[] = {{VK_NULL_HANDLE, heights.view, VK_NULL_HANDLE},
+                                          {VK_NULL_HANDLE, VK_NULL_HANDLE, normals.handle},
+                                          {VK_NULL_HANDLE, heights.quad_view, VK_NULL_HANDLE}};
+  VkDescriptorSet set = context_.allocate_descriptor_set(pipeline_, resources);
+  VkCommandBuffer cb = context_.allocate_command_buffer();
+  VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+  begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+  VulkanContext::check(vkBeginCommandBuffer(cb, &begin), "vkBeginCommandBuffer");
+  vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_.pipeline);
+  vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_.layout, 0, 1, &set, 0, nullptr);
+  gpu::HeightNormalPush push{};  // tile_width = 0: nothing to do
+  vkCmdPushConstants(cb, pipeline_.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof push, &push);
+  vkCmdDispatch(cb, 1, 1, 1);
+  VulkanContext::check(vkEndCommandBuffer(cb), "vkEndCommandBuffer");
+  VkFence fence = context_.create_fence(false);
+  context_.submit(cb, fence);
+  context_.wait(fence);
+  context_.destroy_fence(fence);
+  context_.free(set);
+  context_.free(cb);
+}
+
 HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormalJob& job, const BandSink& sink,
-                                      const ProgressFn& progress) {
+                                      const ProgressFn& progress, const HeightNormalPipeline* prepared) {
   const Clock::time_point start = Clock::now();
   const HeightField& height = *job.height;
   const int out_w = job.output_width, out_h = job.output_height;
@@ -251,7 +314,9 @@ HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormal
   TileLimits limits;
   limits.max_buffer_texels = std::int64_t(context.device_info().max_texel_buffer_elements);
   limits.max_tile_width = job.max_tile_width;
-  limits.max_band_texels = job.max_band_texels > 0 ? job.max_band_texels : kDefaultBandTexels;
+  limits.max_band_texels = job.max_band_texels > 0
+                               ? job.max_band_texels
+                               : std::max(kDefaultBandTexels, std::int64_t(kMinDefaultBandRows) * out_w);
   limits.max_band_texels = std::min<std::int64_t>(
       {limits.max_band_texels, limits.max_buffer_texels,
        std::int64_t(context.device_info().max_storage_buffer_range / texel_bytes)});
@@ -260,25 +325,9 @@ HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormal
   limits.pitch_multiple = 4;
   const TilePlan plan = plan_tiles(out_w, out_h, height.width, height.height, limits);
 
-  // Only the variant this bake needs is built (specialization constants; lavapipe compiles at the
-  // first dispatch).
-  const SpecializationConstant constants[] = {
-      {KILN_SPEC_FILTER, filter_id(job.filter)},
-      {KILN_SPEC_ENCODING, job.encoding == Encoding::unorm ? std::uint32_t(KILN_ENCODING_UNORM)
-                                                          : std::uint32_t(KILN_ENCODING_SIGNED)},
-      {KILN_SPEC_Y_DOWN, job.normal_y == NormalY::down ? 1u : 0u},
-      {KILN_SPEC_RESAMPLE, resample ? 1u : 0u},
-  };
-  const VkDescriptorType bindings[] = {VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
-                                       VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER};
-  ComputePipeline pipeline = context.create_compute_pipeline(
-      shader_code(half ? ShaderId::height_normal_half : ShaderId::height_normal_float), bindings,
-      sizeof(gpu::HeightNormalPush), constants);
-  struct PipelineGuard {
-    VulkanContext& c;
-    ComputePipeline& p;
-    ~PipelineGuard() { c.destroy(p); }
-  } pipeline_guard{context, pipeline};
+  std::optional<HeightNormalPipeline> own_pipeline;
+  if (!prepared || !(prepared->variant() == variant_of(job))) own_pipeline.emplace(context, variant_of(job));
+  const ComputePipeline& pipeline = own_pipeline ? own_pipeline->pipeline() : prepared->pipeline();
 
   std::size_t max_upload_texels = 0;
   std::size_t max_tiles_per_band = 0;
@@ -307,9 +356,11 @@ HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormal
     Slot& s = slots[i];
     const VkBufferUsageFlags texel_in = VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT;
     const VkBufferUsageFlags storage_out = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
-    s.upload = context.create_buffer(upload_bytes, staged ? VK_BUFFER_USAGE_TRANSFER_SRC_BIT : texel_in, true, false);
-    s.readback = context.create_buffer(normal_bytes, staged ? VK_BUFFER_USAGE_TRANSFER_DST_BIT : storage_out, true,
-                                       true);
+    const VkBufferUsageFlags upload_usage = staged ? VkBufferUsageFlags(VK_BUFFER_USAGE_TRANSFER_SRC_BIT) : texel_in;
+    const VkBufferUsageFlags readback_usage =
+        staged ? VkBufferUsageFlags(VK_BUFFER_USAGE_TRANSFER_DST_BIT) : storage_out;
+    s.upload = context.create_buffer(upload_bytes, upload_usage, true, false);
+    s.readback = context.create_buffer(normal_bytes, readback_usage, true, true);
     Buffer* heights = &s.upload;
     Buffer* normals = &s.readback;
     if (staged) {

@@ -26,6 +26,36 @@ struct HeightNormalJob {
   std::int64_t max_band_texels = 0;
 };
 
+// The pipeline variant a job needs (specialization constants and output type).
+struct HeightNormalVariant {
+  Filter filter = Filter::central;
+  Encoding encoding = Encoding::unorm;
+  NormalY normal_y = NormalY::up;
+  PixelFormat format = PixelFormat::half;
+  bool resample = false;
+  bool operator==(const HeightNormalVariant&) const = default;
+};
+HeightNormalVariant variant_of(const HeightNormalJob& job);
+
+// The compute pipeline of one variant. Creating it can run while the height map is still being read;
+// warm_up() then makes a driver that compiles at first use (lavapipe's LLVM) compile it right away.
+class HeightNormalPipeline {
+ public:
+  HeightNormalPipeline(VulkanContext& context, const HeightNormalVariant& variant);
+  ~HeightNormalPipeline();
+  HeightNormalPipeline(const HeightNormalPipeline&) = delete;
+  HeightNormalPipeline& operator=(const HeightNormalPipeline&) = delete;
+
+  void warm_up();
+  const HeightNormalVariant& variant() const { return variant_; }
+  const ComputePipeline& pipeline() const { return pipeline_; }
+
+ private:
+  VulkanContext& context_;
+  HeightNormalVariant variant_;
+  ComputePipeline pipeline_;
+};
+
 // A finished band: rows [y0, y0 + rows) of RGBA texels, 2-byte halves or 4-byte floats per channel
 // (channel A holds the per-texel file loss in degrees). Called on the writer thread, in row order.
 using BandSink = std::function<void(int y0, int rows, const void* texels, std::size_t texel_stride,
@@ -41,8 +71,9 @@ struct HeightNormalStats {
 };
 
 // Throws Failure: ErrorCode::cancelled when `progress` returns false, device and output errors.
+// `prepared` is used when it is the variant the job needs; otherwise a pipeline is made here.
 HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormalJob& job, const BandSink& sink,
-                                      const ProgressFn& progress);
+                                      const ProgressFn& progress, const HeightNormalPipeline* prepared = nullptr);
 
 // The file-loss figures of a set of per-texel angles, from a histogram of their half-float bits
 // (exact for half outputs; p99 to half precision for float outputs).

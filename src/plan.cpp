@@ -11,7 +11,9 @@ std::vector<PlannedStage> plan_bake(const BakeRequest& request) {
   stages.push_back({"mesh", false, "no mesh given: the bake is on the unit quad (docs/conventions.md)"});
   stages.push_back({"tangents", false, "the unit quad's frame is constant: T = +x, B = +y, N = +z"});
   stages.push_back({"uv_raster", false, "the unit quad covers every texel with one surface"});
-  stages.push_back({"device", normals, normals ? "height_normal runs on the device" : "no device stage needed"});
+  stages.push_back({"device", normals,
+                    normals ? "height_normal runs on the device; set up and compiled while the height map is read"
+                            : "no device stage needed"});
   stages.push_back({"height_normal", normals,
                     normals ? "--normal-ts asked for, filter " + std::string(to_string(request.filter))
                             : "no normal map asked for"});

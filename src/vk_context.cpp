@@ -557,6 +557,10 @@ VkCommandBuffer VulkanContext::allocate_command_buffer() {
   return commands;
 }
 
+void VulkanContext::free(VkCommandBuffer commands) { vkFreeCommandBuffers(device_, command_pool_, 1, &commands); }
+
+void VulkanContext::free(VkDescriptorSet set) { vkFreeDescriptorSets(device_, descriptor_pool_, 1, &set); }
+
 VkFence VulkanContext::create_fence(bool signaled) {
   VkFenceCreateInfo create{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
   if (signaled) create.flags = VK_FENCE_CREATE_SIGNALED_BIT;

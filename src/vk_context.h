@@ -129,6 +129,8 @@ class VulkanContext {
   void invalidate(const Buffer& buffer);
 
   VkCommandBuffer allocate_command_buffer();
+  void free(VkCommandBuffer commands);
+  void free(VkDescriptorSet set);
   VkFence create_fence(bool signaled);
   void destroy_fence(VkFence fence);
   void submit(VkCommandBuffer commands, VkFence fence);

@@ -16,25 +16,19 @@ vec3 decode_normal_unnormalized(vec3 rgb, int encoding, bool y_down) {
   return t;
 }
 
-// Rounds to the nearest half-float value, ties to even, by integer arithmetic (packHalf2x16 is ~4x
-// slower on lavapipe). Valid for |x| <= 65504: normal halves keep 10 mantissa bits; below 2^-14 the
-// half grid is uniform with step 2^-24. The shader stores this value, so the file holds exactly what
-// the loss figure was computed from, whatever rounding the device's rgba16f store would use.
-float round_to_half(float x) {
-  uint bits = floatBitsToUint(x);
-  uint rounded = (bits + 0x0FFFu + ((bits >> 13) & 1u)) & 0xFFFFE000u;
-  float subnormal = roundEven(x * 16777216.0) * (1.0 / 16777216.0);
-  return abs(x) < 6.103515625e-05 ? subnormal : uintBitsToFloat(rounded);
-}
-vec3 quantize_half(vec3 v) { return vec3(round_to_half(v.x), round_to_half(v.y), round_to_half(v.z)); }
-
-// IEEE half bits of a value that round_to_half() returned (exactly representable, |x| <= 65504).
-uint half_bits(float x) {
+// Rounds x to the nearest half-float value, ties to even, by integer arithmetic (packHalf2x16 is ~4x
+// slower on lavapipe); returns the IEEE half bits and sets `kept` to the rounded value. Valid for
+// |x| <= 65504: normal halves keep 10 mantissa bits; below 2^-14 the half grid is uniform with step
+// 2^-24 (the mantissa m then reaches 1024 = the smallest normal's bits when it rounds up). The shader
+// stores these bits, so the file holds exactly the value the loss figure was computed from.
+uint to_half(float x, out float kept) {
   uint bits = floatBitsToUint(x);
   uint sign = (bits >> 16) & 0x8000u;
-  uint normal = ((bits & 0x7fffffffu) - 0x38000000u) >> 13;
-  uint subnormal = uint(abs(x) * 16777216.0);
-  return sign | (abs(x) < 6.103515625e-05 ? subnormal : normal);
+  uint rounded = (bits + 0x0FFFu + ((bits >> 13) & 1u)) & 0xFFFFE000u;
+  float m = roundEven(abs(x) * 16777216.0);
+  bool tiny = abs(x) < 6.103515625e-05;
+  kept = tiny ? uintBitsToFloat(floatBitsToUint(m * (1.0 / 16777216.0)) | (sign << 16)) : uintBitsToFloat(rounded);
+  return sign | (tiny ? uint(m) : ((rounded & 0x7fffffffu) - 0x38000000u) >> 13);
 }
 
 // Angle between two unit vectors in degrees; atan2 form, accurate for tiny angles.
