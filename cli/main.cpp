@@ -169,10 +169,10 @@ int main(int argc, char** argv) {
   bake->add_flag("--quiet", quiet, "Print nothing but errors");
 
   // kiln devices
-  bool devices_json = false;
+  bool json_output = false;
   bool devices_validate = false;
   CLI::App* devices = app.add_subcommand("devices", "List the Vulkan devices, their limits, and why any is rejected");
-  devices->add_flag("--json", devices_json, "Print JSON");
+  devices->add_flag("--json", json_output, "Print JSON");
   devices->add_flag("--validate", devices_validate, "Enable the Vulkan validation layer");
 
   // kiln bench
@@ -211,10 +211,8 @@ int main(int argc, char** argv) {
   if (*devices) {
     auto list = kiln::list_devices(devices_validate || env_flag("KILN_VALIDATE"));
     if (!list) return report_error(list.error());
-    if (devices_json) {
-      kiln::BakeResult shell;
-      shell.devices_considered = *list;
-      std::printf("%s", kiln::report_json(shell).c_str());
+    if (json_output) {
+      std::printf("%s", kiln::devices_json(*list).c_str());
     } else {
       print_devices(*list);
     }

@@ -79,6 +79,12 @@ std::string report_json(const BakeResult& r) {
   return j.dump(2) + "\n";
 }
 
+std::string devices_json(const std::vector<DeviceInfo>& devices) {
+  nlohmann::json j = nlohmann::json::array();
+  for (const DeviceInfo& d : devices) j.push_back(device_json(d));
+  return nlohmann::json{{"devices", j}}.dump(2) + "\n";
+}
+
 std::string error_report_json(const Error& e, const std::string& command_line) {
   nlohmann::json j = {{"status", "error"},
                       {"command", command_line},

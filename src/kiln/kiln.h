@@ -200,6 +200,8 @@ std::expected<std::vector<DeviceInfo>, Error> list_devices(bool validate = false
 
 // The report of a bake as JSON (docs/report.md describes the fields).
 std::string report_json(const BakeResult& result);
+// Every device of list_devices() as JSON (`kiln devices --json`).
+std::string devices_json(const std::vector<DeviceInfo>& devices);
 // The report of a failed bake: {"status": "error", "error": {"kind", "file", "message"}}.
 std::string error_report_json(const Error& error, const std::string& command_line);
 
