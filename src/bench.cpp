@@ -104,12 +104,8 @@ AngleStats error_against_truth(const fs::path& exr, const AnalyticHeight& a) {
       a.derivatives((i + 0.5) / w, (j + 0.5) / h, hu, hv);
       double t[3] = {-hu, hv, 1.0};
       double d[3] = {2.0 * rgb[3 * k] - 1, 2.0 * rgb[3 * k + 1] - 1, 2.0 * rgb[3 * k + 2] - 1};
-      double tn = std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
-      double dn = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
       double cx = t[1] * d[2] - t[2] * d[1], cy = t[2] * d[0] - t[0] * d[2], cz = t[0] * d[1] - t[1] * d[0];
       double angle = std::atan2(std::sqrt(cx * cx + cy * cy + cz * cz), t[0] * d[0] + t[1] * d[1] + t[2] * d[2]);
-      (void)tn;
-      (void)dn;
       angles[k] = float(angle * 180.0 / std::numbers::pi);
       sum += angles[k];
     }

@@ -280,9 +280,9 @@ void HeightNormalPipeline::warm_up() {
   Buffer normals = context_.create_buffer(64, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, true, false);
   context_.create_texel_view(heights, VK_FORMAT_R32_SFLOAT);
   context_.create_texel_view(heights, VK_FORMAT_R32G32B32A32_SFLOAT, 1);
-  const DescriptorResource resources[] = {{VK_NULL_HANDLE, heights.view, VK_NULL_HANDLE},
-                                          {VK_NULL_HANDLE, VK_NULL_HANDLE, normals.handle},
-                                          {VK_NULL_HANDLE, heights.quad_view, VK_NULL_HANDLE}};
+  const DescriptorResource resources[] = {{heights.view, VK_NULL_HANDLE},
+                                          {VK_NULL_HANDLE, normals.handle},
+                                          {heights.quad_view, VK_NULL_HANDLE}};
   VkDescriptorSet set = context_.allocate_descriptor_set(pipeline_, resources);
   VkCommandBuffer cb = context_.allocate_command_buffer();
   VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
@@ -372,9 +372,9 @@ HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormal
     }
     context.create_texel_view(*heights, VK_FORMAT_R32_SFLOAT);
     context.create_texel_view(*heights, VK_FORMAT_R32G32B32A32_SFLOAT, 1);
-    const DescriptorResource resources[] = {{VK_NULL_HANDLE, heights->view, VK_NULL_HANDLE},
-                                            {VK_NULL_HANDLE, VK_NULL_HANDLE, normals->handle},
-                                            {VK_NULL_HANDLE, heights->quad_view, VK_NULL_HANDLE}};
+    const DescriptorResource resources[] = {{heights->view, VK_NULL_HANDLE},
+                                            {VK_NULL_HANDLE, normals->handle},
+                                            {heights->quad_view, VK_NULL_HANDLE}};
     s.set = context.allocate_descriptor_set(pipeline, resources);
     s.commands = context.allocate_command_buffer();
     s.fence = context.create_fence(false);

@@ -311,13 +311,12 @@ std::unique_ptr<VulkanContext> VulkanContext::create(const VulkanContextOptions&
   pool.queueFamilyIndex = c.queue_family_;
   check(vkCreateCommandPool(c.device_, &pool, nullptr, &c.command_pool_), "vkCreateCommandPool");
 
-  const VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 64},
-                                        {VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, 64},
+  const VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, 64},
                                         {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 64}};
   VkDescriptorPoolCreateInfo dpool{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
   dpool.flags = VK_DESCRIPTOR_POOL_CREATE_FREE_DESCRIPTOR_SET_BIT;
   dpool.maxSets = 32;
-  dpool.poolSizeCount = 3;
+  dpool.poolSizeCount = 2;
   dpool.pPoolSizes = sizes;
   check(vkCreateDescriptorPool(c.device_, &dpool, nullptr, &c.descriptor_pool_), "vkCreateDescriptorPool");
 
@@ -398,42 +397,6 @@ Buffer VulkanContext::create_buffer(VkDeviceSize size, VkBufferUsageFlags usage,
   return buffer;
 }
 
-Image VulkanContext::create_storage_image(std::uint32_t width, std::uint32_t height, VkFormat format,
-                                          VkImageUsageFlags extra_usage) {
-  Image image;
-  image.device_ = device_;
-  image.format = format;
-  image.width = width;
-  image.height = height;
-  VkImageCreateInfo create{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
-  create.imageType = VK_IMAGE_TYPE_2D;
-  create.format = format;
-  create.extent = {width, height, 1};
-  create.mipLevels = 1;
-  create.arrayLayers = 1;
-  create.samples = VK_SAMPLE_COUNT_1_BIT;
-  create.tiling = VK_IMAGE_TILING_OPTIMAL;
-  create.usage = VK_IMAGE_USAGE_STORAGE_BIT | extra_usage;
-  create.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
-  create.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
-  check(vkCreateImage(device_, &create, nullptr, &image.handle), "vkCreateImage");
-  VkMemoryRequirements req{};
-  vkGetImageMemoryRequirements(device_, image.handle, &req);
-  VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
-  alloc.allocationSize = req.size;
-  alloc.memoryTypeIndex =
-      memory_type(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
-  check(vkAllocateMemory(device_, &alloc, nullptr, &image.memory_), "vkAllocateMemory (image)");
-  check(vkBindImageMemory(device_, image.handle, image.memory_, 0), "vkBindImageMemory");
-  VkImageViewCreateInfo view{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
-  view.image = image.handle;
-  view.viewType = VK_IMAGE_VIEW_TYPE_2D;
-  view.format = format;
-  view.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
-  check(vkCreateImageView(device_, &view, nullptr, &image.view), "vkCreateImageView");
-  return image;
-}
-
 void VulkanContext::create_texel_view(Buffer& buffer, VkFormat format, int slot) {
   VkBufferViewCreateInfo create{VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO};
   create.buffer = buffer.handle;
@@ -508,7 +471,6 @@ VkDescriptorSet VulkanContext::allocate_descriptor_set(const ComputePipeline& pi
   alloc.pSetLayouts = &pipeline.set_layout;
   VkDescriptorSet set = VK_NULL_HANDLE;
   check(vkAllocateDescriptorSets(device_, &alloc, &set), "vkAllocateDescriptorSets");
-  std::vector<VkDescriptorImageInfo> infos(resources.size());
   std::vector<VkDescriptorBufferInfo> buffers(resources.size());
   std::vector<VkWriteDescriptorSet> writes(resources.size());
   for (std::size_t i = 0; i < resources.size(); ++i) {
@@ -517,10 +479,7 @@ VkDescriptorSet VulkanContext::allocate_descriptor_set(const ComputePipeline& pi
     writes[i].dstBinding = static_cast<std::uint32_t>(i);
     writes[i].descriptorCount = 1;
     writes[i].descriptorType = pipeline.bindings.at(i);
-    if (resources[i].image) {
-      infos[i] = {VK_NULL_HANDLE, resources[i].image, VK_IMAGE_LAYOUT_GENERAL};
-      writes[i].pImageInfo = &infos[i];
-    } else if (resources[i].buffer) {
+    if (resources[i].buffer) {
       buffers[i] = {resources[i].buffer, 0, VK_WHOLE_SIZE};
       writes[i].pBufferInfo = &buffers[i];
     } else {
@@ -633,31 +592,6 @@ void Buffer::reset() {
   quad_view = VK_NULL_HANDLE;
   memory_ = VK_NULL_HANDLE;
   mapped = nullptr;
-  device_ = VK_NULL_HANDLE;
-}
-
-Image& Image::operator=(Image&& other) noexcept {
-  if (this != &other) {
-    reset();
-    handle = std::exchange(other.handle, VK_NULL_HANDLE);
-    view = std::exchange(other.view, VK_NULL_HANDLE);
-    format = other.format;
-    width = other.width;
-    height = other.height;
-    device_ = std::exchange(other.device_, VK_NULL_HANDLE);
-    memory_ = std::exchange(other.memory_, VK_NULL_HANDLE);
-  }
-  return *this;
-}
-
-void Image::reset() {
-  if (!device_) return;
-  if (view) vkDestroyImageView(device_, view, nullptr);
-  if (handle) vkDestroyImage(device_, handle, nullptr);
-  if (memory_) vkFreeMemory(device_, memory_, nullptr);
-  view = VK_NULL_HANDLE;
-  handle = VK_NULL_HANDLE;
-  memory_ = VK_NULL_HANDLE;
   device_ = VK_NULL_HANDLE;
 }
 

@@ -1,7 +1,7 @@
 // vk_context: Vulkan instance and device set-up, in the spirit of vk-bootstrap: every physical device
 // is examined, each rejection has a reason, and the best usable device is taken (discrete GPU, then
 // integrated, virtual, CPU such as lavapipe) unless the caller names one. Also the few resources a
-// baker needs: buffers, storage images, compute pipelines, one-shot command submission.
+// baker needs: buffers with texel views, compute pipelines, command submission, timestamps.
 #pragma once
 
 #include <vulkan/vulkan.h>
@@ -48,29 +48,6 @@ class Buffer {
   VkDeviceMemory memory_ = VK_NULL_HANDLE;
 };
 
-// A 2D image in device memory, with one view, used as a storage image in VK_IMAGE_LAYOUT_GENERAL.
-class Image {
- public:
-  Image() = default;
-  Image(const Image&) = delete;
-  Image& operator=(const Image&) = delete;
-  Image(Image&& other) noexcept { *this = std::move(other); }
-  Image& operator=(Image&& other) noexcept;
-  ~Image() { reset(); }
-  void reset();
-
-  VkImage handle = VK_NULL_HANDLE;
-  VkImageView view = VK_NULL_HANDLE;
-  VkFormat format = VK_FORMAT_UNDEFINED;
-  std::uint32_t width = 0;
-  std::uint32_t height = 0;
-
- private:
-  friend class VulkanContext;
-  VkDevice device_ = VK_NULL_HANDLE;
-  VkDeviceMemory memory_ = VK_NULL_HANDLE;
-};
-
 // A compute pipeline whose descriptor set 0 has one descriptor per binding 0..n-1, of the given types,
 // and whose push constants are `push_constant_bytes` long.
 struct ComputePipeline {
@@ -80,10 +57,8 @@ struct ComputePipeline {
   std::vector<VkDescriptorType> bindings;
 };
 
-// What one binding of a descriptor set points at: a storage image's view, a texel buffer's view, or
-// a whole storage buffer.
+// What one binding of a descriptor set points at: a texel buffer's view or a whole storage buffer.
 struct DescriptorResource {
-  VkImageView image = VK_NULL_HANDLE;
   VkBufferView texels = VK_NULL_HANDLE;
   VkBuffer buffer = VK_NULL_HANDLE;
 };
@@ -110,8 +85,6 @@ class VulkanContext {
   std::vector<std::string> take_validation_messages();
 
   Buffer create_buffer(VkDeviceSize size, VkBufferUsageFlags usage, bool host_visible, bool host_cached);
-  Image create_storage_image(std::uint32_t width, std::uint32_t height, VkFormat format,
-                             VkImageUsageFlags extra_usage);
   // A texel view of the whole buffer (storage texel buffer of `format`); owned by the buffer.
   void create_texel_view(Buffer& buffer, VkFormat format, int slot = 0);
   ComputePipeline create_compute_pipeline(std::span<const std::uint32_t> spirv,
