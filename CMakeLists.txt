@@ -57,6 +57,7 @@ add_library(kiln_core STATIC
   src/plan.cpp
   src/report.cpp
   src/shaders.cpp
+  src/tangents.cpp
   src/tiling.cpp
   src/version.cpp
   src/vk_context.cpp

@@ -22,6 +22,7 @@ function(kiln_test name label)
 endfunction()
 
 kiln_test(kiln_unit_tests unit unit_tiling.cpp unit_reference.cpp unit_misc.cpp)
+kiln_test(kiln_tangent_tests unit unit_tangents.cpp)
 kiln_test(kiln_gpu_tests gpu gpu_height_normal.cpp)
 kiln_test(kiln_cli_tests cli cli_tests.cpp)
 add_dependencies(kiln_cli_tests kiln)

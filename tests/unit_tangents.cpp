@@ -1,0 +1,2 @@
+// MikkTSpace tests (being written).
+#include <gtest/gtest.h>
