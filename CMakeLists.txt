@@ -22,6 +22,7 @@ find_package(Imath CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
 find_package(glm CONFIG REQUIRED)
+find_package(TinyGLTF CONFIG REQUIRED)  # NOTES.md: the target is TinyGLTF::TinyGLTF
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 
@@ -50,6 +51,7 @@ add_library(kiln_core STATIC
   src/bake.cpp
   src/bench.cpp
   src/exr_writer.cpp
+  src/gltf_scene.cpp
   src/hash.cpp
   src/height_map.cpp
   src/height_normal.cpp
@@ -66,9 +68,9 @@ target_include_directories(kiln_core
   PUBLIC src
   PRIVATE ${CMAKE_BINARY_DIR}/generated ${CMAKE_BINARY_DIR}/shaders compute)
 target_link_libraries(kiln_core
-  PUBLIC Threads::Threads
+  PUBLIC Threads::Threads glm::glm
   PRIVATE kiln_warnings Vulkan::Vulkan OpenImageIO::OpenImageIO OpenEXR::OpenEXR Imath::Imath
-          nlohmann_json::nlohmann_json glm::glm PkgConfig::XXHASH)
+          nlohmann_json::nlohmann_json glm::glm PkgConfig::XXHASH TinyGLTF::TinyGLTF)
 
 add_executable(kiln cli/main.cpp)
 target_link_libraries(kiln PRIVATE kiln_core kiln_warnings CLI11::CLI11)

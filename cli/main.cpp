@@ -175,6 +175,16 @@ int main(int argc, char** argv) {
   devices->add_flag("--json", json_output, "Print JSON");
   devices->add_flag("--validate", devices_validate, "Enable the Vulkan validation layer");
 
+  // kiln inspect
+  std::string inspect_mesh_path;
+  kiln::MeshOptions mesh_options;
+  bool inspect_json = false;
+  CLI::App* inspect = app.add_subcommand("inspect", "Read a glTF asset as kiln will and list its triangle meshes");
+  inspect->add_option("--mesh", inspect_mesh_path, "glTF 2.0 asset (.gltf or .glb)")->required();
+  inspect->add_option("--uv", mesh_options.uv_set, "UV set: TEXCOORD_N")->check(CLI::Range(0, 7))->capture_default_str();
+  inspect->add_option("--node", mesh_options.node, "Only the subtree of the node of this name");
+  inspect->add_flag("--json", inspect_json, "Print JSON");
+
   // kiln bench
   kiln::BenchOptions bench_options;
   std::string bench_out = "bench-out";
@@ -216,6 +226,24 @@ int main(int argc, char** argv) {
     } else {
       print_devices(*list);
     }
+    return kExitOk;
+  }
+
+  if (*inspect) {
+    auto info = kiln::inspect_mesh(inspect_mesh_path, mesh_options);
+    if (!info) return report_error(info.error());
+    if (inspect_json) {
+      std::printf("%s", kiln::mesh_info_json(*info).c_str());
+      return kExitOk;
+    }
+    std::printf("%s: %llu triangles in %zu primitives\n", info->file.c_str(),
+                static_cast<unsigned long long>(info->triangles), info->primitives.size());
+    for (const kiln::PrimitiveInfo& p : info->primitives)
+      std::printf("  mesh %d primitive %d (node %d %s): %s, %llu vertices, %llu triangles%s%s\n", p.mesh, p.primitive,
+                  p.node, p.node_name.c_str(), p.mode.c_str(), static_cast<unsigned long long>(p.vertices),
+                  static_cast<unsigned long long>(p.triangles), p.has_normals ? ", normals" : ", flat normals",
+                  p.has_tangents ? ", tangents" : "");
+    for (const std::string& n : info->notes) std::printf("  note: %s\n", n.c_str());
     return kExitOk;
   }
 

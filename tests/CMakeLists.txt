@@ -11,7 +11,7 @@ target_compile_definitions(kiln_test_support PRIVATE KILN_EXE="$<TARGET_FILE:kil
 
 function(kiln_test name label)
   add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE kiln_test_support kiln_core GTest::gtest_main kiln_warnings
+  target_link_libraries(${name} PRIVATE kiln_test_support kiln_core GTest::gtest_main kiln_warnings nlohmann_json::nlohmann_json
                         OpenImageIO::OpenImageIO OpenEXR::OpenEXR)
   target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/compute)
   target_compile_definitions(${name} PRIVATE KILN_EXE="$<TARGET_FILE:kiln>"
@@ -21,7 +21,7 @@ function(kiln_test name label)
                        ENVIRONMENT "KILN_VALIDATE=1;MESA_SHADER_CACHE_DIR=${CMAKE_BINARY_DIR}/mesa-shader-cache")
 endfunction()
 
-kiln_test(kiln_unit_tests unit unit_tiling.cpp unit_reference.cpp unit_misc.cpp)
+kiln_test(kiln_unit_tests unit unit_tiling.cpp unit_reference.cpp unit_misc.cpp unit_gltf.cpp)
 kiln_test(kiln_tangent_tests unit unit_tangents.cpp)
 kiln_test(kiln_gpu_tests gpu gpu_height_normal.cpp)
 kiln_test(kiln_cli_tests cli cli_tests.cpp)

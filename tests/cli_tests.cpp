@@ -20,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "gltf_builder.h"
 #include "test_support.h"
 
 using namespace kiln::test;
@@ -372,3 +373,21 @@ TEST(Cli, ReportOnFailure) {
 }
 
 }  // namespace
+
+// `kiln inspect`: a valid asset is listed; a hostile one is one error line naming the file, exit 3.
+TEST(Cli, InspectListsPrimitivesAndRefusesBrokenAssets) {
+  TempDir tmp;
+  kiln::test::GltfBuilder b = kiln::test::GltfBuilder::quad();
+  b.write_glb(tmp / "q.glb");
+  CommandResult ok = run_kiln({"inspect", "--mesh", (tmp / "q.glb").string()});
+  EXPECT_EQ(ok.exit_code, 0) << ok.err;
+  EXPECT_TRUE(contains(ok.out, "2 triangles in 1 primitives")) << ok.out;
+  CommandResult json = run_kiln({"inspect", "--mesh", (tmp / "q.glb").string(), "--json"});
+  EXPECT_TRUE(contains(json.out, "\"has_normals\": true")) << json.out;
+
+  nlohmann::json j = b.json;
+  j["buffers"] = {{{"byteLength", b.bin.size()}, {"uri", "../../etc/passwd"}}};
+  std::ofstream(tmp / "e.gltf") << j.dump();
+  CommandResult bad = run_kiln({"inspect", "--mesh", (tmp / "e.gltf").string()});
+  expect_error(bad, 3, tmp / "e.gltf", {"escapes the asset's folder"});
+}

@@ -220,6 +220,33 @@ struct VersionInfo {
 VersionInfo version_info();
 
 // ---------------------------------------------------------------------------------------------
+// Meshes (`kiln inspect`): what kiln reads from a glTF asset, validated as untrusted input.
+
+struct MeshOptions {
+  int uv_set = 0;       // TEXCOORD_n (--uv), 0..7
+  std::string node;     // "": the default scene; else only the subtree of the node of this name
+};
+
+struct PrimitiveInfo {
+  int mesh = 0, primitive = 0, node = 0;
+  std::string node_name;
+  std::string mode;                // "triangles", "triangle strip", "triangle fan"
+  std::uint64_t vertices = 0, triangles = 0;
+  bool has_normals = false;        // without NORMAL the normals are flat
+  bool has_tangents = false;       // TANGENT present (and used: NORMAL present)
+};
+
+struct MeshInfo {
+  std::string file;
+  std::vector<PrimitiveInfo> primitives;
+  std::uint64_t triangles = 0;
+  std::vector<std::string> notes;  // what was skipped and why
+};
+
+std::expected<MeshInfo, Error> inspect_mesh(const std::filesystem::path& file, const MeshOptions& options = {});
+std::string mesh_info_json(const MeshInfo& info);
+
+// ---------------------------------------------------------------------------------------------
 // Benchmarks (`kiln bench`): run time against error, printed side by side.
 
 struct BenchOptions {
