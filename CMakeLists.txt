@@ -52,9 +52,11 @@ add_library(kiln_core STATIC
   src/bench.cpp
   src/exr_writer.cpp
   src/gltf_scene.cpp
+  src/gltf_writer.cpp
   src/hash.cpp
   src/height_map.cpp
   src/height_normal.cpp
+  src/mesh_frames.cpp
   src/output_file.cpp
   src/plan.cpp
   src/report.cpp

@@ -114,7 +114,19 @@ int main(int argc, char** argv) {
   bool quiet = false;
   CLI::App* bake = app.add_subcommand("bake", "Bake maps from a height map (on the unit quad in kiln 0.1)");
   bake->add_option("--height", request.height_path, "Height map (EXR, PNG 8/16-bit, TIFF, ...), read as data")
-      ->required()
+      ->group("Inputs");
+  bake->add_option("--mesh", request.mesh_path, "glTF 2.0 mesh (.gltf or .glb); without it, the unit quad")
+      ->group("Inputs");
+  bake->add_option("--uv", request.uv_set, "UV set of the mesh: TEXCOORD_N")
+      ->check(CLI::Range(0, 7))
+      ->capture_default_str()
+      ->group("Inputs");
+  bake->add_option("--node", request.node, "Only the subtree of the mesh's node of this name")->group("Inputs");
+  std::string tangent_mode = "auto";
+  bake->add_option("--tangents", tangent_mode,
+                   "auto: use the mesh's TANGENTs when valid, else MikkTSpace; recompute: always MikkTSpace")
+      ->check(CLI::IsMember({"auto", "recompute"}))
+      ->capture_default_str()
       ->group("Inputs");
   add_choice(bake, "--height-channel", request.height_channel, {kiln::HeightChannel::first, kiln::HeightChannel::r, kiln::HeightChannel::g, kiln::HeightChannel::b,
                  kiln::HeightChannel::a, kiln::HeightChannel::luma}, "Channel holding the height")
@@ -125,7 +137,9 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->group("Inputs");
   bake->add_option("--normal-ts", request.normal_ts_path, "Tangent-space normal map to write (.exr)")
-      ->required()
+      ->group("Outputs");
+  bake->add_option("--mesh-out", request.mesh_out_path,
+                   "The mesh with MikkTSpace TANGENTs (and flat NORMALs where missing) added (.gltf or .glb)")
       ->group("Outputs");
   bake->add_option("--size", size_text, "Output size WxH; default: the height map's size (another size samples "
                                         "the derivatives bilinearly). Each side 1..32768")
@@ -280,6 +294,7 @@ int main(int argc, char** argv) {
     request.output_height = h;
   }
   request.validate = request.validate || env_flag("KILN_VALIDATE");
+  request.recompute_tangents = tangent_mode == "recompute";
   request.command_line = join_args(argc, argv);
 
   std::signal(SIGINT, on_interrupt);
@@ -312,12 +327,22 @@ int main(int argc, char** argv) {
     if (!written) return report_error(written.error());
   }
   if (!quiet && report_path != "-") {
-    for (const kiln::OutputReport& o : result->outputs)
+    for (const kiln::OutputReport& o : result->outputs) {
+      if (o.role == "mesh") {
+        const kiln::MeshReport& m = *result->mesh;
+        std::printf("kiln: wrote %s (%llu triangles, %llu primitives: %llu with MikkTSpace tangents, %llu with "
+                    "their own) in %.2f s\n",
+                    o.path.c_str(), static_cast<unsigned long long>(m.triangles),
+                    static_cast<unsigned long long>(m.primitives), static_cast<unsigned long long>(m.primitives_generated),
+                    static_cast<unsigned long long>(m.primitives_with_valid_tangents), result->seconds);
+        continue;
+      }
       std::printf("kiln: wrote %s (%dx%d %s %s, %.1f MiB) in %.2f s on %s; file loss: mean %.4f deg, "
                   "p99 %.4f deg, max %.4f deg\n",
                   o.path.c_str(), o.width, o.height, o.pixel_type.c_str(), o.compression.c_str(),
                   double(o.bytes) / (1 << 20), result->seconds, result->device.name.c_str(), o.file_loss.mean_deg,
                   o.file_loss.p99_deg, o.file_loss.max_deg);
+    }
   }
   if (request.validate && !result->validation_messages.empty()) {
     std::fprintf(stderr, "error: the Vulkan validation layer reported %zu message(s); this is a bug in kiln\n",

@@ -12,13 +12,27 @@ packages=(
   openimageio-tools
 )
 
+# The Khronos glTF-Validator (npm) checks the meshes kiln writes; Node.js from Debian when none is here.
+command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
+
 missing=()
 for p in "${packages[@]}"; do
   if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
     missing+=("$p")
   fi
 done
-[ ${#missing[@]} -eq 0 ] && exit 0
+install_validator() {
+  local here
+  here="$(cd "$(dirname "$0")/.." && pwd)"
+  [ -d "$here/.cache/gltf-validator/node_modules/gltf-validator" ] && return 0
+  echo "kiln: installing gltf-validator (npm) into .cache/gltf-validator" >&2
+  npm install --silent --no-audit --no-fund --prefix "$here/.cache/gltf-validator" gltf-validator@2.0.0-dev.3.10 >&2
+}
+
+if [ ${#missing[@]} -eq 0 ]; then
+  install_validator
+  exit 0
+fi
 
 echo "kiln: installing ${missing[*]}" >&2
 sudo_cmd=()
@@ -29,3 +43,4 @@ fi
 export DEBIAN_FRONTEND=noninteractive
 "${sudo_cmd[@]}" apt-get update -qq
 "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
+install_validator

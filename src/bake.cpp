@@ -9,6 +9,9 @@
 #include <nlohmann/json.hpp>
 
 #include "exr_writer.h"
+#include "gltf_scene.h"
+#include "gltf_writer.h"
+#include "mesh_frames.h"
 #include "failure.h"
 #include "hash.h"
 #include "height_map.h"
@@ -40,12 +43,28 @@ bool same_file(const fs::path& a, const fs::path& b) {
 }
 
 void validate_request(const BakeRequest& r) {
+  const bool normals = !r.normal_ts_path.empty();
+  const bool mesh_out = !r.mesh_out_path.empty();
+  if (!normals && !mesh_out)
+    fail(ErrorCode::usage, "", "nothing to bake; ask for an output such as --normal-ts OUT.exr or --mesh-out OUT.glb");
+  if (mesh_out && r.mesh_path.empty())
+    fail(ErrorCode::usage, r.mesh_out_path.string(), "needs a mesh to write; pass --mesh FILE");
+  if (!r.mesh_path.empty() && normals)
+    fail(ErrorCode::usage, "",
+         "normal maps on a mesh are not baked by kiln 0.1 yet; leave out --mesh to bake on the unit quad");
+  if (r.uv_set < 0 || r.uv_set > 7) fail(ErrorCode::usage, "", "--uv must be within [0, 7]");
+  if (mesh_out) {
+    const std::string e = lower_extension(r.mesh_out_path);
+    if (e != ".gltf" && e != ".glb")
+      fail(ErrorCode::usage, r.mesh_out_path.string(), "meshes are written as glTF; give a name ending in .gltf or .glb");
+    if (same_file(r.mesh_path, r.mesh_out_path))
+      fail(ErrorCode::usage, r.mesh_out_path.string(), "is also the mesh input; choose another output name");
+  }
+  if (!normals) return;
   if (r.height_path.empty() && !r.height_field)
     fail(ErrorCode::usage, "", "no height map given; pass --height FILE");
   if (!r.height_path.empty() && r.height_field)
     fail(ErrorCode::usage, "", "both a height file and an in-memory height field were given; pass one");
-  if (r.normal_ts_path.empty())
-    fail(ErrorCode::usage, "", "nothing to bake; ask for an output such as --normal-ts OUT.exr");
   if (lower_extension(r.normal_ts_path) != ".exr")
     fail(ErrorCode::usage, r.normal_ts_path.string(),
          "normal maps are written as OpenEXR; give a file name ending in .exr");
@@ -95,7 +114,8 @@ ExrAttribute integer(std::string name, int value) {
 BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
   const Clock::time_point start = Clock::now();
   validate_request(request);
-  check_output_location(request.normal_ts_path);
+  if (!request.normal_ts_path.empty()) check_output_location(request.normal_ts_path);
+  if (!request.mesh_out_path.empty()) check_output_location(request.mesh_out_path);
 
   BakeResult result;
   result.kiln_version = KILN_VERSION_STRING;
@@ -111,119 +131,167 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
     if (progress && !progress(name, fraction)) fail(ErrorCode::cancelled, "", "cancelled");
   };
 
-  // The device is set up, and the bake's pipeline compiled, on another thread while the height map is
-  // read (lavapipe compiles at first dispatch: 25-130 ms). The variant is a guess until the height
-  // map's size is known: without --size it is always right.
-  HeightNormalVariant guess;
-  guess.filter = request.filter;
-  guess.encoding = request.encoding;
-  guess.normal_y = request.normal_y;
-  guess.format = request.format;
-  guess.resample = request.output_width != 0 || request.output_height != 0;
-  struct DeviceSetup {
-    std::unique_ptr<VulkanContext> context;
-    std::unique_ptr<HeightNormalPipeline> pipeline;  // destroyed before the context
-    double seconds = 0.0;
-  };
-  std::future<DeviceSetup> device_setup = std::async(std::launch::async, [&request, guess] {
-    Clock::time_point begin = Clock::now();
-    DeviceSetup setup;
-    setup.context = VulkanContext::create({request.device, request.validate});
-    setup.pipeline = std::make_unique<HeightNormalPipeline>(*setup.context, guess);
-    setup.pipeline->warm_up();
-    setup.seconds = seconds_since(begin);
-    return setup;
-  });
+  // The mesh: read, then tangent frames (the file's own when valid), then written back.
+  if (!request.mesh_path.empty()) {
+    Clock::time_point t = Clock::now();
+    report_progress("mesh", 0.0);
+    SceneOptions scene_options;
+    scene_options.uv_set = request.uv_set;
+    scene_options.node = request.node;
+    const Scene scene = load_scene(request.mesh_path, scene_options);
+    stage("mesh").seconds = seconds_since(t);
+    InputReport in;
+    in.role = "mesh";
+    in.path = request.mesh_path.string();
+    in.hash = hash_file(request.mesh_path);
+    result.inputs.push_back(in);
+    t = Clock::now();
+    report_progress("tangents", 0.0);
+    const std::vector<PrimitiveFrames> frames = corner_frames(scene, request.recompute_tangents);
+    MeshReport mesh;
+    mesh.primitives = scene.primitives.size();
+    mesh.triangles = scene.triangles;
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      (frames[i].generated ? mesh.primitives_generated : mesh.primitives_with_valid_tangents)++;
+      if (scene.primitives[i].normals.empty()) ++mesh.primitives_flat;
+    }
+    StageReport& tangents = stage("tangents");
+    tangents.seconds = seconds_since(t);
+    tangents.ran = mesh.primitives_generated > 0;
+    tangents.reason = mesh.primitives_generated == 0
+                          ? "every primitive has valid TANGENTs (--tangents recompute to regenerate)"
+                          : "MikkTSpace for " + std::to_string(mesh.primitives_generated) + " of " +
+                                std::to_string(mesh.primitives) + " primitives" +
+                                (mesh.primitives_with_valid_tangents ? "; the others have valid TANGENTs" : "");
+    result.mesh = mesh;
+    if (!request.mesh_out_path.empty()) {
+      t = Clock::now();
+      write_mesh_with_tangents(scene, frames, request.mesh_out_path);
+      stage("write_mesh").seconds = seconds_since(t);
+      OutputReport out;
+      out.role = "mesh";
+      out.path = request.mesh_out_path.string();
+      std::error_code ec;
+      out.bytes = std::filesystem::file_size(request.mesh_out_path, ec);
+      result.outputs.push_back(out);
+    }
+  }
 
-  // Inputs.
-  Clock::time_point t = Clock::now();
-  report_progress("read_height", 0.0);
-  LoadedHeight height = load_height(request);
-  stage("read_height").seconds = seconds_since(t);
-  result.inputs.push_back(height.report);
-  const int out_w = request.output_width ? request.output_width : height.field.width;
-  const int out_h = request.output_height ? request.output_height : height.field.height;
-  const nlohmann::json options = options_json(request, out_w, out_h);
-  result.options_json = options.dump();
+  if (!request.normal_ts_path.empty()) {
+    // The device is set up, and the bake's pipeline compiled, on another thread while the height map is
+    // read (lavapipe compiles at first dispatch: 25-130 ms). The variant is a guess until the height
+    // map's size is known: without --size it is always right.
+    HeightNormalVariant guess;
+    guess.filter = request.filter;
+    guess.encoding = request.encoding;
+    guess.normal_y = request.normal_y;
+    guess.format = request.format;
+    guess.resample = request.output_width != 0 || request.output_height != 0;
+    struct DeviceSetup {
+      std::unique_ptr<VulkanContext> context;
+      std::unique_ptr<HeightNormalPipeline> pipeline;  // destroyed before the context
+      double seconds = 0.0;
+    };
+    std::future<DeviceSetup> device_setup = std::async(std::launch::async, [&request, guess] {
+      Clock::time_point begin = Clock::now();
+      DeviceSetup setup;
+      setup.context = VulkanContext::create({request.device, request.validate});
+      setup.pipeline = std::make_unique<HeightNormalPipeline>(*setup.context, guess);
+      setup.pipeline->warm_up();
+      setup.seconds = seconds_since(begin);
+      return setup;
+    });
 
-  // Device.
-  report_progress("device", 0.0);
-  DeviceSetup setup = device_setup.get();
-  std::unique_ptr<VulkanContext>& context = setup.context;
-  stage("device").seconds = setup.seconds;
-  result.device = context->device_info();
-  result.devices_considered = context->devices_considered();
+    // Inputs.
+    Clock::time_point t = Clock::now();
+    report_progress("read_height", 0.0);
+    LoadedHeight height = load_height(request);
+    stage("read_height").seconds = seconds_since(t);
+    result.inputs.push_back(height.report);
+    const int out_w = request.output_width ? request.output_width : height.field.width;
+    const int out_h = request.output_height ? request.output_height : height.field.height;
+    const nlohmann::json options = options_json(request, out_w, out_h);
+    result.options_json = options.dump();
 
-  // Output header: everything a reader needs to use the file (docs/conventions.md, "EXR files").
-  // Names only, never absolute paths, so files are the same on every machine.
-  ExrLayout layout;
-  layout.width = out_w;
-  layout.height = out_h;
-  layout.channels = {"R", "G", "B"};
-  layout.format = request.format;
-  layout.compression = request.compression;
-  const std::string input_name = request.height_field ? request.height_field->name
-                                                      : request.height_path.filename().string();
-  layout.attributes = {
-      text("kiln:version", KILN_VERSION_STRING),
-      text("kiln:map", "normal"),
-      text("kiln:space", "tangent"),
-      text("kiln:tangents", "unit-quad"),
-      text("kiln:bitangent", "vertex"),
-      text("kiln:normalY", std::string(to_string(request.normal_y))),
-      text("kiln:encoding", std::string(to_string(request.encoding))),
-      text("kiln:filter", std::string(to_string(request.filter))),
-      text("kiln:wrap", std::string(to_string(request.wrap))),
-      number("kiln:heightScale", request.height_scale),
-      integer("kiln:invertHeight", request.invert_height ? 1 : 0),
-      text("kiln:heightChannel", height.report.channel_used),
-      integer("kiln:samples", 1),
-      text("kiln:inputHash", height.report.hash),
-      text("kiln:inputs", "height=" + input_name + " " + height.report.hash),
-      text("kiln:optionsHash", hash_bytes(result.options_json.data(), result.options_json.size())),
-  };
+    // Device.
+    report_progress("device", 0.0);
+    DeviceSetup setup = device_setup.get();
+    std::unique_ptr<VulkanContext>& context = setup.context;
+    stage("device").seconds = setup.seconds;
+    result.device = context->device_info();
+    result.devices_considered = context->devices_considered();
 
-  // The bake, streamed into the writer.
-  ExrWriter writer(request.normal_ts_path, layout);
-  HeightNormalJob job;
-  job.height = &height.field;
-  job.output_width = out_w;
-  job.output_height = out_h;
-  job.height_scale = request.invert_height ? -request.height_scale : request.height_scale;
-  job.filter = request.filter;
-  job.wrap = request.wrap;
-  job.normal_y = request.normal_y;
-  job.encoding = request.encoding;
-  job.format = request.format;
-  job.max_tile_width = request.max_tile_width;
-  job.max_band_texels = request.max_band_texels;
-  BandSink sink = [&](int y0, int rows, const void* texels, std::size_t texel_stride, std::size_t row_stride) {
-    writer.write_rows(y0, rows, texels, texel_stride, row_stride);
-  };
-  HeightNormalStats stats = bake_height_normals(*context, job, sink, progress, setup.pipeline.get());
-  Clock::time_point finish_start = Clock::now();
-  const std::uint64_t bytes = writer.finish();
-  StageReport& normal_stage = stage("height_normal");
-  normal_stage.seconds = stats.host_seconds - stats.writer_seconds;
-  normal_stage.device_seconds = stats.device_seconds;
-  StageReport& write_stage = stage("write_exr");
-  write_stage.seconds = stats.writer_seconds + seconds_since(finish_start);
-  result.tiles = stats.tiles;
-  result.bands = stats.bands;
+    // Output header: everything a reader needs to use the file (docs/conventions.md, "EXR files").
+    // Names only, never absolute paths, so files are the same on every machine.
+    ExrLayout layout;
+    layout.width = out_w;
+    layout.height = out_h;
+    layout.channels = {"R", "G", "B"};
+    layout.format = request.format;
+    layout.compression = request.compression;
+    const std::string input_name = request.height_field ? request.height_field->name
+                                                        : request.height_path.filename().string();
+    layout.attributes = {
+        text("kiln:version", KILN_VERSION_STRING),
+        text("kiln:map", "normal"),
+        text("kiln:space", "tangent"),
+        text("kiln:tangents", "unit-quad"),
+        text("kiln:bitangent", "vertex"),
+        text("kiln:normalY", std::string(to_string(request.normal_y))),
+        text("kiln:encoding", std::string(to_string(request.encoding))),
+        text("kiln:filter", std::string(to_string(request.filter))),
+        text("kiln:wrap", std::string(to_string(request.wrap))),
+        number("kiln:heightScale", request.height_scale),
+        integer("kiln:invertHeight", request.invert_height ? 1 : 0),
+        text("kiln:heightChannel", height.report.channel_used),
+        integer("kiln:samples", 1),
+        text("kiln:inputHash", height.report.hash),
+        text("kiln:inputs", "height=" + input_name + " " + height.report.hash),
+        text("kiln:optionsHash", hash_bytes(result.options_json.data(), result.options_json.size())),
+    };
 
-  OutputReport out;
-  out.role = "normal-ts";
-  out.path = request.normal_ts_path.string();
-  out.width = out_w;
-  out.height = out_h;
-  out.channels = "RGB";
-  out.pixel_type = std::string(to_string(request.format));
-  out.compression = std::string(to_string(request.compression));
-  out.bytes = bytes;
-  out.file_loss = stats.file_loss;
-  result.outputs.push_back(out);
+    // The bake, streamed into the writer.
+    ExrWriter writer(request.normal_ts_path, layout);
+    HeightNormalJob job;
+    job.height = &height.field;
+    job.output_width = out_w;
+    job.output_height = out_h;
+    job.height_scale = request.invert_height ? -request.height_scale : request.height_scale;
+    job.filter = request.filter;
+    job.wrap = request.wrap;
+    job.normal_y = request.normal_y;
+    job.encoding = request.encoding;
+    job.format = request.format;
+    job.max_tile_width = request.max_tile_width;
+    job.max_band_texels = request.max_band_texels;
+    BandSink sink = [&](int y0, int rows, const void* texels, std::size_t texel_stride, std::size_t row_stride) {
+      writer.write_rows(y0, rows, texels, texel_stride, row_stride);
+    };
+    HeightNormalStats stats = bake_height_normals(*context, job, sink, progress, setup.pipeline.get());
+    Clock::time_point finish_start = Clock::now();
+    const std::uint64_t bytes = writer.finish();
+    StageReport& normal_stage = stage("height_normal");
+    normal_stage.seconds = stats.host_seconds - stats.writer_seconds;
+    normal_stage.device_seconds = stats.device_seconds;
+    StageReport& write_stage = stage("write_exr");
+    write_stage.seconds = stats.writer_seconds + seconds_since(finish_start);
+    result.tiles = stats.tiles;
+    result.bands = stats.bands;
+
+    OutputReport out;
+    out.role = "normal-ts";
+    out.path = request.normal_ts_path.string();
+    out.width = out_w;
+    out.height = out_h;
+    out.channels = "RGB";
+    out.pixel_type = std::string(to_string(request.format));
+    out.compression = std::string(to_string(request.compression));
+    out.bytes = bytes;
+    out.file_loss = stats.file_loss;
+    result.outputs.push_back(out);
 
   result.validation_messages = context->take_validation_messages();
+  }
   result.seconds = seconds_since(start);
   report_progress("done", 1.0);
   return result;

@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 
 #include "failure.h"
+#include "gltf_asset.h"
 
 namespace kiln {
 namespace {
@@ -412,7 +413,10 @@ Scene load_scene(const fs::path& path, const SceneOptions& options) {
   tinygltf::TinyGLTF loader;
   loader.SetFsCallbacks({confined_exists, no_expansion, confined_read, refuse_write, &confinement});
   loader.SetImageLoader(keep_image_undecoded, nullptr);
-  tinygltf::Model model;
+  auto asset = std::make_shared<GltfAsset>();
+  asset->folder = confinement.folder;
+  asset->binary = binary;
+  tinygltf::Model& model = asset->model;
   std::string err, warn;
   const std::string base = confinement.folder.string();
   const bool loaded =
@@ -433,6 +437,7 @@ Scene load_scene(const fs::path& path, const SceneOptions& options) {
   reader.quantized_ = quantized;
   Scene scene;
   scene.file = name;
+  scene.asset = asset;
 
   // Roots: the default scene's nodes (or scene 0, or every root node when the file has no scene).
   std::vector<int> roots;

@@ -12,6 +12,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -41,8 +42,11 @@ struct ScenePrimitive {
   std::string mode;                    // "triangles", "triangle strip", "triangle fan"
 };
 
+struct GltfAsset;  // src/gltf_asset.h
+
 struct Scene {
   std::string file;
+  std::shared_ptr<const GltfAsset> asset;  // the parsed document, for writing it back
   std::vector<ScenePrimitive> primitives;
   std::uint64_t triangles = 0;
   std::vector<std::string> notes;  // what was skipped and why (non-triangle primitives, meshless nodes)

@@ -62,7 +62,11 @@ std::string report_json(const BakeResult& r) {
     j["stages"].push_back(stage);
   }
   j["outputs"] = nlohmann::json::array();
-  for (const OutputReport& o : r.outputs)
+  for (const OutputReport& o : r.outputs) {
+    if (o.role == "mesh") {
+      j["outputs"].push_back({{"role", o.role}, {"path", o.path}, {"bytes", o.bytes}});
+      continue;
+    }
     j["outputs"].push_back({{"role", o.role},
                             {"path", o.path},
                             {"width", o.width},
@@ -72,6 +76,13 @@ std::string report_json(const BakeResult& r) {
                             {"compression", o.compression},
                             {"bytes", o.bytes},
                             {"error", {{"file_loss", angles_json(o.file_loss)}}}});
+  }
+  if (r.mesh)
+    j["mesh"] = {{"primitives", r.mesh->primitives},
+                 {"triangles", r.mesh->triangles},
+                 {"primitives_with_valid_tangents", r.mesh->primitives_with_valid_tangents},
+                 {"primitives_generated", r.mesh->primitives_generated},
+                 {"primitives_flat", r.mesh->primitives_flat}};
   j["tiles"] = r.tiles;
   j["bands"] = r.bands;
   j["validation_messages"] = r.validation_messages;

@@ -391,3 +391,19 @@ TEST(Cli, InspectListsPrimitivesAndRefusesBrokenAssets) {
   CommandResult bad = run_kiln({"inspect", "--mesh", (tmp / "e.gltf").string()});
   expect_error(bad, 3, tmp / "e.gltf", {"escapes the asset's folder"});
 }
+
+// `kiln bake --mesh --mesh-out`: no height map, no device; the report says which stages ran.
+TEST(Cli, MeshOutNeedsNoDevice) {
+  TempDir tmp;
+  kiln::test::GltfBuilder::quad().write_glb(tmp / "q.glb");
+  CommandResult r = run_kiln({"bake", "--mesh", (tmp / "q.glb").string(), "--mesh-out", (tmp / "q_t.glb").string(),
+                              "--report", (tmp / "r.json").string()});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(contains(r.out, "MikkTSpace")) << r.out;
+  const std::string report = read_file(tmp / "r.json");
+  EXPECT_TRUE(contains(report, "\"name\": \"device\"")) << report;
+  EXPECT_TRUE(contains(report, "no output needs the device")) << report;
+  CommandResult missing = run_kiln({"bake", "--mesh-out", (tmp / "x.glb").string()});
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_TRUE(contains(missing.err, "--mesh")) << missing.err;
+}

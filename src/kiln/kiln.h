@@ -70,7 +70,12 @@ struct HeightField {
 };
 
 struct BakeRequest {
-  // Inputs: exactly one of height_path / height_field.
+  // Inputs. A height map (exactly one of height_path / height_field) for normal maps; a mesh for
+  // tangents (--mesh-out).
+  std::filesystem::path mesh_path;           // glTF 2.0 asset (.gltf or .glb); empty: the unit quad
+  int uv_set = 0;                            // TEXCOORD_n of the mesh (--uv), 0..7
+  std::string node;                          // "": the default scene; else only this node's subtree
+  bool recompute_tangents = false;           // ignore valid TANGENTs of the file (--tangents recompute)
   std::filesystem::path height_path;         // height map read with OpenImageIO (EXR, PNG, TIFF, ...)
   std::optional<HeightField> height_field;   // in-memory alternative to height_path
   HeightChannel height_channel = HeightChannel::first;  // which channel holds the height
@@ -79,6 +84,7 @@ struct BakeRequest {
 
   // Outputs.
   std::filesystem::path normal_ts_path;      // tangent-space normal map (.exr); empty: not wanted
+  std::filesystem::path mesh_out_path;       // the mesh with TANGENT added (.gltf or .glb); needs mesh_path
   int output_width = 0;                      // 0: the height map's size; another size resamples
   int output_height = 0;                     //   the derivatives bilinearly at each texel centre
   PixelFormat format = PixelFormat::half;
@@ -169,6 +175,14 @@ struct OutputReport {
   AngleStats file_loss;
 };
 
+struct MeshReport {
+  std::uint64_t primitives = 0;
+  std::uint64_t triangles = 0;
+  std::uint64_t primitives_with_valid_tangents = 0;  // used as they are
+  std::uint64_t primitives_generated = 0;            // MikkTSpace ran
+  std::uint64_t primitives_flat = 0;                 // no NORMAL: flat normals written
+};
+
 struct BakeResult {
   std::string kiln_version;
   DeviceInfo device;
@@ -176,6 +190,7 @@ struct BakeResult {
   std::vector<InputReport> inputs;
   std::vector<OutputReport> outputs;
   std::vector<StageReport> stages;
+  std::optional<MeshReport> mesh;
   std::vector<std::string> validation_messages;  // empty unless validation found problems
   int tiles = 0;
   int bands = 0;

@@ -1,0 +1,241 @@
+// gltf_writer: --mesh-out. Writes the input asset back with TANGENT (and flat NORMAL where it had
+// none) on every baked primitive: triangle order and the corner order inside each triangle kept,
+// vertices split only where a vertex's corners need different tangents or normals, every other part
+// of the document (materials, nodes, images, unknown extensions) passed through by tinygltf.
+#include "gltf_writer.h"
+
+#include <glm/geometric.hpp>
+
+#include <cstring>
+#include <map>
+#include <sstream>
+#include <unordered_map>
+
+#include "failure.h"
+#include "gltf_asset.h"
+#include "kiln/kiln.h"
+
+namespace kiln {
+namespace {
+
+namespace fs = std::filesystem;
+
+int component_bytes(int component_type) {
+  switch (component_type) {
+    case TINYGLTF_COMPONENT_TYPE_BYTE:
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return 1;
+    case TINYGLTF_COMPONENT_TYPE_SHORT:
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return 2;
+    default: return 4;
+  }
+}
+
+// Every element of an accessor as tightly packed bytes, stride removed and sparse values substituted.
+// The loader has already bounds-checked this document; the checks here only guard against misuse.
+std::vector<unsigned char> packed_elements(const tinygltf::Model& m, const tinygltf::Accessor& a) {
+  const std::size_t element = std::size_t(tinygltf::GetNumComponentsInType(std::uint32_t(a.type))) *
+                              std::size_t(component_bytes(a.componentType));
+  std::vector<unsigned char> out(a.count * element, 0);
+  if (a.bufferView >= 0) {
+    const tinygltf::BufferView& v = m.bufferViews.at(std::size_t(a.bufferView));
+    const auto& data = m.buffers.at(std::size_t(v.buffer)).data;
+    const std::size_t stride = v.byteStride ? v.byteStride : element;
+    for (std::size_t k = 0; k < a.count; ++k) {
+      const std::size_t at = v.byteOffset + a.byteOffset + k * stride;
+      if (at + element > data.size()) fail(ErrorCode::internal, "", "accessor outside its buffer while writing");
+      std::memcpy(out.data() + k * element, data.data() + at, element);
+    }
+  }
+  if (a.sparse.isSparse) {
+    const auto& si = m.bufferViews.at(std::size_t(a.sparse.indices.bufferView));
+    const auto& sv = m.bufferViews.at(std::size_t(a.sparse.values.bufferView));
+    const auto& idata = m.buffers.at(std::size_t(si.buffer)).data;
+    const auto& vdata = m.buffers.at(std::size_t(sv.buffer)).data;
+    const int isize = component_bytes(a.sparse.indices.componentType);
+    for (int k = 0; k < a.sparse.count; ++k) {
+      std::uint32_t index = 0;
+      std::memcpy(&index, idata.data() + si.byteOffset + std::size_t(a.sparse.indices.byteOffset) + std::size_t(k) * isize,
+                  std::size_t(isize));
+      std::memcpy(out.data() + std::size_t(index) * element,
+                  vdata.data() + sv.byteOffset + std::size_t(a.sparse.values.byteOffset) + std::size_t(k) * element,
+                  element);
+    }
+  }
+  return out;
+}
+
+// Appends bytes to buffer 0 as a new buffer view; returns its index.
+int append_view(tinygltf::Model& m, const void* bytes, std::size_t size, int target) {
+  auto& data = m.buffers[0].data;
+  while (data.size() % 4) data.push_back(0);
+  tinygltf::BufferView v;
+  v.buffer = 0;
+  v.byteOffset = data.size();
+  v.byteLength = size;
+  v.target = target;
+  const auto* p = static_cast<const unsigned char*>(bytes);
+  data.insert(data.end(), p, p + size);
+  m.bufferViews.push_back(v);
+  return int(m.bufferViews.size()) - 1;
+}
+
+int append_accessor(tinygltf::Model& m, int view, int component_type, bool normalized, int type, std::size_t count) {
+  tinygltf::Accessor a;
+  a.bufferView = view;
+  a.componentType = component_type;
+  a.normalized = normalized;
+  a.type = type;
+  a.count = count;
+  m.accessors.push_back(a);
+  return int(m.accessors.size()) - 1;
+}
+
+// A new accessor holding, for each new vertex, the element of `source` at its original vertex.
+int gather_accessor(tinygltf::Model& m, int source, const std::vector<std::uint32_t>& original, bool bounds) {
+  const tinygltf::Accessor a = m.accessors.at(std::size_t(source));
+  const std::vector<unsigned char> packed = packed_elements(m, a);
+  const std::size_t element = packed.size() / a.count;
+  std::vector<unsigned char> out(original.size() * element);
+  for (std::size_t k = 0; k < original.size(); ++k)
+    std::memcpy(out.data() + k * element, packed.data() + std::size_t(original[k]) * element, element);
+  const int view = append_view(m, out.data(), out.size(), TINYGLTF_TARGET_ARRAY_BUFFER);
+  const int index = append_accessor(m, view, a.componentType, a.normalized, a.type, original.size());
+  if (bounds || !a.minValues.empty() || !a.maxValues.empty()) {
+    // POSITION requires min and max (glTF §5.1.1); recompute them for the gathered elements.
+    const int n = tinygltf::GetNumComponentsInType(std::uint32_t(a.type));
+    std::vector<double> lo(std::size_t(n), 1e300), hi(std::size_t(n), -1e300);
+    for (std::size_t k = 0; k < original.size(); ++k)
+      for (int c = 0; c < n; ++c) {
+        double v = 0;
+        const unsigned char* p = out.data() + k * element + std::size_t(c) * component_bytes(a.componentType);
+        if (a.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT) {
+          float f;
+          std::memcpy(&f, p, 4);
+          v = f;
+        } else if (a.componentType == TINYGLTF_COMPONENT_TYPE_SHORT) {
+          std::int16_t s;
+          std::memcpy(&s, p, 2);
+          v = s;
+        } else if (a.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT) {
+          std::uint16_t s;
+          std::memcpy(&s, p, 2);
+          v = s;
+        } else if (a.componentType == TINYGLTF_COMPONENT_TYPE_BYTE) {
+          v = static_cast<std::int8_t>(*p);
+        } else {
+          v = *p;
+        }
+        lo[std::size_t(c)] = std::min(lo[std::size_t(c)], v);
+        hi[std::size_t(c)] = std::max(hi[std::size_t(c)], v);
+      }
+    m.accessors[std::size_t(index)].minValues = lo;
+    m.accessors[std::size_t(index)].maxValues = hi;
+  }
+  return index;
+}
+
+// Images keep their URIs (never re-encoded); relative URIs are rewritten for the output's folder.
+bool keep_image_uri(const std::string*, const std::string*, const tinygltf::Image*, bool, std::string*, void*) {
+  return false;  // tinygltf then writes the image's original uri
+}
+
+struct CornerKey {
+  std::uint32_t vertex;
+  float t[4];
+  float n[3];
+  bool operator==(const CornerKey& o) const {
+    return vertex == o.vertex && std::memcmp(t, o.t, sizeof t) == 0 && std::memcmp(n, o.n, sizeof n) == 0;
+  }
+};
+struct CornerHash {
+  std::size_t operator()(const CornerKey& k) const {
+    std::size_t h = k.vertex;
+    std::uint32_t bits[7];
+    std::memcpy(bits, k.t, 16);
+    std::memcpy(bits + 4, k.n, 12);
+    for (std::uint32_t b : bits) h = h * 1000003u ^ b;
+    return h;
+  }
+};
+
+}  // namespace
+
+void write_mesh_with_tangents(const Scene& scene, const std::vector<PrimitiveFrames>& frames,
+                              const fs::path& destination) {
+  if (!scene.asset) fail(ErrorCode::internal, "", "the scene has no document to write");
+  tinygltf::Model model = scene.asset->model;  // a copy: the scene stays as read
+  if (model.buffers.empty()) model.buffers.emplace_back();
+  for (tinygltf::Buffer& b : model.buffers) b.uri.clear();  // all data is written inside the output
+
+  // Relative image URIs must still point at the same files from the output's folder.
+  std::error_code ec;
+  const fs::path out_folder = fs::weakly_canonical(fs::absolute(destination).parent_path(), ec);
+  for (tinygltf::Image& image : model.images)
+    if (!image.uri.empty() && image.uri.rfind("data:", 0) != 0)
+      image.uri = fs::relative(scene.asset->folder / image.uri, out_folder, ec).generic_string();
+
+  std::map<std::pair<int, int>, bool> written;
+  for (std::size_t i = 0; i < scene.primitives.size(); ++i) {
+    const ScenePrimitive& sp = scene.primitives[i];
+    if (written[{sp.mesh, sp.primitive}]) continue;  // an instanced mesh is written once
+    written[{sp.mesh, sp.primitive}] = true;
+    const PrimitiveFrames& f = frames.at(i);
+    tinygltf::Primitive& prim = model.meshes.at(std::size_t(sp.mesh)).primitives.at(std::size_t(sp.primitive));
+    const bool flat = sp.normals.empty();
+
+    // New vertices: one per distinct (original vertex, tangent, normal) among the corners.
+    std::unordered_map<CornerKey, std::uint32_t, CornerHash> vertex_of;
+    std::vector<std::uint32_t> original, corner_vertex(sp.indices.size());
+    std::vector<float> tangents, normals;
+    for (std::size_t c = 0; c < sp.indices.size(); ++c) {
+      // + 0.0f turns -0 into +0, so equal values weld whatever the sign of their zeros.
+      CornerKey key{sp.indices[c],
+                    {f.tangents[c].x + 0.0f, f.tangents[c].y + 0.0f, f.tangents[c].z + 0.0f, f.tangents[c].w},
+                    {0, 0, 0}};
+      if (flat) {
+        key.n[0] = f.normals[c].x + 0.0f;
+        key.n[1] = f.normals[c].y + 0.0f;
+        key.n[2] = f.normals[c].z + 0.0f;
+      }
+      auto [it, added] = vertex_of.emplace(key, std::uint32_t(original.size()));
+      if (added) {
+        original.push_back(key.vertex);
+        tangents.insert(tangents.end(), key.t, key.t + 4);
+        normals.insert(normals.end(), key.n, key.n + 3);
+      }
+      corner_vertex[c] = it->second;
+    }
+    std::map<std::string, int> attributes;
+    for (const auto& [semantic, accessor] : prim.attributes)
+      if (semantic != "TANGENT") attributes[semantic] = gather_accessor(model, accessor, original, semantic == "POSITION");
+    for (auto& target : prim.targets)
+      for (auto& [semantic, accessor] : target) accessor = gather_accessor(model, accessor, original, semantic == "POSITION");
+    const int tangent_view = append_view(model, tangents.data(), tangents.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER);
+    attributes["TANGENT"] =
+        append_accessor(model, tangent_view, TINYGLTF_COMPONENT_TYPE_FLOAT, false, TINYGLTF_TYPE_VEC4, original.size());
+    if (flat) {
+      const int normal_view = append_view(model, normals.data(), normals.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER);
+      attributes["NORMAL"] =
+          append_accessor(model, normal_view, TINYGLTF_COMPONENT_TYPE_FLOAT, false, TINYGLTF_TYPE_VEC3, original.size());
+    }
+    prim.attributes = attributes;
+    const int index_view =
+        append_view(model, corner_vertex.data(), corner_vertex.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+    prim.indices = append_accessor(model, index_view, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, false, TINYGLTF_TYPE_SCALAR,
+                                   corner_vertex.size());
+    prim.mode = TINYGLTF_MODE_TRIANGLES;  // strips and fans were expanded, corner order kept
+  }
+
+  std::string extension = destination.extension().string();
+  for (char& c : extension) c = char(std::tolower(static_cast<unsigned char>(c)));
+  const bool binary = extension == ".glb";
+  tinygltf::TinyGLTF writer;
+  writer.SetImageWriter(keep_image_uri, nullptr);
+  std::ostringstream stream;
+  if (!writer.WriteGltfSceneToStream(&model, stream, !binary, binary))
+    fail(ErrorCode::output, destination.string(), "tinygltf could not serialize the asset");
+  auto written_file = write_file_atomically(destination, stream.str());
+  if (!written_file) throw Failure(written_file.error());
+}
+
+}  // namespace kiln
