@@ -20,6 +20,7 @@
 #include "failure.h"
 #include "height_map.h"
 #include "height_normal.h"
+#include "tangents.h"
 #include "kiln/kiln.h"
 #include "vk_context.h"
 
@@ -346,6 +347,67 @@ class Bench {
     add(f);
   }
 
+  // MikkTSpace on a UV sphere of about `triangles` triangles (u = longitude, v = colatitude). The
+  // analytic tangent is dP/du, the direction of increasing longitude, and w = +1 (v grows downwards in
+  // the image, so the bitangent w * cross(N, T) points to decreasing v: north). Poles excluded from the
+  // error (the parameterization is singular there).
+  void tangents(std::uint64_t triangles) {
+    const int rings = std::max(4, int(std::sqrt(double(triangles) / 2.0)));
+    const int segments = std::max(4, int(double(triangles) / (2.0 * rings)));
+    std::vector<glm::vec3> positions, normals;
+    std::vector<glm::vec2> uvs;
+    std::vector<std::uint32_t> indices;
+    for (int r = 0; r <= rings; ++r)
+      for (int k = 0; k <= segments; ++k) {
+        const double u = double(k) / segments, v = double(r) / rings;
+        const double phi = 2 * std::numbers::pi * u, theta = std::numbers::pi * v;
+        const glm::dvec3 n(std::sin(theta) * std::cos(phi), std::cos(theta), -std::sin(theta) * std::sin(phi));
+        positions.emplace_back(n);
+        normals.emplace_back(n);
+        uvs.emplace_back(u, v);
+      }
+    for (int r = 0; r < rings; ++r)
+      for (int k = 0; k < segments; ++k) {
+        const std::uint32_t a = std::uint32_t(r * (segments + 1) + k), b = a + 1,
+                            c = a + std::uint32_t(segments + 1), d = c + 1;
+        indices.insert(indices.end(), {a, c, b, b, c, d});
+      }
+    const Clock::time_point start = Clock::now();
+    const std::vector<glm::vec4> t = mikktspace_tangents({positions, normals, uvs, indices});
+    const double seconds = seconds_since(start);
+    std::vector<float> angles;
+    double sum = 0;
+    for (std::size_t c = 0; c < indices.size(); ++c) {
+      const glm::vec2 uv = uvs[indices[c]];
+      if (uv.y < 0.05f || uv.y > 0.95f) continue;
+      const double phi = 2 * std::numbers::pi * uv.x;
+      const double exact[3] = {-std::sin(phi), 0.0, -std::cos(phi)};  // dP/dphi, normalized
+      const double got[3] = {t[c].x, t[c].y, t[c].z};
+      double cross[3] = {exact[1] * got[2] - exact[2] * got[1], exact[2] * got[0] - exact[0] * got[2],
+                         exact[0] * got[1] - exact[1] * got[0]};
+      double angle = std::atan2(std::sqrt(cross[0] * cross[0] + cross[1] * cross[1] + cross[2] * cross[2]),
+                                exact[0] * got[0] + exact[1] * got[1] + exact[2] * got[2]) * 180 / std::numbers::pi;
+      if (t[c].w != 1.0f) angle = 180.0;  // a wrong handedness is the worst error there is
+      angles.push_back(float(angle));
+      sum += angle;
+    }
+    BenchRow row;
+    row.name = "tangents: MikkTSpace";
+    row.config = "UV sphere " + std::to_string(indices.size() / 3) + " triangles";
+    row.seconds = seconds;
+    row.mtexel_per_s = double(indices.size() / 3) / seconds * 1e-6;
+    row.error.count = angles.size();
+    if (!angles.empty()) {
+      row.error.mean_deg = sum / double(angles.size());
+      row.error.max_deg = *std::max_element(angles.begin(), angles.end());
+      const std::size_t p = std::size_t(std::ceil(0.99 * double(angles.size()))) - 1;
+      std::nth_element(angles.begin(), angles.begin() + std::ptrdiff_t(p), angles.end());
+      row.error.p99_deg = angles[p];
+    }
+    row.note = "Mtri/s in the Mtexel/s column; error against dP/du away from the poles (target: 1M triangles <= 1 s)";
+    add(row);
+  }
+
   BenchResult finish() {
     nlohmann::json rows = nlohmann::json::array();
     std::ofstream csv(options_.work_dir / "bench.csv");
@@ -385,6 +447,7 @@ std::expected<BenchResult, Error> run_bench(const BenchOptions& options,
     bench.compute_throughput(4096);
     bench.filter_errors(smooth_sines(), options.quick ? std::vector<int>{512} : std::vector<int>{512, 2048, 4096});
     bench.filter_errors(high_frequency_sines(), {512});
+    bench.tangents(options.quick ? 100'000 : 1'000'000);
     if (!options.quick) bench.png_to_exr(4096, true);
     if (options.full) bench.png_to_exr(16384, false);
     return bench.finish();
