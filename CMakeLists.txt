@@ -44,6 +44,8 @@ target_compile_options(kiln_warnings INTERFACE
 include(cmake/KilnShaders.cmake)
 kiln_add_shader(height_normal_half  compute/height_normal.comp DEFINES KILN_HALF_OUTPUT=1)
 kiln_add_shader(height_normal_float compute/height_normal.comp DEFINES KILN_HALF_OUTPUT=0)
+kiln_add_shader(uv_raster compute/uv_raster.comp)
+kiln_add_shader(uv_raster_jfa compute/uv_raster_jfa.comp)
 
 configure_file(src/version.h.in ${CMAKE_BINARY_DIR}/generated/kiln_version.h @ONLY)
 
@@ -51,6 +53,7 @@ add_library(kiln_core STATIC
   src/bake.cpp
   src/bench.cpp
   src/exr_writer.cpp
+  src/frames_output.cpp
   src/gltf_scene.cpp
   src/gltf_writer.cpp
   src/hash.cpp
@@ -63,6 +66,7 @@ add_library(kiln_core STATIC
   src/shaders.cpp
   src/tangents.cpp
   src/tiling.cpp
+  src/uv_raster.cpp
   src/version.cpp
   src/vk_context.cpp
   ${KILN_SHADER_HEADERS})

@@ -138,6 +138,18 @@ int main(int argc, char** argv) {
       ->group("Inputs");
   bake->add_option("--normal-ts", request.normal_ts_path, "Tangent-space normal map to write (.exr)")
       ->group("Outputs");
+  bake->add_option("--frames", request.frames_path,
+                   "Per-texel world-space P N T and coverage of the mesh's UV atlas (.exr, float)")
+      ->group("Outputs");
+  bake->add_option("--samples", request.samples, "Sub-texel sample points per texel (frames): 1, 4, 9 or 16")
+      ->check(CLI::IsMember({1, 4, 9, 16}))
+      ->capture_default_str()
+      ->group("Outputs");
+  std::string padding_text = "16";
+  bake->add_option("--padding", padding_text,
+                   "Background texels filled from the nearest island (frames): K texels 0..4096, or all")
+      ->capture_default_str()
+      ->group("Outputs");
   bake->add_option("--mesh-out", request.mesh_out_path,
                    "The mesh with MikkTSpace TANGENTs (and flat NORMALs where missing) added (.gltf or .glb)")
       ->group("Outputs");
@@ -295,6 +307,17 @@ int main(int argc, char** argv) {
   }
   request.validate = request.validate || env_flag("KILN_VALIDATE");
   request.recompute_tangents = tangent_mode == "recompute";
+  if (padding_text == "all") {
+    request.padding = -1;
+  } else {
+    char* end = nullptr;
+    const long k = std::strtol(padding_text.c_str(), &end, 10);
+    if (padding_text.empty() || *end != '\0' || k < 0 || k > 4096) {
+      std::fprintf(stderr, "error: --padding %s: expected a number of texels 0..4096, or all\n", padding_text.c_str());
+      return kExitUsage;
+    }
+    request.padding = int(k);
+  }
   request.command_line = join_args(argc, argv);
 
   std::signal(SIGINT, on_interrupt);
@@ -335,6 +358,12 @@ int main(int argc, char** argv) {
                     o.path.c_str(), static_cast<unsigned long long>(m.triangles),
                     static_cast<unsigned long long>(m.primitives), static_cast<unsigned long long>(m.primitives_generated),
                     static_cast<unsigned long long>(m.primitives_with_valid_tangents), result->seconds);
+        continue;
+      }
+      if (o.role == "frames") {
+        std::printf("kiln: wrote %s (%dx%d float frames, %.1f MiB, %d tiles rasterized) in %.2f s on %s\n",
+                    o.path.c_str(), o.width, o.height, double(o.bytes) / (1 << 20), result->tiles, result->seconds,
+                    result->device.name.c_str());
         continue;
       }
       std::printf("kiln: wrote %s (%dx%d %s %s, %.1f MiB) in %.2f s on %s; file loss: mean %.4f deg, "

@@ -64,8 +64,69 @@ KILN_STRUCT HeightNormalPush {
   int32 output_pitch;
 };
 
+// ---- uv_raster.comp and uv_raster_jfa.comp (src/uv_raster.cpp; docs/conventions.md, "UV rasterization
+// and frames") ----
+
+// UV corners are snapped to 1/768 texel: fine enough for the 1/256 sub-texel precision rasterizers use,
+// and 768 = 2^8 * 3 puts every sample point of 1, 4, 9 and 16 samples on the grid, so the edge tests
+// are exact integer arithmetic (64-bit products from imulExtended, no shaderInt64 needed).
+#define KILN_RASTER_SUBPIXELS 768
+// Snapped coordinates lie in [-2^30, 2^30): every edge-function factor is a difference that fits int32.
+#define KILN_RASTER_COORD_LIMIT 1073741824
+// Workgroups are 8 x 8 texels of one tile (64 invocations: 8 subgroups of 8 on lavapipe).
+#define KILN_RASTER_GROUP 8
+// Records in the band's input buffer, in 16-byte texels (ivec4 through one view, vec4 through the other):
+// a dispatch entry is 2 (tile rectangle; list offset and count), a list item 1 (triangle, its texel box
+// packed as (x0 | y0 << 16, x1 | y1 << 16)), a triangle's setup 2 (snapped corners; flags and 1 / 2A),
+// a triangle's attributes 9 (P0 P1 P2 N0 N1 N2 T0 T1 T2).
+#define KILN_RASTER_ENTRY_TEXELS 2
+#define KILN_RASTER_SETUP_TEXELS 2
+#define KILN_RASTER_ATTRIBUTE_TEXELS 9
+// A frames texel is 12 floats, three vec4: (P.xyz, N.x) (N.yz, T.xy) (T.zw, mask, 0).
+#define KILN_FRAME_TEXELS 3
+// Setup flags: bit k set when a sample exactly on edge k (opposite corner k) is inside (top-left rule);
+// KILN_RASTER_FLIPPED when the snapped UV triangle is clockwise in (x right, y down) texel space;
+// KILN_RASTER_SMALL when every edge function over the triangle's texel box fits int32, so that the
+// shader can skip the 64-bit products (almost every triangle of a real mesh).
+#define KILN_RASTER_FLIPPED 8
+#define KILN_RASTER_SMALL 16
+// Specialization constant of uv_raster.comp: sqrt(samples), so that the sample loop unrolls.
+#define KILN_SPEC_SAMPLES_PER_AXIS 0
+// The largest dispatch-grid z: a band with more non-empty tiles is dispatched in several pieces.
+#define KILN_RASTER_MAX_ENTRIES_PER_DISPATCH 65535
+
+// uv_raster_jfa.comp: workgroups of 64 texels of one row; a dispatch covers up to this many rectangles.
+#define KILN_JFA_GROUP_X 64
+#define KILN_JFA_MAX_RECTS_PER_DISPATCH 65535
+
+// Push constants of uv_raster.comp. Offsets are in 16-byte texels of the input buffer. Dispatch
+// z = entry - first_entry.
+KILN_STRUCT UvRasterPush {
+  int32 first_entry;
+  int32 entry_offset;
+  int32 setup_offset;
+  int32 attribute_offset;
+  int32 list_offset;
+  int32 band_y0;         // image row of the band's first row (output row 0)
+  int32 width;           // image width: output rows are this many texels apart
+};
+
+// Push constants of uv_raster_jfa.comp: one jump-flooding pass with offsets of `step` texels over a
+// window of whole image rows [window_y0, window_y0 + rows), computing only the texels of the rectangles
+// (x0, window row r0, width, height) from first_rect (dispatch z = rectangle - first_rect). Seeds are
+// packed texel positions (y << 16) | x, -1 = none.
+KILN_STRUCT UvJfaPush {
+  int32 width;
+  int32 rows;
+  int32 window_y0;
+  int32 step;
+  int32 first_rect;
+};
+
 #ifdef __cplusplus
 static_assert(sizeof(HeightNormalPush) == 64, "push constant layout must match GLSL std430");
+static_assert(sizeof(UvRasterPush) == 28, "push constant layout must match GLSL std430");
+static_assert(sizeof(UvJfaPush) == 20, "push constant layout must match GLSL std430");
 }  // namespace kiln::gpu
 #else
 #undef int32

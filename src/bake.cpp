@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "exr_writer.h"
+#include "frames_output.h"
 #include "gltf_scene.h"
 #include "gltf_writer.h"
 #include "mesh_frames.h"
@@ -45,8 +46,22 @@ bool same_file(const fs::path& a, const fs::path& b) {
 void validate_request(const BakeRequest& r) {
   const bool normals = !r.normal_ts_path.empty();
   const bool mesh_out = !r.mesh_out_path.empty();
-  if (!normals && !mesh_out)
-    fail(ErrorCode::usage, "", "nothing to bake; ask for an output such as --normal-ts OUT.exr or --mesh-out OUT.glb");
+  const bool frames = !r.frames_path.empty();
+  if (!normals && !mesh_out && !frames)
+    fail(ErrorCode::usage, "",
+         "nothing to bake; ask for an output such as --normal-ts OUT.exr, --frames OUT.exr or --mesh-out OUT.glb");
+  if (frames) {
+    if (r.mesh_path.empty()) fail(ErrorCode::usage, r.frames_path.string(), "needs a mesh; pass --mesh FILE");
+    if (lower_extension(r.frames_path) != ".exr")
+      fail(ErrorCode::usage, r.frames_path.string(), "frames are written as OpenEXR; give a name ending in .exr");
+    if (r.samples != 1 && r.samples != 4 && r.samples != 9 && r.samples != 16)
+      fail(ErrorCode::usage, "", "--samples must be 1, 4, 9 or 16");
+    if (r.padding < -1 || r.padding > 4096) fail(ErrorCode::usage, "", "--padding must be all or 0..4096");
+    const bool size_given = r.output_width != 0 || r.output_height != 0;
+    if (size_given && (r.output_width < 1 || r.output_height < 1 || r.output_width > kMaxSideLimit ||
+                       r.output_height > kMaxSideLimit))
+      fail(ErrorCode::usage, "", "--size must be WxH with each side within [1, " + std::to_string(kMaxSideLimit) + "]");
+  }
   if (mesh_out && r.mesh_path.empty())
     fail(ErrorCode::usage, r.mesh_out_path.string(), "needs a mesh to write; pass --mesh FILE");
   if (!r.mesh_path.empty() && normals)
@@ -116,6 +131,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
   validate_request(request);
   if (!request.normal_ts_path.empty()) check_output_location(request.normal_ts_path);
   if (!request.mesh_out_path.empty()) check_output_location(request.mesh_out_path);
+  if (!request.frames_path.empty()) check_output_location(request.frames_path);
 
   BakeResult result;
   result.kiln_version = KILN_VERSION_STRING;
@@ -174,6 +190,26 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
       std::error_code ec;
       out.bytes = std::filesystem::file_size(request.mesh_out_path, ec);
       result.outputs.push_back(out);
+    }
+    if (!request.frames_path.empty()) {
+      t = Clock::now();
+      auto context = VulkanContext::create({request.device, request.validate});
+      stage("device").seconds = seconds_since(t);
+      result.device = context->device_info();
+      result.devices_considered = context->devices_considered();
+      const int w = request.output_width ? request.output_width : 1024;
+      const int h = request.output_height ? request.output_height : 1024;
+      t = Clock::now();
+      report_progress("uv_raster", 0.0);
+      FramesOutcome frames_out = write_frames(*context, scene, frames, request, w, h);
+      StageReport& raster = stage("uv_raster");
+      raster.seconds = seconds_since(t);
+      raster.device_seconds = frames_out.stats.device_seconds;
+      raster.reason = "--frames asked for: " + std::to_string(frames_out.stats.tiles_dispatched) + " of " +
+                      std::to_string(frames_out.stats.tiles_total) + " tiles touched by a triangle were dispatched";
+      result.tiles = frames_out.stats.tiles_dispatched;
+      result.outputs.push_back(frames_out.output);
+      result.validation_messages = context->take_validation_messages();
     }
   }
 

@@ -21,6 +21,7 @@
 #include "height_map.h"
 #include "height_normal.h"
 #include "tangents.h"
+#include "uv_raster.h"
 #include "kiln/kiln.h"
 #include "vk_context.h"
 
@@ -408,6 +409,70 @@ class Bench {
     add(row);
   }
 
+  // UV rasterization into frames (uv_raster) of a flat grid mesh of about `triangles` triangles whose
+  // UVs cover the whole texture (100 %) or ten square islands (10 %). The mesh lies in the plane
+  // P = (u, 1 - v, 0) with N = +z, T = +x, so every covered texel has an exact answer: the error column is
+  // the worst normal/tangent angle, the note gives the worst position error.
+  void frames(int size, std::uint64_t triangles) {
+    auto context = VulkanContext::create({options_.device, options_.validate});
+    for (double coverage : {1.0, 0.1}) {
+      const int islands = coverage < 1.0 ? 10 : 1;
+      const double side = coverage < 1.0 ? std::sqrt(coverage / islands) : 1.0;
+      const int cells = std::max(1, int(std::sqrt(double(triangles) / (2.0 * islands))));
+      std::vector<RasterTriangle> tris;
+      for (int island = 0; island < islands; ++island) {
+        const double u0 = islands == 1 ? 0.0 : 0.05 + 0.3 * (island % 3);
+        const double v0 = islands == 1 ? 0.0 : 0.05 + 0.24 * (island / 3);
+        auto corner = [&](int i, int j, RasterTriangle& t, int k) {
+          const double u = u0 + side * i / cells, v = v0 + side * j / cells;
+          t.uv[k][0] = float(u);
+          t.uv[k][1] = float(v);
+          const float p[3] = {float(u), float(1 - v), 0.0f}, n[3] = {0, 0, 1}, tg[4] = {1, 0, 0, 1};
+          std::copy(p, p + 3, t.position[k]);
+          std::copy(n, n + 3, t.normal[k]);
+          std::copy(tg, tg + 4, t.tangent[k]);
+        };
+        for (int j = 0; j < cells; ++j)
+          for (int i = 0; i < cells; ++i) {
+            RasterTriangle a{}, b{};
+            corner(i, j, a, 0), corner(i, j + 1, a, 1), corner(i + 1, j, a, 2);
+            corner(i + 1, j, b, 0), corner(i, j + 1, b, 1), corner(i + 1, j + 1, b, 2);
+            tris.push_back(a);
+            tris.push_back(b);
+          }
+      }
+      FrameOptions o;
+      o.width = o.height = size;
+      o.padding = 0;
+      bake_frames(*context, tris, o);  // warm-up: pipeline compile, first touch of memory
+      Clock::time_point start = Clock::now();
+      const FrameMap map = bake_frames(*context, tris, o);
+      const double seconds = seconds_since(start);
+      double worst_angle = 0, worst_position = 0;
+      for (int j = 0; j < size; ++j)
+        for (int i = 0; i < size; ++i) {
+          const float* t = map.texels.data() + (std::size_t(j) * size + i) * kFrameFloats;
+          if (t[kFrameMask] <= 0) continue;
+          const double u = (i + 0.5) / size, v = (j + 0.5) / size;
+          worst_position = std::max({worst_position, std::fabs(t[0] - u), std::fabs(t[1] - (1 - v)), double(std::fabs(t[2]))});
+          worst_angle = std::max({worst_angle, std::acos(std::min(1.0, double(t[kFrameNormal + 2]))),
+                                  std::acos(std::min(1.0, double(t[kFrameTangent])))});
+        }
+      BenchRow row;
+      row.name = "frames: uv raster";
+      row.config = size_name(size, size) + " " + std::to_string(tris.size()) + " tris " +
+                   std::to_string(int(coverage * 100)) + "% covered";
+      row.seconds = seconds;
+      row.mtexel_per_s = double(size) * size / seconds * 1e-6;
+      row.error.count = map.stats.covered_texels;
+      row.error.max_deg = row.error.p99_deg = worst_angle * 180 / std::numbers::pi;
+      row.note = "host wall; device timestamps " + std::to_string(map.stats.device_seconds) + " s; " +
+                 std::to_string(map.stats.tiles_dispatched) + "/" + std::to_string(map.stats.tiles_total) +
+                 " tiles; max |P - exact| " + std::to_string(worst_position) + " (targets: 100k tris <= 0.5 s, 10% <= 25% of 100%)";
+      add(row);
+    }
+  }
+
   BenchResult finish() {
     nlohmann::json rows = nlohmann::json::array();
     std::ofstream csv(options_.work_dir / "bench.csv");
@@ -448,6 +513,7 @@ std::expected<BenchResult, Error> run_bench(const BenchOptions& options,
     bench.filter_errors(smooth_sines(), options.quick ? std::vector<int>{512} : std::vector<int>{512, 2048, 4096});
     bench.filter_errors(high_frequency_sines(), {512});
     bench.tangents(options.quick ? 100'000 : 1'000'000);
+    bench.frames(options.quick ? 1024 : 4096, 100'000);
     if (!options.quick) bench.png_to_exr(4096, true);
     if (options.full) bench.png_to_exr(16384, false);
     return bench.finish();

@@ -7,6 +7,7 @@ std::vector<PlannedStage> plan_bake(const BakeRequest& request) {
   const bool normals = !request.normal_ts_path.empty();
   const bool mesh = !request.mesh_path.empty();
   const bool mesh_out = !request.mesh_out_path.empty();
+  const bool frames = !request.frames_path.empty();
   std::vector<PlannedStage> stages;
   stages.push_back({"mesh", mesh,
                     mesh ? "--mesh given" : "no mesh given: the bake is on the unit quad (docs/conventions.md)"});
@@ -16,11 +17,12 @@ std::vector<PlannedStage> plan_bake(const BakeRequest& request) {
   stages.push_back({"write_mesh", mesh_out, mesh_out ? "--mesh-out asked for" : "no --mesh-out"});
   stages.push_back({"read_height", normals,
                     normals ? "the tangent-space normal map is computed from it" : "no output needs a height map"});
-  stages.push_back({"uv_raster", false,
-                    mesh ? "no output needs texel frames" : "the unit quad covers every texel with one surface"});
-  stages.push_back({"device", normals,
+  stages.push_back({"uv_raster", frames,
+                    frames ? "--frames asked for"
+                           : mesh ? "no output needs texel frames" : "the unit quad covers every texel with one surface"});
+  stages.push_back({"device", normals || frames,
                     normals ? "height_normal runs on the device; set up and compiled while the height map is read"
-                            : "no output needs the device"});
+                            : frames ? "uv_raster runs on the device" : "no output needs the device"});
   stages.push_back({"height_normal", normals,
                     normals ? "--normal-ts asked for, filter " + std::string(to_string(request.filter))
                             : "no normal map asked for"});

@@ -67,6 +67,12 @@ std::string report_json(const BakeResult& r) {
       j["outputs"].push_back({{"role", o.role}, {"path", o.path}, {"bytes", o.bytes}});
       continue;
     }
+    if (o.role == "frames") {
+      j["outputs"].push_back({{"role", o.role}, {"path", o.path}, {"width", o.width}, {"height", o.height},
+                              {"channels", o.channels}, {"pixel_type", o.pixel_type},
+                              {"compression", o.compression}, {"bytes", o.bytes}});
+      continue;
+    }
     j["outputs"].push_back({{"role", o.role},
                             {"path", o.path},
                             {"width", o.width},

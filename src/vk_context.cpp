@@ -15,6 +15,11 @@ namespace {
 
 constexpr const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
 
+// Subgroup operations compute/uv_raster.comp uses.
+constexpr VkSubgroupFeatureFlags kRequiredSubgroupOperations =
+    VK_SUBGROUP_FEATURE_BASIC_BIT | VK_SUBGROUP_FEATURE_VOTE_BIT | VK_SUBGROUP_FEATURE_ARITHMETIC_BIT |
+    VK_SUBGROUP_FEATURE_BALLOT_BIT | VK_SUBGROUP_FEATURE_SHUFFLE_BIT;
+
 // Formats kiln's stages use as storage texel buffers (compute/height_normal.comp).
 constexpr std::uint32_t kMinTexelBufferElements = 1u << 22;
 constexpr std::array kRequiredTexelFormats = {
@@ -115,6 +120,9 @@ DeviceInfo describe_device(VkPhysicalDevice physical, int index) {
           " invocations per workgroup, kiln needs 256";
   } else if (limits.maxImageDimension2D < 4096) {
     why = "allows 2D images of only " + std::to_string(limits.maxImageDimension2D) + " texels, kiln needs 4096";
+  } else if (!v11 || !(subgroup.supportedStages & VK_SHADER_STAGE_COMPUTE_BIT) ||
+             (subgroup.supportedOperations & kRequiredSubgroupOperations) != kRequiredSubgroupOperations) {
+    why = "lacks subgroup basic/vote/arithmetic/ballot/shuffle operations in compute shaders (uv_raster needs them)";
   } else if (limits.maxPushConstantsSize < 128) {
     why = "has only " + std::to_string(limits.maxPushConstantsSize) + " bytes of push constants, kiln needs 128";
   } else {

@@ -407,3 +407,32 @@ TEST(Cli, MeshOutNeedsNoDevice) {
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_TRUE(contains(missing.err, "--mesh")) << missing.err;
 }
+
+// `kiln bake --mesh --frames`: the unit quad as a mesh gives P = (u, 1 - v, 0), N = +z, T = (+x, +1).
+TEST(Cli, FramesOfTheQuadMeshAreExact) {
+  TempDir tmp;
+  kiln::test::GltfBuilder::quad().write_glb(tmp / "q.glb");
+  CommandResult r = run_kiln({"bake", "--mesh", (tmp / "q.glb").string(), "--frames", (tmp / "f.exr").string(),
+                              "--size", "40x24", "--padding", "all", "--report", (tmp / "r.json").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_FALSE(contains(r.err, "validation")) << r.err;
+  const Image f = read_image(tmp / "f.exr");
+  ASSERT_EQ(f.channels, 11);
+  ASSERT_EQ(f.width, 40);
+  // OpenEXR stores channels sorted by name: mask, N.x, N.y, N.z, P.x, P.y, P.z, T.x, T.y, T.z, T.w.
+  for (int j = 0; j < f.height; ++j)
+    for (int i = 0; i < f.width; ++i) {
+      EXPECT_FLOAT_EQ(f.at(i, j, 0), 1.0f);
+      EXPECT_NEAR(f.at(i, j, 3), 1.0, 1e-6);
+      EXPECT_NEAR(f.at(i, j, 4), (i + 0.5) / 40, 1e-6);
+      EXPECT_NEAR(f.at(i, j, 5), 1 - (j + 0.5) / 24, 1e-6);
+      EXPECT_NEAR(f.at(i, j, 7), 1.0, 1e-6);
+      EXPECT_FLOAT_EQ(f.at(i, j, 10), 1.0f);
+    }
+  EXPECT_TRUE(contains(read_file(tmp / "r.json"), "\"name\": \"uv_raster\"")) << read_file(tmp / "r.json");
+  CommandResult bad = run_kiln({"bake", "--frames", (tmp / "g.exr").string()});
+  EXPECT_EQ(bad.exit_code, 2);
+  CommandResult padding = run_kiln({"bake", "--mesh", (tmp / "q.glb").string(), "--frames", (tmp / "g.exr").string(),
+                                    "--padding", "lots"});
+  EXPECT_EQ(padding.exit_code, 2);
+}

@@ -85,7 +85,10 @@ struct BakeRequest {
   // Outputs.
   std::filesystem::path normal_ts_path;      // tangent-space normal map (.exr); empty: not wanted
   std::filesystem::path mesh_out_path;       // the mesh with TANGENT added (.gltf or .glb); needs mesh_path
-  int output_width = 0;                      // 0: the height map's size; another size resamples
+  std::filesystem::path frames_path;         // per-texel P N T mask of the mesh's atlas (.exr, float)
+  int samples = 1;                           // sub-texel points per texel: 1, 4, 9 or 16
+  int padding = 16;                          // texels filled around islands; -1: all; 0: none
+  int output_width = 0;                      // 0: the height map's size (frames: else 1024); another size resamples
   int output_height = 0;                     //   the derivatives bilinearly at each texel centre
   PixelFormat format = PixelFormat::half;
   Compression compression = Compression::zip;

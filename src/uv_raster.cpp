@@ -1,0 +1,729 @@
+// uv_raster: a mesh's UV layout -> frames map on the device (compute/uv_raster.comp), then padding by
+// jump flooding (compute/uv_raster_jfa.comp). The rules are docs/conventions.md, "UV rasterization and
+// frames"; tests/raster_reference.cpp is their independent CPU implementation.
+//
+// The host snaps each triangle's UVs to the 1/768-texel grid, derives its tie flags (top-left rule) and
+// its texel box, and bins it into square tiles by that box. Bands of whole rows are rasterized in turn
+// (two slots, so that the host gathers band k + 1 and copies band k - 1 out while the device computes
+// band k); each band is one command buffer whose dispatches cover only the band's non-empty tiles, each
+// workgroup reading its tile's list. Tiles nobody touches are never dispatched and stay zero, as the
+// result vector starts.
+#include "uv_raster.h"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <string>
+
+#include "failure.h"
+#include "layouts.h"
+#include "shaders.h"
+
+namespace kiln {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+constexpr int kMaxSide = 32768;  // docs/conventions.md: --max-size is at most 32768
+constexpr int kMaxTile = 4096;
+constexpr int kSlots = 2;
+// 512 Ki texels (24 MiB of frames) per raster band: large enough that per-band overhead is small,
+// small enough that two slots stay far below lavapipe's 2 GiB heap.
+constexpr std::int64_t kDefaultBandTexels = std::int64_t(1) << 19;
+// Padding windows hold one int per texel in each of two buffers.
+constexpr std::int64_t kDefaultPaddingTexels = std::int64_t(1) << 22;
+constexpr std::size_t kTexelBytes = 16;  // one rgba32 texel of a texel buffer
+constexpr std::size_t kFrameBytes = KILN_FRAME_TEXELS * kTexelBytes;
+static_assert(kFrameBytes == kFrameFloats * sizeof(float));
+
+// What the device needs of one triangle, derived once on the host (layouts.h: two ivec4).
+struct TriangleSetup {
+  std::int32_t corners[6];  // snapped corners, 1/768 texel
+  std::int32_t flags;       // tie bits of edges 0..2, KILN_RASTER_FLIPPED, KILN_RASTER_SMALL
+  float inverse_double_area;  // 1 / (twice the signed snapped area)
+};
+static_assert(sizeof(TriangleSetup) == KILN_RASTER_SETUP_TEXELS * kTexelBytes);
+
+// Inclusive texel bounds x0 y0 x1 y1 of a snapped triangle, clipped to the image.
+using TexelBox = std::array<std::int32_t, 4>;
+
+// One item of a tile's list (layouts.h): the band-local triangle and its box, packed 16 + 16 bits
+// (sides are at most 32768), so that the subgroup's coarse test needs one load per triangle.
+struct ListItem {
+  std::int32_t triangle, box_lo, box_hi, unused;
+};
+static_assert(sizeof(ListItem) == kTexelBytes);
+
+// One dispatched tile of a band: its rectangle (image texels) and its list in the band's list array.
+struct TileEntry {
+  std::int32_t x0, y0, width, height;
+  std::int32_t list_first, list_count, unused0, unused1;
+};
+static_assert(sizeof(TileEntry) == KILN_RASTER_ENTRY_TEXELS * kTexelBytes);
+
+std::int64_t floor_div(std::int64_t a, std::int64_t b) {
+  std::int64_t q = a / b;
+  return (a % b != 0 && a < 0) ? q - 1 : q;
+}
+
+bool all_finite(std::span<const float> values) {
+  return std::all_of(values.begin(), values.end(), [](float v) { return std::isfinite(v); });
+}
+
+[[noreturn]] void bad_triangle(std::size_t index, const std::string& what) {
+  fail(ErrorCode::input, "", "triangle " + std::to_string(index) + " " + what);
+}
+
+// Snaps triangle `index` (docs/conventions.md: corners to the nearest 1/768 texel, halves away from zero)
+// and derives its setup. Returns false when it covers no sample: outside the texture, or zero snapped
+// area.
+bool setup_triangle(const RasterTriangle& t, std::size_t index, int width, int height, TriangleSetup& out,
+                    TexelBox& box) {
+  if (!all_finite({&t.uv[0][0], 6})) bad_triangle(index, "has a non-finite UV; fix the mesh's TEXCOORD");
+  // Every sample point lies strictly inside (0, W) x (0, H) texels, at least 1/8 texel from the border.
+  double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
+  const double size[2] = {double(width), double(height)};
+  for (int c = 0; c < 3; ++c)
+    for (int a = 0; a < 2; ++a) {
+      lo[a] = std::min(lo[a], double(t.uv[c][a]) * size[a]);
+      hi[a] = std::max(hi[a], double(t.uv[c][a]) * size[a]);
+    }
+  if (hi[0] <= 0 || hi[1] <= 0 || lo[0] >= size[0] || lo[1] >= size[1]) return false;
+
+  // The product is exact in double (24 + 15 + 10 bits), so the snapped value is a function of the UV alone.
+  std::int64_t corner[3][2];
+  for (int c = 0; c < 3; ++c)
+    for (int a = 0; a < 2; ++a) {
+      const double x = double(t.uv[c][a]) * size[a] * KILN_RASTER_SUBPIXELS;
+      if (std::fabs(x) >= double(KILN_RASTER_COORD_LIMIT) - 1.0)
+        bad_triangle(index, "overlaps the texture but its corner " + std::to_string(c) + " lies more than " +
+                                std::to_string(KILN_RASTER_COORD_LIMIT / KILN_RASTER_SUBPIXELS) +
+                                " texels outside it; kiln rasterizes exactly only UVs within that range");
+      corner[c][a] = std::llround(x);
+    }
+  if (!all_finite({&t.position[0][0], 9}) || !all_finite({&t.normal[0][0], 9}) ||
+      !all_finite({&t.tangent[0][0], 12}))
+    bad_triangle(index, "has a non-finite position, normal or tangent");
+
+  // Twice the signed area in (x right, y down): the sum of the three edge functions at any point.
+  const std::int64_t double_area = (corner[2][0] - corner[1][0]) * (corner[0][1] - corner[1][1]) -
+                                   (corner[2][1] - corner[1][1]) * (corner[0][0] - corner[1][0]);
+  if (double_area == 0) return false;  // docs/conventions.md: zero UV area covers nothing
+  const bool flipped = double_area < 0;
+
+  out.flags = flipped ? KILN_RASTER_FLIPPED : 0;
+  for (int k = 0; k < 3; ++k) {
+    // Edge k runs from corner k + 1 to corner k + 2, with the inside on its positive side (reversed for a
+    // clockwise triangle). The top-left rule: a sample exactly on it is inside when the sample moved an
+    // infinitesimal step right (and, for a horizontal edge, down) enters the triangle: left edges
+    // (going up, ey < 0) and top edges (horizontal, going right) include their samples. An edge shared
+    // by two triangles runs in opposite directions in the two, so exactly one of them includes it.
+    const int from = (k + 1) % 3, to = (k + 2) % 3;
+    std::int64_t ex = corner[to][0] - corner[from][0], ey = corner[to][1] - corner[from][1];
+    if (flipped) ex = -ex, ey = -ey;
+    if (ey < 0 || (ey == 0 && ex > 0)) out.flags |= 1 << k;
+  }
+  std::int64_t x_min = corner[0][0], x_max = x_min, y_min = corner[0][1], y_max = y_min;
+  for (int c = 0; c < 3; ++c) {
+    out.corners[2 * c] = std::int32_t(corner[c][0]);
+    out.corners[2 * c + 1] = std::int32_t(corner[c][1]);
+    x_min = std::min(x_min, corner[c][0]);
+    x_max = std::max(x_max, corner[c][0]);
+    y_min = std::min(y_min, corner[c][1]);
+    y_max = std::max(y_max, corner[c][1]);
+  }
+  // Samples of texel i lie strictly inside (768 i, 768 (i + 1)).
+  box[0] = std::int32_t(std::clamp<std::int64_t>(floor_div(x_min, KILN_RASTER_SUBPIXELS), 0, width - 1));
+  box[1] = std::int32_t(std::clamp<std::int64_t>(floor_div(y_min, KILN_RASTER_SUBPIXELS), 0, height - 1));
+  box[2] = std::int32_t(std::clamp<std::int64_t>(floor_div(x_max, KILN_RASTER_SUBPIXELS), 0, width - 1));
+  box[3] = std::int32_t(std::clamp<std::int64_t>(floor_div(y_max, KILN_RASTER_SUBPIXELS), 0, height - 1));
+  // Signed, so that the barycentrics E_k / 2A of an inside sample are >= 0 either way round.
+  out.inverse_double_area = float(1.0 / double(double_area));
+  // Samples of the box lie within (x_min - 768, x_max + 768), so |E| < 2 * rx * ry (layouts.h).
+  const std::int64_t rx = x_max - x_min + KILN_RASTER_SUBPIXELS, ry = y_max - y_min + KILN_RASTER_SUBPIXELS;
+  if (rx < (std::int64_t(1) << 31) && ry < (std::int64_t(1) << 31) && 2 * rx * ry < (std::int64_t(1) << 31))
+    out.flags |= KILN_RASTER_SMALL;
+  return true;
+}
+
+void memory_barrier(VkCommandBuffer cb, VkPipelineStageFlags src_stage, VkAccessFlags src_access,
+                    VkPipelineStageFlags dst_stage, VkAccessFlags dst_access) {
+  VkMemoryBarrier b{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+  b.srcAccessMask = src_access;
+  b.dstAccessMask = dst_access;
+  vkCmdPipelineBarrier(cb, src_stage, dst_stage, 0, 1, &b, 0, nullptr, 0, nullptr);
+}
+
+void begin_commands(VkCommandBuffer cb) {
+  VulkanContext::check(vkResetCommandBuffer(cb, 0), "vkResetCommandBuffer");
+  VkCommandBufferBeginInfo info{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+  info.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+  VulkanContext::check(vkBeginCommandBuffer(cb, &info), "vkBeginCommandBuffer");
+}
+
+// A buffer the shader uses and the host fills or reads. On a CPU or integrated device the shader uses the
+// host-visible buffer itself (height_normal.cpp: copies would only add memory traffic); a discrete GPU
+// gets a device-local twin and copies in the command buffer.
+struct SharedBuffer {
+  Buffer host;
+  Buffer device;
+  Buffer& gpu() { return device.handle ? device : host; }
+  // `shader_usage`: how the shader binds it; `upload`: the host writes it (else reads it).
+  void create(VulkanContext& context, VkDeviceSize bytes, bool staged, bool upload, VkBufferUsageFlags shader_usage) {
+    const VkBufferUsageFlags transfer = upload ? VK_BUFFER_USAGE_TRANSFER_SRC_BIT : VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+    host = context.create_buffer(bytes, staged ? transfer : shader_usage, true, !upload);
+    device = {};
+    if (staged)
+      device = context.create_buffer(
+          bytes, shader_usage | (upload ? VK_BUFFER_USAGE_TRANSFER_DST_BIT : VK_BUFFER_USAGE_TRANSFER_SRC_BIT), false,
+          false);
+  }
+};
+
+void copy_whole(VkCommandBuffer cb, const Buffer& from, const Buffer& to, VkDeviceSize bytes) {
+  const VkBufferCopy region{0, 0, bytes};
+  vkCmdCopyBuffer(cb, from.handle, to.handle, 1, &region);
+}
+
+struct RasterSlot {
+  SharedBuffer input;   // entries, setup, attributes, lists (layouts.h)
+  SharedBuffer frames;  // the band's frames, three vec4 per texel (a storage buffer)
+  std::size_t input_texels = 0;
+  VkDescriptorSet set = VK_NULL_HANDLE;
+  VkCommandBuffer commands = VK_NULL_HANDLE;
+  VkFence fence = VK_NULL_HANDLE;
+  VkQueryPool queries = VK_NULL_HANDLE;
+  int band = -1;  // the band it holds, -1 when free
+  int y0 = 0;
+  std::vector<TileEntry> entries;
+};
+
+class FrameBaker {
+ public:
+  FrameBaker(VulkanContext& context, std::span<const RasterTriangle> triangles, const FrameOptions& options)
+      : context_(context), triangles_(triangles), o_(options) {
+    staged_ = context.device_info().type == "discrete" || context.device_info().type == "virtual";
+    texel_limit_ = context.device_info().max_texel_buffer_elements;
+  }
+  ~FrameBaker() {
+    vkDeviceWaitIdle(context_.device());
+    for (RasterSlot& s : slots_) {
+      if (s.set) context_.free(s.set);
+      if (s.commands) context_.free(s.commands);
+      context_.destroy_fence(s.fence);
+    }
+    for (VkDescriptorSet set : jfa_sets_)
+      if (set) context_.free(set);
+    if (jfa_commands_) context_.free(jfa_commands_);
+    context_.destroy_fence(jfa_fence_);
+    context_.destroy(raster_);
+    context_.destroy(jfa_);
+  }
+
+  FrameMap run();
+
+ private:
+  void bin();
+  void gather(RasterSlot& s, int band);
+  void record(RasterSlot& s, int band_rows);
+  void finish(RasterSlot& s, FrameMap& map);
+  void pad(FrameMap& map);
+
+  VulkanContext& context_;
+  std::span<const RasterTriangle> triangles_;
+  const FrameOptions& o_;
+  bool staged_ = false;
+  std::uint64_t texel_limit_ = 0;
+  ComputePipeline raster_{}, jfa_{};
+
+  std::vector<TriangleSetup> setups_;   // per triangle (valid or not)
+  std::vector<TexelBox> boxes_;
+  std::vector<std::size_t> bin_first_;  // bins_x * bins_y + 1 offsets into bin_triangles_
+  std::vector<std::int32_t> bin_triangles_;
+  int bins_x_ = 0, bins_y_ = 0;
+  int band_rows_ = 0, bands_ = 0;
+
+  std::array<RasterSlot, kSlots> slots_;
+  std::vector<std::int32_t> local_of_, stamp_;  // band-local triangle numbers (gather)
+  std::vector<std::int32_t> locals_;
+  std::vector<ListItem> lists_;
+  double device_seconds_ = 0.0;
+  std::uint64_t covered_ = 0;
+
+  std::array<VkDescriptorSet, 2> jfa_sets_{};
+  VkCommandBuffer jfa_commands_ = VK_NULL_HANDLE;
+  VkFence jfa_fence_ = VK_NULL_HANDLE;
+};
+
+void FrameBaker::bin() {
+  const int W = o_.width, H = o_.height, T = o_.max_tile;
+  bins_x_ = (W + T - 1) / T;
+  bins_y_ = (H + T - 1) / T;
+  setups_.resize(triangles_.size());
+  boxes_.resize(triangles_.size());
+  std::vector<char> valid(triangles_.size(), 0);
+  bin_first_.assign(std::size_t(bins_x_) * bins_y_ + 1, 0);
+  // Two passes (count, fill), triangles in increasing index, so that every list is sorted: the order in
+  // which the shader tries them is the priority of docs/conventions.md (the lowest index wins).
+  for (std::size_t i = 0; i < triangles_.size(); ++i) {
+    if (!setup_triangle(triangles_[i], i, W, H, setups_[i], boxes_[i])) continue;
+    valid[i] = 1;
+    const TexelBox& b = boxes_[i];
+    for (int by = b[1] / T; by <= b[3] / T; ++by)
+      for (int bx = b[0] / T; bx <= b[2] / T; ++bx) ++bin_first_[std::size_t(by) * bins_x_ + bx + 1];
+  }
+  for (std::size_t k = 1; k < bin_first_.size(); ++k) bin_first_[k] += bin_first_[k - 1];
+  bin_triangles_.resize(bin_first_.back());
+  std::vector<std::size_t> fill(bin_first_.begin(), bin_first_.end() - 1);
+  for (std::size_t i = 0; i < triangles_.size(); ++i) {
+    if (!valid[i]) continue;
+    const TexelBox& b = boxes_[i];
+    for (int by = b[1] / T; by <= b[3] / T; ++by)
+      for (int bx = b[0] / T; bx <= b[2] / T; ++bx)
+        bin_triangles_[fill[std::size_t(by) * bins_x_ + bx]++] = std::int32_t(i);
+  }
+  local_of_.assign(triangles_.size(), -1);
+  stamp_.assign(triangles_.size(), -1);
+}
+
+// Writes band `band`'s dispatch entries, the setup and attributes of every triangle its tiles list
+// (numbered locally, in order of first use), and the lists.
+void FrameBaker::gather(RasterSlot& s, int band) {
+  const int W = o_.width, H = o_.height, T = o_.max_tile;
+  const int y0 = band * band_rows_, y1 = std::min(H, y0 + band_rows_);
+  s.entries.clear();
+  locals_.clear();
+  lists_.clear();
+  for (int by = y0 / T; by <= (y1 - 1) / T; ++by)
+    for (int bx = 0; bx < bins_x_; ++bx) {
+      const std::size_t bin = std::size_t(by) * bins_x_ + bx;
+      const std::size_t first = bin_first_[bin], last = bin_first_[bin + 1];
+      if (first == last) continue;
+      TileEntry e{};
+      e.x0 = bx * T;
+      e.width = std::min(W, e.x0 + T) - e.x0;
+      e.y0 = std::max(y0, by * T);  // a tile taller than the band is cut to it; its list stays valid
+      e.height = std::min({y1, by * T + T, H}) - e.y0;
+      e.list_first = std::int32_t(lists_.size());
+      e.list_count = std::int32_t(last - first);
+      for (std::size_t k = first; k < last; ++k) {
+        const std::int32_t tri = bin_triangles_[k];
+        if (stamp_[tri] != band) {
+          stamp_[tri] = band;
+          local_of_[tri] = std::int32_t(locals_.size());
+          locals_.push_back(tri);
+        }
+        const TexelBox& b = boxes_[tri];
+        lists_.push_back({local_of_[tri], b[0] | (b[1] << 16), b[2] | (b[3] << 16), 0});
+      }
+      s.entries.push_back(e);
+    }
+
+  const std::size_t entry_texels = s.entries.size() * KILN_RASTER_ENTRY_TEXELS;
+  const std::size_t setup_texels = locals_.size() * KILN_RASTER_SETUP_TEXELS;
+  const std::size_t attribute_texels = locals_.size() * KILN_RASTER_ATTRIBUTE_TEXELS;
+  const std::size_t total = std::max<std::size_t>(1, entry_texels + setup_texels + attribute_texels + lists_.size());
+  if (total > texel_limit_)
+    fail(ErrorCode::device, "",
+         "rows " + std::to_string(y0) + ".." + std::to_string(y1 - 1) + " need " + std::to_string(total) +
+             " texels of triangle data, more than the device's texel-buffer limit (" +
+             std::to_string(texel_limit_) + "); use a smaller max tile or a smaller texture");
+  if (total > s.input_texels) {
+    // Grown on demand (the slot is idle here): by half again, so that a few large bands reallocate rarely.
+    s.input_texels = std::min<std::size_t>(texel_limit_, std::max(total, s.input_texels * 3 / 2));
+    if (s.set) context_.free(s.set);
+    s.input.create(context_, s.input_texels * kTexelBytes, staged_, true, VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT);
+    context_.create_texel_view(s.input.gpu(), VK_FORMAT_R32G32B32A32_SINT);
+    context_.create_texel_view(s.input.gpu(), VK_FORMAT_R32G32B32A32_SFLOAT, 1);
+    const DescriptorResource resources[] = {{s.input.gpu().view, VK_NULL_HANDLE},
+                                            {s.input.gpu().quad_view, VK_NULL_HANDLE},
+                                            {VK_NULL_HANDLE, s.frames.gpu().handle}};
+    s.set = context_.allocate_descriptor_set(raster_, resources);
+  }
+
+  char* out = static_cast<char*>(s.input.host.mapped);
+  std::memcpy(out, s.entries.data(), entry_texels * kTexelBytes);
+  out += entry_texels * kTexelBytes;
+  for (std::int32_t tri : locals_) {
+    std::memcpy(out, &setups_[tri], sizeof(TriangleSetup));
+    out += sizeof(TriangleSetup);
+  }
+  for (std::int32_t tri : locals_) {
+    const RasterTriangle& t = triangles_[tri];
+    float a[KILN_RASTER_ATTRIBUTE_TEXELS][4] = {};
+    for (int c = 0; c < 3; ++c) {
+      std::memcpy(a[c], t.position[c], 3 * sizeof(float));
+      std::memcpy(a[3 + c], t.normal[c], 3 * sizeof(float));
+      std::memcpy(a[6 + c], t.tangent[c], 4 * sizeof(float));
+    }
+    std::memcpy(out, a, sizeof a);
+    out += sizeof a;
+  }
+  std::memcpy(out, lists_.data(), lists_.size() * sizeof(ListItem));
+  context_.flush(s.input.host);
+  s.band = band;
+  s.y0 = y0;
+}
+
+void FrameBaker::record(RasterSlot& s, int band_rows) {
+  VkCommandBuffer cb = s.commands;
+  begin_commands(cb);
+  const std::size_t entry_texels = s.entries.size() * KILN_RASTER_ENTRY_TEXELS;
+  const std::size_t setup_texels = locals_.size() * KILN_RASTER_SETUP_TEXELS;
+  const std::size_t attribute_texels = locals_.size() * KILN_RASTER_ATTRIBUTE_TEXELS;
+  const std::size_t input_bytes = (entry_texels + setup_texels + attribute_texels + lists_.size()) * kTexelBytes;
+  if (s.queries) vkCmdResetQueryPool(cb, s.queries, 0, 2);
+  if (staged_ && input_bytes > 0) {
+    copy_whole(cb, s.input.host, s.input.device, input_bytes);
+    memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                   VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
+  }
+  vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_COMPUTE, raster_.pipeline);
+  vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_COMPUTE, raster_.layout, 0, 1, &s.set, 0, nullptr);
+  if (s.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, s.queries, 0);
+  // Tiles write disjoint texels and only read the input: no barriers between the dispatches.
+  const int groups = (std::min(o_.max_tile, std::max(band_rows, 1)) + KILN_RASTER_GROUP - 1) / KILN_RASTER_GROUP;
+  const int groups_x = (o_.max_tile + KILN_RASTER_GROUP - 1) / KILN_RASTER_GROUP;
+  for (std::size_t first = 0; first < s.entries.size(); first += KILN_RASTER_MAX_ENTRIES_PER_DISPATCH) {
+    gpu::UvRasterPush push{};
+    push.first_entry = std::int32_t(first);
+    push.entry_offset = 0;
+    push.setup_offset = std::int32_t(entry_texels);
+    push.attribute_offset = std::int32_t(entry_texels + setup_texels);
+    push.list_offset = std::int32_t(entry_texels + setup_texels + attribute_texels);
+    push.band_y0 = s.y0;
+    push.width = o_.width;
+    vkCmdPushConstants(cb, raster_.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof push, &push);
+    const std::size_t count = std::min<std::size_t>(KILN_RASTER_MAX_ENTRIES_PER_DISPATCH, s.entries.size() - first);
+    vkCmdDispatch(cb, std::uint32_t(groups_x), std::uint32_t(groups), std::uint32_t(count));
+  }
+  if (s.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, s.queries, 1);
+  if (staged_) {
+    memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+                   VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_READ_BIT);
+    copy_whole(cb, s.frames.device, s.frames.host, std::size_t(band_rows) * o_.width * kFrameBytes);
+    memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_HOST_BIT,
+                   VK_ACCESS_HOST_READ_BIT);
+  } else {
+    memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT, VK_PIPELINE_STAGE_HOST_BIT,
+                   VK_ACCESS_HOST_READ_BIT);
+  }
+  VulkanContext::check(vkEndCommandBuffer(cb), "vkEndCommandBuffer");
+}
+
+// Waits for the slot's band and copies its dispatched tiles into the map (the rest stays zero).
+void FrameBaker::finish(RasterSlot& s, FrameMap& map) {
+  context_.wait(s.fence);
+  if (s.queries) device_seconds_ += context_.timestamp_seconds(s.queries, 0, 1);
+  context_.invalidate(s.frames.host);
+  const float* band = static_cast<const float*>(s.frames.host.mapped);
+  const std::size_t W = std::size_t(o_.width);
+  for (const TileEntry& e : s.entries)
+    for (int y = e.y0; y < e.y0 + e.height; ++y) {
+      const float* from = band + (std::size_t(y - s.y0) * W + std::size_t(e.x0)) * kFrameFloats;
+      float* to = map.texels.data() + (std::size_t(y) * W + std::size_t(e.x0)) * kFrameFloats;
+      std::memcpy(to, from, std::size_t(e.width) * kFrameBytes);
+      for (int x = 0; x < e.width; ++x) covered_ += to[std::size_t(x) * kFrameFloats + kFrameMask] > 0.0f;
+    }
+  s.band = -1;
+}
+
+FrameMap FrameBaker::run() {
+  const int W = o_.width, H = o_.height, T = o_.max_tile;
+  FrameMap map;
+  map.width = W;
+  map.height = H;
+  map.texels.assign(std::size_t(W) * std::size_t(H) * kFrameFloats, 0.0f);
+
+  bin();
+  map.stats.tiles_total = bins_x_ * bins_y_;
+  for (std::size_t k = 0; k + 1 < bin_first_.size(); ++k) map.stats.tiles_dispatched += bin_first_[k + 1] > bin_first_[k];
+
+  const DeviceInfo& device = context_.device_info();
+  std::int64_t budget = o_.max_band_texels > 0 ? o_.max_band_texels : kDefaultBandTexels;
+  budget = std::min<std::int64_t>({budget, std::int64_t(texel_limit_ / KILN_FRAME_TEXELS),
+                                   std::int64_t(device.max_storage_buffer_range / kFrameBytes)});
+  const int rows_fit = int(std::clamp<std::int64_t>(budget / W, 1, H));
+  // Whole tiles per band where they fit, so that a tile's texels are written by one dispatch.
+  band_rows_ = rows_fit >= T ? rows_fit / T * T : rows_fit;
+  bands_ = (H + band_rows_ - 1) / band_rows_;
+
+  if (map.stats.tiles_dispatched > 0) {
+    const VkDescriptorType bindings[] = {VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER,
+                                         VK_DESCRIPTOR_TYPE_STORAGE_BUFFER};
+    const SpecializationConstant constants[] = {
+        {KILN_SPEC_SAMPLES_PER_AXIS, std::uint32_t(std::lround(std::sqrt(double(o_.samples))))}};
+    raster_ = context_.create_compute_pipeline(shader_code(ShaderId::uv_raster), bindings, sizeof(gpu::UvRasterPush),
+                                               constants);
+    const std::size_t slots_used = std::min<std::size_t>(kSlots, std::size_t(bands_));
+    for (std::size_t i = 0; i < slots_used; ++i) {
+      RasterSlot& s = slots_[i];
+      s.frames.create(context_, std::size_t(band_rows_) * std::size_t(W) * kFrameBytes, staged_, false,
+                      VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+      s.commands = context_.allocate_command_buffer();
+      s.fence = context_.create_fence(false);
+      s.queries = context_.create_timestamp_pool(2);
+    }
+    // Band b is gathered while band b - 1 computes; band b - 2's slot is copied out first.
+    for (int b = 0; b < bands_; ++b) {
+      RasterSlot& s = slots_[std::size_t(b) % slots_used];
+      if (s.band >= 0) finish(s, map);
+      gather(s, b);
+      if (s.entries.empty()) {  // nothing touches this band: it stays zero
+        s.band = -1;
+        continue;
+      }
+      record(s, std::min(H, (b + 1) * band_rows_) - b * band_rows_);
+      context_.submit(s.commands, s.fence);
+    }
+    for (int b = std::max(0, bands_ - int(slots_used)); b < bands_; ++b) {
+      RasterSlot& s = slots_[std::size_t(b) % slots_used];
+      if (s.band >= 0) finish(s, map);
+    }
+  }
+  map.stats.covered_texels = covered_;
+  if (o_.padding != 0 && covered_ > 0 && covered_ < std::uint64_t(W) * std::uint64_t(H)) pad(map);
+  map.stats.device_seconds = context_.has_timestamps() ? device_seconds_ : -1.0;
+  return map;
+}
+
+// Padding (docs/conventions.md): jump flooding over windows of whole rows, each a band of rows plus
+// `padding` rows above and below (the nearest covered texel within `padding` of a band texel lies in its
+// window, and so does every texel on the way between them); padding = all is one window, the image.
+void FrameBaker::pad(FrameMap& map) {
+  const int W = o_.width, H = o_.height;
+  const bool all = o_.padding < 0;
+  const std::int64_t reach = all ? std::max(W, H) - 1 : o_.padding;  // the largest offset along an axis
+  const std::int64_t budget = o_.max_band_texels > 0 ? o_.max_band_texels : kDefaultPaddingTexels;
+  int band_rows = H, halo = 0;
+  if (!all) {
+    halo = int(std::min<std::int64_t>(reach, H));
+    band_rows = int(std::clamp<std::int64_t>(budget / W - 2 * std::int64_t(halo), 1, H));
+  }
+  if (band_rows + 2 * std::int64_t(halo) >= H) band_rows = H;  // one window: the whole image
+  const std::int64_t max_window_rows = std::min<std::int64_t>(H, band_rows + 2 * std::int64_t(halo));
+  const std::uint64_t window_texels = std::uint64_t(W) * std::uint64_t(max_window_rows);
+  if (window_texels > texel_limit_)
+    fail(ErrorCode::device, "",
+         "padding " + (all ? std::string("all") : std::to_string(o_.padding)) + " at " + std::to_string(W) + "x" +
+             std::to_string(H) + " needs " + std::to_string(window_texels) +
+             " texels of seeds at once, more than the device's texel-buffer limit (" + std::to_string(texel_limit_) +
+             "); use a smaller padding");
+
+  // Steps 2^k .. 1 with 2^(k + 1) - 1 >= reach, then a second round of steps min(2^k, 16) .. 1. Plain JFA
+  // leaves a few texels with a seed that is not the nearest (near Voronoi edges, where a nearer seed's
+  // cell is narrow). Measured against brute force on 2.3 million padded texels of random islands and
+  // slivers (160x120 to 200x200): plain JFA missed 334, JFA+2 (Rong & Tan) 143, 1+JFA+2 10, this schedule
+  // none (nor on 34 million more).
+  std::vector<int> steps;
+  int largest = 1;
+  while (2 * std::int64_t(largest) <= reach) largest *= 2;
+  for (int step = largest; step >= 1; step /= 2) steps.push_back(step);
+  for (int step = std::min(largest, 16); step >= 1; step /= 2) steps.push_back(step);
+
+  // The rectangles of each window to compute. With a finite padding, a texel within `padding` of a
+  // covered texel lies within ceil(padding / tile) tiles of a non-empty tile, and so does every texel on
+  // a jump-flooding path between them (it lies between the two along each axis): only those tiles run.
+  // Runs of such tiles in a tile row are merged up to a few workgroups wide.
+  const int T = o_.max_tile;
+  std::vector<char> near_tiles;
+  if (!all) {
+    const int spread = int((reach + T - 1) / T);
+    std::vector<char> rows_near(std::size_t(bins_x_) * bins_y_, 0);
+    for (int by = 0; by < bins_y_; ++by)
+      for (int bx = 0; bx < bins_x_; ++bx) {
+        const std::size_t bin = std::size_t(by) * bins_x_ + bx;
+        if (bin_first_[bin + 1] == bin_first_[bin]) continue;
+        for (int x = std::max(0, bx - spread); x <= std::min(bins_x_ - 1, bx + spread); ++x)
+          rows_near[std::size_t(by) * bins_x_ + x] = 1;
+      }
+    near_tiles.assign(rows_near.size(), 0);
+    for (int by = 0; by < bins_y_; ++by)
+      for (int bx = 0; bx < bins_x_; ++bx)
+        if (rows_near[std::size_t(by) * bins_x_ + bx])
+          for (int y = std::max(0, by - spread); y <= std::min(bins_y_ - 1, by + spread); ++y)
+            near_tiles[std::size_t(y) * bins_x_ + bx] = 1;
+  }
+  const int max_run = std::max(KILN_JFA_GROUP_X, (T + KILN_JFA_GROUP_X - 1) / KILN_JFA_GROUP_X * KILN_JFA_GROUP_X);
+  struct Window {
+    int y0, y1, wy0, wy1;
+    std::vector<std::array<std::int32_t, 4>> rects;  // x0, window row r0, width, height
+    int max_width = 0, max_height = 0;
+  };
+  std::vector<Window> windows;
+  std::size_t max_rects = 1;
+  for (int y0 = 0; y0 < H; y0 += band_rows) {
+    Window w{y0, std::min(H, y0 + band_rows), std::max(0, y0 - halo), std::min(H, y0 + band_rows + halo), {}, 0, 0};
+    if (all) {
+      w.rects.push_back({0, 0, W, w.wy1 - w.wy0});
+    } else {
+      for (int by = w.wy0 / T; by <= (w.wy1 - 1) / T; ++by) {
+        const int r0 = std::max(w.wy0, by * T), r1 = std::min(w.wy1, by * T + T);
+        for (int bx = 0; bx < bins_x_;) {
+          if (!near_tiles[std::size_t(by) * bins_x_ + bx]) {
+            ++bx;
+            continue;
+          }
+          const int x0 = bx * T;
+          int x1 = std::min(W, x0 + T);
+          while (++bx < bins_x_ && near_tiles[std::size_t(by) * bins_x_ + bx] && std::min(W, (bx + 1) * T) - x0 <= max_run)
+            x1 = std::min(W, (bx + 1) * T);
+          w.rects.push_back({x0, r0 - w.wy0, x1 - x0, r1 - r0});
+        }
+      }
+    }
+    for (const auto& r : w.rects) {
+      w.max_width = std::max(w.max_width, r[2]);
+      w.max_height = std::max(w.max_height, r[3]);
+    }
+    max_rects = std::max(max_rects, w.rects.size());
+    windows.push_back(std::move(w));
+  }
+
+  const VkDescriptorType bindings[] = {VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER,
+                                       VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER};
+  jfa_ = context_.create_compute_pipeline(shader_code(ShaderId::uv_raster_jfa), bindings, sizeof(gpu::UvJfaPush), {});
+  // Seeds ping-pong between a and b, both starting as the host's seeds (b by a copy); on a staged device
+  // the host fills `upload` and reads `readback`. The rectangles are few: the device reads them where the
+  // host writes them.
+  const VkDeviceSize bytes = window_texels * sizeof(std::int32_t);
+  const VkBufferUsageFlags seed_usage = VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
+                                        VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+  Buffer a, b, upload, readback;
+  if (staged_) {
+    upload = context_.create_buffer(bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true, false);
+    readback = context_.create_buffer(bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true, true);
+    a = context_.create_buffer(bytes, seed_usage, false, false);
+    b = context_.create_buffer(bytes, seed_usage, false, false);
+  } else {
+    a = context_.create_buffer(bytes, seed_usage, true, true);
+    b = context_.create_buffer(bytes, seed_usage, true, true);
+  }
+  Buffer rects = context_.create_buffer(max_rects * kTexelBytes, VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT, true, false);
+  context_.create_texel_view(a, VK_FORMAT_R32_SINT);
+  context_.create_texel_view(b, VK_FORMAT_R32_SINT);
+  context_.create_texel_view(rects, VK_FORMAT_R32G32B32A32_SINT);
+  const DescriptorResource ab[] = {{a.view, VK_NULL_HANDLE}, {b.view, VK_NULL_HANDLE}, {rects.view, VK_NULL_HANDLE}};
+  const DescriptorResource ba[] = {{b.view, VK_NULL_HANDLE}, {a.view, VK_NULL_HANDLE}, {rects.view, VK_NULL_HANDLE}};
+  jfa_sets_[0] = context_.allocate_descriptor_set(jfa_, ab);
+  jfa_sets_[1] = context_.allocate_descriptor_set(jfa_, ba);
+  jfa_commands_ = context_.allocate_command_buffer();
+  jfa_fence_ = context_.create_fence(false);
+  VkQueryPool queries = context_.create_timestamp_pool(2);
+  const Buffer& last = steps.size() % 2 ? b : a;  // the buffer the final pass writes
+  Buffer& fill = staged_ ? upload : a;
+  const Buffer& result = staged_ ? readback : last;
+
+  const std::int64_t limit2 = all ? std::numeric_limits<std::int64_t>::max() : std::int64_t(o_.padding) * o_.padding;
+  float* texels = map.texels.data();
+  for (const Window& window : windows) {
+    if (window.rects.empty()) continue;  // no covered texel within reach: the rows stay background
+    const int y0 = window.y0, y1 = window.y1, wy0 = window.wy0, wy1 = window.wy1;
+    const std::size_t count = std::size_t(W) * std::size_t(wy1 - wy0);
+    std::memcpy(rects.mapped, window.rects.data(), window.rects.size() * kTexelBytes);
+    context_.flush(rects);
+    std::int32_t* seeds = static_cast<std::int32_t*>(fill.mapped);
+    for (int y = wy0; y < wy1; ++y)
+      for (int x = 0; x < W; ++x) {
+        const bool covered = texels[(std::size_t(y) * W + x) * kFrameFloats + kFrameMask] > 0.0f;
+        *seeds++ = covered ? (y << 16) | x : -1;
+      }
+    context_.flush(fill);
+
+    VkCommandBuffer cb = jfa_commands_;
+    begin_commands(cb);
+    if (queries) vkCmdResetQueryPool(cb, queries, 0, 2);
+    if (staged_) {
+      copy_whole(cb, upload, a, count * sizeof(std::int32_t));
+      memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT,
+                     VK_ACCESS_TRANSFER_READ_BIT);
+    }
+    if (!all) {  // texels outside the rectangles are read from both buffers, never written
+      copy_whole(cb, a, b, count * sizeof(std::int32_t));
+      memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                     VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
+    } else if (staged_) {
+      memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                     VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
+    }
+    vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_COMPUTE, jfa_.pipeline);
+    if (queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, queries, 0);
+    for (std::size_t k = 0; k < steps.size(); ++k) {
+      if (k > 0)  // the previous pass's output is this pass's input, and its input this pass's output
+        memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT,
+                       VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
+      vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_COMPUTE, jfa_.layout, 0, 1, &jfa_sets_[k % 2], 0, nullptr);
+      for (std::size_t first = 0; first < window.rects.size(); first += KILN_JFA_MAX_RECTS_PER_DISPATCH) {
+        gpu::UvJfaPush push{W, wy1 - wy0, wy0, steps[k], std::int32_t(first)};
+        vkCmdPushConstants(cb, jfa_.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof push, &push);
+        vkCmdDispatch(cb, std::uint32_t((window.max_width + KILN_JFA_GROUP_X - 1) / KILN_JFA_GROUP_X),
+                      std::uint32_t(window.max_height),
+                      std::uint32_t(std::min<std::size_t>(KILN_JFA_MAX_RECTS_PER_DISPATCH, window.rects.size() - first)));
+      }
+    }
+    if (queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, queries, 1);
+    if (staged_) {
+      memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+                     VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_READ_BIT);
+      copy_whole(cb, last, readback, count * sizeof(std::int32_t));
+      memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_HOST_BIT,
+                     VK_ACCESS_HOST_READ_BIT);
+    } else {
+      memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT, VK_PIPELINE_STAGE_HOST_BIT,
+                     VK_ACCESS_HOST_READ_BIT);
+    }
+    VulkanContext::check(vkEndCommandBuffer(cb), "vkEndCommandBuffer");
+    context_.submit(cb, jfa_fence_);
+    context_.wait(jfa_fence_);
+    if (queries) device_seconds_ += context_.timestamp_seconds(queries, 0, 1);
+    context_.invalidate(result);
+
+    // Background texels of the band take the values of their seed, within `padding`; the mask stays 0.
+    // Seeds are covered texels, never written here, so the order of the copies does not matter.
+    const std::int32_t* nearest = static_cast<const std::int32_t*>(result.mapped) + std::size_t(y0 - wy0) * W;
+    for (int y = y0; y < y1; ++y)
+      for (int x = 0; x < W; ++x, ++nearest) {
+        float* texel = texels + (std::size_t(y) * W + x) * kFrameFloats;
+        const std::int32_t seed = *nearest;
+        if (seed < 0 || texel[kFrameMask] > 0.0f) continue;
+        const int sx = seed & 0xffff, sy = seed >> 16;
+        const std::int64_t d2 = std::int64_t(sx - x) * (sx - x) + std::int64_t(sy - y) * (sy - y);
+        if (d2 > limit2) continue;
+        std::memcpy(texel, texels + (std::size_t(sy) * W + sx) * kFrameFloats, kFrameBytes);
+        texel[kFrameMask] = 0.0f;
+      }
+  }
+}
+
+void validate(const FrameOptions& o) {
+  auto bad = [](const std::string& what) { fail(ErrorCode::usage, "", what); };
+  if (o.width < 1 || o.height < 1 || o.width > kMaxSide || o.height > kMaxSide)
+    bad("frames size " + std::to_string(o.width) + "x" + std::to_string(o.height) + " is out of range; each side is 1.." +
+        std::to_string(kMaxSide));
+  if (o.samples != 1 && o.samples != 4 && o.samples != 9 && o.samples != 16)
+    bad("samples " + std::to_string(o.samples) + " is not supported; use 1, 4, 9 or 16");
+  if (o.padding < -1) bad("padding " + std::to_string(o.padding) + " is out of range; use -1 (all), 0 (none) or more");
+  if (o.max_tile < 1 || o.max_tile > kMaxTile)
+    bad("max tile " + std::to_string(o.max_tile) + " is out of range; use 1.." + std::to_string(kMaxTile));
+  if (o.max_band_texels < 0) bad("max band texels must be 0 (default) or positive");
+}
+
+}  // namespace
+
+FrameMap bake_frames(VulkanContext& context, std::span<const RasterTriangle> triangles, const FrameOptions& options) {
+  const Clock::time_point start = Clock::now();
+  validate(options);
+  FrameMap map;
+  {
+    FrameBaker baker(context, triangles, options);
+    map = baker.run();
+  }
+  map.stats.host_seconds = seconds_since(start);
+  return map;
+}
+
+}  // namespace kiln
