@@ -346,7 +346,7 @@ void FrameBaker::gather(RasterSlot& s, int band) {
   }
 
   char* out = static_cast<char*>(s.input.host.mapped);
-  std::memcpy(out, s.entries.data(), entry_texels * kTexelBytes);
+  if (entry_texels) std::memcpy(out, s.entries.data(), entry_texels * kTexelBytes);  // data() may be null
   out += entry_texels * kTexelBytes;
   for (std::int32_t tri : locals_) {
     std::memcpy(out, &setups_[tri], sizeof(TriangleSetup));
@@ -363,7 +363,7 @@ void FrameBaker::gather(RasterSlot& s, int band) {
     std::memcpy(out, a, sizeof a);
     out += sizeof a;
   }
-  std::memcpy(out, lists_.data(), lists_.size() * sizeof(ListItem));
+  if (!lists_.empty()) std::memcpy(out, lists_.data(), lists_.size() * sizeof(ListItem));
   context_.flush(s.input.host);
   s.band = band;
   s.y0 = y0;
@@ -624,7 +624,7 @@ void FrameBaker::pad(FrameMap& map) {
     if (window.rects.empty()) continue;  // no covered texel within reach: the rows stay background
     const int y0 = window.y0, y1 = window.y1, wy0 = window.wy0, wy1 = window.wy1;
     const std::size_t count = std::size_t(W) * std::size_t(wy1 - wy0);
-    std::memcpy(rects.mapped, window.rects.data(), window.rects.size() * kTexelBytes);
+    if (!window.rects.empty()) std::memcpy(rects.mapped, window.rects.data(), window.rects.size() * kTexelBytes);
     context_.flush(rects);
     std::int32_t* seeds = static_cast<std::int32_t*>(fill.mapped);
     for (int y = wy0; y < wy1; ++y)
