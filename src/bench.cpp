@@ -81,6 +81,20 @@ HeightField sample_height(const AnalyticHeight& a, int w, int h) {
   return f;
 }
 
+// Mean, p99 (the smallest angle with at least 99 % at or below it) and max of a set of angles whose sum
+// is `sum`; reorders `angles`.
+AngleStats angle_stats(std::vector<float>& angles, double sum) {
+  AngleStats s;
+  s.count = angles.size();
+  if (angles.empty()) return s;
+  s.mean_deg = sum / double(angles.size());
+  s.max_deg = *std::max_element(angles.begin(), angles.end());
+  const std::size_t p = std::min(angles.size() - 1, std::size_t(std::ceil(0.99 * double(angles.size()))) - 1);
+  std::nth_element(angles.begin(), angles.begin() + std::ptrdiff_t(p), angles.end());
+  s.p99_deg = angles[p];
+  return s;
+}
+
 // Reads an RGB EXR as float.
 std::vector<float> read_rgb(const fs::path& path, int& w, int& h) {
   auto in = OIIO::ImageInput::open(path.string());
@@ -111,14 +125,7 @@ AngleStats error_against_truth(const fs::path& exr, const AnalyticHeight& a) {
       angles[k] = float(angle * 180.0 / std::numbers::pi);
       sum += angles[k];
     }
-  AngleStats s;
-  s.count = angles.size();
-  s.mean_deg = sum / double(angles.size());
-  s.max_deg = *std::max_element(angles.begin(), angles.end());
-  const std::size_t p = std::min(angles.size() - 1, std::size_t(std::ceil(0.99 * double(angles.size()))) - 1);
-  std::nth_element(angles.begin(), angles.begin() + std::ptrdiff_t(p), angles.end());
-  s.p99_deg = angles[p];
-  return s;
+  return angle_stats(angles, sum);
 }
 
 struct ProcessResult {
@@ -397,14 +404,7 @@ class Bench {
     row.config = "UV sphere " + std::to_string(indices.size() / 3) + " triangles";
     row.seconds = seconds;
     row.mtexel_per_s = double(indices.size() / 3) / seconds * 1e-6;
-    row.error.count = angles.size();
-    if (!angles.empty()) {
-      row.error.mean_deg = sum / double(angles.size());
-      row.error.max_deg = *std::max_element(angles.begin(), angles.end());
-      const std::size_t p = std::size_t(std::ceil(0.99 * double(angles.size()))) - 1;
-      std::nth_element(angles.begin(), angles.begin() + std::ptrdiff_t(p), angles.end());
-      row.error.p99_deg = angles[p];
-    }
+    row.error = angle_stats(angles, sum);
     row.note = "Mtri/s in the Mtexel/s column; error against dP/du away from the poles (target: 1M triangles <= 1 s)";
     add(row);
   }

@@ -57,10 +57,8 @@ std::uint32_t filter_id(Filter f) {
 }
 
 struct Slot {
-  Buffer upload;          // height regions of the band's tiles, written by the host
-  Buffer readback;        // the band's normals, read by the host
-  Buffer device_heights;  // device-local copies, only on a discrete GPU (staged)
-  Buffer device_normals;
+  SharedBuffer heights;   // height regions of the band's tiles, written by the host
+  SharedBuffer normals;   // the band's normals, read by the host
   VkDescriptorSet set = VK_NULL_HANDLE;
   VkCommandBuffer commands = VK_NULL_HANDLE;
   VkFence fence = VK_NULL_HANDLE;
@@ -68,18 +66,6 @@ struct Slot {
   int band = -1;       // the band it holds, -1 when free
   int tiles = 0;       // tiles recorded (two timestamps each)
 };
-
-void buffer_barrier(VkCommandBuffer cb, VkBuffer buffer, VkPipelineStageFlags src_stage, VkAccessFlags src_access,
-                    VkPipelineStageFlags dst_stage, VkAccessFlags dst_access) {
-  VkBufferMemoryBarrier b{VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER};
-  b.srcAccessMask = src_access;
-  b.dstAccessMask = dst_access;
-  b.srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-  b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-  b.buffer = buffer;
-  b.size = VK_WHOLE_SIZE;
-  vkCmdPipelineBarrier(cb, src_stage, dst_stage, 0, 0, nullptr, 1, &b, 0, nullptr);
-}
 
 // Hands finished bands to the sink on its own thread, in order, and frees their slots.
 class BandWriter {
@@ -147,7 +133,7 @@ class BandWriter {
       if (!failure_) {
         try {
           Clock::time_point start = Clock::now();
-          const char* texels = static_cast<const char*>(job.slot->readback.mapped);
+          const char* texels = static_cast<const char*>(job.slot->normals.host.mapped);
           sink_(job.y0, job.rows, texels, half_ ? 8 : 16, job.row_stride);
           accumulate(texels, job.rows, job.row_stride);
           seconds_ += seconds_since(start);
@@ -349,27 +335,15 @@ HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormal
   } slot_guard{context, slots};
   // On a CPU or integrated device the shader reads and writes the host-visible buffers themselves; a
   // discrete GPU gets device-local copies and transfers.
-  const bool staged = context.device_info().type == "discrete" || context.device_info().type == "virtual";
+  const bool staged = wants_staging(context.device_info());
   const VkDeviceSize upload_bytes = max_upload_texels * sizeof(float);
   const VkDeviceSize normal_bytes = std::size_t(plan.max_band_texels) * texel_bytes;
   for (std::size_t i = 0; i < slots_used; ++i) {
     Slot& s = slots[i];
-    const VkBufferUsageFlags texel_in = VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT;
-    const VkBufferUsageFlags storage_out = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
-    const VkBufferUsageFlags upload_usage = staged ? VkBufferUsageFlags(VK_BUFFER_USAGE_TRANSFER_SRC_BIT) : texel_in;
-    const VkBufferUsageFlags readback_usage =
-        staged ? VkBufferUsageFlags(VK_BUFFER_USAGE_TRANSFER_DST_BIT) : storage_out;
-    s.upload = context.create_buffer(upload_bytes, upload_usage, true, false);
-    s.readback = context.create_buffer(normal_bytes, readback_usage, true, true);
-    Buffer* heights = &s.upload;
-    Buffer* normals = &s.readback;
-    if (staged) {
-      s.device_heights = context.create_buffer(upload_bytes, texel_in | VK_BUFFER_USAGE_TRANSFER_DST_BIT, false, false);
-      s.device_normals =
-          context.create_buffer(normal_bytes, storage_out | VK_BUFFER_USAGE_TRANSFER_SRC_BIT, false, false);
-      heights = &s.device_heights;
-      normals = &s.device_normals;
-    }
+    s.heights.create(context, upload_bytes, staged, true, VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT);
+    s.normals.create(context, normal_bytes, staged, false, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    Buffer* heights = &s.heights.gpu();
+    Buffer* normals = &s.normals.gpu();
     context.create_texel_view(*heights, VK_FORMAT_R32_SFLOAT);
     context.create_texel_view(*heights, VK_FORMAT_R32G32B32A32_SFLOAT, 1);
     const DescriptorResource resources[] = {{heights->view, VK_NULL_HANDLE},
@@ -388,19 +362,11 @@ HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormal
 
   auto record = [&](Slot& s, const Band& band) {
     VkCommandBuffer cb = s.commands;
-    VulkanContext::check(vkResetCommandBuffer(cb, 0), "vkResetCommandBuffer");
-    VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
-    begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
-    VulkanContext::check(vkBeginCommandBuffer(cb, &begin), "vkBeginCommandBuffer");
+    begin_commands(cb);
     if (s.queries) vkCmdResetQueryPool(cb, s.queries, 0, std::uint32_t(2 * band.tiles.size()));
     std::size_t upload_texels = 0;
     for (const Tile& t : band.tiles) upload_texels += std::size_t(t.source_width) * std::size_t(t.source_height);
-    if (staged) {
-      VkBufferCopy copy{0, 0, upload_texels * sizeof(float)};
-      vkCmdCopyBuffer(cb, s.upload.handle, s.device_heights.handle, 1, &copy);
-      buffer_barrier(cb, s.device_heights.handle, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
-                     VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
-    }
+    record_upload(cb, s.heights, upload_texels * sizeof(float));
     vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.pipeline);
     vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout, 0, 1, &s.set, 0, nullptr);
     // The tiles of a band read only heights and write disjoint columns of the band: no barriers between.
@@ -434,17 +400,7 @@ HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormal
       if (s.queries)
         vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, s.queries, std::uint32_t(2 * ti + 1));
     }
-    if (staged) {
-      buffer_barrier(cb, s.device_normals.handle, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
-                     VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_READ_BIT);
-      VkBufferCopy copy{0, 0, std::size_t(band.height) * std::size_t(out_w) * texel_bytes};
-      vkCmdCopyBuffer(cb, s.device_normals.handle, s.readback.handle, 1, &copy);
-      buffer_barrier(cb, s.readback.handle, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
-                     VK_PIPELINE_STAGE_HOST_BIT, VK_ACCESS_HOST_READ_BIT);
-    } else {
-      buffer_barrier(cb, s.readback.handle, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
-                     VK_PIPELINE_STAGE_HOST_BIT, VK_ACCESS_HOST_READ_BIT);
-    }
+    record_to_host(cb, s.normals, std::size_t(band.height) * std::size_t(out_w) * texel_bytes);
     VulkanContext::check(vkEndCommandBuffer(cb), "vkEndCommandBuffer");
     s.tiles = int(band.tiles.size());
   };
@@ -460,7 +416,7 @@ HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormal
     if (s.queries)
       for (int ti = 0; ti < s.tiles; ++ti)
         device_seconds += context.timestamp_seconds(s.queries, std::uint32_t(2 * ti), std::uint32_t(2 * ti + 1));
-    context.invalidate(s.readback);
+    context.invalidate(s.normals.host);
     writer.push(&s, plan.bands[b].y0, plan.bands[b].height, row_stride);
   };
 
@@ -468,13 +424,13 @@ HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormal
     Slot& s = slots[b % slots_used];
     writer.wait_free(s);
     const Band& band = plan.bands[b];
-    float* upload = static_cast<float*>(s.upload.mapped);
+    float* upload = static_cast<float*>(s.heights.host.mapped);
     for (const Tile& t : band.tiles) {
       gather_height_region(height.texels.data(), height.width, height.height, job.wrap, t.source_x0, t.source_y0,
                            t.source_width, t.source_height, upload);
       upload += std::size_t(t.source_width) * std::size_t(t.source_height);
     }
-    context.flush(s.upload);
+    context.flush(s.heights.host);
     record(s, band);
     s.band = int(b);
     context.submit(s.commands, s.fence);

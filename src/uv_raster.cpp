@@ -150,45 +150,6 @@ bool setup_triangle(const RasterTriangle& t, std::size_t index, int width, int h
   return true;
 }
 
-void memory_barrier(VkCommandBuffer cb, VkPipelineStageFlags src_stage, VkAccessFlags src_access,
-                    VkPipelineStageFlags dst_stage, VkAccessFlags dst_access) {
-  VkMemoryBarrier b{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
-  b.srcAccessMask = src_access;
-  b.dstAccessMask = dst_access;
-  vkCmdPipelineBarrier(cb, src_stage, dst_stage, 0, 1, &b, 0, nullptr, 0, nullptr);
-}
-
-void begin_commands(VkCommandBuffer cb) {
-  VulkanContext::check(vkResetCommandBuffer(cb, 0), "vkResetCommandBuffer");
-  VkCommandBufferBeginInfo info{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
-  info.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
-  VulkanContext::check(vkBeginCommandBuffer(cb, &info), "vkBeginCommandBuffer");
-}
-
-// A buffer the shader uses and the host fills or reads. On a CPU or integrated device the shader uses the
-// host-visible buffer itself (height_normal.cpp: copies would only add memory traffic); a discrete GPU
-// gets a device-local twin and copies in the command buffer.
-struct SharedBuffer {
-  Buffer host;
-  Buffer device;
-  Buffer& gpu() { return device.handle ? device : host; }
-  // `shader_usage`: how the shader binds it; `upload`: the host writes it (else reads it).
-  void create(VulkanContext& context, VkDeviceSize bytes, bool staged, bool upload, VkBufferUsageFlags shader_usage) {
-    const VkBufferUsageFlags transfer = upload ? VK_BUFFER_USAGE_TRANSFER_SRC_BIT : VK_BUFFER_USAGE_TRANSFER_DST_BIT;
-    host = context.create_buffer(bytes, staged ? transfer : shader_usage, true, !upload);
-    device = {};
-    if (staged)
-      device = context.create_buffer(
-          bytes, shader_usage | (upload ? VK_BUFFER_USAGE_TRANSFER_DST_BIT : VK_BUFFER_USAGE_TRANSFER_SRC_BIT), false,
-          false);
-  }
-};
-
-void copy_whole(VkCommandBuffer cb, const Buffer& from, const Buffer& to, VkDeviceSize bytes) {
-  const VkBufferCopy region{0, 0, bytes};
-  vkCmdCopyBuffer(cb, from.handle, to.handle, 1, &region);
-}
-
 struct RasterSlot {
   SharedBuffer input;   // entries, setup, attributes, lists (layouts.h)
   SharedBuffer frames;  // the band's frames, three vec4 per texel (a storage buffer)
@@ -206,7 +167,7 @@ class FrameBaker {
  public:
   FrameBaker(VulkanContext& context, std::span<const RasterTriangle> triangles, const FrameOptions& options)
       : context_(context), triangles_(triangles), o_(options) {
-    staged_ = context.device_info().type == "discrete" || context.device_info().type == "virtual";
+    staged_ = wants_staging(context.device_info());
     texel_limit_ = context.device_info().max_texel_buffer_elements;
   }
   ~FrameBaker() {
@@ -377,11 +338,7 @@ void FrameBaker::record(RasterSlot& s, int band_rows) {
   const std::size_t attribute_texels = locals_.size() * KILN_RASTER_ATTRIBUTE_TEXELS;
   const std::size_t input_bytes = (entry_texels + setup_texels + attribute_texels + lists_.size()) * kTexelBytes;
   if (s.queries) vkCmdResetQueryPool(cb, s.queries, 0, 2);
-  if (staged_ && input_bytes > 0) {
-    copy_whole(cb, s.input.host, s.input.device, input_bytes);
-    memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
-                   VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
-  }
+  if (input_bytes > 0) record_upload(cb, s.input, input_bytes);
   vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_COMPUTE, raster_.pipeline);
   vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_COMPUTE, raster_.layout, 0, 1, &s.set, 0, nullptr);
   if (s.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, s.queries, 0);
@@ -402,16 +359,7 @@ void FrameBaker::record(RasterSlot& s, int band_rows) {
     vkCmdDispatch(cb, std::uint32_t(groups_x), std::uint32_t(groups), std::uint32_t(count));
   }
   if (s.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, s.queries, 1);
-  if (staged_) {
-    memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
-                   VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_READ_BIT);
-    copy_whole(cb, s.frames.device, s.frames.host, std::size_t(band_rows) * o_.width * kFrameBytes);
-    memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_HOST_BIT,
-                   VK_ACCESS_HOST_READ_BIT);
-  } else {
-    memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT, VK_PIPELINE_STAGE_HOST_BIT,
-                   VK_ACCESS_HOST_READ_BIT);
-  }
+  record_to_host(cb, s.frames, std::size_t(band_rows) * o_.width * kFrameBytes);
   VulkanContext::check(vkEndCommandBuffer(cb), "vkEndCommandBuffer");
 }
 
@@ -638,23 +586,23 @@ void FrameBaker::pad(FrameMap& map) {
     begin_commands(cb);
     if (queries) vkCmdResetQueryPool(cb, queries, 0, 2);
     if (staged_) {
-      copy_whole(cb, upload, a, count * sizeof(std::int32_t));
-      memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT,
+      record_copy(cb, upload, a, count * sizeof(std::int32_t));
+      record_memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT,
                      VK_ACCESS_TRANSFER_READ_BIT);
     }
     if (!all) {  // texels outside the rectangles are read from both buffers, never written
-      copy_whole(cb, a, b, count * sizeof(std::int32_t));
-      memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+      record_copy(cb, a, b, count * sizeof(std::int32_t));
+      record_memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
                      VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
     } else if (staged_) {
-      memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+      record_memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
                      VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
     }
     vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_COMPUTE, jfa_.pipeline);
     if (queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, queries, 0);
     for (std::size_t k = 0; k < steps.size(); ++k) {
       if (k > 0)  // the previous pass's output is this pass's input, and its input this pass's output
-        memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT,
+        record_memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT,
                        VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
       vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_COMPUTE, jfa_.layout, 0, 1, &jfa_sets_[k % 2], 0, nullptr);
       for (std::size_t first = 0; first < window.rects.size(); first += KILN_JFA_MAX_RECTS_PER_DISPATCH) {
@@ -667,13 +615,13 @@ void FrameBaker::pad(FrameMap& map) {
     }
     if (queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, queries, 1);
     if (staged_) {
-      memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+      record_memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
                      VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_READ_BIT);
-      copy_whole(cb, last, readback, count * sizeof(std::int32_t));
-      memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_HOST_BIT,
+      record_copy(cb, last, readback, count * sizeof(std::int32_t));
+      record_memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_HOST_BIT,
                      VK_ACCESS_HOST_READ_BIT);
     } else {
-      memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT, VK_PIPELINE_STAGE_HOST_BIT,
+      record_memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT, VK_PIPELINE_STAGE_HOST_BIT,
                      VK_ACCESS_HOST_READ_BIT);
     }
     VulkanContext::check(vkEndCommandBuffer(cb), "vkEndCommandBuffer");

@@ -574,6 +574,60 @@ double VulkanContext::timestamp_seconds(VkQueryPool pool, std::uint32_t first, s
   return static_cast<double>(stamps[1] - stamps[0]) * timestamp_period_ns_ * 1e-9;
 }
 
+void SharedBuffer::create(VulkanContext& context, VkDeviceSize bytes, bool staged, bool upload,
+                          VkBufferUsageFlags shader_usage) {
+  const VkBufferUsageFlags transfer = upload ? VK_BUFFER_USAGE_TRANSFER_SRC_BIT : VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+  host = context.create_buffer(bytes, staged ? transfer : shader_usage, true, !upload);
+  device = {};
+  if (staged)
+    device = context.create_buffer(
+        bytes, shader_usage | (upload ? VK_BUFFER_USAGE_TRANSFER_DST_BIT : VK_BUFFER_USAGE_TRANSFER_SRC_BIT), false,
+        false);
+}
+
+bool wants_staging(const DeviceInfo& device) { return device.type == "discrete" || device.type == "virtual"; }
+
+void record_memory_barrier(VkCommandBuffer cb, VkPipelineStageFlags src_stage, VkAccessFlags src_access,
+                           VkPipelineStageFlags dst_stage, VkAccessFlags dst_access) {
+  VkMemoryBarrier b{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+  b.srcAccessMask = src_access;
+  b.dstAccessMask = dst_access;
+  vkCmdPipelineBarrier(cb, src_stage, dst_stage, 0, 1, &b, 0, nullptr, 0, nullptr);
+}
+
+void record_copy(VkCommandBuffer cb, const Buffer& from, const Buffer& to, VkDeviceSize bytes) {
+  const VkBufferCopy region{0, 0, bytes};
+  vkCmdCopyBuffer(cb, from.handle, to.handle, 1, &region);
+}
+
+void record_upload(VkCommandBuffer cb, SharedBuffer& b, VkDeviceSize bytes) {
+  // Host writes before vkQueueSubmit are visible to the device (Vulkan's host write ordering guarantee).
+  if (!b.device.handle) return;
+  record_copy(cb, b.host, b.device, bytes);
+  record_memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                        VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
+}
+
+void record_to_host(VkCommandBuffer cb, SharedBuffer& b, VkDeviceSize bytes) {
+  if (b.device.handle) {
+    record_memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+                          VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_READ_BIT);
+    record_copy(cb, b.device, b.host, bytes);
+    record_memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_HOST_BIT,
+                          VK_ACCESS_HOST_READ_BIT);
+  } else {
+    record_memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+                          VK_PIPELINE_STAGE_HOST_BIT, VK_ACCESS_HOST_READ_BIT);
+  }
+}
+
+void begin_commands(VkCommandBuffer cb) {
+  VulkanContext::check(vkResetCommandBuffer(cb, 0), "vkResetCommandBuffer");
+  VkCommandBufferBeginInfo info{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+  info.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+  VulkanContext::check(vkBeginCommandBuffer(cb, &info), "vkBeginCommandBuffer");
+}
+
 Buffer& Buffer::operator=(Buffer&& other) noexcept {
   if (this != &other) {
     reset();

@@ -143,6 +143,30 @@ class VulkanContext {
                                                       const VkDebugUtilsMessengerCallbackDataEXT*, void*);
 };
 
+// A buffer a shader uses and the host fills or reads. On a CPU or integrated device the shader uses the
+// host-visible buffer itself (copies would only add memory traffic); a discrete or virtual GPU gets a
+// device-local twin, and record_upload() / record_to_host() copy between the two.
+struct SharedBuffer {
+  Buffer host;
+  Buffer device;
+  Buffer& gpu() { return device.handle ? device : host; }
+  // `shader_usage`: how the shader binds it; `upload`: the host writes it (else reads it).
+  void create(VulkanContext& context, VkDeviceSize bytes, bool staged, bool upload, VkBufferUsageFlags shader_usage);
+};
+
+// Whether buffers the shaders use should live in device-local memory with host-visible twins.
+bool wants_staging(const DeviceInfo& device);
+
+void record_memory_barrier(VkCommandBuffer cb, VkPipelineStageFlags src_stage, VkAccessFlags src_access,
+                           VkPipelineStageFlags dst_stage, VkAccessFlags dst_access);
+void record_copy(VkCommandBuffer cb, const Buffer& from, const Buffer& to, VkDeviceSize bytes);
+// Host writes of the first `bytes` of `b` made visible to compute shaders (copied when staged).
+void record_upload(VkCommandBuffer cb, SharedBuffer& b, VkDeviceSize bytes);
+// Compute shader writes of the first `bytes` of `b` made visible to the host (copied when staged).
+void record_to_host(VkCommandBuffer cb, SharedBuffer& b, VkDeviceSize bytes);
+// Resets and begins a one-time-submit command buffer.
+void begin_commands(VkCommandBuffer cb);
+
 // The devices of a fresh instance, each with its limits and whether kiln can use it.
 std::vector<DeviceInfo> enumerate_devices(bool validate);
 
