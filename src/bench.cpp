@@ -21,6 +21,7 @@
 #include "height_map.h"
 #include "height_normal.h"
 #include "tangents.h"
+#include <tiny_gltf.h>
 #include "uv_raster.h"
 #include "kiln/kiln.h"
 #include "vk_context.h"
@@ -473,6 +474,92 @@ class Bench {
     }
   }
 
+  // The whole `kiln bake --mesh GRID.glb --frames OUT.exr` process on a flat grid of about `triangles`
+  // triangles covering the texture (the frames row above is the device stage alone).
+  void frames_process(int size, std::uint64_t triangles) {
+    const int cells = std::max(1, int(std::sqrt(double(triangles) / 2.0)));
+    std::vector<float> positions, uvs, normals;
+    std::vector<std::uint32_t> indices;
+    for (int j = 0; j <= cells; ++j)
+      for (int i = 0; i <= cells; ++i) {
+        const float u = float(i) / cells, v = float(j) / cells;
+        positions.insert(positions.end(), {u, 1 - v, 0});
+        uvs.insert(uvs.end(), {u, v});
+        normals.insert(normals.end(), {0, 0, 1});
+      }
+    for (int j = 0; j < cells; ++j)
+      for (int i = 0; i < cells; ++i) {
+        const std::uint32_t a = std::uint32_t(j * (cells + 1) + i), b = a + 1, c = a + std::uint32_t(cells + 1),
+                            d = c + 1;
+        indices.insert(indices.end(), {a, c, b, b, c, d});
+      }
+    tinygltf::Model m;
+    m.asset.version = "2.0";
+    tinygltf::Buffer buffer;
+    auto view = [&](const void* data, std::size_t bytes) {
+      tinygltf::BufferView v;
+      v.buffer = 0;
+      v.byteOffset = buffer.data.size();
+      v.byteLength = bytes;
+      const auto* p = static_cast<const unsigned char*>(data);
+      buffer.data.insert(buffer.data.end(), p, p + bytes);
+      m.bufferViews.push_back(v);
+      return int(m.bufferViews.size()) - 1;
+    };
+    auto accessor = [&](int v, int component, int type, std::size_t count) {
+      tinygltf::Accessor a;
+      a.bufferView = v;
+      a.componentType = component;
+      a.type = type;
+      a.count = count;
+      m.accessors.push_back(a);
+      return int(m.accessors.size()) - 1;
+    };
+    tinygltf::Primitive prim;
+    const std::size_t vertices = positions.size() / 3;
+    prim.attributes["POSITION"] =
+        accessor(view(positions.data(), positions.size() * 4), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, vertices);
+    m.accessors.back().minValues = {0, 0, 0};
+    m.accessors.back().maxValues = {1, 1, 0};
+    prim.attributes["NORMAL"] =
+        accessor(view(normals.data(), normals.size() * 4), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, vertices);
+    prim.attributes["TEXCOORD_0"] =
+        accessor(view(uvs.data(), uvs.size() * 4), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC2, vertices);
+    prim.indices = accessor(view(indices.data(), indices.size() * 4), TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT,
+                            TINYGLTF_TYPE_SCALAR, indices.size());
+    prim.mode = TINYGLTF_MODE_TRIANGLES;
+    m.buffers.push_back(buffer);
+    tinygltf::Mesh mesh;
+    mesh.primitives.push_back(prim);
+    m.meshes.push_back(mesh);
+    tinygltf::Node node;
+    node.mesh = 0;
+    m.nodes.push_back(node);
+    tinygltf::Scene scene;
+    scene.nodes = {0};
+    m.scenes.push_back(scene);
+    m.defaultScene = 0;
+    const fs::path glb = options_.work_dir / "grid.glb";
+    const fs::path out = options_.work_dir / "grid_frames.exr";
+    tinygltf::TinyGLTF writer;
+    if (!writer.WriteGltfSceneToFile(&m, glb.string(), true, true, false, true))
+      fail(ErrorCode::output, glb.string(), "cannot write the benchmark mesh");
+    std::vector<std::string> args = {options_.kiln_exe.string(), "bake", "--mesh", glb.string(), "--frames",
+                                     out.string(), "--size", size_name(size, size), "--padding", "0", "--quiet"};
+    if (!options_.device.empty()) args.insert(args.end(), {"--device", options_.device});
+    const ProcessResult r = run_process(args);
+    if (r.status != 0) fail(ErrorCode::internal, out.string(), "the benchmark frames bake failed");
+    BenchRow row;
+    row.name = "frames: whole process";
+    row.config = size_name(size, size) + " " + std::to_string(indices.size() / 3) + " tris 100% covered";
+    row.seconds = r.seconds;
+    row.mtexel_per_s = double(size) * size / r.seconds * 1e-6;
+    row.peak_rss_mib = r.peak_rss_mib;
+    row.note = "kiln bake --mesh --frames (read, MikkTSpace, raster, float ZIP EXR); peak " +
+               std::to_string(int(r.peak_rss_mib)) + " MiB";
+    add(row);
+  }
+
   BenchResult finish() {
     nlohmann::json rows = nlohmann::json::array();
     std::ofstream csv(options_.work_dir / "bench.csv");
@@ -514,6 +601,7 @@ std::expected<BenchResult, Error> run_bench(const BenchOptions& options,
     bench.filter_errors(high_frequency_sines(), {512});
     bench.tangents(options.quick ? 100'000 : 1'000'000);
     bench.frames(options.quick ? 1024 : 4096, 100'000);
+    bench.frames_process(options.quick ? 1024 : 4096, 100'000);
     if (!options.quick) bench.png_to_exr(4096, true);
     if (options.full) bench.png_to_exr(16384, false);
     return bench.finish();
