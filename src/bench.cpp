@@ -18,10 +18,10 @@
 
 #include "exr_writer.h"
 #include "failure.h"
+#include "gltf_asset.h"
 #include "height_map.h"
 #include "height_normal.h"
 #include "tangents.h"
-#include <tiny_gltf.h>
 #include "uv_raster.h"
 #include "kiln/kiln.h"
 #include "vk_context.h"
@@ -495,40 +495,23 @@ class Bench {
       }
     tinygltf::Model m;
     m.asset.version = "2.0";
-    tinygltf::Buffer buffer;
-    auto view = [&](const void* data, std::size_t bytes) {
-      tinygltf::BufferView v;
-      v.buffer = 0;
-      v.byteOffset = buffer.data.size();
-      v.byteLength = bytes;
-      const auto* p = static_cast<const unsigned char*>(data);
-      buffer.data.insert(buffer.data.end(), p, p + bytes);
-      m.bufferViews.push_back(v);
-      return int(m.bufferViews.size()) - 1;
-    };
-    auto accessor = [&](int v, int component, int type, std::size_t count) {
-      tinygltf::Accessor a;
-      a.bufferView = v;
-      a.componentType = component;
-      a.type = type;
-      a.count = count;
-      m.accessors.push_back(a);
-      return int(m.accessors.size()) - 1;
+    m.buffers.emplace_back();
+    const int array = TINYGLTF_TARGET_ARRAY_BUFFER;
+    auto floats = [&](const std::vector<float>& v, int type, std::size_t count) {
+      return append_accessor(m, append_view(m, v.data(), v.size() * 4, array), TINYGLTF_COMPONENT_TYPE_FLOAT, false,
+                             type, count);
     };
     tinygltf::Primitive prim;
     const std::size_t vertices = positions.size() / 3;
-    prim.attributes["POSITION"] =
-        accessor(view(positions.data(), positions.size() * 4), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, vertices);
+    prim.attributes["POSITION"] = floats(positions, TINYGLTF_TYPE_VEC3, vertices);
     m.accessors.back().minValues = {0, 0, 0};
     m.accessors.back().maxValues = {1, 1, 0};
-    prim.attributes["NORMAL"] =
-        accessor(view(normals.data(), normals.size() * 4), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, vertices);
-    prim.attributes["TEXCOORD_0"] =
-        accessor(view(uvs.data(), uvs.size() * 4), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC2, vertices);
-    prim.indices = accessor(view(indices.data(), indices.size() * 4), TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT,
-                            TINYGLTF_TYPE_SCALAR, indices.size());
+    prim.attributes["NORMAL"] = floats(normals, TINYGLTF_TYPE_VEC3, vertices);
+    prim.attributes["TEXCOORD_0"] = floats(uvs, TINYGLTF_TYPE_VEC2, vertices);
+    prim.indices = append_accessor(
+        m, append_view(m, indices.data(), indices.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
+        TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, false, TINYGLTF_TYPE_SCALAR, indices.size());
     prim.mode = TINYGLTF_MODE_TRIANGLES;
-    m.buffers.push_back(buffer);
     tinygltf::Mesh mesh;
     mesh.primitives.push_back(prim);
     m.meshes.push_back(mesh);

@@ -64,32 +64,6 @@ std::vector<unsigned char> packed_elements(const tinygltf::Model& m, const tinyg
   return out;
 }
 
-// Appends bytes to buffer 0 as a new buffer view; returns its index.
-int append_view(tinygltf::Model& m, const void* bytes, std::size_t size, int target) {
-  auto& data = m.buffers[0].data;
-  while (data.size() % 4) data.push_back(0);
-  tinygltf::BufferView v;
-  v.buffer = 0;
-  v.byteOffset = data.size();
-  v.byteLength = size;
-  v.target = target;
-  const auto* p = static_cast<const unsigned char*>(bytes);
-  data.insert(data.end(), p, p + size);
-  m.bufferViews.push_back(v);
-  return int(m.bufferViews.size()) - 1;
-}
-
-int append_accessor(tinygltf::Model& m, int view, int component_type, bool normalized, int type, std::size_t count) {
-  tinygltf::Accessor a;
-  a.bufferView = view;
-  a.componentType = component_type;
-  a.normalized = normalized;
-  a.type = type;
-  a.count = count;
-  m.accessors.push_back(a);
-  return int(m.accessors.size()) - 1;
-}
-
 // A new accessor holding, for each new vertex, the element of `source` at its original vertex.
 int gather_accessor(tinygltf::Model& m, int source, const std::vector<std::uint32_t>& original, bool bounds) {
   const tinygltf::Accessor a = m.accessors.at(std::size_t(source));
