@@ -50,6 +50,7 @@ kiln_add_shader(uv_raster_jfa compute/uv_raster_jfa.comp)
 configure_file(src/version.h.in ${CMAKE_BINARY_DIR}/generated/kiln_version.h @ONLY)
 
 add_library(kiln_core STATIC
+  src/analytic.cpp
   src/bake.cpp
   src/bench.cpp
   src/exr_writer.cpp
