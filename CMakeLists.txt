@@ -45,6 +45,8 @@ include(cmake/KilnShaders.cmake)
 kiln_add_shader(height_normal_half  compute/height_normal.comp DEFINES KILN_HALF_OUTPUT=1)
 kiln_add_shader(height_normal_float compute/height_normal.comp DEFINES KILN_HALF_OUTPUT=0)
 kiln_add_shader(uv_raster compute/uv_raster.comp)
+kiln_add_shader(uv_raster_frames compute/uv_raster_frames.comp)
+kiln_add_shader(uv_raster_owners compute/uv_raster_owners.comp)
 kiln_add_shader(uv_raster_jfa compute/uv_raster_jfa.comp)
 
 configure_file(src/version.h.in ${CMAKE_BINARY_DIR}/generated/kiln_version.h @ONLY)

@@ -64,8 +64,8 @@ KILN_STRUCT HeightNormalPush {
   int32 output_pitch;
 };
 
-// ---- uv_raster.comp and uv_raster_jfa.comp (src/uv_raster.cpp; docs/conventions.md, "UV rasterization
-// and frames") ----
+// ---- UV raster: uv_raster.comp (coverage), shading passes such as uv_raster_frames.comp, and
+// uv_raster_jfa.comp (src/uv_raster.cpp; docs/conventions.md, "UV rasterization and frames") ----
 
 // UV corners are snapped to 1/768 texel: fine enough for the 1/256 sub-texel precision rasterizers use,
 // and 768 = 2^8 * 3 puts every sample point of 1, 4, 9 and 16 samples on the grid, so the edge tests
@@ -73,14 +73,16 @@ KILN_STRUCT HeightNormalPush {
 #define KILN_RASTER_SUBPIXELS 768
 // Snapped coordinates lie in [-2^30, 2^30): every edge-function factor is a difference that fits int32.
 #define KILN_RASTER_COORD_LIMIT 1073741824
-// Workgroups are 8 x 8 texels of one tile (64 invocations: 8 subgroups of 8 on lavapipe).
+// Workgroups are 8 x 8 texels of one tile (64 invocations: 8 subgroups of 8 on lavapipe), in the
+// coverage pass and in every shading pass.
 #define KILN_RASTER_GROUP 8
-// Records in the band's input buffer, in 16-byte texels (ivec4 through one view, vec4 through the other):
-// a dispatch entry is 2 (tile rectangle; list offset and count), a list item 1 (triangle, its texel box
-// packed as (x0 | y0 << 16, x1 | y1 << 16)), a triangle's setup 2 (snapped corners; flags and 1 / 2A),
-// a triangle's attributes 9 (P0 P1 P2 N0 N1 N2 T0 T1 T2).
+// Records in the band's input buffer (binding 0 of every raster shader, an rgba32i texel buffer), in
+// 16-byte texels: a dispatch entry is 2 (tile rectangle x0 y0 w h; list offset and count), a list item
+// 1 (triangle, its texel box packed as (x0 | y0 << 16, x1 | y1 << 16)), a triangle's setup 2 (snapped
+// corners c0.xy c1.xy; c2.xy, flags, floatBitsToInt(1 / 2A)).
 #define KILN_RASTER_ENTRY_TEXELS 2
 #define KILN_RASTER_SETUP_TEXELS 2
+// The frames pass's attributes per triangle, rgba32f texels: P0 P1 P2 N0 N1 N2 T0 T1 T2.
 #define KILN_RASTER_ATTRIBUTE_TEXELS 9
 // A frames texel is 12 floats, three vec4: (P.xyz, N.x) (N.yz, T.xy) (T.zw, mask, 0).
 #define KILN_FRAME_TEXELS 3
@@ -90,26 +92,49 @@ KILN_STRUCT HeightNormalPush {
 // shader can skip the 64-bit products (almost every triangle of a real mesh).
 #define KILN_RASTER_FLIPPED 8
 #define KILN_RASTER_SMALL 16
-// Specialization constant of uv_raster.comp: sqrt(samples), so that the sample loop unrolls.
+// Specialization constant of the coverage pass and of every shading pass: sqrt(samples), so that sample
+// loops unroll. A shading pass's own constants use ids >= 1.
 #define KILN_SPEC_SAMPLES_PER_AXIS 0
 // The largest dispatch-grid z: a band with more non-empty tiles is dispatched in several pieces.
 #define KILN_RASTER_MAX_ENTRIES_PER_DISPATCH 65535
+// The owner map (binding 2, an r32i texel buffer): per band, element ((y - band_y0) * width + x) * S^2 + q
+// holds the band-local index (into the setup records and the passes' attributes) of the triangle that
+// owns sample q of texel (x, y), or -1 when no triangle covers it. Only texels of dispatched tiles are
+// written; shading passes run on exactly those.
+#define KILN_RASTER_NO_OWNER -1
 
-// uv_raster_jfa.comp: workgroups of 64 texels of one row; a dispatch covers up to this many rectangles.
-#define KILN_JFA_GROUP_X 64
-#define KILN_JFA_MAX_RECTS_PER_DISPATCH 65535
+// Shading passes (src/uv_raster.h ShadingPass; compute/common/shading_pass.glsl declares all of this):
+//   binding 0  rgba32i  texel buffer  records: dispatch entries and triangle setups (above), read-only
+//   binding 1  rgba32f  texel buffer  the pass's attributes: attribute_texels per band-local triangle
+//   binding 2  r32i     texel buffer  the owner map, read-only
+//   binding 3  storage buffer (std430) the pass's output: output_floats floats per texel, texel
+//              (x, y) at float ((y - band_y0) * width + x) * output_floats (declare it float[] or, when
+//              output_floats is a multiple of 4, vec4[]); every texel of the dispatch's tiles must be written
+//   binding 4  rgba32f  texel buffer  the pass's extra per-band input (ShadingPass::fill_extra)
+// Push constants: UvRasterPush; workgroup KILN_RASTER_GROUP^2, dispatch (tile / 8, rows / 8, entries).
+#define KILN_SHADING_BINDING_RECORDS 0
+#define KILN_SHADING_BINDING_ATTRIBUTES 1
+#define KILN_SHADING_BINDING_OWNERS 2
+#define KILN_SHADING_BINDING_OUTPUT 3
+#define KILN_SHADING_BINDING_EXTRA 4
 
-// Push constants of uv_raster.comp. Offsets are in 16-byte texels of the input buffer. Dispatch
-// z = entry - first_entry.
+// Push constants of the coverage pass and of every shading pass, one band's dispatch. Offsets are in
+// 16-byte texels of the records buffer. Dispatch z = entry - first_entry. The band holds image rows
+// [band_y0, band_y0 + band_rows); its outputs' row 0 is image row band_y0.
 KILN_STRUCT UvRasterPush {
   int32 first_entry;
   int32 entry_offset;
   int32 setup_offset;
-  int32 attribute_offset;
-  int32 list_offset;
-  int32 band_y0;         // image row of the band's first row (output row 0)
+  int32 list_offset;     // coverage only
+  int32 band_y0;
+  int32 band_rows;
   int32 width;           // image width: output rows are this many texels apart
+  int32 height;          // image height
 };
+
+// uv_raster_jfa.comp: workgroups of 64 texels of one row; a dispatch covers up to this many rectangles.
+#define KILN_JFA_GROUP_X 64
+#define KILN_JFA_MAX_RECTS_PER_DISPATCH 65535
 
 // Push constants of uv_raster_jfa.comp: one jump-flooding pass with offsets of `step` texels over a
 // window of whole image rows [window_y0, window_y0 + rows), computing only the texels of the rectangles
@@ -125,7 +150,7 @@ KILN_STRUCT UvJfaPush {
 
 #ifdef __cplusplus
 static_assert(sizeof(HeightNormalPush) == 64, "push constant layout must match GLSL std430");
-static_assert(sizeof(UvRasterPush) == 28, "push constant layout must match GLSL std430");
+static_assert(sizeof(UvRasterPush) == 32, "push constant layout must match GLSL std430");
 static_assert(sizeof(UvJfaPush) == 20, "push constant layout must match GLSL std430");
 }  // namespace kiln::gpu
 #else

@@ -6,6 +6,8 @@
 #include "height_normal_float.spv.h"
 #include "height_normal_half.spv.h"
 #include "uv_raster.spv.h"
+#include "uv_raster_frames.spv.h"
+#include "uv_raster_owners.spv.h"
 #include "uv_raster_jfa.spv.h"
 
 namespace kiln {
@@ -15,6 +17,8 @@ std::span<const std::uint32_t> shader_code(ShaderId id) {
     case ShaderId::height_normal_half: return kiln_spirv_height_normal_half;
     case ShaderId::height_normal_float: return kiln_spirv_height_normal_float;
     case ShaderId::uv_raster: return kiln_spirv_uv_raster;
+    case ShaderId::uv_raster_frames: return kiln_spirv_uv_raster_frames;
+    case ShaderId::uv_raster_owners: return kiln_spirv_uv_raster_owners;
     case ShaderId::uv_raster_jfa: return kiln_spirv_uv_raster_jfa;
   }
   return {};

@@ -1,13 +1,15 @@
-// uv_raster: a mesh's UV layout -> frames map on the device (compute/uv_raster.comp), then padding by
-// jump flooding (compute/uv_raster_jfa.comp). The rules are docs/conventions.md, "UV rasterization and
+// uv_raster: a mesh's UV layout -> owner map (coverage, compute/uv_raster.comp) -> shading passes (the
+// frames, compute/uv_raster_frames.comp, and any other ShadingPass) on the device, then padding by jump
+// flooding (compute/uv_raster_jfa.comp). The rules are docs/conventions.md, "UV rasterization and
 // frames"; tests/raster_reference.cpp is their independent CPU implementation.
 //
 // The host snaps each triangle's UVs to the 1/768-texel grid, derives its tie flags (top-left rule) and
 // its texel box, and bins it into square tiles by that box. Bands of whole rows are rasterized in turn
 // (two slots, so that the host gathers band k + 1 and copies band k - 1 out while the device computes
-// band k); each band is one command buffer whose dispatches cover only the band's non-empty tiles, each
-// workgroup reading its tile's list. Tiles nobody touches are never dispatched and stay zero, as the
-// result vector starts.
+// band k); each band is one command buffer: the coverage dispatches over the band's non-empty tiles,
+// each workgroup reading its tile's list and writing the owners of its texels' samples, a barrier, then
+// each shading pass's dispatches over the same tiles. Tiles nobody touches are never dispatched: their
+// owners are never written nor read, and their texels stay zero, as the result vectors start.
 #include "uv_raster.h"
 
 #include <algorithm>
@@ -37,8 +39,8 @@ constexpr std::int64_t kDefaultBandTexels = std::int64_t(1) << 19;
 // Padding windows hold one int per texel in each of two buffers.
 constexpr std::int64_t kDefaultPaddingTexels = std::int64_t(1) << 22;
 constexpr std::size_t kTexelBytes = 16;  // one rgba32 texel of a texel buffer
-constexpr std::size_t kFrameBytes = KILN_FRAME_TEXELS * kTexelBytes;
-static_assert(kFrameBytes == kFrameFloats * sizeof(float));
+static_assert(KILN_FRAME_TEXELS * kTexelBytes == kFrameFloats * sizeof(float));
+constexpr int kMaxPassFloats = 64;
 
 // What the device needs of one triangle, derived once on the host (layouts.h: two ivec4).
 struct TriangleSetup {
@@ -150,30 +152,43 @@ bool setup_triangle(const RasterTriangle& t, std::size_t index, int width, int h
   return true;
 }
 
-struct RasterSlot {
-  SharedBuffer input;   // entries, setup, attributes, lists (layouts.h)
-  SharedBuffer frames;  // the band's frames, three vec4 per texel (a storage buffer)
-  std::size_t input_texels = 0;
+// A shading pass's buffers in one slot.
+struct PassSlot {
+  SharedBuffer attributes;  // attribute_texels per band-local triangle (rgba32f texel buffer)
+  SharedBuffer extra;       // the pass's extra input for the band's rows (rgba32f texel buffer)
+  SharedBuffer output;      // output_floats per texel of the band (a storage buffer)
+  std::size_t attribute_capacity = 0, extra_capacity = 0;  // in texels
+  std::size_t attribute_used = 0, extra_used = 0;
   VkDescriptorSet set = VK_NULL_HANDLE;
+};
+
+struct RasterSlot {
+  SharedBuffer input;  // entries, setup, lists (layouts.h)
+  Buffer owners;       // the band's owner map (r32i texel buffer; only the device touches it)
+  std::size_t input_texels = 0;
+  VkDescriptorSet coverage_set = VK_NULL_HANDLE;
+  std::vector<PassSlot> passes;
+  bool sets_stale = true;  // a buffer was (re)created since the descriptor sets were written
   VkCommandBuffer commands = VK_NULL_HANDLE;
   VkFence fence = VK_NULL_HANDLE;
-  VkQueryPool queries = VK_NULL_HANDLE;
+  VkQueryPool queries = VK_NULL_HANDLE;  // before coverage, after coverage, after shading
   int band = -1;  // the band it holds, -1 when free
   int y0 = 0;
   std::vector<TileEntry> entries;
 };
 
-class FrameBaker {
+class Rasterizer {
  public:
-  FrameBaker(VulkanContext& context, std::span<const RasterTriangle> triangles, const FrameOptions& options)
-      : context_(context), triangles_(triangles), o_(options) {
+  Rasterizer(VulkanContext& context, std::span<const RasterTriangle> triangles, const FrameOptions& options,
+             std::span<const ShadingPass> passes)
+      : context_(context), triangles_(triangles), o_(options), passes_(passes) {
     staged_ = wants_staging(context.device_info());
     texel_limit_ = context.device_info().max_texel_buffer_elements;
   }
-  ~FrameBaker() {
+  ~Rasterizer() {
     vkDeviceWaitIdle(context_.device());
     for (RasterSlot& s : slots_) {
-      if (s.set) context_.free(s.set);
+      free_sets(s);
       if (s.commands) context_.free(s.commands);
       context_.destroy_fence(s.fence);
     }
@@ -181,25 +196,30 @@ class FrameBaker {
       if (set) context_.free(set);
     if (jfa_commands_) context_.free(jfa_commands_);
     context_.destroy_fence(jfa_fence_);
-    context_.destroy(raster_);
+    context_.destroy(coverage_);
+    for (ComputePipeline& p : shading_) context_.destroy(p);
     context_.destroy(jfa_);
   }
 
-  FrameMap run();
+  std::vector<FrameMap> run();
 
  private:
   void bin();
   void gather(RasterSlot& s, int band);
+  void write_sets(RasterSlot& s);
+  void free_sets(RasterSlot& s);
   void record(RasterSlot& s, int band_rows);
-  void finish(RasterSlot& s, FrameMap& map);
-  void pad(FrameMap& map);
+  void finish(RasterSlot& s, std::vector<FrameMap>& maps);
+  void pad(std::vector<FrameMap>& maps);
 
   VulkanContext& context_;
   std::span<const RasterTriangle> triangles_;
   const FrameOptions& o_;
+  std::span<const ShadingPass> passes_;
   bool staged_ = false;
   std::uint64_t texel_limit_ = 0;
-  ComputePipeline raster_{}, jfa_{};
+  ComputePipeline coverage_{}, jfa_{};
+  std::vector<ComputePipeline> shading_;
 
   std::vector<TriangleSetup> setups_;   // per triangle (valid or not)
   std::vector<TexelBox> boxes_;
@@ -212,7 +232,7 @@ class FrameBaker {
   std::vector<std::int32_t> local_of_, stamp_;  // band-local triangle numbers (gather)
   std::vector<std::int32_t> locals_;
   std::vector<ListItem> lists_;
-  double device_seconds_ = 0.0;
+  double device_seconds_ = 0.0, coverage_seconds_ = 0.0, shading_seconds_ = 0.0;
   std::uint64_t covered_ = 0;
 
   std::array<VkDescriptorSet, 2> jfa_sets_{};
@@ -220,7 +240,7 @@ class FrameBaker {
   VkFence jfa_fence_ = VK_NULL_HANDLE;
 };
 
-void FrameBaker::bin() {
+void Rasterizer::bin() {
   const int W = o_.width, H = o_.height, T = o_.max_tile;
   bins_x_ = (W + T - 1) / T;
   bins_y_ = (H + T - 1) / T;
@@ -251,9 +271,20 @@ void FrameBaker::bin() {
   stamp_.assign(triangles_.size(), -1);
 }
 
-// Writes band `band`'s dispatch entries, the setup and attributes of every triangle its tiles list
-// (numbered locally, in order of first use), and the lists.
-void FrameBaker::gather(RasterSlot& s, int band) {
+// Grows `buffer` (idle here) to hold `texels` 16-byte texels, by half again so that a few large bands
+// reallocate rarely, with an rgba32 texel view of `format`. Returns whether it was recreated.
+bool grow_texel_buffer(VulkanContext& context, SharedBuffer& buffer, std::size_t& capacity, std::size_t texels,
+                       std::uint64_t limit, bool staged, VkFormat format) {
+  if (texels <= capacity && buffer.host.handle) return false;
+  capacity = std::min<std::size_t>(limit, std::max({texels, capacity * 3 / 2, std::size_t(1)}));
+  buffer.create(context, capacity * kTexelBytes, staged, true, VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT);
+  context.create_texel_view(buffer.gpu(), format);
+  return true;
+}
+
+// Writes band `band`'s dispatch entries, the setup of every triangle its tiles list (numbered locally,
+// in order of first use), the lists, and every pass's attributes and extra input.
+void Rasterizer::gather(RasterSlot& s, int band) {
   const int W = o_.width, H = o_.height, T = o_.max_tile;
   const int y0 = band * band_rows_, y1 = std::min(H, y0 + band_rows_);
   s.entries.clear();
@@ -283,143 +314,221 @@ void FrameBaker::gather(RasterSlot& s, int band) {
       }
       s.entries.push_back(e);
     }
+  s.band = band;
+  s.y0 = y0;
+  if (s.entries.empty()) return;
 
+  auto too_big = [&](std::size_t texels, const std::string& what) {
+    if (texels > texel_limit_)
+      fail(ErrorCode::device, "",
+           "rows " + std::to_string(y0) + ".." + std::to_string(y1 - 1) + " need " + std::to_string(texels) +
+               " texels of " + what + ", more than the device's texel-buffer limit (" + std::to_string(texel_limit_) +
+               "); use a smaller max tile or a smaller texture");
+  };
   const std::size_t entry_texels = s.entries.size() * KILN_RASTER_ENTRY_TEXELS;
   const std::size_t setup_texels = locals_.size() * KILN_RASTER_SETUP_TEXELS;
-  const std::size_t attribute_texels = locals_.size() * KILN_RASTER_ATTRIBUTE_TEXELS;
-  const std::size_t total = std::max<std::size_t>(1, entry_texels + setup_texels + attribute_texels + lists_.size());
-  if (total > texel_limit_)
-    fail(ErrorCode::device, "",
-         "rows " + std::to_string(y0) + ".." + std::to_string(y1 - 1) + " need " + std::to_string(total) +
-             " texels of triangle data, more than the device's texel-buffer limit (" +
-             std::to_string(texel_limit_) + "); use a smaller max tile or a smaller texture");
-  if (total > s.input_texels) {
-    // Grown on demand (the slot is idle here): by half again, so that a few large bands reallocate rarely.
-    s.input_texels = std::min<std::size_t>(texel_limit_, std::max(total, s.input_texels * 3 / 2));
-    if (s.set) context_.free(s.set);
-    s.input.create(context_, s.input_texels * kTexelBytes, staged_, true, VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT);
-    context_.create_texel_view(s.input.gpu(), VK_FORMAT_R32G32B32A32_SINT);
-    context_.create_texel_view(s.input.gpu(), VK_FORMAT_R32G32B32A32_SFLOAT, 1);
-    const DescriptorResource resources[] = {{s.input.gpu().view, VK_NULL_HANDLE},
-                                            {s.input.gpu().quad_view, VK_NULL_HANDLE},
-                                            {VK_NULL_HANDLE, s.frames.gpu().handle}};
-    s.set = context_.allocate_descriptor_set(raster_, resources);
-  }
-
+  const std::size_t total = entry_texels + setup_texels + lists_.size();
+  too_big(total, "triangle data");
+  s.sets_stale |= grow_texel_buffer(context_, s.input, s.input_texels, total, texel_limit_, staged_,
+                                    VK_FORMAT_R32G32B32A32_SINT);
   char* out = static_cast<char*>(s.input.host.mapped);
-  if (entry_texels) std::memcpy(out, s.entries.data(), entry_texels * kTexelBytes);  // data() may be null
+  std::memcpy(out, s.entries.data(), entry_texels * kTexelBytes);
   out += entry_texels * kTexelBytes;
   for (std::int32_t tri : locals_) {
     std::memcpy(out, &setups_[tri], sizeof(TriangleSetup));
     out += sizeof(TriangleSetup);
   }
-  for (std::int32_t tri : locals_) {
-    const RasterTriangle& t = triangles_[tri];
-    float a[KILN_RASTER_ATTRIBUTE_TEXELS][4] = {};
-    for (int c = 0; c < 3; ++c) {
-      std::memcpy(a[c], t.position[c], 3 * sizeof(float));
-      std::memcpy(a[3 + c], t.normal[c], 3 * sizeof(float));
-      std::memcpy(a[6 + c], t.tangent[c], 4 * sizeof(float));
-    }
-    std::memcpy(out, a, sizeof a);
-    out += sizeof a;
-  }
-  if (!lists_.empty()) std::memcpy(out, lists_.data(), lists_.size() * sizeof(ListItem));
+  std::memcpy(out, lists_.data(), lists_.size() * sizeof(ListItem));
   context_.flush(s.input.host);
-  s.band = band;
-  s.y0 = y0;
+
+  for (std::size_t k = 0; k < passes_.size(); ++k) {
+    const ShadingPass& pass = passes_[k];
+    PassSlot& ps = s.passes[k];
+    ps.attribute_used = locals_.size() * std::size_t(pass.attribute_texels);
+    too_big(ps.attribute_used, "shading attributes");
+    s.sets_stale |= grow_texel_buffer(context_, ps.attributes, ps.attribute_capacity, ps.attribute_used, texel_limit_,
+                                      staged_, VK_FORMAT_R32G32B32A32_SFLOAT);
+    if (pass.attribute_texels > 0) {
+      auto* texels = static_cast<float(*)[4]>(ps.attributes.host.mapped);
+      std::memset(texels, 0, ps.attribute_used * kTexelBytes);
+      for (std::int32_t tri : locals_) {
+        pass.fill_attributes(std::size_t(tri), texels);
+        texels += pass.attribute_texels;
+      }
+      context_.flush(ps.attributes.host);
+    }
+    ps.extra_used = pass.extra_texels ? pass.extra_texels(y0, y1) : 0;
+    too_big(ps.extra_used, "extra shading input");
+    s.sets_stale |= grow_texel_buffer(context_, ps.extra, ps.extra_capacity, ps.extra_used, texel_limit_, staged_,
+                                      VK_FORMAT_R32G32B32A32_SFLOAT);
+    if (ps.extra_used > 0) {
+      pass.fill_extra(y0, y1, static_cast<float*>(ps.extra.host.mapped));
+      context_.flush(ps.extra.host);
+    }
+  }
+  if (s.sets_stale) write_sets(s);
 }
 
-void FrameBaker::record(RasterSlot& s, int band_rows) {
+void Rasterizer::free_sets(RasterSlot& s) {
+  if (s.coverage_set) context_.free(s.coverage_set);
+  s.coverage_set = VK_NULL_HANDLE;
+  for (PassSlot& ps : s.passes) {
+    if (ps.set) context_.free(ps.set);
+    ps.set = VK_NULL_HANDLE;
+  }
+}
+
+void Rasterizer::write_sets(RasterSlot& s) {
+  free_sets(s);
+  const DescriptorResource coverage[] = {{s.input.gpu().view, VK_NULL_HANDLE}, {s.owners.view, VK_NULL_HANDLE}};
+  s.coverage_set = context_.allocate_descriptor_set(coverage_, coverage);
+  for (std::size_t k = 0; k < passes_.size(); ++k) {
+    PassSlot& ps = s.passes[k];
+    const DescriptorResource resources[] = {{s.input.gpu().view, VK_NULL_HANDLE},
+                                            {ps.attributes.gpu().view, VK_NULL_HANDLE},
+                                            {s.owners.view, VK_NULL_HANDLE},
+                                            {VK_NULL_HANDLE, ps.output.gpu().handle},
+                                            {ps.extra.gpu().view, VK_NULL_HANDLE}};
+    ps.set = context_.allocate_descriptor_set(shading_[k], resources);
+  }
+  s.sets_stale = false;
+}
+
+void Rasterizer::record(RasterSlot& s, int band_rows) {
   VkCommandBuffer cb = s.commands;
   begin_commands(cb);
   const std::size_t entry_texels = s.entries.size() * KILN_RASTER_ENTRY_TEXELS;
   const std::size_t setup_texels = locals_.size() * KILN_RASTER_SETUP_TEXELS;
-  const std::size_t attribute_texels = locals_.size() * KILN_RASTER_ATTRIBUTE_TEXELS;
-  const std::size_t input_bytes = (entry_texels + setup_texels + attribute_texels + lists_.size()) * kTexelBytes;
-  if (s.queries) vkCmdResetQueryPool(cb, s.queries, 0, 2);
-  if (input_bytes > 0) record_upload(cb, s.input, input_bytes);
-  vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_COMPUTE, raster_.pipeline);
-  vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_COMPUTE, raster_.layout, 0, 1, &s.set, 0, nullptr);
-  if (s.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, s.queries, 0);
-  // Tiles write disjoint texels and only read the input: no barriers between the dispatches.
+  const std::size_t input_bytes = (entry_texels + setup_texels + lists_.size()) * kTexelBytes;
+  if (s.queries) vkCmdResetQueryPool(cb, s.queries, 0, 3);
+  record_upload(cb, s.input, input_bytes);
+  for (PassSlot& ps : s.passes) {
+    if (ps.attribute_used > 0) record_upload(cb, ps.attributes, ps.attribute_used * kTexelBytes);
+    if (ps.extra_used > 0) record_upload(cb, ps.extra, ps.extra_used * kTexelBytes);
+  }
+  gpu::UvRasterPush push{};
+  push.entry_offset = 0;
+  push.setup_offset = std::int32_t(entry_texels);
+  push.list_offset = std::int32_t(entry_texels + setup_texels);
+  push.band_y0 = s.y0;
+  push.band_rows = band_rows;
+  push.width = o_.width;
+  push.height = o_.height;
+  // Tiles write disjoint texels and only read the input: no barriers between one pass's dispatches.
   const int groups = (std::min(o_.max_tile, std::max(band_rows, 1)) + KILN_RASTER_GROUP - 1) / KILN_RASTER_GROUP;
   const int groups_x = (o_.max_tile + KILN_RASTER_GROUP - 1) / KILN_RASTER_GROUP;
-  for (std::size_t first = 0; first < s.entries.size(); first += KILN_RASTER_MAX_ENTRIES_PER_DISPATCH) {
-    gpu::UvRasterPush push{};
-    push.first_entry = std::int32_t(first);
-    push.entry_offset = 0;
-    push.setup_offset = std::int32_t(entry_texels);
-    push.attribute_offset = std::int32_t(entry_texels + setup_texels);
-    push.list_offset = std::int32_t(entry_texels + setup_texels + attribute_texels);
-    push.band_y0 = s.y0;
-    push.width = o_.width;
-    vkCmdPushConstants(cb, raster_.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof push, &push);
-    const std::size_t count = std::min<std::size_t>(KILN_RASTER_MAX_ENTRIES_PER_DISPATCH, s.entries.size() - first);
-    vkCmdDispatch(cb, std::uint32_t(groups_x), std::uint32_t(groups), std::uint32_t(count));
-  }
-  if (s.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, s.queries, 1);
-  record_to_host(cb, s.frames, std::size_t(band_rows) * o_.width * kFrameBytes);
+  auto dispatch_tiles = [&](const ComputePipeline& pipeline, VkDescriptorSet set) {
+    vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.pipeline);
+    vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout, 0, 1, &set, 0, nullptr);
+    for (std::size_t first = 0; first < s.entries.size(); first += KILN_RASTER_MAX_ENTRIES_PER_DISPATCH) {
+      push.first_entry = std::int32_t(first);
+      vkCmdPushConstants(cb, pipeline.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof push, &push);
+      const std::size_t count = std::min<std::size_t>(KILN_RASTER_MAX_ENTRIES_PER_DISPATCH, s.entries.size() - first);
+      vkCmdDispatch(cb, std::uint32_t(groups_x), std::uint32_t(groups), std::uint32_t(count));
+    }
+  };
+  if (s.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, s.queries, 0);
+  dispatch_tiles(coverage_, s.coverage_set);
+  // The owner map is complete before any shading pass reads it (and, in the next band, the previous
+  // band's shading has read it before coverage overwrites it: each band is its own submission).
+  record_memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+                        VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
+  if (s.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, s.queries, 1);
+  for (std::size_t k = 0; k < passes_.size(); ++k) dispatch_tiles(shading_[k], s.passes[k].set);
+  if (s.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, s.queries, 2);
+  for (std::size_t k = 0; k < passes_.size(); ++k)
+    record_to_host(cb, s.passes[k].output,
+                   std::size_t(band_rows) * o_.width * std::size_t(passes_[k].output_floats) * sizeof(float));
   VulkanContext::check(vkEndCommandBuffer(cb), "vkEndCommandBuffer");
 }
 
-// Waits for the slot's band and copies its dispatched tiles into the map (the rest stays zero).
-void FrameBaker::finish(RasterSlot& s, FrameMap& map) {
+// Waits for the slot's band and copies its dispatched tiles into every pass's map (the rest stays zero).
+void Rasterizer::finish(RasterSlot& s, std::vector<FrameMap>& maps) {
   context_.wait(s.fence);
-  if (s.queries) device_seconds_ += context_.timestamp_seconds(s.queries, 0, 1);
-  context_.invalidate(s.frames.host);
-  const float* band = static_cast<const float*>(s.frames.host.mapped);
+  if (s.queries) {
+    coverage_seconds_ += context_.timestamp_seconds(s.queries, 0, 1);
+    shading_seconds_ += context_.timestamp_seconds(s.queries, 1, 2);
+  }
   const std::size_t W = std::size_t(o_.width);
-  for (const TileEntry& e : s.entries)
-    for (int y = e.y0; y < e.y0 + e.height; ++y) {
-      const float* from = band + (std::size_t(y - s.y0) * W + std::size_t(e.x0)) * kFrameFloats;
-      float* to = map.texels.data() + (std::size_t(y) * W + std::size_t(e.x0)) * kFrameFloats;
-      std::memcpy(to, from, std::size_t(e.width) * kFrameBytes);
-      for (int x = 0; x < e.width; ++x) covered_ += to[std::size_t(x) * kFrameFloats + kFrameMask] > 0.0f;
-    }
+  for (std::size_t k = 0; k < passes_.size(); ++k) {
+    context_.invalidate(s.passes[k].output.host);
+    const std::size_t floats = std::size_t(passes_[k].output_floats);
+    const float* band = static_cast<const float*>(s.passes[k].output.host.mapped);
+    const std::size_t mask = std::size_t(passes_[k].mask_channel);
+    for (const TileEntry& e : s.entries)
+      for (int y = e.y0; y < e.y0 + e.height; ++y) {
+        const float* from = band + (std::size_t(y - s.y0) * W + std::size_t(e.x0)) * floats;
+        float* to = maps[k].texels.data() + (std::size_t(y) * W + std::size_t(e.x0)) * floats;
+        std::memcpy(to, from, std::size_t(e.width) * floats * sizeof(float));
+        if (k == 0)
+          for (int x = 0; x < e.width; ++x) covered_ += to[std::size_t(x) * floats + mask] > 0.0f;
+      }
+  }
   s.band = -1;
 }
 
-FrameMap FrameBaker::run() {
+std::vector<FrameMap> Rasterizer::run() {
   const int W = o_.width, H = o_.height, T = o_.max_tile;
-  FrameMap map;
-  map.width = W;
-  map.height = H;
-  map.texels.assign(std::size_t(W) * std::size_t(H) * kFrameFloats, 0.0f);
+  const int samples_per_axis = int(std::lround(std::sqrt(double(o_.samples))));
+  std::vector<FrameMap> maps(passes_.size());
+  int widest = 1;
+  for (std::size_t k = 0; k < passes_.size(); ++k) {
+    maps[k].width = W;
+    maps[k].height = H;
+    maps[k].floats_per_texel = passes_[k].output_floats;
+    maps[k].texels.assign(std::size_t(W) * std::size_t(H) * std::size_t(passes_[k].output_floats), 0.0f);
+    widest = std::max(widest, passes_[k].output_floats);
+  }
 
   bin();
-  map.stats.tiles_total = bins_x_ * bins_y_;
-  for (std::size_t k = 0; k + 1 < bin_first_.size(); ++k) map.stats.tiles_dispatched += bin_first_[k + 1] > bin_first_[k];
+  FrameStats stats;
+  stats.tiles_total = bins_x_ * bins_y_;
+  for (std::size_t k = 0; k + 1 < bin_first_.size(); ++k) stats.tiles_dispatched += bin_first_[k + 1] > bin_first_[k];
 
   const DeviceInfo& device = context_.device_info();
   std::int64_t budget = o_.max_band_texels > 0 ? o_.max_band_texels : kDefaultBandTexels;
-  budget = std::min<std::int64_t>({budget, std::int64_t(texel_limit_ / KILN_FRAME_TEXELS),
-                                   std::int64_t(device.max_storage_buffer_range / kFrameBytes)});
+  budget = std::min<std::int64_t>({budget, std::int64_t(texel_limit_ / std::uint64_t(o_.samples)),
+                                   std::int64_t(device.max_storage_buffer_range / (std::uint64_t(widest) * sizeof(float)))});
   const int rows_fit = int(std::clamp<std::int64_t>(budget / W, 1, H));
   // Whole tiles per band where they fit, so that a tile's texels are written by one dispatch.
   band_rows_ = rows_fit >= T ? rows_fit / T * T : rows_fit;
   bands_ = (H + band_rows_ - 1) / band_rows_;
 
-  if (map.stats.tiles_dispatched > 0) {
-    const VkDescriptorType bindings[] = {VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER,
-                                         VK_DESCRIPTOR_TYPE_STORAGE_BUFFER};
-    const SpecializationConstant constants[] = {
-        {KILN_SPEC_SAMPLES_PER_AXIS, std::uint32_t(std::lround(std::sqrt(double(o_.samples))))}};
-    raster_ = context_.create_compute_pipeline(shader_code(ShaderId::uv_raster), bindings, sizeof(gpu::UvRasterPush),
-                                               constants);
+  if (stats.tiles_dispatched > 0 && !passes_.empty()) {
+    const VkDescriptorType coverage_bindings[] = {VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER,
+                                                  VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER};
+    const VkDescriptorType shading_bindings[] = {
+        VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER,
+        VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
+        VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER};
+    const SpecializationConstant samples{KILN_SPEC_SAMPLES_PER_AXIS, std::uint32_t(samples_per_axis)};
+    coverage_ = context_.create_compute_pipeline(shader_code(ShaderId::uv_raster), coverage_bindings,
+                                                 sizeof(gpu::UvRasterPush), {&samples, 1});
+    for (const ShadingPass& pass : passes_) {
+      std::vector<SpecializationConstant> constants = pass.constants;
+      constants.push_back(samples);
+      shading_.push_back(context_.create_compute_pipeline(shader_code(pass.shader), shading_bindings,
+                                                          sizeof(gpu::UvRasterPush), constants));
+    }
     const std::size_t slots_used = std::min<std::size_t>(kSlots, std::size_t(bands_));
+    const std::size_t band_texels = std::size_t(band_rows_) * std::size_t(W);
     for (std::size_t i = 0; i < slots_used; ++i) {
       RasterSlot& s = slots_[i];
-      s.frames.create(context_, std::size_t(band_rows_) * std::size_t(W) * kFrameBytes, staged_, false,
-                      VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+      s.owners = context_.create_buffer(band_texels * std::size_t(o_.samples) * sizeof(std::int32_t),
+                                        VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT, false, false);
+      context_.create_texel_view(s.owners, VK_FORMAT_R32_SINT);
+      s.passes.resize(passes_.size());
+      for (std::size_t k = 0; k < passes_.size(); ++k)
+        s.passes[k].output.create(context_, band_texels * std::size_t(passes_[k].output_floats) * sizeof(float), staged_,
+                                  false, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
       s.commands = context_.allocate_command_buffer();
       s.fence = context_.create_fence(false);
-      s.queries = context_.create_timestamp_pool(2);
+      s.queries = context_.create_timestamp_pool(3);
     }
     // Band b is gathered while band b - 1 computes; band b - 2's slot is copied out first.
     for (int b = 0; b < bands_; ++b) {
       RasterSlot& s = slots_[std::size_t(b) % slots_used];
-      if (s.band >= 0) finish(s, map);
+      if (s.band >= 0) finish(s, maps);
       gather(s, b);
       if (s.entries.empty()) {  // nothing touches this band: it stays zero
         s.band = -1;
@@ -430,19 +539,24 @@ FrameMap FrameBaker::run() {
     }
     for (int b = std::max(0, bands_ - int(slots_used)); b < bands_; ++b) {
       RasterSlot& s = slots_[std::size_t(b) % slots_used];
-      if (s.band >= 0) finish(s, map);
+      if (s.band >= 0) finish(s, maps);
     }
   }
-  map.stats.covered_texels = covered_;
-  if (o_.padding != 0 && covered_ > 0 && covered_ < std::uint64_t(W) * std::uint64_t(H)) pad(map);
-  map.stats.device_seconds = context_.has_timestamps() ? device_seconds_ : -1.0;
-  return map;
+  stats.covered_texels = covered_;
+  if (o_.padding != 0 && covered_ > 0 && covered_ < std::uint64_t(W) * std::uint64_t(H)) pad(maps);
+  device_seconds_ += coverage_seconds_ + shading_seconds_;
+  const bool timed = context_.has_timestamps();
+  stats.device_seconds = timed ? device_seconds_ : -1.0;
+  stats.coverage_seconds = timed ? coverage_seconds_ : -1.0;
+  stats.shading_seconds = timed ? shading_seconds_ : -1.0;
+  for (FrameMap& map : maps) map.stats = stats;
+  return maps;
 }
 
 // Padding (docs/conventions.md): jump flooding over windows of whole rows, each a band of rows plus
 // `padding` rows above and below (the nearest covered texel within `padding` of a band texel lies in its
 // window, and so does every texel on the way between them); padding = all is one window, the image.
-void FrameBaker::pad(FrameMap& map) {
+void Rasterizer::pad(std::vector<FrameMap>& maps) {
   const int W = o_.width, H = o_.height;
   const bool all = o_.padding < 0;
   const std::int64_t reach = all ? std::max(W, H) - 1 : o_.padding;  // the largest offset along an axis
@@ -567,7 +681,8 @@ void FrameBaker::pad(FrameMap& map) {
   const Buffer& result = staged_ ? readback : last;
 
   const std::int64_t limit2 = all ? std::numeric_limits<std::int64_t>::max() : std::int64_t(o_.padding) * o_.padding;
-  float* texels = map.texels.data();
+  const float* seed_texels = maps[0].texels.data();
+  const std::size_t seed_floats = std::size_t(maps[0].floats_per_texel), seed_mask = std::size_t(passes_[0].mask_channel);
   for (const Window& window : windows) {
     if (window.rects.empty()) continue;  // no covered texel within reach: the rows stay background
     const int y0 = window.y0, y1 = window.y1, wy0 = window.wy0, wy1 = window.wy1;
@@ -577,7 +692,7 @@ void FrameBaker::pad(FrameMap& map) {
     std::int32_t* seeds = static_cast<std::int32_t*>(fill.mapped);
     for (int y = wy0; y < wy1; ++y)
       for (int x = 0; x < W; ++x) {
-        const bool covered = texels[(std::size_t(y) * W + x) * kFrameFloats + kFrameMask] > 0.0f;
+        const bool covered = seed_texels[(std::size_t(y) * W + x) * seed_floats + seed_mask] > 0.0f;
         *seeds++ = covered ? (y << 16) | x : -1;
       }
     context_.flush(fill);
@@ -630,19 +745,24 @@ void FrameBaker::pad(FrameMap& map) {
     if (queries) device_seconds_ += context_.timestamp_seconds(queries, 0, 1);
     context_.invalidate(result);
 
-    // Background texels of the band take the values of their seed, within `padding`; the mask stays 0.
-    // Seeds are covered texels, never written here, so the order of the copies does not matter.
+    // Background texels of the band take the values of their seed, within `padding`, in every pass's map;
+    // the mask stays 0. Seeds are covered texels, never written here, so the order of the copies does
+    // not matter.
     const std::int32_t* nearest = static_cast<const std::int32_t*>(result.mapped) + std::size_t(y0 - wy0) * W;
     for (int y = y0; y < y1; ++y)
       for (int x = 0; x < W; ++x, ++nearest) {
-        float* texel = texels + (std::size_t(y) * W + x) * kFrameFloats;
         const std::int32_t seed = *nearest;
-        if (seed < 0 || texel[kFrameMask] > 0.0f) continue;
+        if (seed < 0 || seed_texels[(std::size_t(y) * W + x) * seed_floats + seed_mask] > 0.0f) continue;
         const int sx = seed & 0xffff, sy = seed >> 16;
         const std::int64_t d2 = std::int64_t(sx - x) * (sx - x) + std::int64_t(sy - y) * (sy - y);
         if (d2 > limit2) continue;
-        std::memcpy(texel, texels + (std::size_t(sy) * W + sx) * kFrameFloats, kFrameBytes);
-        texel[kFrameMask] = 0.0f;
+        for (std::size_t k = 0; k < maps.size(); ++k) {
+          const std::size_t floats = std::size_t(maps[k].floats_per_texel);
+          float* texels = maps[k].texels.data();
+          float* texel = texels + (std::size_t(y) * W + x) * floats;
+          std::memcpy(texel, texels + (std::size_t(sy) * W + sx) * floats, floats * sizeof(float));
+          texel[passes_[k].mask_channel] = 0.0f;
+        }
       }
   }
 }
@@ -660,18 +780,60 @@ void validate(const FrameOptions& o) {
   if (o.max_band_texels < 0) bad("max band texels must be 0 (default) or positive");
 }
 
+void validate(std::span<const ShadingPass> passes) {
+  for (std::size_t k = 0; k < passes.size(); ++k) {
+    const ShadingPass& p = passes[k];
+    auto bad = [&](const std::string& what) { fail(ErrorCode::usage, "", "shading pass " + std::to_string(k) + ": " + what); };
+    if (p.output_floats < 1 || p.output_floats > kMaxPassFloats)
+      bad("output floats " + std::to_string(p.output_floats) + " is out of range 1.." + std::to_string(kMaxPassFloats));
+    if (p.attribute_texels < 0 || p.attribute_texels > kMaxPassFloats)
+      bad("attribute texels " + std::to_string(p.attribute_texels) + " is out of range 0.." + std::to_string(kMaxPassFloats));
+    if (p.attribute_texels > 0 && !p.fill_attributes) bad("has attribute texels but no fill_attributes");
+    if (bool(p.extra_texels) != bool(p.fill_extra)) bad("needs both extra_texels and fill_extra, or neither");
+    if (p.mask_channel < 0 || p.mask_channel >= p.output_floats)
+      bad("mask channel " + std::to_string(p.mask_channel) + " is not one of its output floats");
+    for (const SpecializationConstant& c : p.constants)
+      if (c.id == KILN_SPEC_SAMPLES_PER_AXIS) bad("specialization constant id 0 is the stage's (samples per axis)");
+  }
+}
+
 }  // namespace
 
-FrameMap bake_frames(VulkanContext& context, std::span<const RasterTriangle> triangles, const FrameOptions& options) {
+std::vector<FrameMap> rasterize_and_shade(VulkanContext& context, std::span<const RasterTriangle> triangles,
+                                          const FrameOptions& options, std::span<const ShadingPass> passes) {
   const Clock::time_point start = Clock::now();
   validate(options);
-  FrameMap map;
+  validate(passes);
+  std::vector<FrameMap> maps;
   {
-    FrameBaker baker(context, triangles, options);
-    map = baker.run();
+    Rasterizer rasterizer(context, triangles, options, passes);
+    maps = rasterizer.run();
   }
-  map.stats.host_seconds = seconds_since(start);
-  return map;
+  const double seconds = seconds_since(start);
+  for (FrameMap& map : maps) map.stats.host_seconds = seconds;
+  return maps;
+}
+
+ShadingPass frames_pass(std::span<const RasterTriangle> triangles) {
+  ShadingPass pass;
+  pass.shader = ShaderId::uv_raster_frames;
+  pass.output_floats = kFrameFloats;
+  pass.attribute_texels = KILN_RASTER_ATTRIBUTE_TEXELS;
+  pass.mask_channel = kFrameMask;
+  pass.fill_attributes = [triangles](std::size_t triangle, float (*texels)[4]) {
+    const RasterTriangle& t = triangles[triangle];
+    for (int c = 0; c < 3; ++c) {
+      std::memcpy(texels[c], t.position[c], 3 * sizeof(float));
+      std::memcpy(texels[3 + c], t.normal[c], 3 * sizeof(float));
+      std::memcpy(texels[6 + c], t.tangent[c], 4 * sizeof(float));
+    }
+  };
+  return pass;
+}
+
+FrameMap bake_frames(VulkanContext& context, std::span<const RasterTriangle> triangles, const FrameOptions& options) {
+  const ShadingPass frames = frames_pass(triangles);
+  return std::move(rasterize_and_shade(context, triangles, options, {&frames, 1}).front());
 }
 
 }  // namespace kiln

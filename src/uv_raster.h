@@ -1,15 +1,22 @@
-// uv_raster: the device stage that rasterizes a mesh's UV layout into a frames map: for every texel, the
-// surface point the texture shows there (world position, shading normal, MikkTSpace tangent) and the
-// fraction of its sample points the surface covers (docs/conventions.md, "UV rasterization and frames").
-// Triangles are binned on the host into square tiles; only tiles some triangle touches are dispatched,
-// band by band within the device's buffer limits. Background texels near islands are then filled from
-// the nearest covered texel by jump flooding (Rong & Tan 2006) on the device.
+// uv_raster: the device stage that rasterizes a mesh's UV layout (docs/conventions.md, "UV rasterization
+// and frames"). A coverage pass finds, for every sample point of every texel, the triangle that owns it
+// (exact integer edge tests, top-left rule, lowest index wins); then shading passes turn each texel's
+// owners into its values. The frames map (for every texel, the surface point the texture shows there:
+// world position, shading normal, MikkTSpace tangent, and the covered fraction of its samples) is the
+// first such pass; others (normal maps, solid textures) plug in through ShadingPass without changing
+// this stage, and several share one coverage. Triangles are binned on the host into square tiles; only
+// tiles some triangle touches are dispatched, band by band within the device's buffer limits.
+// Background texels near islands are then filled from the nearest covered texel by jump flooding
+// (Rong & Tan 2006) on the device.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <span>
 #include <vector>
 
+#include "shaders.h"
 #include "vk_context.h"
 
 namespace kiln {
@@ -36,15 +43,41 @@ struct FrameStats {
   int tiles_total = 0;               // tiles of the image
   int tiles_dispatched = 0;          // tiles at least one triangle's UV bounding box touches
   double device_seconds = -1;        // sum of the stage's dispatch times (device timestamps); -1 unsupported
-  double host_seconds = 0;           // wall time of bake_frames
+  double coverage_seconds = -1;      //   of which the coverage pass
+  double shading_seconds = -1;       //   and the shading passes (the rest is padding)
+  double host_seconds = 0;           // wall time of the call
 };
 
-// Texels of the frames map, row-major, 12 floats each: P.xyz N.xyz T.xyzw mask and a 12th float that is
-// always 0 (so that a texel is three aligned vec4). Uncovered, unpadded texels are all zero.
+// One shading pass's result, row-major, `floats_per_texel` floats per texel. Texels no sample hits, and
+// that padding does not fill, are all zero. For the frames pass: 12 floats, P.xyz N.xyz T.xyzw mask and
+// a 12th float that is always 0 (so that a texel is three aligned vec4).
 struct FrameMap {
   int width = 0, height = 0;
+  int floats_per_texel = 12;
   std::vector<float> texels;
-  FrameStats stats;
+  FrameStats stats;  // the same for every pass of one rasterize_and_shade
+};
+
+// A shading pass: a compute shader run once per texel of the dispatched tiles after the coverage pass,
+// reading each sample's owner triangle and writing `output_floats` floats per texel. The shader's
+// bindings, push constants and helpers are those of compute/common/shading_pass.glsl (layouts.h,
+// "Shading passes"); compute/uv_raster_frames.comp is the model.
+struct ShadingPass {
+  ShaderId shader = ShaderId::uv_raster_frames;
+  // Specialization constants besides KILN_SPEC_SAMPLES_PER_AXIS (id 0, set by the stage): use ids >= 1.
+  std::vector<SpecializationConstant> constants;
+  int output_floats = 12;     // floats per texel of its result (the stride of binding 3), 1..64
+  int attribute_texels = 9;   // rgba32f texels per triangle at binding 1 (0: none)
+  // Fills the attribute texels of global triangle `triangle` (only triangles of the band are asked;
+  // `texels` points at attribute_texels zeroed texels of mapped memory). Called from the calling thread.
+  std::function<void(std::size_t triangle, float (*texels)[4])> fill_attributes;
+  // Optional per-band input at binding 4 (an rgba32f texel buffer): its size in texels for image rows
+  // [y0, y1) and a filler writing them. Both empty: binding 4 is a 1-texel dummy.
+  std::function<std::size_t(int y0, int y1)> extra_texels;
+  std::function<void(int y0, int y1, float* texels)> fill_extra;
+  // Which float of a texel says "covered" (> 0 exactly where some sample is covered). The first pass's
+  // gives the stats and padding's seeds; padded texels of every pass have it 0.
+  int mask_channel = 10;
 };
 
 // Offsets of the channels inside one 12-float texel of a FrameMap.
@@ -54,11 +87,19 @@ inline constexpr int kFrameTangent = 6;
 inline constexpr int kFrameMask = 10;
 inline constexpr int kFrameFloats = 12;
 
-// Rasterizes `triangles` (their index is their priority where UV islands overlap: the lowest wins) into
-// a width x height frames map. Throws Failure: ErrorCode::usage for options out of range,
-// ErrorCode::input for a triangle touching the texture with a non-finite value or a UV too far outside
-// it to rasterize exactly, ErrorCode::device for device errors and for padding windows beyond the
-// device's texel-buffer limit.
+// Rasterizes `triangles` (their index is their priority where UV islands overlap: the lowest wins) once
+// and runs every pass of `passes` on the coverage; returns one width x height map per pass, in order,
+// each padded as options.padding says. Throws Failure: ErrorCode::usage for options or passes out of
+// range, ErrorCode::input for a triangle touching the texture with a non-finite value or a UV too far
+// outside it to rasterize exactly, ErrorCode::device for device errors and for padding windows beyond
+// the device's texel-buffer limit.
+std::vector<FrameMap> rasterize_and_shade(VulkanContext& context, std::span<const RasterTriangle> triangles,
+                                          const FrameOptions& options, std::span<const ShadingPass> passes);
+
+// The frames pass (compute/uv_raster_frames.comp) of `triangles`, which must outlive its use.
+ShadingPass frames_pass(std::span<const RasterTriangle> triangles);
+
+// rasterize_and_shade with the frames pass alone.
 FrameMap bake_frames(VulkanContext& context, std::span<const RasterTriangle> triangles, const FrameOptions& options);
 
 }  // namespace kiln

@@ -14,6 +14,7 @@
 #include <random>
 
 #include "failure.h"
+#include "layouts.h"
 #include "raster_reference.h"
 #include "uv_raster.h"
 
@@ -579,6 +580,136 @@ TEST_F(UvRaster, ErrorsNameTheProblem) {
   auto far = quad;
   far[0].uv[1][0] = 1e6f;  // overlaps the texture, but its corner is beyond exact rasterization
   EXPECT_EQ(code_of(far, o), ErrorCode::input);
+}
+
+// The shading-pass interface (src/uv_raster.h): a diagnostic pass (compute/uv_raster_owners.comp) that
+// writes each sample's owner, by global index through its attributes, and reads a per-band extra input,
+// run beside the frames pass on one coverage. Owners must be the reference's, bands and padding must
+// work on an 18-float output, and the frames must be those of bake_frames alone.
+ShadingPass owners_pass(std::vector<int>& extra_calls) {
+  ShadingPass pass;
+  pass.shader = ShaderId::uv_raster_owners;
+  pass.output_floats = 18;
+  pass.attribute_texels = 1;
+  pass.mask_channel = 16;
+  pass.fill_attributes = [](std::size_t triangle, float (*texels)[4]) { texels[0][0] = float(triangle); };
+  pass.extra_texels = [](int y0, int y1) { return std::size_t(y1 - y0); };
+  pass.fill_extra = [&extra_calls](int y0, int y1, float* texels) {
+    extra_calls.push_back(y0);
+    for (int y = y0; y < y1; ++y) texels[4 * (y - y0)] = float(1000 * y);
+  };
+  return pass;
+}
+
+TEST_F(UvRaster, ShadingPassesShareOneCoverage) {
+  auto scene = padding_islands();
+  const auto soup = random_soup(40, 7);
+  scene.insert(scene.end(), soup.begin(), soup.end());
+  struct Case {
+    int width, height, samples, tile, padding;
+    std::int64_t band;
+  };
+  for (Case c : {Case{64, 48, 1, 64, 0, 0}, Case{45, 38, 4, 8, 0, 300}, Case{33, 29, 16, 5, 3, 200},
+                 Case{40, 36, 9, 16, -1, 0}}) {
+    FrameOptions o;
+    o.width = c.width;
+    o.height = c.height;
+    o.samples = c.samples;
+    o.max_tile = c.tile;
+    o.max_band_texels = c.band;
+    o.padding = c.padding;
+    const std::string what = std::to_string(c.width) + "x" + std::to_string(c.height) + " samples " +
+                             std::to_string(c.samples) + " padding " + std::to_string(c.padding);
+    std::vector<int> extra_calls;
+    const ShadingPass passes[] = {frames_pass(scene), owners_pass(extra_calls)};
+    const std::vector<FrameMap> maps = rasterize_and_shade(*context_, scene, o, passes);
+    ASSERT_EQ(maps.size(), 2u);
+    EXPECT_EQ(maps[0].floats_per_texel, kFrameFloats);
+    EXPECT_EQ(maps[1].floats_per_texel, 18);
+    ASSERT_EQ(maps[1].texels.size(), std::size_t(c.width) * c.height * 18);
+    EXPECT_TRUE(maps[0].texels == bake(scene, o).texels) << what << ": frames differ from bake_frames alone";
+    EXPECT_GT(extra_calls.size(), c.band > 0 ? 1u : 0u) << what;
+
+    // Unpadded owners against the reference, sample by sample.
+    o.padding = 0;
+    const std::vector<FrameMap> unpadded = rasterize_and_shade(*context_, scene, o, passes);
+    const ref::Frames want = ref::rasterize(scene, c.width, c.height, c.samples);
+    int wrong = 0;
+    for (int j = 0; j < c.height; ++j)
+      for (int i = 0; i < c.width; ++i) {
+        const float* got = &unpadded[1].texels[(std::size_t(j) * c.width + i) * 18];
+        for (int q = 0; q < 16; ++q) {
+          const int expected = q < c.samples ? want.owner[(std::size_t(j) * c.width + i) * c.samples + q] : -1;
+          if (got[q] != float(expected) && ++wrong <= 5)
+            ADD_FAILURE() << what << ": texel (" << i << ", " << j << ") sample " << q << " owner " << got[q]
+                          << ", reference " << expected;
+        }
+        if (got[16] != float(want.at(i, j, kFrameMask)) && ++wrong <= 5)
+          ADD_FAILURE() << what << ": texel (" << i << ", " << j << ") mask " << got[16];
+        // Every texel the pass ran on has its extra input; texels of tiles nobody touches are zero.
+        if (got[17] != float(1000 * j + i) && !(got[17] == 0 && got[0] == 0) && ++wrong <= 5)
+          ADD_FAILURE() << what << ": texel (" << i << ", " << j << ") extra " << got[17];
+      }
+    EXPECT_EQ(wrong, 0) << what;
+
+    // Padding copies all 18 floats of the nearest covered texel, mask 0, exactly where the frames pad.
+    if (c.padding != 0) {
+      int mismatches = 0;
+      for (std::size_t t = 0; t < std::size_t(c.width) * c.height; ++t) {
+        const float* frames = &maps[0].texels[t * kFrameFloats];
+        const float* plain_frames = &unpadded[0].texels[t * kFrameFloats];
+        const float* owners = &maps[1].texels[t * 18];
+        if (plain_frames[kFrameMask] > 0) {
+          if (std::memcmp(owners, &unpadded[1].texels[t * 18], 18 * sizeof(float)) != 0 && ++mismatches <= 3)
+            ADD_FAILURE() << what << ": covered texel " << t << " changed by padding";
+          continue;
+        }
+        const bool padded = frames[3] != 0 || frames[4] != 0 || frames[5] != 0;  // N is a unit vector
+        if (!padded) {  // as the pass wrote it (or zero, outside the dispatched tiles)
+          if (std::memcmp(owners, &unpadded[1].texels[t * 18], 18 * sizeof(float)) != 0 && ++mismatches <= 3)
+            ADD_FAILURE() << what << ": background texel " << t << " changed by padding";
+          continue;
+        }
+        // The source: the covered texel whose frame was copied (P, N, T equal, mask 0).
+        bool found = false;
+        for (std::size_t u = 0; u < std::size_t(c.width) * c.height && !found; ++u) {
+          const float* source = &unpadded[0].texels[u * kFrameFloats];
+          if (source[kFrameMask] <= 0 || std::memcmp(source, frames, kFrameMask * sizeof(float)) != 0) continue;
+          float expected[18];
+          std::memcpy(expected, &unpadded[1].texels[u * 18], sizeof expected);
+          expected[16] = 0.0f;
+          found = std::memcmp(expected, owners, sizeof expected) == 0;
+        }
+        if (!found && ++mismatches <= 3) {
+          std::string v;
+          for (int f = 0; f < 18; ++f) v += " " + std::to_string(owners[f]);
+          ADD_FAILURE() << what << ": padded texel " << t << " has no source:" << v;
+        }
+      }
+      EXPECT_EQ(mismatches, 0) << what;
+    }
+  }
+}
+
+TEST_F(UvRaster, ShadingPassesAreValidated) {
+  const auto quad = unit_quad();
+  FrameOptions o;
+  o.width = 8;
+  o.height = 8;
+  std::vector<int> calls;
+  for (auto change : std::vector<std::function<void(ShadingPass&)>>{
+           [](ShadingPass& p) { p.output_floats = 0; }, [](ShadingPass& p) { p.mask_channel = 18; },
+           [](ShadingPass& p) { p.fill_attributes = nullptr; }, [](ShadingPass& p) { p.fill_extra = nullptr; },
+           [](ShadingPass& p) { p.constants.push_back({KILN_SPEC_SAMPLES_PER_AXIS, 1}); }}) {
+    ShadingPass pass = owners_pass(calls);
+    change(pass);
+    try {
+      rasterize_and_shade(*context_, quad, o, {&pass, 1});
+      ADD_FAILURE() << "accepted a bad pass";
+    } catch (const Failure& f) {
+      EXPECT_EQ(f.error().code, ErrorCode::usage) << f.error().message;
+    }
+  }
 }
 
 // Not a test (timings belong in `kiln bench`): `kiln_raster_tests --gtest_also_run_disabled_tests

@@ -1,0 +1,47 @@
+// shading_pass: the bindings, push constants and helpers every shading pass shares (layouts.h,
+// "Shading passes"; src/uv_raster.h ShadingPass). A pass includes this after layouts.h, declares its own
+// output at binding KILN_SHADING_BINDING_OUTPUT, and in main():
+//   ivec2 texel; int index;
+//   if (!shading_texel(texel, index)) return;          // outside the tile
+//   for (int q = 0; q < SAMPLES; ++q) {
+//     int tri = sample_owner(index, q);                 // band-local, -1 = not covered
+//     if (tri < 0) continue;
+//     RasterSetup s = triangle_setup(tri);
+//     vec3 b = barycentrics(s, sample_point(texel, q));
+//     ... imageLoad(attributes, ATTRIBUTE_TEXELS * tri + k) ...
+//   }
+//   ... write output[index * OUTPUT_FLOATS + c], every texel of the tile, covered or not ...
+#ifndef KILN_SHADING_PASS_GLSL
+#define KILN_SHADING_PASS_GLSL
+
+#include "common/raster_setup.glsl"
+
+layout(local_size_x = KILN_RASTER_GROUP, local_size_y = KILN_RASTER_GROUP, local_size_z = 1) in;
+
+layout(set = 0, binding = KILN_SHADING_BINDING_RECORDS, rgba32i) uniform readonly iimageBuffer records;
+layout(set = 0, binding = KILN_SHADING_BINDING_ATTRIBUTES, rgba32f) uniform readonly imageBuffer attributes;
+layout(set = 0, binding = KILN_SHADING_BINDING_OWNERS, r32i) uniform readonly iimageBuffer owners;
+layout(set = 0, binding = KILN_SHADING_BINDING_EXTRA, rgba32f) uniform readonly imageBuffer extra;
+
+layout(push_constant) uniform Push { UvRasterPush p; };
+
+// This invocation's texel (image coordinates) and its index in the band's outputs, (y - band_y0) *
+// width + x; false for invocations outside their tile.
+bool shading_texel(out ivec2 texel, out int index) {
+  int entry = p.first_entry + int(gl_WorkGroupID.z);
+  ivec4 rect = imageLoad(records, p.entry_offset + KILN_RASTER_ENTRY_TEXELS * entry);  // x0 y0 w h
+  ivec2 local_texel = ivec2(gl_GlobalInvocationID.xy);
+  texel = rect.xy + local_texel;
+  index = (texel.y - p.band_y0) * p.width + texel.x;
+  return local_texel.x < rect.z && local_texel.y < rect.w;
+}
+
+// The band-local triangle owning sample q of the texel at `index`, -1 when none covers it.
+int sample_owner(int index, int q) { return imageLoad(owners, index * SAMPLES + q).r; }
+
+RasterSetup triangle_setup(int tri) {
+  int setup = p.setup_offset + KILN_RASTER_SETUP_TEXELS * tri;
+  return unpack_setup(imageLoad(records, setup), imageLoad(records, setup + 1));
+}
+
+#endif
