@@ -22,6 +22,7 @@ find_package(Imath CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
 find_package(glm CONFIG REQUIRED)
+find_package(PNG REQUIRED)  # libpng 1.6: 16-bit PNG output (src/png_writer.cpp)
 find_package(TinyGLTF CONFIG REQUIRED)  # NOTES.md: the target is TinyGLTF::TinyGLTF
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
@@ -63,6 +64,7 @@ add_library(kiln_core STATIC
   src/mesh_frames.cpp
   src/output_file.cpp
   src/plan.cpp
+  src/png_writer.cpp
   src/report.cpp
   src/shaders.cpp
   src/tangents.cpp
@@ -77,7 +79,7 @@ target_include_directories(kiln_core
 target_link_libraries(kiln_core
   PUBLIC Threads::Threads glm::glm
   PRIVATE kiln_warnings Vulkan::Vulkan OpenImageIO::OpenImageIO OpenEXR::OpenEXR Imath::Imath
-          nlohmann_json::nlohmann_json glm::glm PkgConfig::XXHASH TinyGLTF::TinyGLTF)
+          nlohmann_json::nlohmann_json glm::glm PkgConfig::XXHASH TinyGLTF::TinyGLTF PNG::PNG)
 
 add_executable(kiln cli/main.cpp)
 target_link_libraries(kiln PRIVATE kiln_core kiln_warnings CLI11::CLI11)

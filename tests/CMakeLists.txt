@@ -21,7 +21,7 @@ function(kiln_test name label)
                        ENVIRONMENT "KILN_VALIDATE=1;MESA_SHADER_CACHE_DIR=${CMAKE_BINARY_DIR}/mesa-shader-cache")
 endfunction()
 
-kiln_test(kiln_unit_tests unit unit_tiling.cpp unit_reference.cpp unit_misc.cpp unit_gltf.cpp unit_mesh_out.cpp)
+kiln_test(kiln_unit_tests unit unit_tiling.cpp unit_reference.cpp unit_misc.cpp unit_gltf.cpp unit_mesh_out.cpp unit_png.cpp)
 kiln_test(kiln_tangent_tests unit unit_tangents.cpp)
 kiln_test(kiln_gpu_tests gpu gpu_height_normal.cpp)
 kiln_test(kiln_raster_tests gpu gpu_uv_raster.cpp raster_reference.cpp)
