@@ -32,18 +32,6 @@ int hex_value(char c) {
   return -1;
 }
 
-std::string percent_decode(const std::string& s) {
-  std::string out;
-  for (std::size_t i = 0; i < s.size(); ++i) {
-    if (s[i] == '%' && i + 2 < s.size() && hex_value(s[i + 1]) >= 0 && hex_value(s[i + 2]) >= 0) {
-      out += char(hex_value(s[i + 1]) * 16 + hex_value(s[i + 2]));
-      i += 2;
-    } else {
-      out += s[i];
-    }
-  }
-  return out;
-}
 
 // Reads performed by tinygltf go through these callbacks: confined to the asset's folder, capped.
 struct Confinement {
@@ -331,6 +319,19 @@ std::vector<std::uint32_t> triangulate(const std::vector<std::uint32_t>& v, int 
 }
 
 }  // namespace
+
+std::string percent_decode(const std::string& s) {
+  std::string out;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (s[i] == '%' && i + 2 < s.size() && hex_value(s[i + 1]) >= 0 && hex_value(s[i + 2]) >= 0) {
+      out += char(hex_value(s[i + 1]) * 16 + hex_value(s[i + 2]));
+      i += 2;
+    } else {
+      out += s[i];
+    }
+  }
+  return out;
+}
 
 std::string check_uri(const std::string& uri) {
   if (uri.rfind("data:", 0) == 0) return "";

@@ -59,4 +59,7 @@ Scene load_scene(const std::filesystem::path& file, const SceneOptions& options)
 // inside the folder, are allowed. Returns an empty string, or what is wrong with it.
 std::string check_uri(const std::string& uri);
 
+// A URI with its %XX escapes decoded (RFC 3986 §2.1); a malformed escape is kept as it is.
+std::string percent_decode(const std::string& s);
+
 }  // namespace kiln

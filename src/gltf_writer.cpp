@@ -1,19 +1,23 @@
 // gltf_writer: --mesh-out. Writes the input asset back with TANGENT (and flat NORMAL where it had
 // none) on every baked primitive: triangle order and the corner order inside each triangle kept,
 // vertices split only where a vertex's corners need different tangents or normals, every other part
-// of the document (materials, nodes, images, unknown extensions) passed through by tinygltf.
+// of the document (materials, nodes, images, unknown extensions) passed through by tinygltf; and,
+// when given, the baked normal map recorded as the baked primitives' normalTexture (glTF 2.0 §3.9.3).
 #include "gltf_writer.h"
 
 #include <glm/geometric.hpp>
 
 #include <cstring>
 #include <map>
+#include <optional>
+#include <set>
 #include <sstream>
 #include <unordered_map>
 
 #include "failure.h"
 #include "gltf_asset.h"
 #include "kiln/kiln.h"
+#include "output_file.h"
 
 namespace kiln {
 namespace {
@@ -132,10 +136,90 @@ struct CornerHash {
   }
 };
 
+// A file name as a relative URI reference (RFC 3986 §2): everything but the unreserved characters
+// percent-encoded, so spaces and UTF-8 names survive every reader.
+std::string uri_of_file_name(const std::string& name) {
+  static const char* hex = "0123456789ABCDEF";
+  std::string out;
+  for (unsigned char c : name) {
+    if ((c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-' || c == '.' ||
+        c == '_' || c == '~') {
+      out += char(c);
+    } else {
+      out += '%';
+      out += hex[c >> 4];
+      out += hex[c & 15];
+    }
+  }
+  return out;
+}
+
+// Adds the normal map's image and texture and points the baked primitives' materials at it.
+void record_normal_texture(tinygltf::Model& m, const std::set<std::pair<int, int>>& baked,
+                           const NormalTexture& normal, int image_view, const std::string& image_uri) {
+  tinygltf::Image image;
+  image.name = "kiln normal map";
+  if (image_view >= 0) {
+    image.bufferView = image_view;
+    image.mimeType = "image/png";
+  } else {
+    image.uri = image_uri;
+  }
+  m.images.push_back(image);
+  tinygltf::Texture texture;
+  texture.name = "kiln normal map";
+  texture.source = int(m.images.size()) - 1;  // no sampler: glTF's default, repeat and linear filtering
+  m.textures.push_back(texture);
+  tinygltf::NormalTextureInfo info;
+  info.index = int(m.textures.size()) - 1;
+  info.texCoord = normal.tex_coord;
+  info.scale = 1.0;
+
+  // A material that a primitive kiln did not bake also uses (a line, a node outside --node) keeps its
+  // look there: the baked primitives get a copy.
+  std::set<int> used_elsewhere;
+  for (std::size_t i = 0; i < m.meshes.size(); ++i)
+    for (std::size_t j = 0; j < m.meshes[i].primitives.size(); ++j)
+      if (!baked.contains({int(i), int(j)}) && m.meshes[i].primitives[j].material >= 0)
+        used_elsewhere.insert(m.meshes[i].primitives[j].material);
+  std::map<int, int> material_for;  // original material -> the one carrying the normal map
+  int default_material = -1;
+  for (const auto& [mesh, primitive] : baked) {
+    tinygltf::Primitive& p = m.meshes.at(std::size_t(mesh)).primitives.at(std::size_t(primitive));
+    if (p.material < 0) {
+      if (default_material < 0) {
+        tinygltf::Material d;  // tinygltf's defaults are glTF's default material (§3.9.6)
+        d.name = "kiln default material";
+        d.normalTexture = info;
+        m.materials.push_back(d);
+        default_material = int(m.materials.size()) - 1;
+      }
+      p.material = default_material;
+      continue;
+    }
+    auto [it, added] = material_for.emplace(p.material, p.material);
+    if (added) {
+      if (used_elsewhere.contains(p.material)) {
+        tinygltf::Material copy = m.materials.at(std::size_t(p.material));
+        m.materials.push_back(std::move(copy));
+        it->second = int(m.materials.size()) - 1;
+      }
+      m.materials[std::size_t(it->second)].normalTexture = info;
+    }
+    p.material = it->second;
+  }
+}
+
 }  // namespace
 
+fs::path normal_texture_path(const fs::path& destination, const NormalTexture& texture) {
+  const std::string name =
+      texture.file_name.empty() ? destination.stem().string() + "_normal.png" : texture.file_name;
+  return destination.parent_path() / name;
+}
+
 void write_mesh_with_tangents(const Scene& scene, const std::vector<PrimitiveFrames>& frames,
-                              const fs::path& destination) {
+                              const fs::path& destination, const NormalTexture* normal_texture) {
   if (!scene.asset) fail(ErrorCode::internal, "", "the scene has no document to write");
   tinygltf::Model model = scene.asset->model;  // a copy: the scene stays as read
   if (model.buffers.empty()) model.buffers.emplace_back();
@@ -203,13 +287,59 @@ void write_mesh_with_tangents(const Scene& scene, const std::vector<PrimitiveFra
   std::string extension = destination.extension().string();
   for (char& c : extension) c = char(std::tolower(static_cast<unsigned char>(c)));
   const bool binary = extension == ".glb";
+
+  // The sibling PNG of a .gltf is written in full (unnamed) before anything is renamed into place.
+  std::optional<OutputFile> sibling;
+  fs::path sibling_path;
+  if (normal_texture) {
+    std::set<std::pair<int, int>> baked;
+    for (const auto& [key, done] : written) baked.insert(key);
+    if (binary) {
+      const int view = append_view(model, normal_texture->png.data(), normal_texture->png.size(), 0);
+      record_normal_texture(model, baked, *normal_texture, view, "");
+    } else {
+      const std::string& name = normal_texture->file_name;
+      if (!name.empty() && (name == "." || name == ".." || name.find('/') != std::string::npos))
+        fail(ErrorCode::usage, name, "the normal map beside a .gltf needs a plain file name, without folders");
+      sibling_path = normal_texture_path(destination, *normal_texture);
+      const fs::path target = fs::weakly_canonical(fs::absolute(sibling_path), ec);
+      for (std::size_t i = 0; i < model.images.size(); ++i) {
+        const std::string& uri = model.images[i].uri;
+        if (!uri.empty() && uri.rfind("data:", 0) != 0 && fs::weakly_canonical(out_folder / percent_decode(uri), ec) == target)
+          fail(ErrorCode::usage, sibling_path.string(),
+               "is image " + std::to_string(i) + " of the asset; choose another name for the normal map");
+      }
+      bool taken = target == fs::weakly_canonical(fs::absolute(destination), ec) ||
+                   target == fs::weakly_canonical(fs::absolute(scene.file), ec);
+      for (const tinygltf::Buffer& b : scene.asset->model.buffers)
+        if (!b.uri.empty() && b.uri.rfind("data:", 0) != 0)
+          taken = taken || target == fs::weakly_canonical(scene.asset->folder / percent_decode(b.uri), ec);
+      if (taken)
+        fail(ErrorCode::usage, sibling_path.string(),
+             "is the mesh output or one of its inputs; choose another name for the normal map");
+      record_normal_texture(model, baked, *normal_texture, -1, uri_of_file_name(sibling_path.filename().string()));
+      sibling.emplace(sibling_path);
+      sibling->write_at(0, normal_texture->png.data(), normal_texture->png.size());
+    }
+  }
+
   tinygltf::TinyGLTF writer;
   writer.SetImageWriter(keep_image_uri, nullptr);
   std::ostringstream stream;
   if (!writer.WriteGltfSceneToStream(&model, stream, !binary, binary))
     fail(ErrorCode::output, destination.string(), "tinygltf could not serialize the asset");
-  auto written_file = write_file_atomically(destination, stream.str());
-  if (!written_file) throw Failure(written_file.error());
+  const std::string text = stream.str();
+  OutputFile file(destination);
+  file.write_at(0, text.data(), text.size());
+  // PNG first: a reader that sees the new .gltf finds its image. Only a failure between the two renames
+  // (or a kill there) leaves the new PNG beside the old .gltf; a failure of the second removes it.
+  if (sibling) sibling->commit();
+  try {
+    file.commit();
+  } catch (const Failure&) {
+    if (sibling) fs::remove(sibling_path, ec);
+    throw;
+  }
 }
 
 }  // namespace kiln

@@ -4,9 +4,12 @@
 
 #include <cstdlib>
 
+#include "failure.h"
 #include "gltf_builder.h"
 #include "gltf_scene.h"
+#include "gltf_writer.h"
 #include "mesh_frames.h"
+#include "png_writer.h"
 #include "test_support.h"
 
 namespace kiln {
@@ -29,8 +32,9 @@ BakeResult bake_mesh(const std::filesystem::path& in, const std::filesystem::pat
 int validator_errors(const std::filesystem::path& file, std::string* output = nullptr) {
   const std::string modules = std::string(KILN_SOURCE_DIR) + "/.cache/gltf-validator";
   const std::string log = file.string() + ".validator.txt";
-  const std::string command = "node " + std::string(KILN_SOURCE_DIR) + "/tests/tools/validate_gltf.cjs " + modules +
-                              " " + file.string() + " > " + log + " 2>&1";
+  auto quoted = [](const std::string& s) { return "'" + s + "'"; };  // test paths hold no quotes
+  const std::string command = "node " + quoted(std::string(KILN_SOURCE_DIR) + "/tests/tools/validate_gltf.cjs") + " " +
+                              quoted(modules) + " " + quoted(file.string()) + " > " + quoted(log) + " 2>&1";
   const int status = std::system(command.c_str());
   if (output) *output = test::read_file(log);
   std::filesystem::remove(log);
@@ -150,6 +154,169 @@ TEST(MeshOut, RefusesToOverwriteItsInputAndOddExtensions) {
   r.mesh_out_path = dir / "out.glb";
   EXPECT_FALSE(bake(r));
   EXPECT_EQ(dir.entries(), std::vector<std::string>{"in.glb"});
+}
+
+
+// ---------------------------------------------------------------------------------------------
+// The baked normal map recorded as normalTexture.
+
+// A small flat tangent-space normal map (0.5, 0.5, 1) as PNG bytes.
+NormalTexture flat_normal_map(int tex_coord) {
+  PngLayout layout;
+  layout.width = 8;
+  layout.height = 4;
+  layout.attributes = {{"kiln:map", "normal"}};
+  std::vector<std::uint16_t> texels;
+  for (int k = 0; k < 8 * 4; ++k) texels.insert(texels.end(), {32768, 32768, 65535});
+  NormalTexture t;
+  t.png = encode_png16(layout, texels.data(), 6, 8 * 6);
+  t.tex_coord = tex_coord;
+  return t;
+}
+
+// What the lead's bake will do after baking: the asset written back with tangents and the map.
+void write_with_normal_map(const std::filesystem::path& in, const std::filesystem::path& out,
+                           const NormalTexture& texture) {
+  SceneOptions options;
+  options.uv_set = texture.tex_coord;
+  const Scene scene = load_scene(in, options);
+  write_mesh_with_tangents(scene, corner_frames(scene, false), out, &texture);
+}
+
+// The JSON of a .gltf, or of a .glb's first chunk; `bin` gets a .glb's binary chunk.
+nlohmann::json document(const std::filesystem::path& file, std::string* bin = nullptr) {
+  const std::string bytes = test::read_file(file);
+  if (file.extension() != ".glb") return nlohmann::json::parse(bytes);
+  auto u32 = [&](std::size_t at) {
+    std::uint32_t v;
+    std::memcpy(&v, bytes.data() + at, 4);
+    return std::size_t(v);
+  };
+  const std::size_t json_length = u32(12);
+  if (bin) *bin = bytes.substr(20 + json_length + 8, u32(20 + json_length));
+  return nlohmann::json::parse(bytes.substr(20, json_length));
+}
+
+// The quad with TEXCOORD_1 = TEXCOORD_0 mirrored in u, an existing textured material, a sampler, and
+// an 8-bit PNG image beside the asset.
+GltfBuilder textured_quad(const std::filesystem::path& folder) {
+  GltfBuilder b = GltfBuilder::quad();
+  const std::vector<float> uv1 = {1, 0, 0, 0, 0, 1, 1, 1};
+  b.primitive()["attributes"]["TEXCOORD_1"] = b.add_accessor(b.add_view(uv1), 5126, 4, "VEC2");
+  test::Image base;
+  base.width = base.height = 2;
+  base.channels = 3;
+  base.texels.assign(12, 0.5f);
+  test::write_png(folder / "base color.png", base, 8);
+  b.json["images"] = {{{"uri", "base%20color.png"}}};
+  b.json["samplers"] = {{{"magFilter", 9728}, {"wrapS", 33071}}};
+  b.json["textures"] = {{{"source", 0}, {"sampler", 0}}};
+  b.json["materials"] = {
+      {{"name", "rock"}, {"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}},
+      {{"name", "unrelated"}, {"pbrMetallicRoughness", {{"roughnessFactor", 0.25}}}}};
+  b.primitive()["material"] = 0;
+  return b;
+}
+
+TEST(MeshOutNormalTexture, GlbWithoutMaterialsGetsAnEmbeddedImageAndADefaultMaterial) {
+  TempDir dir;
+  GltfBuilder::quad().write_glb(dir / "in.glb");
+  const NormalTexture texture = flat_normal_map(0);
+  write_with_normal_map(dir / "in.glb", dir / "out.glb", texture);
+  std::string bin;
+  const nlohmann::json j = document(dir / "out.glb", &bin);
+  ASSERT_EQ(j["materials"].size(), 1u);
+  EXPECT_EQ(j["meshes"][0]["primitives"][0]["material"], 0);
+  EXPECT_EQ(j["materials"][0]["normalTexture"], nlohmann::json({{"index", 0}}));  // texCoord 0, scale 1: defaults
+  EXPECT_EQ(j["textures"][0]["source"], 0);
+  const nlohmann::json& image = j["images"][0];
+  EXPECT_EQ(image["mimeType"], "image/png");
+  EXPECT_FALSE(image.contains("uri"));
+  const nlohmann::json& view = j["bufferViews"][image["bufferView"].get<int>()];
+  EXPECT_FALSE(view.contains("byteStride"));
+  EXPECT_FALSE(view.contains("target"));
+  EXPECT_EQ(bin.substr(view["byteOffset"].get<std::size_t>(), view["byteLength"].get<std::size_t>()),
+            std::string(texture.png.begin(), texture.png.end()));
+  EXPECT_EQ(dir.entries(), (std::vector<std::string>{"in.glb", "out.glb"}));
+  std::string report;
+  EXPECT_EQ(validator_errors(dir / "out.glb", &report), 0) << report;
+  EXPECT_EQ(report.find("IMAGE"), std::string::npos) << report;  // it read the 16-bit PNG as image/png
+}
+
+TEST(MeshOutNormalTexture, GltfGetsASiblingPngAndKeepsExistingTexturesWithTexCoord1) {
+  TempDir dir;
+  std::filesystem::create_directory(dir / "out");
+  GltfBuilder b = textured_quad(dir.path());
+  // A line primitive (not baked) that shares material 0: it must not get the normal map.
+  nlohmann::json line = b.primitive();
+  line["mode"] = 1;
+  nlohmann::json& position = b.json["accessors"][line["attributes"]["POSITION"].get<int>()];
+  position["min"] = {0, 0, 0};  // the line keeps the input's accessors: they must be valid glTF
+  position["max"] = {1, 1, 0};
+  b.json["meshes"][0]["primitives"].push_back(line);
+  b.write_gltf(dir / "in.gltf", "in.bin");
+  const NormalTexture texture = flat_normal_map(1);
+  write_with_normal_map(dir / "in.gltf", dir / "out" / "my rock.gltf", texture);
+
+  EXPECT_EQ(test::read_file(dir / "out" / "my rock_normal.png"), std::string(texture.png.begin(), texture.png.end()));
+  const nlohmann::json j = document(dir / "out" / "my rock.gltf");
+  ASSERT_EQ(j["images"].size(), 2u);
+  EXPECT_EQ(j["images"][0]["uri"], "../base%20color.png");  // kept, relative to the output's folder
+  EXPECT_EQ(j["images"][1]["uri"], "my%20rock_normal.png");
+  EXPECT_EQ(j["samplers"].size(), 1u);
+  ASSERT_EQ(j["textures"].size(), 2u);
+  EXPECT_EQ(j["textures"][0], nlohmann::json({{"source", 0}, {"sampler", 0}}));
+  EXPECT_EQ(j["textures"][1]["source"], 1);
+  // Material 0 stays as it was for the line; the baked triangles get a copy carrying the map.
+  ASSERT_EQ(j["materials"].size(), 3u);
+  EXPECT_FALSE(j["materials"][0].contains("normalTexture"));
+  EXPECT_FALSE(j["materials"][1].contains("normalTexture"));
+  EXPECT_EQ(j["materials"][1]["name"], "unrelated");
+  EXPECT_EQ(j["materials"][2]["name"], "rock");
+  EXPECT_EQ(j["materials"][2]["pbrMetallicRoughness"]["baseColorTexture"]["index"], 0);
+  EXPECT_EQ(j["materials"][2]["normalTexture"], nlohmann::json({{"index", 1}, {"texCoord", 1}}));
+  EXPECT_EQ(j["meshes"][0]["primitives"][0]["material"], 2);
+  EXPECT_EQ(j["meshes"][0]["primitives"][1]["material"], 0);
+  std::string report;
+  EXPECT_EQ(validator_errors(dir / "out" / "my rock.gltf", &report), 0) << report;
+  EXPECT_EQ(report.find("IMAGE"), std::string::npos) << report;  // the validator read both images
+}
+
+TEST(MeshOutNormalTexture, GlbWithAnExistingMaterialAndTexCoord1) {
+  TempDir dir;
+  GltfBuilder b = textured_quad(dir.path());
+  b.json["materials"][0]["normalTexture"] = {{"index", 0}, {"scale", 0.5}};  // replaced by kiln's
+  b.write_glb(dir / "in.glb");
+  write_with_normal_map(dir / "in.glb", dir / "out.glb", flat_normal_map(1));
+  const nlohmann::json j = document(dir / "out.glb");
+  ASSERT_EQ(j["materials"].size(), 2u);  // no other primitive uses "rock": changed in place
+  EXPECT_EQ(j["materials"][0]["normalTexture"], nlohmann::json({{"index", 1}, {"texCoord", 1}}));
+  EXPECT_EQ(j["materials"][1], nlohmann::json({{"name", "unrelated"}, {"pbrMetallicRoughness", {{"roughnessFactor", 0.25}}}}));
+  EXPECT_EQ(j["images"][0]["uri"], "base%20color.png");
+  std::string report;
+  EXPECT_EQ(validator_errors(dir / "out.glb", &report), 0) << report;
+}
+
+TEST(MeshOutNormalTexture, ASiblingNameThatIsTakenWritesNothing) {
+  TempDir dir;
+  GltfBuilder b = textured_quad(dir.path());
+  b.write_gltf(dir / "in.gltf", "in.bin");
+  NormalTexture texture = flat_normal_map(0);
+  texture.file_name = "base color.png";  // the asset's own image
+  const std::vector<std::string> before = dir.entries();
+  try {
+    write_with_normal_map(dir / "in.gltf", dir / "out.gltf", texture);
+    ADD_FAILURE() << "an image of the asset was overwritten";
+  } catch (const Failure& f) {
+    EXPECT_EQ(f.error().code, ErrorCode::usage);
+  }
+  texture.file_name = "in.bin";
+  EXPECT_THROW(write_with_normal_map(dir / "in.gltf", dir / "out.gltf", texture), Failure);
+  texture.file_name = "sub/normal.png";
+  EXPECT_THROW(write_with_normal_map(dir / "in.gltf", dir / "out.gltf", texture), Failure);
+  texture.file_name.clear();
+  EXPECT_THROW(write_with_normal_map(dir / "in.gltf", dir / "missing" / "out.gltf", texture), Failure);
+  EXPECT_EQ(dir.entries(), before);
 }
 
 }  // namespace
