@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <numbers>
 #include <thread>
@@ -21,6 +22,7 @@
 #include "gltf_asset.h"
 #include "height_map.h"
 #include "height_normal.h"
+#include "png_writer.h"
 #include "tangents.h"
 #include "uv_raster.h"
 #include "kiln/kiln.h"
@@ -356,6 +358,60 @@ class Bench {
     add(f);
   }
 
+  // 16-bit PNG output (PngWriter) of the exact normal map of the smooth sines, quantized as the device
+  // does, round(v · 65535): write time and size at kiln's level and filter, then (not --quick) at other
+  // zlib levels and filters. The error column is the file's own quantization loss.
+  void png_write(int size, bool alternatives) {
+    const AnalyticHeight a = smooth_sines();
+    std::vector<std::uint16_t> rgb(std::size_t(size) * size * 3);
+    for (int j = 0; j < size; ++j)
+      for (int i = 0; i < size; ++i) {
+        double hu, hv;
+        a.derivatives((i + 0.5) / size, (j + 0.5) / size, hu, hv);
+        const double t[3] = {-hu, hv, 1.0}, length = std::sqrt(hu * hu + hv * hv + 1.0);
+        for (int c = 0; c < 3; ++c)
+          rgb[(std::size_t(j) * size + i) * 3 + c] = std::uint16_t(std::lround((0.5 * t[c] / length + 0.5) * 65535.0));
+      }
+    const PngLayout chosen;
+    std::vector<std::pair<int, PngFilter>> configs = {{chosen.compression_level, chosen.filter}};
+    if (alternatives)
+      configs.insert(configs.end(), {{1, PngFilter::none}, {1, PngFilter::up}, {1, PngFilter::paeth},
+                                     {1, PngFilter::adaptive}, {3, PngFilter::sub}, {6, PngFilter::sub},
+                                     {6, PngFilter::up}});
+    const fs::path out = options_.work_dir / "normal_16.png";
+    for (std::size_t k = 0; k < configs.size(); ++k) {
+      PngLayout layout;
+      layout.width = layout.height = size;
+      layout.compression_level = configs[k].first;
+      layout.filter = configs[k].second;
+      layout.attributes = {{"kiln:map", "normal"}, {"kiln:space", "tangent"}};
+      double best = 1e30;
+      std::uint64_t bytes = 0;
+      for (int run = 0; run < (k == 0 && alternatives ? 3 : 1); ++run) {
+        const Clock::time_point start = Clock::now();
+        PngWriter writer(out, layout);
+        for (int y = 0; y < size; y += 256)  // in bands, as a bake delivers them
+          writer.write_rows(y, std::min(256, size - y), rgb.data() + std::size_t(y) * size * 3, 6,
+                            std::size_t(size) * 6);
+        bytes = writer.finish();
+        best = std::min(best, seconds_since(start));
+      }
+      BenchRow row;
+      row.name = "png16 write (PngWriter)";
+      row.config = size_name(size, size) + " rgb zlib " + std::to_string(layout.compression_level) + " " +
+                   std::string(to_string(layout.filter)) + (k == 0 ? " (kiln's)" : "");
+      row.seconds = best;
+      row.mtexel_per_s = double(size) * size / best * 1e-6;
+      char note[160];
+      std::snprintf(note, sizeof note, "%.1f MiB (%.0f %% of the raw %.0f MiB)%s", double(bytes) / 1048576.0,
+                    100.0 * double(bytes) / (double(size) * size * 6), double(size) * size * 6 / 1048576.0,
+                    k == 0 && alternatives ? ", best of 3" : "");
+      row.note = note;
+      if (k == 0) row.error = error_against_truth(out, a);
+      add(row);
+    }
+  }
+
   // MikkTSpace on a UV sphere of about `triangles` triangles (u = longitude, v = colatitude). The
   // analytic tangent is dP/du, the direction of increasing longitude, and w = +1 (v grows downwards in
   // the image, so the bitangent w * cross(N, T) points to decreasing v: north). Poles excluded from the
@@ -585,6 +641,7 @@ std::expected<BenchResult, Error> run_bench(const BenchOptions& options,
     bench.tangents(options.quick ? 100'000 : 1'000'000);
     bench.frames(options.quick ? 1024 : 4096, 100'000);
     bench.frames_process(options.quick ? 1024 : 4096, 100'000);
+    bench.png_write(4096, !options.quick);
     if (!options.quick) bench.png_to_exr(4096, true);
     if (options.full) bench.png_to_exr(16384, false);
     return bench.finish();
