@@ -49,6 +49,7 @@ kiln_add_shader(uv_raster compute/uv_raster.comp)
 kiln_add_shader(uv_raster_frames compute/uv_raster_frames.comp)
 kiln_add_shader(uv_raster_owners compute/uv_raster_owners.comp)
 kiln_add_shader(uv_raster_jfa compute/uv_raster_jfa.comp)
+kiln_add_shader(mesh_normal compute/mesh_normal.comp)
 
 configure_file(src/version.h.in ${CMAKE_BINARY_DIR}/generated/kiln_version.h @ONLY)
 
@@ -62,8 +63,11 @@ add_library(kiln_core STATIC
   src/gltf_writer.cpp
   src/hash.cpp
   src/height_map.cpp
+  src/height_derivatives.cpp
   src/height_normal.cpp
   src/mesh_frames.cpp
+  src/mesh_normal.cpp
+  src/normal_outputs.cpp
   src/output_file.cpp
   src/plan.cpp
   src/png_writer.cpp

@@ -112,8 +112,11 @@ int main(int argc, char** argv) {
   std::string size_text;
   std::string report_path;
   bool quiet = false;
-  CLI::App* bake = app.add_subcommand("bake", "Bake maps from a height map (on the unit quad in kiln 0.1)");
-  bake->add_option("--height", request.height_path, "Height map (EXR, PNG 8/16-bit, TIFF, ...), read as data")
+  CLI::App* bake = app.add_subcommand("bake", "Bake normal maps, tangents and frames from a mesh and a height map");
+  std::string height_text;
+  bake->add_option("--height", height_text,
+                   "Height map (EXR, PNG 8/16-bit, TIFF, ...), read as data; or analytic:NAME, a built-in field with "
+                   "exact derivatives (sines, sines-hf, bumps, ramp): the report then gives the error against the truth")
       ->group("Inputs");
   bake->add_option("--mesh", request.mesh_path, "glTF 2.0 mesh (.gltf or .glb); without it, the unit quad")
       ->group("Inputs");
@@ -136,24 +139,29 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 32768))
       ->capture_default_str()
       ->group("Inputs");
-  bake->add_option("--normal-ts", request.normal_ts_path, "Tangent-space normal map to write (.exr)")
+  bake->add_option("--normal-ts", request.normal_ts_path,
+                   "Tangent-space normal map to write (.exr half/float, or .png 16-bit)")
+      ->group("Outputs");
+  bake->add_option("--normal-os", request.normal_os_path,
+                   "Object-space normal map to write (.exr or .png), in the primitive's own coordinates")
       ->group("Outputs");
   bake->add_option("--frames", request.frames_path,
                    "Per-texel world-space P N T and coverage of the mesh's UV atlas (.exr, float)")
       ->group("Outputs");
-  bake->add_option("--samples", request.samples, "Sub-texel sample points per texel (frames): 1, 4, 9 or 16")
+  bake->add_option("--samples", request.samples, "Sub-texel sample points per texel (a sqrt(N) x sqrt(N) grid): 1, 4, 9 or 16")
       ->check(CLI::IsMember({1, 4, 9, 16}))
       ->capture_default_str()
       ->group("Outputs");
   std::string padding_text = "16";
   bake->add_option("--padding", padding_text,
-                   "Background texels filled from the nearest island (frames): K texels 0..4096, or all")
+                   "Background texels filled from the nearest island: K texels 0..4096, or all")
       ->capture_default_str()
       ->group("Outputs");
   bake->add_option("--mesh-out", request.mesh_out_path,
-                   "The mesh with MikkTSpace TANGENTs (and flat NORMALs where missing) added (.gltf or .glb)")
+                   "The mesh with MikkTSpace TANGENTs (and flat NORMALs where missing) added, and the baked "
+                   "tangent-space map as its normalTexture (.gltf or .glb)")
       ->group("Outputs");
-  bake->add_option("--size", size_text, "Output size WxH; default: the height map's size (another size samples "
+  bake->add_option("--size", size_text, "Output size N or WxH; default: the height map's size (another size samples "
                                         "the derivatives bilinearly). Each side 1..32768")
       ->group("Outputs");
   add_choice(bake, "--format", request.format, {kiln::PixelFormat::half, kiln::PixelFormat::float32}, "EXR pixel type")
@@ -170,13 +178,20 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(-1e6, 1e6))
       ->capture_default_str()
       ->group("Bake");
-  add_choice(bake, "--filter", request.filter, {kiln::Filter::central, kiln::Filter::sobel, kiln::Filter::scharr, kiln::Filter::prewitt}, "Height derivative stencil (docs/conventions.md)")
+  add_choice(bake, "--filter", request.filter, {kiln::Filter::central, kiln::Filter::sobel, kiln::Filter::scharr, kiln::Filter::prewitt,
+                 kiln::Filter::central4, kiln::Filter::central6},
+             "Height derivative stencil (docs/conventions.md); central4/central6: 4th/6th-order wide stencils for "
+             "high-frequency heights")
       ->group("Bake");
   add_choice(bake, "--wrap", request.wrap, {kiln::Wrap::repeat, kiln::Wrap::clamp, kiln::Wrap::mirror}, "Texel addressing at the borders")
       ->group("Bake");
   add_choice(bake, "--normal-y", request.normal_y, {kiln::NormalY::up, kiln::NormalY::down}, "Green channel: up (OpenGL, glTF) or down (DirectX: stores -y)")
       ->group("Bake");
   add_choice(bake, "--encoding", request.encoding, {kiln::Encoding::unorm, kiln::Encoding::signed_values}, "unorm: rgb = 0.5 n + 0.5; signed: rgb = n")
+      ->group("Bake");
+  add_choice(bake, "--bitangent", request.bitangent, {kiln::Bitangent::vertex, kiln::Bitangent::pixel},
+             "The engine's bitangent: vertex (glTF, MikkTSpace: w N x T per vertex, interpolated) or pixel "
+             "(w N x T of the interpolated N and T)")
       ->group("Bake");
   bake->add_option("--device", request.device, "Vulkan device: index or part of its name (`kiln devices`); "
                                                "default: discrete, then integrated, then CPU")
@@ -298,12 +313,21 @@ int main(int argc, char** argv) {
   if (!size_text.empty()) {
     int w = 0, h = 0;
     char x = 0, rest = 0;
-    if (std::sscanf(size_text.c_str(), "%d%c%d%c", &w, &x, &h, &rest) != 3 || (x != 'x' && x != 'X')) {
-      std::fprintf(stderr, "error: --size %s: expected WxH, e.g. --size 2048x2048\n", size_text.c_str());
+    const int fields = std::sscanf(size_text.c_str(), "%d%c%d%c", &w, &x, &h, &rest);
+    if (fields == 1) {
+      h = w;  // --size N: square
+    } else if (fields != 3 || (x != 'x' && x != 'X')) {
+      std::fprintf(stderr, "error: --size %s: expected N or WxH, e.g. --size 2048 or --size 2048x1024\n",
+                   size_text.c_str());
       return kExitUsage;
     }
     request.output_width = w;
     request.output_height = h;
+  }
+  if (height_text.rfind("analytic:", 0) == 0) {
+    request.analytic_height = height_text.substr(9);
+  } else {
+    request.height_path = height_text;
   }
   request.validate = request.validate || env_flag("KILN_VALIDATE");
   request.recompute_tangents = tangent_mode == "recompute";
@@ -371,6 +395,15 @@ int main(int argc, char** argv) {
                   o.path.c_str(), o.width, o.height, o.pixel_type.c_str(), o.compression.c_str(),
                   double(o.bytes) / (1 << 20), result->seconds, result->device.name.c_str(), o.file_loss.mean_deg,
                   o.file_loss.p99_deg, o.file_loss.max_deg);
+      if (o.discretization)
+        std::printf("      filter discretization (vs 8th-order stencil): mean %.4f deg, p99 %.4f deg, max %.4f deg\n",
+                    o.discretization->mean_deg, o.discretization->p99_deg, o.discretization->max_deg);
+      if (o.analytic_error)
+        std::printf("      against the analytic truth: mean %.4f deg, p99 %.4f deg, max %.4f deg\n",
+                    o.analytic_error->mean_deg, o.analytic_error->p99_deg, o.analytic_error->max_deg);
+      if (o.singular_texels)
+        std::printf("      %llu texels kept the smooth normal (singular frame or bump determinant)\n",
+                    static_cast<unsigned long long>(o.singular_texels));
     }
   }
   if (request.validate && !result->validation_messages.empty()) {

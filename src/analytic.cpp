@@ -5,6 +5,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "analytic_fields.h"
+
 namespace kiln {
 namespace {
 
@@ -14,16 +16,19 @@ constexpr double kTwoPi = 2.0 * std::numbers::pi;
 struct Wave {
   double amplitude, f, g, phase;
 };
-constexpr std::array<Wave, 3> kSines{{{0.20, 2, 1, 0.3}, {0.10, -3, 5, 1.1}, {0.05, 7, 3, 2.0}}};
-constexpr std::array<Wave, 3> kSinesHf{{{0.20, 61, 37, 0.3}, {0.10, -113, 149, 1.1}, {0.05, 197, 53, 2.0}}};
+#define KILN_WAVE(a, f, g, phase) Wave{a, f, g, phase},
+constexpr std::array kSines{KILN_SINES_WAVES(KILN_WAVE)};
+constexpr std::array kSinesHf{KILN_SINES_HF_WAVES(KILN_WAVE)};
+#undef KILN_WAVE
 
 // h = sum a exp(-(du^2 + dv^2) / (2 sigma^2)), du and dv the periodic differences to the centre, in
 // [-0.5, 0.5). The kink where the difference wraps is below exp(-0.125 / sigma^2) <= 2e-7.
 struct Bump {
   double u, v, sigma, amplitude;
 };
-constexpr std::array<Bump, 4> kBumps{{{0.25, 0.30, 0.06, 0.8}, {0.70, 0.60, 0.09, 0.6}, {0.45, 0.80, 0.04, 1.0},
-                                      {0.85, 0.15, 0.05, 0.7}}};
+#define KILN_BUMP(u, v, sigma, a) Bump{u, v, sigma, a},
+constexpr std::array kBumps{KILN_BUMPS(KILN_BUMP)};
+#undef KILN_BUMP
 
 constexpr std::array<AnalyticField, 4> kFields{AnalyticField::sines, AnalyticField::sines_hf, AnalyticField::bumps,
                                                AnalyticField::ramp};

@@ -13,6 +13,10 @@
 #include "gltf_scene.h"
 #include "gltf_writer.h"
 #include "mesh_frames.h"
+#include "height_derivatives.h"
+#include "mesh_normal.h"
+#include "normal_outputs.h"
+#include "analytic.h"
 #include "failure.h"
 #include "hash.h"
 #include "height_map.h"
@@ -20,6 +24,7 @@
 #include "kiln/kiln.h"
 #include "kiln_version.h"
 #include "output_file.h"
+#include "png_writer.h"
 #include "plan.h"
 #include "vk_context.h"
 
@@ -43,8 +48,24 @@ bool same_file(const fs::path& a, const fs::path& b) {
   return fs::weakly_canonical(fs::absolute(a, ec), ec) == fs::weakly_canonical(fs::absolute(b, ec), ec);
 }
 
+bool is_image_output(const fs::path& p) {
+  const std::string e = lower_extension(p);
+  return e == ".exr" || e == ".png";
+}
+
+void validate_size_and_samples(const BakeRequest& r) {
+  if (r.samples != 1 && r.samples != 4 && r.samples != 9 && r.samples != 16)
+    fail(ErrorCode::usage, "", "--samples must be 1, 4, 9 or 16");
+  if (r.padding < -1 || r.padding > 4096) fail(ErrorCode::usage, "", "--padding must be all or 0..4096");
+  const bool size_given = r.output_width != 0 || r.output_height != 0;
+  if (size_given && (r.output_width < 1 || r.output_height < 1 || r.output_width > kMaxSideLimit ||
+                     r.output_height > kMaxSideLimit))
+    fail(ErrorCode::usage, "", "--size must be WxH with each side within [1, " + std::to_string(kMaxSideLimit) + "]");
+}
+
 void validate_request(const BakeRequest& r) {
-  const bool normals = !r.normal_ts_path.empty();
+  const bool ts = !r.normal_ts_path.empty(), os = !r.normal_os_path.empty();
+  const bool normals = ts || os;
   const bool mesh_out = !r.mesh_out_path.empty();
   const bool frames = !r.frames_path.empty();
   if (!normals && !mesh_out && !frames)
@@ -54,19 +75,10 @@ void validate_request(const BakeRequest& r) {
     if (r.mesh_path.empty()) fail(ErrorCode::usage, r.frames_path.string(), "needs a mesh; pass --mesh FILE");
     if (lower_extension(r.frames_path) != ".exr")
       fail(ErrorCode::usage, r.frames_path.string(), "frames are written as OpenEXR; give a name ending in .exr");
-    if (r.samples != 1 && r.samples != 4 && r.samples != 9 && r.samples != 16)
-      fail(ErrorCode::usage, "", "--samples must be 1, 4, 9 or 16");
-    if (r.padding < -1 || r.padding > 4096) fail(ErrorCode::usage, "", "--padding must be all or 0..4096");
-    const bool size_given = r.output_width != 0 || r.output_height != 0;
-    if (size_given && (r.output_width < 1 || r.output_height < 1 || r.output_width > kMaxSideLimit ||
-                       r.output_height > kMaxSideLimit))
-      fail(ErrorCode::usage, "", "--size must be WxH with each side within [1, " + std::to_string(kMaxSideLimit) + "]");
   }
+  validate_size_and_samples(r);
   if (mesh_out && r.mesh_path.empty())
     fail(ErrorCode::usage, r.mesh_out_path.string(), "needs a mesh to write; pass --mesh FILE");
-  if (!r.mesh_path.empty() && normals)
-    fail(ErrorCode::usage, "",
-         "normal maps on a mesh are not baked by kiln 0.1 yet; leave out --mesh to bake on the unit quad");
   if (r.uv_set < 0 || r.uv_set > 7) fail(ErrorCode::usage, "", "--uv must be within [0, 7]");
   if (mesh_out) {
     const std::string e = lower_extension(r.mesh_out_path);
@@ -76,28 +88,35 @@ void validate_request(const BakeRequest& r) {
       fail(ErrorCode::usage, r.mesh_out_path.string(), "is also the mesh input; choose another output name");
   }
   if (!normals) return;
-  if (r.height_path.empty() && !r.height_field)
-    fail(ErrorCode::usage, "", "no height map given; pass --height FILE");
-  if (!r.height_path.empty() && r.height_field)
-    fail(ErrorCode::usage, "", "both a height file and an in-memory height field were given; pass one");
-  if (lower_extension(r.normal_ts_path) != ".exr")
+  const int sources = int(!r.height_path.empty()) + int(r.height_field.has_value()) + int(!r.analytic_height.empty());
+  if (sources == 0) fail(ErrorCode::usage, "", "no height map given; pass --height FILE (or --height analytic:NAME)");
+  if (sources > 1) fail(ErrorCode::usage, "", "more than one height source was given; pass one");
+  if (!r.analytic_height.empty() && !parse_analytic_field(r.analytic_height)) {
+    std::string names;
+    for (AnalyticField f : analytic_fields()) names += (names.empty() ? "" : ", ") + std::string(analytic_field_name(f));
+    fail(ErrorCode::usage, "", "unknown analytic height '" + r.analytic_height + "'; the built-in fields are " + names);
+  }
+  for (const fs::path* out : {&r.normal_ts_path, &r.normal_os_path}) {
+    if (out->empty()) continue;
+    if (!is_image_output(*out))
+      fail(ErrorCode::usage, out->string(), "normal maps are written as OpenEXR or 16-bit PNG; give a name ending in .exr or .png");
+    if (!r.height_path.empty() && same_file(r.height_path, *out))
+      fail(ErrorCode::usage, out->string(), "is also the height map input; choose another output name");
+    if (!r.mesh_path.empty() && same_file(r.mesh_path, *out))
+      fail(ErrorCode::usage, out->string(), "is also the mesh input; choose another output name");
+  }
+  if (ts && os && same_file(r.normal_ts_path, r.normal_os_path))
+    fail(ErrorCode::usage, r.normal_os_path.string(), "is also the --normal-ts output; choose another name");
+  if (ts && lower_extension(r.normal_ts_path) == ".png" && r.encoding == Encoding::signed_values)
     fail(ErrorCode::usage, r.normal_ts_path.string(),
-         "normal maps are written as OpenEXR; give a file name ending in .exr");
+         "PNG stores only values in [0, 1]; use --encoding unorm, or an .exr output for signed values");
   if (!std::isfinite(r.height_scale) || std::fabs(r.height_scale) > 1e6f)
     fail(ErrorCode::usage, "", "--height-scale must be finite and within [-1e6, 1e6]");
   if (r.max_size < 1 || r.max_size > kMaxSideLimit)
     fail(ErrorCode::usage, "", "--max-size must be within [1, " + std::to_string(kMaxSideLimit) + "]");
-  const bool size_given = r.output_width != 0 || r.output_height != 0;
-  if (size_given && (r.output_width < 1 || r.output_height < 1 || r.output_width > kMaxSideLimit ||
-                     r.output_height > kMaxSideLimit))
-    fail(ErrorCode::usage, "",
-         "--size must be WxH with each side within [1, " + std::to_string(kMaxSideLimit) + "]");
-  if (!r.height_path.empty() && same_file(r.height_path, r.normal_ts_path))
-    fail(ErrorCode::usage, r.normal_ts_path.string(),
-         "is also the height map input; choose another output name");
 }
 
-nlohmann::json options_json(const BakeRequest& r, int out_w, int out_h) {
+nlohmann::json options_json(const BakeRequest& r, int out_w, int out_h, std::string_view tangents) {
   return {
       {"height_scale", r.height_scale},
       {"filter", to_string(r.filter)},
@@ -110,9 +129,12 @@ nlohmann::json options_json(const BakeRequest& r, int out_w, int out_h) {
       {"format", to_string(r.format)},
       {"compression", to_string(r.compression)},
       {"max_size", r.max_size},
-      {"samples", 1},
-      {"space", "tangent"},
-      {"tangents", "unit-quad"},
+      {"samples", r.samples},
+      {"padding", r.padding},
+      {"bitangent", to_string(r.bitangent)},
+      {"uv_set", r.uv_set},
+      {"tangents", tangents},
+      {"outputs", {{"normal_ts", !r.normal_ts_path.empty()}, {"normal_os", !r.normal_os_path.empty()}}},
   };
 }
 
@@ -130,6 +152,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
   const Clock::time_point start = Clock::now();
   validate_request(request);
   if (!request.normal_ts_path.empty()) check_output_location(request.normal_ts_path);
+  if (!request.normal_os_path.empty()) check_output_location(request.normal_os_path);
   if (!request.mesh_out_path.empty()) check_output_location(request.mesh_out_path);
   if (!request.frames_path.empty()) check_output_location(request.frames_path);
 
@@ -147,14 +170,29 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
     if (progress && !progress(name, fraction)) fail(ErrorCode::cancelled, "", "cancelled");
   };
 
-  // The mesh: read, then tangent frames (the file's own when valid), then written back.
+  // The mesh: read, then tangent frames (the file's own when valid); written back after the bakes, so
+  // that --mesh-out can carry the normal map.
+  std::optional<Scene> scene;
+  std::vector<PrimitiveFrames> frames;
+  std::unique_ptr<VulkanContext> context;
+  auto device = [&]() -> VulkanContext& {
+    if (!context) {
+      Clock::time_point t = Clock::now();
+      report_progress("device", 0.0);
+      context = VulkanContext::create({request.device, request.validate});
+      stage("device").seconds = seconds_since(t);
+      result.device = context->device_info();
+      result.devices_considered = context->devices_considered();
+    }
+    return *context;
+  };
   if (!request.mesh_path.empty()) {
     Clock::time_point t = Clock::now();
     report_progress("mesh", 0.0);
     SceneOptions scene_options;
     scene_options.uv_set = request.uv_set;
     scene_options.node = request.node;
-    const Scene scene = load_scene(request.mesh_path, scene_options);
+    scene = load_scene(request.mesh_path, scene_options);
     stage("mesh").seconds = seconds_since(t);
     InputReport in;
     in.role = "mesh";
@@ -163,13 +201,13 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
     result.inputs.push_back(in);
     t = Clock::now();
     report_progress("tangents", 0.0);
-    const std::vector<PrimitiveFrames> frames = corner_frames(scene, request.recompute_tangents);
+    frames = corner_frames(*scene, request.recompute_tangents);
     MeshReport mesh;
-    mesh.primitives = scene.primitives.size();
-    mesh.triangles = scene.triangles;
+    mesh.primitives = scene->primitives.size();
+    mesh.triangles = scene->triangles;
     for (std::size_t i = 0; i < frames.size(); ++i) {
       (frames[i].generated ? mesh.primitives_generated : mesh.primitives_with_valid_tangents)++;
-      if (scene.primitives[i].normals.empty()) ++mesh.primitives_flat;
+      if (scene->primitives[i].normals.empty()) ++mesh.primitives_flat;
     }
     StageReport& tangents = stage("tangents");
     tangents.seconds = seconds_since(t);
@@ -180,28 +218,13 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
                                 std::to_string(mesh.primitives) + " primitives" +
                                 (mesh.primitives_with_valid_tangents ? "; the others have valid TANGENTs" : "");
     result.mesh = mesh;
-    if (!request.mesh_out_path.empty()) {
-      t = Clock::now();
-      write_mesh_with_tangents(scene, frames, request.mesh_out_path);
-      stage("write_mesh").seconds = seconds_since(t);
-      OutputReport out;
-      out.role = "mesh";
-      out.path = request.mesh_out_path.string();
-      std::error_code ec;
-      out.bytes = std::filesystem::file_size(request.mesh_out_path, ec);
-      result.outputs.push_back(out);
-    }
     if (!request.frames_path.empty()) {
-      t = Clock::now();
-      auto context = VulkanContext::create({request.device, request.validate});
-      stage("device").seconds = seconds_since(t);
-      result.device = context->device_info();
-      result.devices_considered = context->devices_considered();
       const int w = request.output_width ? request.output_width : 1024;
       const int h = request.output_height ? request.output_height : 1024;
+      VulkanContext& vk = device();
       t = Clock::now();
       report_progress("uv_raster", 0.0);
-      FramesOutcome frames_out = write_frames(*context, scene, frames, request, w, h);
+      FramesOutcome frames_out = write_frames(vk, *scene, frames, request, w, h);
       StageReport& raster = stage("uv_raster");
       raster.seconds = seconds_since(t);
       raster.device_seconds = frames_out.stats.device_seconds;
@@ -209,11 +232,116 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
                       std::to_string(frames_out.stats.tiles_total) + " tiles touched by a triangle were dispatched";
       result.tiles = frames_out.stats.tiles_dispatched;
       result.outputs.push_back(frames_out.output);
-      result.validation_messages = context->take_validation_messages();
     }
   }
 
-  if (!request.normal_ts_path.empty()) {
+  // Normal maps through the mesh stage: on the mesh, or on the unit quad as a two-triangle mesh.
+  const bool normals = !request.normal_ts_path.empty() || !request.normal_os_path.empty();
+  std::vector<std::uint16_t> gltf_normal_texels;
+  int gltf_normal_width = 0, gltf_normal_height = 0;
+  if (normals && !uses_unit_quad_stage(request)) {
+    const bool on_quad = !scene.has_value();
+    if (on_quad) {
+      scene = unit_quad_scene();
+      frames = corner_frames(*scene, false);
+    }
+    NormalOutputsJob job;
+    job.scene = &*scene;
+    job.frames = &frames;
+    Clock::time_point t = Clock::now();
+    report_progress("read_height", 0.0);
+    std::optional<LoadedHeight> loaded;
+    InputReport height_in;
+    if (!request.analytic_height.empty()) {
+      job.height.analytic = parse_analytic_field(request.analytic_height);
+      job.width = request.output_width ? request.output_width : 1024;
+      job.height_texels = request.output_height ? request.output_height : 1024;
+      job.height.width = job.width;
+      job.height.height = job.height_texels;
+      height_in.role = "height";
+      height_in.path = "analytic:" + request.analytic_height;
+      height_in.hash = hash_bytes(height_in.path.data(), height_in.path.size());
+      height_in.width = job.width;
+      height_in.height = job.height_texels;
+      height_in.channels = 1;
+      height_in.pixel_type = "analytic";
+    } else {
+      loaded = load_height(request);
+      height_in = loaded->report;
+      job.height.field = &loaded->field;
+      job.height.width = loaded->field.width;
+      job.height.height = loaded->field.height;
+      job.width = request.output_width ? request.output_width : loaded->field.width;
+      job.height_texels = request.output_height ? request.output_height : loaded->field.height;
+    }
+    stage("read_height").seconds = seconds_since(t);
+    result.inputs.push_back(height_in);
+    job.height.filter = request.filter;
+    job.height.wrap = request.wrap;
+    job.height.scale = request.invert_height ? -double(request.height_scale) : double(request.height_scale);
+    bool generated = false;
+    for (const PrimitiveFrames& f : frames) generated = generated || f.generated;
+    job.tangents = on_quad ? "unit-quad" : generated ? "mikktspace" : "file";
+    const std::string height_name =
+        !request.analytic_height.empty() ? height_in.path
+        : request.height_field           ? request.height_field->name
+                                         : request.height_path.filename().string();
+    job.inputs = (on_quad ? std::string() : "mesh=" + request.mesh_path.filename().string() + " " +
+                                                result.inputs.front().hash + "; ") +
+                 "height=" + height_name + " " + height_in.hash;
+    job.input_hash = height_in.hash;
+    const nlohmann::json options = options_json(request, job.width, job.height_texels, job.tangents);
+    result.options_json = options.dump();
+    job.options_hash = hash_bytes(result.options_json.data(), result.options_json.size());
+
+    VulkanContext& vk = device();
+    report_progress("mesh_normal", 0.0);
+    NormalOutcome outcome = write_mesh_normal_maps(vk, request, job);
+    StageReport& bake_stage = stage("mesh_normal");
+    bake_stage.seconds = outcome.bake_seconds;
+    bake_stage.device_seconds = outcome.stats.raster.device_seconds;
+    stage("write_normals").seconds = outcome.write_seconds;
+    if (result.mesh) result.mesh->degenerate_triangles = outcome.stats.degenerate_triangles;
+    result.tiles = outcome.stats.raster.tiles_dispatched;
+    for (OutputReport& o : outcome.outputs) result.outputs.push_back(std::move(o));
+    gltf_normal_texels = std::move(outcome.gltf_normal_texels);
+    gltf_normal_width = job.width;
+    gltf_normal_height = job.height_texels;
+    if (on_quad) scene.reset();
+  }
+
+  if (!request.mesh_out_path.empty()) {
+    Clock::time_point t = Clock::now();
+    std::optional<NormalTexture> texture;
+    StageReport& write_mesh = stage("write_mesh");
+    if (!gltf_normal_texels.empty()) {
+      // glTF's normalTexture (tangent space, +Y up, unorm, vertex bitangent): the baked map as a PNG.
+      PngLayout png;
+      png.width = gltf_normal_width;
+      png.height = gltf_normal_height;
+      png.channels = 3;
+      png.attributes = {{"kiln:version", KILN_VERSION_STRING}, {"kiln:map", "normal"}, {"kiln:space", "tangent"}};
+      texture.emplace();
+      texture->png = encode_png16(png, gltf_normal_texels.data(), 6, std::size_t(gltf_normal_width) * 6);
+      texture->tex_coord = request.uv_set;
+      write_mesh.reason = "--mesh-out asked for; the tangent-space map is recorded as the normalTexture";
+    } else if (!request.normal_ts_path.empty()) {
+      write_mesh.reason =
+          "--mesh-out asked for; no normalTexture: glTF decodes tangent-space maps as unorm, +Y up, vertex "
+          "bitangent, and this bake used other options";
+    }
+    write_mesh_with_tangents(*scene, frames, request.mesh_out_path, texture ? &*texture : nullptr);
+    write_mesh.seconds = seconds_since(t);
+    OutputReport out;
+    out.role = "mesh";
+    out.path = request.mesh_out_path.string();
+    std::error_code ec;
+    out.bytes = std::filesystem::file_size(request.mesh_out_path, ec);
+    result.outputs.push_back(out);
+  }
+  if (context) result.validation_messages = context->take_validation_messages();
+
+  if (normals && uses_unit_quad_stage(request)) {
     // The device is set up, and the bake's pipeline compiled, on another thread while the height map is
     // read (lavapipe compiles at first dispatch: 25-130 ms). The variant is a guess until the height
     // map's size is known: without --size it is always right.
@@ -246,16 +374,16 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
     result.inputs.push_back(height.report);
     const int out_w = request.output_width ? request.output_width : height.field.width;
     const int out_h = request.output_height ? request.output_height : height.field.height;
-    const nlohmann::json options = options_json(request, out_w, out_h);
+    const nlohmann::json options = options_json(request, out_w, out_h, "unit-quad");
     result.options_json = options.dump();
 
     // Device.
     report_progress("device", 0.0);
     DeviceSetup setup = device_setup.get();
-    std::unique_ptr<VulkanContext>& context = setup.context;
+    VulkanContext& quad_context = *setup.context;
     stage("device").seconds = setup.seconds;
-    result.device = context->device_info();
-    result.devices_considered = context->devices_considered();
+    result.device = quad_context.device_info();
+    result.devices_considered = quad_context.devices_considered();
 
     // Output header: everything a reader needs to use the file (docs/conventions.md, "EXR files").
     // Names only, never absolute paths, so files are the same on every machine.
@@ -303,7 +431,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
     BandSink sink = [&](int y0, int rows, const void* texels, std::size_t texel_stride, std::size_t row_stride) {
       writer.write_rows(y0, rows, texels, texel_stride, row_stride);
     };
-    HeightNormalStats stats = bake_height_normals(*context, job, sink, progress, setup.pipeline.get());
+    HeightNormalStats stats = bake_height_normals(quad_context, job, sink, progress, setup.pipeline.get());
     Clock::time_point finish_start = Clock::now();
     const std::uint64_t bytes = writer.finish();
     StageReport& normal_stage = stage("height_normal");
@@ -324,9 +452,20 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
     out.compression = std::string(to_string(request.compression));
     out.bytes = bytes;
     out.file_loss = stats.file_loss;
+    {
+      // The discretization estimate on a lattice of every 4th height texel (docs/conventions.md).
+      HeightSource source;
+      source.field = &height.field;
+      source.width = height.field.width;
+      source.height = height.field.height;
+      source.filter = request.filter;
+      source.wrap = request.wrap;
+      source.scale = request.invert_height ? -double(request.height_scale) : double(request.height_scale);
+      out.discretization = unit_quad_discretization(source, 4);
+    }
     result.outputs.push_back(out);
 
-  result.validation_messages = context->take_validation_messages();
+    result.validation_messages = quad_context.take_validation_messages();
   }
   result.seconds = seconds_since(start);
   report_progress("done", 1.0);
@@ -386,6 +525,8 @@ std::string_view to_string(Filter v) {
     case Filter::sobel: return "sobel";
     case Filter::scharr: return "scharr";
     case Filter::prewitt: return "prewitt";
+    case Filter::central4: return "central4";
+    case Filter::central6: return "central6";
   }
   return "central";
 }
@@ -399,6 +540,7 @@ std::string_view to_string(Wrap v) {
 }
 std::string_view to_string(NormalY v) { return v == NormalY::up ? "up" : "down"; }
 std::string_view to_string(Encoding v) { return v == Encoding::unorm ? "unorm" : "signed"; }
+std::string_view to_string(Bitangent v) { return v == Bitangent::vertex ? "vertex" : "pixel"; }
 std::string_view to_string(HeightChannel v) {
   switch (v) {
     case HeightChannel::first: return "first";

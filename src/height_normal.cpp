@@ -42,6 +42,8 @@ float filter_denominator(Filter f) {
     case Filter::sobel: return 8.0f;
     case Filter::scharr: return 32.0f;
     case Filter::prewitt: return 6.0f;
+    case Filter::central4:
+    case Filter::central6: break;  // not in the unit-quad stage: bake() sends them to the mesh stage
   }
   return 2.0f;
 }
@@ -52,6 +54,8 @@ std::uint32_t filter_id(Filter f) {
     case Filter::sobel: return KILN_FILTER_SOBEL;
     case Filter::scharr: return KILN_FILTER_SCHARR;
     case Filter::prewitt: return KILN_FILTER_PREWITT;
+    case Filter::central4:
+    case Filter::central6: break;  // not in the unit-quad stage: bake() sends them to the mesh stage
   }
   return KILN_FILTER_CENTRAL;
 }

@@ -17,4 +17,10 @@ struct PlannedStage {
 
 std::vector<PlannedStage> plan_bake(const BakeRequest& request);
 
+// Whether the normal map of a request goes to the unit-quad stage (height_normal.comp): no mesh, a
+// height map, one of its 3x3 filters, one sample, a tangent-space EXR alone. Every other normal bake
+// runs the mesh stage (uv_raster + mesh_normal), on the unit quad as a two-triangle mesh when no mesh
+// is given.
+bool uses_unit_quad_stage(const BakeRequest& request);
+
 }  // namespace kiln

@@ -73,22 +73,31 @@ std::string report_json(const BakeResult& r) {
                               {"compression", o.compression}, {"bytes", o.bytes}});
       continue;
     }
-    j["outputs"].push_back({{"role", o.role},
-                            {"path", o.path},
-                            {"width", o.width},
-                            {"height", o.height},
-                            {"channels", o.channels},
-                            {"pixel_type", o.pixel_type},
-                            {"compression", o.compression},
-                            {"bytes", o.bytes},
-                            {"error", {{"file_loss", angles_json(o.file_loss)}}}});
+    nlohmann::json error = {{"file_loss", angles_json(o.file_loss)}};
+    if (o.discretization) error["discretization"] = angles_json(*o.discretization);
+    if (o.analytic_error) error["analytic"] = angles_json(*o.analytic_error);
+    nlohmann::json out = {{"role", o.role},
+                          {"path", o.path},
+                          {"width", o.width},
+                          {"height", o.height},
+                          {"channels", o.channels},
+                          {"pixel_type", o.pixel_type},
+                          {"compression", o.compression},
+                          {"bytes", o.bytes},
+                          {"error", error}};
+    if (o.discretization) {
+      out["covered_texels"] = o.covered_texels;
+      out["singular_texels"] = o.singular_texels;
+    }
+    j["outputs"].push_back(out);
   }
   if (r.mesh)
     j["mesh"] = {{"primitives", r.mesh->primitives},
                  {"triangles", r.mesh->triangles},
                  {"primitives_with_valid_tangents", r.mesh->primitives_with_valid_tangents},
                  {"primitives_generated", r.mesh->primitives_generated},
-                 {"primitives_flat", r.mesh->primitives_flat}};
+                 {"primitives_flat", r.mesh->primitives_flat},
+                 {"degenerate_triangles", r.mesh->degenerate_triangles}};
   j["tiles"] = r.tiles;
   j["bands"] = r.bands;
   j["validation_messages"] = r.validation_messages;

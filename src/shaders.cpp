@@ -7,6 +7,7 @@
 #include "height_normal_half.spv.h"
 #include "uv_raster.spv.h"
 #include "uv_raster_frames.spv.h"
+#include "mesh_normal.spv.h"
 #include "uv_raster_owners.spv.h"
 #include "uv_raster_jfa.spv.h"
 
@@ -18,6 +19,7 @@ std::span<const std::uint32_t> shader_code(ShaderId id) {
     case ShaderId::height_normal_float: return kiln_spirv_height_normal_float;
     case ShaderId::uv_raster: return kiln_spirv_uv_raster;
     case ShaderId::uv_raster_frames: return kiln_spirv_uv_raster_frames;
+    case ShaderId::mesh_normal: return kiln_spirv_mesh_normal;
     case ShaderId::uv_raster_owners: return kiln_spirv_uv_raster_owners;
     case ShaderId::uv_raster_jfa: return kiln_spirv_uv_raster_jfa;
   }

@@ -25,5 +25,6 @@ kiln_test(kiln_unit_tests unit unit_tiling.cpp unit_reference.cpp unit_misc.cpp 
 kiln_test(kiln_tangent_tests unit unit_tangents.cpp)
 kiln_test(kiln_gpu_tests gpu gpu_height_normal.cpp)
 kiln_test(kiln_raster_tests gpu gpu_uv_raster.cpp raster_reference.cpp)
+kiln_test(kiln_mesh_normal_tests gpu gpu_mesh_normal.cpp normal_reference.cpp raster_reference.cpp)
 kiln_test(kiln_cli_tests cli cli_tests.cpp)
 add_dependencies(kiln_cli_tests kiln)

@@ -255,12 +255,16 @@ TEST(Cli, OutputIsAlsoTheInput) {
   EXPECT_TRUE(read_file(tmp / "h.exr") == bytes) << "the height map was modified";
 }
 
-TEST(Cli, OutputNotExr) {
+TEST(Cli, OutputNeitherExrNorPng) {
   TempDir tmp;
   write_random_png(tmp / "h.png", 16, 16);
   const auto before = tmp.entries();
-  CommandResult r = run_kiln(bake_args(tmp / "h.png", tmp / "n.png"));
-  expect_error(r, kUsage, tmp / "n.png", {".exr"});
+  CommandResult r = run_kiln(bake_args(tmp / "h.png", tmp / "n.tif"));
+  expect_error(r, kUsage, tmp / "n.tif", {".exr or .png"});
+  EXPECT_EQ(tmp.entries(), before);
+  // PNG holds [0, 1] only: signed values are refused before any work.
+  r = run_kiln(bake_args(tmp / "h.png", tmp / "n.png", {"--encoding", "signed"}));
+  expect_error(r, kUsage, tmp / "n.png", {"PNG stores only values in [0, 1]"});
   EXPECT_EQ(tmp.entries(), before);
 }
 

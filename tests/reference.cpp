@@ -19,6 +19,8 @@ Kernel kernel_u(Filter f) {
     case Filter::sobel: return {{{-1, 0, 1}, {-2, 0, 2}, {-1, 0, 1}}, 8};
     case Filter::scharr: return {{{-3, 0, 3}, {-10, 0, 10}, {-3, 0, 3}}, 32};
     case Filter::prewitt: return {{{-1, 0, 1}, {-1, 0, 1}, {-1, 0, 1}}, 6};
+    case Filter::central4:
+    case Filter::central6: break;  // the unit-quad stage's reference has only the 3x3 filters
   }
   return {};
 }

@@ -44,10 +44,11 @@ std::string_view to_string(ErrorCode code);
 // ---------------------------------------------------------------------------------------------
 // Options (the words of docs/conventions.md)
 
-enum class Filter { central, sobel, scharr, prewitt };
+enum class Filter { central, sobel, scharr, prewitt, central4, central6 };
 enum class Wrap { repeat, clamp, mirror };
 enum class NormalY { up, down };                // down: DirectX convention, stores -t.y
 enum class Encoding { unorm, signed_values };   // unorm: rgb = 0.5 t + 0.5; signed: rgb = t
+enum class Bitangent { vertex, pixel };         // vertex: B_k = w_k N_k x T_k interpolated (glTF, MikkTSpace)
 enum class HeightChannel { first, r, g, b, a, luma };
 enum class PixelFormat { half, float32 };
 enum class Compression { none, rle, zips, zip, piz, pxr24, b44, b44a, dwaa, dwab };
@@ -56,6 +57,7 @@ std::string_view to_string(Filter v);
 std::string_view to_string(Wrap v);
 std::string_view to_string(NormalY v);
 std::string_view to_string(Encoding v);
+std::string_view to_string(Bitangent v);
 std::string_view to_string(HeightChannel v);
 std::string_view to_string(PixelFormat v);
 std::string_view to_string(Compression v);
@@ -78,12 +80,15 @@ struct BakeRequest {
   bool recompute_tangents = false;           // ignore valid TANGENTs of the file (--tangents recompute)
   std::filesystem::path height_path;         // height map read with OpenImageIO (EXR, PNG, TIFF, ...)
   std::optional<HeightField> height_field;   // in-memory alternative to height_path
+  std::string analytic_height;               // or a built-in analytic field (--height analytic:NAME):
+                                             //   "sines", "sines-hf", "bumps", "ramp" (docs/conventions.md)
   HeightChannel height_channel = HeightChannel::first;  // which channel holds the height
   bool invert_height = false;                // use 1 - h
   int max_size = 16384;                      // largest accepted input side in texels, checked before decoding
 
   // Outputs.
-  std::filesystem::path normal_ts_path;      // tangent-space normal map (.exr); empty: not wanted
+  std::filesystem::path normal_ts_path;      // tangent-space normal map (.exr or .png); empty: not wanted
+  std::filesystem::path normal_os_path;      // object-space normal map (.exr or .png); needs a mesh or the quad
   std::filesystem::path mesh_out_path;       // the mesh with TANGENT added (.gltf or .glb); needs mesh_path
   std::filesystem::path frames_path;         // per-texel P N T mask of the mesh's atlas (.exr, float)
   int samples = 1;                           // sub-texel points per texel: 1, 4, 9 or 16
@@ -99,6 +104,7 @@ struct BakeRequest {
   Wrap wrap = Wrap::repeat;
   NormalY normal_y = NormalY::up;
   Encoding encoding = Encoding::unorm;
+  Bitangent bitangent = Bitangent::vertex;
 
   // The device.
   std::string device;           // "": best device (discrete, integrated, virtual, CPU); else index or name
@@ -176,6 +182,13 @@ struct OutputReport {
   // What the written file loses: the angle between the normal kiln computed (float32) and the normal
   // an engine decodes from the stored values (docs/conventions.md, "Error figures").
   AngleStats file_loss;
+  // Normal maps baked by the mesh stage (docs/conventions.md, "Error figures"): the filter's
+  // discretization estimate (its difference to the 8th-order reference stencil), the error against
+  // the analytic truth (analytic heights only), and texels where a sample kept the smooth normal.
+  std::optional<AngleStats> discretization;
+  std::optional<AngleStats> analytic_error;
+  std::uint64_t covered_texels = 0;
+  std::uint64_t singular_texels = 0;
 };
 
 struct MeshReport {
@@ -184,6 +197,7 @@ struct MeshReport {
   std::uint64_t primitives_with_valid_tangents = 0;  // used as they are
   std::uint64_t primitives_generated = 0;            // MikkTSpace ran
   std::uint64_t primitives_flat = 0;                 // no NORMAL: flat normals written
+  std::uint64_t degenerate_triangles = 0;            // zero area or zero UV area: keep the smooth normal
 };
 
 struct BakeResult {

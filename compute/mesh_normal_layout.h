@@ -1,0 +1,47 @@
+// Layout of the mesh normal shading pass (compute/mesh_normal.comp, src/mesh_normal.cpp), shared by
+// C++ and GLSL. The pass is a uv_raster shading pass (compute/common/shading_pass.glsl): its bindings
+// and push constants are those; what is its own is below.
+#ifndef KILN_MESH_NORMAL_LAYOUT_H
+#define KILN_MESH_NORMAL_LAYOUT_H
+
+// Specialization constant ids (0 is the raster's samples per axis).
+#define KILN_MN_SPEC_ANALYTIC 1    // KILN_ANALYTIC_* of analytic_fields.h: the truth to compare with
+#define KILN_MN_SPEC_BITANGENT 2   // 0 vertex, 1 pixel
+#define KILN_MN_SPEC_ENCODING 3    // KILN_ENCODING_* (layouts.h)
+#define KILN_MN_SPEC_Y_DOWN 4      // 0 up, 1 down
+#define KILN_MN_SPEC_TS_FORMAT 5   // KILN_MN_FORMAT_* of the tangent-space output
+#define KILN_MN_SPEC_OS_FORMAT 6   // and of the object-space output
+
+// What a stored value is rounded to, so that the error figures describe exactly what the file holds.
+#define KILN_MN_FORMAT_FLOAT 0
+#define KILN_MN_FORMAT_HALF 1   // the nearest half (ties to even); the texel holds the half's value
+#define KILN_MN_FORMAT_UNORM16 2  // round(clamp(x, 0, 1) * 65535); the texel holds the integer
+
+// Attributes of a triangle (rgba32f texels): the corners' world normals (xyz) and tangents (xyz, w),
+// then P_u and P_v (world, xyz), then the rows of the linear map from world to the primitive's own
+// coordinates for normals (the transpose of the node's linear part; xyz).
+#define KILN_MN_ATTR_NORMAL 0
+#define KILN_MN_ATTR_TANGENT 3
+#define KILN_MN_ATTR_PU 6
+#define KILN_MN_ATTR_PV 7
+#define KILN_MN_ATTR_OBJECT 8
+#define KILN_MN_ATTRIBUTE_TEXELS 11
+
+// The extra input: two header texels, then the band's window of height derivatives (h_u, h_v, r_u,
+// r_v per height texel, row-major, src/height_derivatives.h).
+//   texel 0: window col0, row0, cols, rows (integers as floats)
+//   texel 1: x scale, y scale (height-map texels per sample-coordinate unit), 0, 0
+//   texel 2: the analytic field's height scale, 0, 0, 0
+#define KILN_MN_EXTRA_HEADER 3
+
+// The output: 12 floats a texel (three vec4):
+//   0-2 tangent-space stored values, 3 its file loss (degrees)
+//   4-6 object-space stored values, 7 its file loss
+//   8 discretization estimate (degrees), 9 error of the tangent-space file against the analytic truth,
+//   10 error of the object-space file against it, 11 mask + 2 * flags (KILN_MN_FLAG_*)
+#define KILN_MN_OUTPUT_FLOATS 12
+#define KILN_MN_MASK_CHANNEL 11
+#define KILN_MN_FLAG_SINGULAR_BUMP 1   // some sample kept the smooth normal: the bump determinant vanished
+#define KILN_MN_FLAG_SINGULAR_FRAME 2  // some sample's [T B N] was singular: stored as +z
+
+#endif

@@ -1,0 +1,242 @@
+// mesh_normal: scene -> per-triangle surface attributes -> uv_raster coverage -> the mesh normal shading
+// pass, whose extra input is the band's window of height derivatives.
+#include "mesh_normal.h"
+
+#include <Imath/half.h>
+
+#include <glm/geometric.hpp>
+#include <glm/mat3x3.hpp>
+#include <glm/matrix.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+
+#include "analytic_fields.h"
+#include "failure.h"
+#include "frames_output.h"
+#include "layouts.h"
+#include "mesh_normal_layout.h"
+
+namespace kiln {
+namespace {
+
+using Attributes = std::array<float, 4 * KILN_MN_ATTRIBUTE_TEXELS>;
+
+void put(Attributes& a, int texel, const glm::dvec3& v, double w = 0.0) {
+  a[std::size_t(4 * texel)] = float(v.x);
+  a[std::size_t(4 * texel + 1)] = float(v.y);
+  a[std::size_t(4 * texel + 2)] = float(v.z);
+  a[std::size_t(4 * texel + 3)] = float(w);
+}
+
+// Per triangle, in the order of world_triangles(): the corners' world normals and tangents, P_u and
+// P_v, and the world-to-object map for normals. P_u and P_v come from the primitive's own positions
+// (differences of nearby points lose nothing far from the origin) and are then mapped by the node's
+// linear part, in double.
+std::vector<Attributes> surface_attributes(const Scene& scene, std::span<const RasterTriangle> triangles,
+                                           std::uint64_t& degenerate) {
+  std::vector<Attributes> out;
+  out.reserve(triangles.size());
+  std::size_t t = 0;
+  for (const ScenePrimitive& p : scene.primitives) {
+    const glm::dmat3 linear(p.world);
+    const glm::dmat3 to_object = glm::transpose(linear);  // normals: n_object ~ A^T n_world
+    for (std::size_t c = 0; c < p.indices.size(); c += 3, ++t) {
+      const RasterTriangle& r = triangles[t];
+      Attributes a{};
+      for (int k = 0; k < 3; ++k) {
+        put(a, KILN_MN_ATTR_NORMAL + k, glm::dvec3(r.normal[k][0], r.normal[k][1], r.normal[k][2]));
+        put(a, KILN_MN_ATTR_TANGENT + k, glm::dvec3(r.tangent[k][0], r.tangent[k][1], r.tangent[k][2]),
+            r.tangent[k][3]);
+      }
+      const glm::dvec3 p0 = p.positions[p.indices[c]], p1 = p.positions[p.indices[c + 1]],
+                       p2 = p.positions[p.indices[c + 2]];
+      const glm::dvec2 t0 = p.uvs[p.indices[c]], t1 = p.uvs[p.indices[c + 1]], t2 = p.uvs[p.indices[c + 2]];
+      const glm::dvec3 e1 = p1 - p0, e2 = p2 - p0;
+      const glm::dvec2 d1 = t1 - t0, d2 = t2 - t0;
+      const double det = d1.x * d2.y - d2.x * d1.y;
+      glm::dvec3 pu(0.0), pv(0.0);
+      if (det != 0.0 && std::isfinite(det)) {
+        // [e1 e2] = [P_u P_v] [d1 d2]
+        pu = linear * ((e1 * d2.y - e2 * d1.y) / det);
+        pv = linear * ((e2 * d1.x - e1 * d2.x) / det);
+      }
+      if (det == 0.0 || glm::length(glm::cross(e1, e2)) == 0.0) ++degenerate;
+      put(a, KILN_MN_ATTR_PU, pu);
+      put(a, KILN_MN_ATTR_PV, pv);
+      for (int k = 0; k < 3; ++k) put(a, KILN_MN_ATTR_OBJECT + k, glm::dvec3(to_object[0][k], to_object[1][k], to_object[2][k]));
+      out.push_back(a);
+    }
+  }
+  return out;
+}
+
+std::uint32_t format_id(StoredFormat f) {
+  switch (f) {
+    case StoredFormat::float32: return KILN_MN_FORMAT_FLOAT;
+    case StoredFormat::half: return KILN_MN_FORMAT_HALF;
+    case StoredFormat::unorm16: return KILN_MN_FORMAT_UNORM16;
+  }
+  return KILN_MN_FORMAT_HALF;
+}
+
+std::uint32_t analytic_id(const HeightSource& h) {
+  if (!h.analytic) return KILN_ANALYTIC_NONE;
+  switch (*h.analytic) {
+    case AnalyticField::sines: return KILN_ANALYTIC_SINES;
+    case AnalyticField::sines_hf: return KILN_ANALYTIC_SINES_HF;
+    case AnalyticField::bumps: return KILN_ANALYTIC_BUMPS;
+    case AnalyticField::ramp: return KILN_ANALYTIC_RAMP;
+  }
+  return KILN_ANALYTIC_NONE;
+}
+
+// mean, p99 (the smallest value with at least 99 % at or below it) and max of `values`.
+AngleStats summarize(std::vector<float>& values) {
+  AngleStats s;
+  s.count = values.size();
+  if (values.empty()) return s;
+  double sum = 0;
+  float worst = 0;
+  for (float v : values) {
+    sum += v;
+    worst = std::max(worst, v);
+  }
+  s.mean_deg = sum / double(values.size());
+  s.max_deg = worst;
+  const std::size_t k = std::min(values.size() - 1, std::size_t(std::ceil(0.99 * double(values.size()))) - 1);
+  std::nth_element(values.begin(), values.begin() + std::ptrdiff_t(k), values.end());
+  s.p99_deg = values[k];
+  return s;
+}
+
+}  // namespace
+
+Scene unit_quad_scene() {
+  Scene scene;
+  scene.file = "unit quad";
+  ScenePrimitive p;
+  p.node_name = "unit quad";
+  // P = (u, 1 - v, 0), N = +z, T = +x (docs/conventions.md, "The unit quad").
+  p.uvs = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+  for (const glm::dvec2& uv : p.uvs) p.positions.push_back({uv.x, 1.0 - uv.y, 0.0});
+  p.normals.assign(4, glm::dvec3(0, 0, 1));
+  p.tangents.assign(4, glm::dvec4(1, 0, 0, 1));
+  p.indices = {0, 3, 1, 1, 3, 2};
+  p.mode = "triangles";
+  scene.primitives.push_back(std::move(p));
+  scene.triangles = 2;
+  return scene;
+}
+
+MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job) {
+  MeshNormalMap result;
+  const std::vector<RasterTriangle> triangles = world_triangles(*job.scene, *job.frames);
+  const std::vector<Attributes> attributes = surface_attributes(*job.scene, triangles, result.stats.degenerate_triangles);
+  const HeightSource& height = job.height;
+  const int W = job.width, H = job.height_texels;
+  const int S = int(std::lround(std::sqrt(double(job.samples))));
+
+  ShadingPass pass;
+  pass.shader = ShaderId::mesh_normal;
+  pass.constants = {
+      {KILN_MN_SPEC_ANALYTIC, analytic_id(height)},
+      {KILN_MN_SPEC_BITANGENT, job.bitangent == Bitangent::pixel ? 1u : 0u},
+      {KILN_MN_SPEC_ENCODING, job.encoding == Encoding::unorm ? std::uint32_t(KILN_ENCODING_UNORM)
+                                                              : std::uint32_t(KILN_ENCODING_SIGNED)},
+      {KILN_MN_SPEC_Y_DOWN, job.normal_y == NormalY::down ? 1u : 0u},
+      {KILN_MN_SPEC_TS_FORMAT, format_id(job.ts_format)},
+      {KILN_MN_SPEC_OS_FORMAT, format_id(job.os_format)},
+  };
+  pass.output_floats = KILN_MN_OUTPUT_FLOATS;
+  pass.attribute_texels = KILN_MN_ATTRIBUTE_TEXELS;
+  pass.fill_attributes = [&attributes](std::size_t triangle, float (*texels)[4]) {
+    std::memcpy(texels, attributes[triangle].data(), sizeof(Attributes));
+  };
+  pass.extra_texels = [&](int y0, int y1) {
+    return KILN_MN_EXTRA_HEADER + derivative_window(height, W, H, y0, y1).texels();
+  };
+  pass.fill_extra = [&](int y0, int y1, float* texels) {
+    const DerivativeWindow window = derivative_window(height, W, H, y0, y1);
+    const float header[4 * KILN_MN_EXTRA_HEADER] = {
+        float(window.col0), float(window.row0), float(window.cols), float(window.rows),
+        // Sample coordinates are (2 (i S + a) + 1) / (2 S W): to height texels, times the map's width.
+        float(double(height.width) / (2.0 * S * W)), float(double(height.height) / (2.0 * S * H)), 0.0f, 0.0f,
+        float(height.scale), 0.0f, 0.0f, 0.0f};
+    std::memcpy(texels, header, sizeof header);
+    fill_derivatives(height, window, texels + 4 * KILN_MN_EXTRA_HEADER);
+  };
+  pass.mask_channel = KILN_MN_MASK_CHANNEL;
+
+  FrameOptions options;
+  options.width = W;
+  options.height = H;
+  options.samples = job.samples;
+  options.padding = job.padding;
+  options.max_band_texels = job.max_band_texels;
+  std::vector<FrameMap> maps = rasterize_and_shade(context, triangles, options, {&pass, 1});
+  result.map = std::move(maps.front());
+  result.stats.raster = result.map.stats;
+
+  // The figures, over covered texels.
+  const std::size_t texels = std::size_t(W) * std::size_t(H);
+  std::vector<float> ts_loss, os_loss, discretization, ts_truth, os_truth;
+  const bool analytic = height.analytic.has_value();
+  const float* t = result.map.texels.data();
+  for (std::size_t i = 0; i < texels; ++i, t += KILN_MN_OUTPUT_FLOATS) {
+    const float m = t[KILN_MN_MASK_CHANNEL];
+    if (!(m > 0.0f)) continue;
+    const int flags = int(m / 2.0f);
+    ++result.stats.covered_texels;
+    if (flags & KILN_MN_FLAG_SINGULAR_BUMP) ++result.stats.singular_bump_texels;
+    if (flags & KILN_MN_FLAG_SINGULAR_FRAME) ++result.stats.singular_frame_texels;
+    ts_loss.push_back(t[3]);
+    os_loss.push_back(t[7]);
+    discretization.push_back(t[8]);
+    if (analytic) {
+      ts_truth.push_back(t[9]);
+      os_truth.push_back(t[10]);
+    }
+  }
+  result.stats.ts_loss = summarize(ts_loss);
+  result.stats.os_loss = summarize(os_loss);
+  result.stats.discretization = summarize(discretization);
+  if (analytic) {
+    result.stats.ts_truth = summarize(ts_truth);
+    result.stats.os_truth = summarize(os_truth);
+  }
+  return result;
+}
+
+void extract_rgb(const FrameMap& map, int first, StoredFormat format, int y0, int rows, std::vector<std::uint8_t>& out) {
+  const std::size_t count = std::size_t(map.width) * std::size_t(rows);
+  const std::size_t stride = std::size_t(map.floats_per_texel);
+  const float* in = map.texels.data() + std::size_t(y0) * std::size_t(map.width) * stride + std::size_t(first);
+  switch (format) {
+    case StoredFormat::half: {
+      out.resize(count * 3 * sizeof(std::uint16_t));
+      auto* o = reinterpret_cast<std::uint16_t*>(out.data());
+      for (std::size_t i = 0; i < count; ++i, in += stride)
+        for (int c = 0; c < 3; ++c) *o++ = Imath::half(in[c]).bits();  // exact: the device rounded already
+      break;
+    }
+    case StoredFormat::float32: {
+      out.resize(count * 3 * sizeof(float));
+      auto* o = reinterpret_cast<float*>(out.data());
+      for (std::size_t i = 0; i < count; ++i, in += stride)
+        for (int c = 0; c < 3; ++c) *o++ = in[c];
+      break;
+    }
+    case StoredFormat::unorm16: {
+      out.resize(count * 3 * sizeof(std::uint16_t));
+      auto* o = reinterpret_cast<std::uint16_t*>(out.data());
+      for (std::size_t i = 0; i < count; ++i, in += stride)
+        for (int c = 0; c < 3; ++c) *o++ = std::uint16_t(std::clamp(in[c], 0.0f, 65535.0f));
+      break;
+    }
+  }
+}
+
+}  // namespace kiln

@@ -1,0 +1,179 @@
+// normal_outputs: the mesh normal bake -> EXR / PNG files, in bands of rows.
+#include "normal_outputs.h"
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+
+#include "exr_writer.h"
+#include "failure.h"
+#include "kiln_version.h"
+#include "mesh_normal_layout.h"
+#include "png_writer.h"
+
+namespace kiln {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+bool is_png(const std::filesystem::path& p) {
+  std::string e = p.extension().string();
+  for (char& c : e) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return e == ".png";
+}
+
+constexpr int kWriteRows = 256;
+
+struct Attribute {
+  std::string name, value;
+};
+
+// Writes channels [first, first + 3) of `map` to `path`; returns the file's size.
+std::uint64_t write_map(const FrameMap& map, int first, const std::filesystem::path& path, StoredFormat format,
+                        Compression compression, const std::vector<Attribute>& attributes, const BakeRequest& request) {
+  const int W = map.width, H = map.height;
+  std::vector<std::uint8_t> rows;
+  if (format == StoredFormat::unorm16) {
+    PngLayout layout;
+    layout.width = W;
+    layout.height = H;
+    layout.channels = 3;
+    for (const Attribute& a : attributes) layout.attributes.emplace_back(a.name, a.value);
+    PngWriter writer(path, layout);
+    for (int y = 0; y < H; y += kWriteRows) {
+      const int n = std::min(kWriteRows, H - y);
+      extract_rgb(map, first, format, y, n, rows);
+      writer.write_rows(y, n, reinterpret_cast<const std::uint16_t*>(rows.data()), 6, std::size_t(W) * 6);
+    }
+    return writer.finish();
+  }
+  ExrLayout layout;
+  layout.width = W;
+  layout.height = H;
+  layout.channels = {"R", "G", "B"};
+  layout.format = format == StoredFormat::half ? PixelFormat::half : PixelFormat::float32;
+  layout.compression = compression;
+  for (const Attribute& a : attributes) {
+    ExrAttribute e;
+    e.name = a.name;
+    e.text = a.value;
+    if (a.name == "kiln:heightScale") {
+      e.kind = ExrAttribute::Kind::float32;
+      e.number = request.height_scale;
+    } else if (a.name == "kiln:samples" || a.name == "kiln:padding" || a.name == "kiln:uvSet" ||
+               a.name == "kiln:invertHeight") {
+      e.kind = ExrAttribute::Kind::int32;
+      e.integer = std::stoi(a.value);
+    }
+    layout.attributes.push_back(e);
+  }
+  ExrWriter writer(path, layout);
+  const std::size_t bytes = format == StoredFormat::half ? 2 : 4;
+  for (int y = 0; y < H; y += kWriteRows) {
+    const int n = std::min(kWriteRows, H - y);
+    extract_rgb(map, first, format, y, n, rows);
+    writer.write_rows(y, n, rows.data(), 3 * bytes, std::size_t(W) * 3 * bytes);
+  }
+  return writer.finish();
+}
+
+}  // namespace
+
+StoredFormat stored_format(const std::filesystem::path& path, PixelFormat format) {
+  if (is_png(path)) return StoredFormat::unorm16;
+  return format == PixelFormat::half ? StoredFormat::half : StoredFormat::float32;
+}
+
+NormalOutcome write_mesh_normal_maps(VulkanContext& context, const BakeRequest& request, const NormalOutputsJob& job) {
+  NormalOutcome outcome;
+  const bool ts = !request.normal_ts_path.empty(), os = !request.normal_os_path.empty();
+  MeshNormalJob bake;
+  bake.scene = job.scene;
+  bake.frames = job.frames;
+  bake.height = job.height;
+  bake.width = job.width;
+  bake.height_texels = job.height_texels;
+  bake.samples = request.samples;
+  bake.padding = request.padding;
+  bake.ts_format = ts ? stored_format(request.normal_ts_path, request.format) : StoredFormat::float32;
+  bake.os_format = os ? stored_format(request.normal_os_path, request.format) : StoredFormat::float32;
+  bake.normal_y = request.normal_y;
+  bake.encoding = request.encoding;
+  bake.bitangent = request.bitangent;
+  bake.max_band_texels = request.max_band_texels;
+  Clock::time_point t = Clock::now();
+  MeshNormalMap result = bake_mesh_normals(context, bake);
+  outcome.bake_seconds = seconds_since(t);
+  outcome.stats = result.stats;
+
+  t = Clock::now();
+  std::vector<Attribute> common = {
+      {"kiln:version", KILN_VERSION_STRING},
+      {"kiln:map", "normal"},
+      {"kiln:tangents", job.tangents},
+      {"kiln:bitangent", std::string(to_string(request.bitangent))},
+      {"kiln:filter", std::string(to_string(request.filter))},
+      {"kiln:wrap", std::string(to_string(request.wrap))},
+      {"kiln:heightScale", std::to_string(request.height_scale)},
+      {"kiln:invertHeight", request.invert_height ? "1" : "0"},
+      {"kiln:samples", std::to_string(request.samples)},
+      {"kiln:padding", std::to_string(request.padding)},
+      {"kiln:uvSet", std::to_string(request.uv_set)},
+      {"kiln:inputHash", job.input_hash},
+      {"kiln:inputs", job.inputs},
+      {"kiln:optionsHash", job.options_hash},
+  };
+  auto report = [&](const std::string& role, const std::filesystem::path& path, StoredFormat format,
+                    std::uint64_t bytes, const AngleStats& loss, const std::optional<AngleStats>& truth) {
+    OutputReport out;
+    out.role = role;
+    out.path = path.string();
+    out.width = job.width;
+    out.height = job.height_texels;
+    out.channels = "RGB";
+    out.pixel_type = format == StoredFormat::unorm16 ? "uint16" : format == StoredFormat::half ? "half" : "float";
+    out.compression = format == StoredFormat::unorm16 ? "png" : std::string(to_string(request.compression));
+    out.bytes = bytes;
+    out.file_loss = loss;
+    out.discretization = result.stats.discretization;
+    out.analytic_error = truth;
+    out.covered_texels = result.stats.covered_texels;
+    out.singular_texels = result.stats.singular_bump_texels + result.stats.singular_frame_texels;
+    outcome.outputs.push_back(out);
+  };
+  if (ts) {
+    std::vector<Attribute> a = common;
+    a.push_back({"kiln:space", "tangent"});
+    a.push_back({"kiln:normalY", std::string(to_string(request.normal_y))});
+    a.push_back({"kiln:encoding", std::string(to_string(request.encoding))});
+    const std::uint64_t bytes =
+        write_map(result.map, 0, request.normal_ts_path, bake.ts_format, request.compression, a, request);
+    report("normal-ts", request.normal_ts_path, bake.ts_format, bytes, result.stats.ts_loss, result.stats.ts_truth);
+  }
+  if (os) {
+    std::vector<Attribute> a = common;
+    a.push_back({"kiln:space", "object"});
+    a.push_back({"kiln:encoding", "unorm"});
+    const std::uint64_t bytes =
+        write_map(result.map, 4, request.normal_os_path, bake.os_format, request.compression, a, request);
+    report("normal-os", request.normal_os_path, bake.os_format, bytes, result.stats.os_loss, result.stats.os_truth);
+  }
+  if (ts && request.encoding == Encoding::unorm && request.normal_y == NormalY::up &&
+      request.bitangent == Bitangent::vertex && !request.mesh_out_path.empty()) {
+    // glTF's normalTexture: 16-bit unorm of the stored values (a PNG file already is).
+    const std::size_t n = std::size_t(job.width) * std::size_t(job.height_texels);
+    outcome.gltf_normal_texels.resize(3 * n);
+    const float* in = result.map.texels.data();
+    for (std::size_t i = 0; i < n; ++i, in += KILN_MN_OUTPUT_FLOATS)
+      for (int c = 0; c < 3; ++c)
+        outcome.gltf_normal_texels[3 * i + std::size_t(c)] =
+            bake.ts_format == StoredFormat::unorm16
+                ? std::uint16_t(in[c])
+                : std::uint16_t(std::lround(std::clamp(double(in[c]), 0.0, 1.0) * 65535.0));
+  }
+  outcome.write_seconds = seconds_since(t);
+  return outcome;
+}
+
+}  // namespace kiln

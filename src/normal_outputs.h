@@ -1,0 +1,44 @@
+// normal_outputs: `--normal-ts` / `--normal-os` on a mesh (or the unit quad through the mesh stage):
+// the bake of mesh_normal, written as EXR (half or float) or 16-bit PNG by each file's extension, with
+// the conventions in the header and every error figure in the report.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "gltf_scene.h"
+#include "gltf_writer.h"
+#include "height_derivatives.h"
+#include "kiln/kiln.h"
+#include "mesh_normal.h"
+#include "vk_context.h"
+
+namespace kiln {
+
+struct NormalOutputsJob {
+  const Scene* scene = nullptr;
+  const std::vector<PrimitiveFrames>* frames = nullptr;
+  HeightSource height;
+  int width = 0, height_texels = 0;
+  std::string tangents;  // kiln:tangents: "mikktspace", "file", "unit-quad"
+  std::string inputs;    // kiln:inputs
+  std::string input_hash;
+  std::string options_hash;
+};
+
+struct NormalOutcome {
+  std::vector<OutputReport> outputs;
+  MeshNormalStats stats;
+  double bake_seconds = 0, write_seconds = 0;
+  // The tangent-space map as glTF's normalTexture wants it (16-bit values, 3 per texel) when it was
+  // baked with glTF's conventions (unorm, Y up, vertex bitangent); else empty.
+  std::vector<std::uint16_t> gltf_normal_texels;
+};
+
+// Throws Failure.
+NormalOutcome write_mesh_normal_maps(VulkanContext& context, const BakeRequest& request, const NormalOutputsJob& job);
+
+// The stored format of an output file: PNG is 16-bit unorm, EXR as --format says.
+StoredFormat stored_format(const std::filesystem::path& path, PixelFormat format);
+
+}  // namespace kiln
