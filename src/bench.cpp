@@ -186,6 +186,77 @@ void write_png16(const fs::path& path, const HeightField& f) {
     fail(ErrorCode::output, path.string(), "cannot write the benchmark input");
 }
 
+// A one-primitive .glb of float positions, normals and UVs (3, 3, 2 per vertex) and 32-bit indices.
+void write_glb(const fs::path& glb, const std::vector<float>& positions, const std::vector<float>& normals,
+               const std::vector<float>& uvs, const std::vector<std::uint32_t>& indices) {
+  tinygltf::Model m;
+  m.asset.version = "2.0";
+  m.buffers.emplace_back();
+  const int array = TINYGLTF_TARGET_ARRAY_BUFFER;
+  auto floats = [&](const std::vector<float>& v, int type, std::size_t count) {
+    return append_accessor(m, append_view(m, v.data(), v.size() * 4, array), TINYGLTF_COMPONENT_TYPE_FLOAT, false,
+                           type, count);
+  };
+  tinygltf::Primitive prim;
+  const std::size_t vertices = positions.size() / 3;
+  prim.attributes["POSITION"] = floats(positions, TINYGLTF_TYPE_VEC3, vertices);
+  std::vector<double> lo(3, 1e300), hi(3, -1e300);
+  for (std::size_t k = 0; k < positions.size(); ++k) {
+    lo[k % 3] = std::min(lo[k % 3], double(positions[k]));
+    hi[k % 3] = std::max(hi[k % 3], double(positions[k]));
+  }
+  m.accessors.back().minValues = lo;
+  m.accessors.back().maxValues = hi;
+  prim.attributes["NORMAL"] = floats(normals, TINYGLTF_TYPE_VEC3, vertices);
+  prim.attributes["TEXCOORD_0"] = floats(uvs, TINYGLTF_TYPE_VEC2, vertices);
+  prim.indices = append_accessor(
+      m, append_view(m, indices.data(), indices.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
+      TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, false, TINYGLTF_TYPE_SCALAR, indices.size());
+  prim.mode = TINYGLTF_MODE_TRIANGLES;
+  tinygltf::Mesh mesh;
+  mesh.primitives.push_back(prim);
+  m.meshes.push_back(mesh);
+  tinygltf::Node node;
+  node.mesh = 0;
+  m.nodes.push_back(node);
+  tinygltf::Scene scene;
+  scene.nodes = {0};
+  m.scenes.push_back(scene);
+  m.defaultScene = 0;
+  tinygltf::TinyGLTF writer;
+  if (!writer.WriteGltfSceneToFile(&m, glb.string(), true, true, false, true))
+    fail(ErrorCode::output, glb.string(), "cannot write the benchmark mesh");
+}
+
+// A unit UV sphere of about `triangles` triangles (segments = 2 rings), u = longitude, v = colatitude,
+// seam duplicated, one pole vertex per segment: the mesh of the normal-map benchmarks (and of
+// bench/vs_blender.sh's comparison).
+void write_uv_sphere(const fs::path& glb, std::uint64_t triangles) {
+  const int rings = std::max(3, int(std::sqrt(double(triangles) / 4.0)));
+  const int segments = 2 * rings;
+  std::vector<float> positions, normals, uvs;
+  std::vector<std::uint32_t> indices;
+  auto vertex = [&](double u, double v) {
+    const double phi = 2 * std::numbers::pi * u, theta = std::numbers::pi * v;
+    const double n[3] = {std::sin(theta) * std::cos(phi), std::cos(theta), -std::sin(theta) * std::sin(phi)};
+    for (double c : n) positions.push_back(float(c)), normals.push_back(float(c));
+    uvs.insert(uvs.end(), {float(u), float(v)});
+    return std::uint32_t(positions.size() / 3 - 1);
+  };
+  std::vector<std::uint32_t> grid;
+  for (int i = 1; i < rings; ++i)
+    for (int j = 0; j <= segments; ++j) grid.push_back(vertex(double(j) / segments, double(i) / rings));
+  auto at = [&](int i, int j) { return grid[std::size_t(i - 1) * std::size_t(segments + 1) + std::size_t(j)]; };
+  for (int j = 0; j < segments; ++j) {
+    const std::uint32_t north = vertex((j + 0.5) / segments, 0.0), south = vertex((j + 0.5) / segments, 1.0);
+    indices.insert(indices.end(), {north, at(1, j), at(1, j + 1), at(rings - 1, j), south, at(rings - 1, j + 1)});
+  }
+  for (int i = 1; i + 1 < rings; ++i)
+    for (int j = 0; j < segments; ++j)
+      indices.insert(indices.end(), {at(i, j), at(i + 1, j), at(i, j + 1), at(i, j + 1), at(i + 1, j), at(i + 1, j + 1)});
+  write_glb(glb, positions, normals, uvs, indices);
+}
+
 std::string size_name(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
 
 class Bench {
@@ -466,6 +537,74 @@ class Bench {
     add(row);
   }
 
+  // Normal maps on a mesh, whole `kiln bake` processes on a UV sphere with analytic heights: run time and
+  // the report's error against the exact bump normal. `sines-hf` reaches 10 texels a cycle at 2048^2.
+  void mesh_normals(bool quick) {
+    struct Case {
+      int size;
+      std::uint64_t triangles;
+      const char* height;
+      Filter filter;
+      int samples;
+      const char* format;
+      const char* compression;
+      float scale;
+    };
+    std::vector<Case> cases;
+    if (quick) {
+      cases = {{1024, 20'000, "sines", Filter::central, 1, "half", "zip", 0.3f},
+               {1024, 20'000, "sines-hf", Filter::central, 1, "float", "none", 0.01f},
+               {1024, 20'000, "sines-hf", Filter::central6, 1, "float", "none", 0.01f}};
+    } else {
+      for (const char* h : {"sines", "sines-hf"})
+        for (Filter f : {Filter::central, Filter::sobel, Filter::central4, Filter::central6})
+          for (int samples : {1, 4})
+            cases.push_back({2048, 20'000, h, f, samples, "float", "none", std::string(h) == "sines" ? 0.3f : 0.01f});
+      cases.push_back({4096, 100'000, "sines", Filter::central, 4, "half", "zip", 0.3f});
+      cases.push_back({4096, 100'000, "sines", Filter::central, 1, "half", "zip", 0.3f});
+    }
+    std::uint64_t written = 0;
+    const fs::path glb = options_.work_dir / "sphere.glb";
+    for (const Case& c : cases) {
+      if (c.triangles != written) {
+        write_uv_sphere(glb, c.triangles);
+        written = c.triangles;
+      }
+      const fs::path out = options_.work_dir / "sphere_n.exr", report = options_.work_dir / "sphere_n.json";
+      std::vector<std::string> args = {options_.kiln_exe.string(), "bake", "--mesh", glb.string(), "--height",
+                                       std::string("analytic:") + c.height, "--size", std::to_string(c.size),
+                                       "--height-scale", std::to_string(c.scale), "--filter",
+                                       std::string(to_string(c.filter)), "--samples", std::to_string(c.samples),
+                                       "--format", c.format, "--compression", c.compression, "--normal-ts",
+                                       out.string(), "--report", report.string(), "--quiet"};
+      if (!options_.device.empty()) args.insert(args.end(), {"--device", options_.device});
+      const ProcessResult r = run_process(args);
+      if (r.status != 0) fail(ErrorCode::internal, out.string(), "the benchmark normal bake failed");
+      std::ifstream in(report);
+      const nlohmann::json j = nlohmann::json::parse(in);
+      const nlohmann::json& e = j["outputs"][0]["error"];
+      BenchRow row;
+      row.name = std::string("normal-ts: sphere ") + c.height;
+      row.config = size_name(c.size, c.size) + " " + std::string(to_string(c.filter)) + " s" + std::to_string(c.samples) +
+                   " " + c.format + (std::string(c.compression) == "none" ? "" : " zip");
+      row.seconds = r.seconds;
+      row.mtexel_per_s = double(c.size) * c.size / r.seconds * 1e-6;
+      row.peak_rss_mib = r.peak_rss_mib;
+      row.error.mean_deg = e["analytic"]["mean_deg"];
+      row.error.p99_deg = e["analytic"]["p99_deg"];
+      row.error.max_deg = e["analytic"]["max_deg"];
+      row.error.count = e["analytic"]["texels"];
+      double stage = 0;
+      for (const auto& st : j["stages"])
+        if (st["name"] == "mesh_normal") stage = st["seconds"];
+      row.note = "whole process, " + std::to_string(j["mesh"]["triangles"].get<std::uint64_t>()) + " tris, scale " +
+                 std::to_string(c.scale).substr(0, 4) + "; mesh stage " + std::to_string(stage).substr(0, 5) +
+                 " s; discretization estimate mean " + std::to_string(e["discretization"]["mean_deg"].get<double>()) +
+                 " deg; file loss mean " + std::to_string(e["file_loss"]["mean_deg"].get<double>()) + " deg";
+      add(row);
+    }
+  }
+
   // UV rasterization into frames (uv_raster) of a flat grid mesh of about `triangles` triangles whose
   // UVs cover the whole texture (100 %) or ten square islands (10 %). The mesh lies in the plane
   // P = (u, 1 - v, 0) with N = +z, T = +x, so every covered texel has an exact answer: the error column is
@@ -549,40 +688,9 @@ class Bench {
                             d = c + 1;
         indices.insert(indices.end(), {a, c, b, b, c, d});
       }
-    tinygltf::Model m;
-    m.asset.version = "2.0";
-    m.buffers.emplace_back();
-    const int array = TINYGLTF_TARGET_ARRAY_BUFFER;
-    auto floats = [&](const std::vector<float>& v, int type, std::size_t count) {
-      return append_accessor(m, append_view(m, v.data(), v.size() * 4, array), TINYGLTF_COMPONENT_TYPE_FLOAT, false,
-                             type, count);
-    };
-    tinygltf::Primitive prim;
-    const std::size_t vertices = positions.size() / 3;
-    prim.attributes["POSITION"] = floats(positions, TINYGLTF_TYPE_VEC3, vertices);
-    m.accessors.back().minValues = {0, 0, 0};
-    m.accessors.back().maxValues = {1, 1, 0};
-    prim.attributes["NORMAL"] = floats(normals, TINYGLTF_TYPE_VEC3, vertices);
-    prim.attributes["TEXCOORD_0"] = floats(uvs, TINYGLTF_TYPE_VEC2, vertices);
-    prim.indices = append_accessor(
-        m, append_view(m, indices.data(), indices.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
-        TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, false, TINYGLTF_TYPE_SCALAR, indices.size());
-    prim.mode = TINYGLTF_MODE_TRIANGLES;
-    tinygltf::Mesh mesh;
-    mesh.primitives.push_back(prim);
-    m.meshes.push_back(mesh);
-    tinygltf::Node node;
-    node.mesh = 0;
-    m.nodes.push_back(node);
-    tinygltf::Scene scene;
-    scene.nodes = {0};
-    m.scenes.push_back(scene);
-    m.defaultScene = 0;
     const fs::path glb = options_.work_dir / "grid.glb";
     const fs::path out = options_.work_dir / "grid_frames.exr";
-    tinygltf::TinyGLTF writer;
-    if (!writer.WriteGltfSceneToFile(&m, glb.string(), true, true, false, true))
-      fail(ErrorCode::output, glb.string(), "cannot write the benchmark mesh");
+    write_glb(glb, positions, normals, uvs, indices);
     std::vector<std::string> args = {options_.kiln_exe.string(), "bake", "--mesh", glb.string(), "--frames",
                                      out.string(), "--size", size_name(size, size), "--padding", "0", "--quiet"};
     if (!options_.device.empty()) args.insert(args.end(), {"--device", options_.device});
@@ -641,6 +749,7 @@ std::expected<BenchResult, Error> run_bench(const BenchOptions& options,
     bench.tangents(options.quick ? 100'000 : 1'000'000);
     bench.frames(options.quick ? 1024 : 4096, 100'000);
     bench.frames_process(options.quick ? 1024 : 4096, 100'000);
+    bench.mesh_normals(options.quick);
     bench.png_write(4096, !options.quick);
     if (!options.quick) bench.png_to_exr(4096, true);
     if (options.full) bench.png_to_exr(16384, false);
