@@ -12,6 +12,7 @@
 #include <chrono>
 #include <csignal>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
@@ -439,4 +440,84 @@ TEST(Cli, FramesOfTheQuadMeshAreExact) {
   CommandResult padding = run_kiln({"bake", "--mesh", (tmp / "q.glb").string(), "--frames", (tmp / "g.exr").string(),
                                     "--padding", "lots"});
   EXPECT_EQ(padding.exit_code, 2);
+}
+
+// The GLB's JSON chunk (tests read what --mesh-out wrote).
+static nlohmann::json glb_json(const fs::path& path) {
+  const std::string bytes = read_file(path);
+  std::uint32_t length = 0;
+  std::memcpy(&length, bytes.data() + 12, 4);
+  return nlohmann::json::parse(bytes.substr(20, length));
+}
+
+// A normal bake on a mesh: the quad as a glTF mesh gives what the unit-quad stage gives; PNG and EXR
+// outputs by extension, object space beside tangent space, the report's figures, and the map recorded
+// as the material's normalTexture in --mesh-out.
+TEST(Cli, MeshNormalBakeMatchesTheUnitQuadAndRecordsTheNormalTexture) {
+  TempDir tmp;
+  write_random_png(tmp / "h.png", 48, 32, 3);
+  kiln::test::GltfBuilder::quad().write_glb(tmp / "q.glb");
+  CommandResult quad = run_kiln(bake_args(tmp / "h.png", tmp / "quad.exr", {"--format", "float", "--height-scale", "0.02"}));
+  ASSERT_EQ(quad.exit_code, 0) << quad.err;
+  CommandResult mesh = run_kiln({"bake", "--mesh", (tmp / "q.glb").string(), "--height", (tmp / "h.png").string(),
+                                 "--height-scale", "0.02", "--format", "float", "--normal-ts", (tmp / "mesh.exr").string(),
+                                 "--normal-os", (tmp / "os.png").string(), "--mesh-out", (tmp / "out.glb").string(),
+                                 "--report", (tmp / "r.json").string()});
+  ASSERT_EQ(mesh.exit_code, 0) << mesh.err;
+  EXPECT_TRUE(contains(mesh.out, "filter discretization")) << mesh.out;
+  const Image a = read_image(tmp / "quad.exr"), b = read_image(tmp / "mesh.exr"), os = read_image(tmp / "os.png");
+  ASSERT_EQ(b.width, 48);
+  ASSERT_EQ(os.channels, 3);
+  double worst = 0, worst_os = 0;
+  for (int j = 0; j < 32; ++j)
+    for (int i = 0; i < 48; ++i)
+      for (int c = 0; c < 3; ++c) {
+        worst = std::max(worst, double(std::fabs(a.at(i, j, c) - b.at(i, j, c))));
+        // On the unit quad object space is tangent space: the PNG holds the same values to 1/65535.
+        worst_os = std::max(worst_os, double(std::fabs(a.at(i, j, c) - os.at(i, j, c))));
+      }
+  EXPECT_LT(worst, 2e-6);  // float32 derivatives on the device vs double on the host
+  EXPECT_LT(worst_os, 1.0 / 65535 + 2e-6);
+  const nlohmann::json report = nlohmann::json::parse(read_file(tmp / "r.json"));
+  ASSERT_EQ(report["outputs"].size(), 3u);
+  const nlohmann::json& ts = report["outputs"][0];
+  EXPECT_EQ(ts["role"], "normal-ts");
+  EXPECT_EQ(ts["covered_texels"], 48 * 32);
+  EXPECT_EQ(ts["singular_texels"], 0);
+  EXPECT_GT(ts["error"]["discretization"]["mean_deg"].get<double>(), 0.0);
+  EXPECT_LT(ts["error"]["file_loss"]["max_deg"].get<double>(), 1e-4);  // a float file
+  EXPECT_EQ(report["outputs"][1]["pixel_type"], "uint16");
+  EXPECT_LT(report["outputs"][1]["error"]["file_loss"]["max_deg"].get<double>(), 0.01);
+  EXPECT_FALSE(ts["error"].contains("analytic"));
+  const nlohmann::json gltf = glb_json(tmp / "out.glb");
+  ASSERT_TRUE(gltf.contains("materials"));
+  EXPECT_EQ(gltf["materials"][0]["normalTexture"]["index"], 0);
+  EXPECT_EQ(gltf["images"][0]["mimeType"], "image/png");
+}
+
+// Analytic heights: on a linear ramp every filter is exact, so the file's only error is its rounding;
+// the report says so. The bake is deterministic, byte for byte.
+TEST(Cli, AnalyticRampIsExactAndBakesAreBitIdentical) {
+  TempDir tmp;
+  std::vector<std::string> args = {"bake", "--height", "analytic:ramp", "--height-scale", "2", "--size", "40x24",
+                                   "--format", "float", "--samples", "4", "--normal-ts", (tmp / "a.exr").string(),
+                                   "--report", (tmp / "r.json").string()};
+  CommandResult r = run_kiln(args);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json report = nlohmann::json::parse(read_file(tmp / "r.json"));
+  const nlohmann::json& e = report["outputs"][0]["error"];
+  EXPECT_LT(e["analytic"]["max_deg"].get<double>(), 1e-3) << e.dump();
+  EXPECT_EQ(e["analytic"]["texels"], 40 * 24);
+  // n' = normalize(-2, 0, 1) everywhere: 63.43 degrees from +z.
+  const Image img = read_image(tmp / "a.exr");
+  EXPECT_NEAR(img.at(5, 5, 0), 0.5 - 0.5 * 2 / std::sqrt(5.0), 1e-5);
+  EXPECT_NEAR(img.at(5, 5, 2), 0.5 + 0.5 / std::sqrt(5.0), 1e-5);
+  args[args.size() - 3] = (tmp / "b.exr").string();
+  ASSERT_EQ(run_kiln(args).exit_code, 0);
+  EXPECT_EQ(read_file(tmp / "a.exr"), read_file(tmp / "b.exr"));
+
+  CommandResult bad = run_kiln({"bake", "--height", "analytic:nope", "--normal-ts", (tmp / "c.exr").string()});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_TRUE(contains(bad.err, "sines, sines-hf, bumps, ramp")) << bad.err;
+  EXPECT_FALSE(fs::exists(tmp / "c.exr"));
 }
