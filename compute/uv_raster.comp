@@ -11,14 +11,12 @@
 // once. Lists hold triangles in increasing index, and a sample keeps the first triangle that covers it:
 // the lowest index wins.
 //
-// On lavapipe a subgroup runs in lockstep and cost is per executed instruction and access (NOTES.md),
-// so the walk tests gl_SubgroupSize boxes per step, one per lane, instead of every lane loading every
-// box; only triangles whose box meets the subgroup's texels get edge tests.
+// Tiles are small (8 x 8 texels by default: one workgroup), so a tile's list holds only the few
+// triangles whose box meets it, and each invocation simply walks it in order, testing the box first and
+// the edges only inside it, until all its samples have owners. On lavapipe (a subgroup of 8 runs in
+// lockstep; cost is per executed instruction and access, NOTES.md) this measured ~4x faster at 4096^2
+// than 64-texel tiles whose longer lists each subgroup culled with ballots and shuffles (docs/benchmarks.md).
 #extension GL_GOOGLE_include_directive : require
-#extension GL_KHR_shader_subgroup_ballot : require
-#extension GL_KHR_shader_subgroup_vote : require
-#extension GL_KHR_shader_subgroup_arithmetic : require
-#extension GL_KHR_shader_subgroup_shuffle : require
 
 #include "layouts.h"
 #include "common/raster_setup.glsl"
@@ -38,51 +36,26 @@ void main() {
   ivec2 local_texel = ivec2(gl_GlobalInvocationID.xy);
   bool in_tile = local_texel.x < rect.z && local_texel.y < rect.w;
   ivec2 texel = rect.xy + local_texel;
-  // The subgroup's texels (those in the tile), for its coarse test.
-  ivec2 block_lo = subgroupMin(in_tile ? texel : ivec2(0x7fffffff));
-  ivec2 block_hi = subgroupMax(in_tile ? texel : ivec2(-1));
 
-  // The subgroup walks the list one item per lane at a time, each lane loading one and testing its box
-  // against the subgroup's texels; then only the triangles whose box meets them are tried, in list
-  // order, by every lane for its own texel. Every lane stays active until the walk ends (lanes outside
-  // the tile have nothing to find), so the subgroup operations see them all.
+  // The list in order: the first triangle that covers a sample is its owner (the lowest index wins).
   const uint all_samples = (1u << SAMPLES) - 1u;
   uint remaining = in_tile ? all_samples : 0u;
   int owner[SAMPLES];
   for (int q = 0; q < SAMPLES; ++q) owner[q] = KILN_RASTER_NO_OWNER;
-  // A compute subgroup need not be full: step by the lanes that exist, each taking the item of its rank
-  // (ranks grow with lane ids, so lane order below is list order).
-  uvec4 lanes = subgroupBallot(true);
-  int lane_count = int(subgroupBallotBitCount(lanes));
-  int rank = int(subgroupBallotExclusiveBitCount(lanes));
-  for (int first = 0; first < list.y; first += lane_count) {
-    if (!subgroupAny(remaining != 0u)) break;
-    int mine = first + rank;
-    ivec4 item = ivec4(-1, 0, 0, 0);
-    bool near = false;
-    if (mine < list.y) {
-      item = imageLoad(records, p.list_offset + list.x + mine);
-      near = (item.y & 0xffff) <= block_hi.x && (item.y >> 16) <= block_hi.y && (item.z & 0xffff) >= block_lo.x &&
-             (item.z >> 16) >= block_lo.y;
-    }
-    uvec4 near_lanes = subgroupBallot(near);
-    for (int word = 0; word < 4; ++word) {
-      for (uint bits = near_lanes[word]; bits != 0u; bits &= bits - 1u) {
-        ivec4 near_item = subgroupShuffle(item, uint(32 * word + findLSB(bits)));
-        int tri = near_item.x;
-        // Inclusive texel bounds of the snapped triangle.
-        if (remaining == 0u || texel.x < (near_item.y & 0xffff) || texel.y < (near_item.y >> 16) ||
-            texel.x > (near_item.z & 0xffff) || texel.y > (near_item.z >> 16))
-          continue;
-        int setup = p.setup_offset + KILN_RASTER_SETUP_TEXELS * tri;
-        InsideTest t = inside_test(unpack_setup(imageLoad(records, setup), imageLoad(records, setup + 1)));
-        for (int q = 0; q < SAMPLES; ++q) {
-          if ((remaining & (1u << q)) == 0u) continue;
-          if (covers(t, sample_point(texel, q))) {
-            owner[q] = tri;
-            remaining &= ~(1u << q);
-          }
-        }
+  for (int k = 0; k < list.y && remaining != 0u; ++k) {
+    ivec4 item = imageLoad(records, p.list_offset + list.x + k);
+    // Inclusive texel bounds of the snapped triangle.
+    if (texel.x < (item.y & 0xffff) || texel.y < (item.y >> 16) || texel.x > (item.z & 0xffff) ||
+        texel.y > (item.z >> 16))
+      continue;
+    int tri = item.x;
+    int setup = p.setup_offset + KILN_RASTER_SETUP_TEXELS * tri;
+    InsideTest t = inside_test(unpack_setup(imageLoad(records, setup), imageLoad(records, setup + 1)));
+    for (int q = 0; q < SAMPLES; ++q) {
+      if ((remaining & (1u << q)) == 0u) continue;
+      if (covers(t, sample_point(texel, q))) {
+        owner[q] = tri;
+        remaining &= ~(1u << q);
       }
     }
   }

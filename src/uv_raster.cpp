@@ -16,15 +16,47 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <string>
+
+#include <sys/mman.h>
 
 #include "failure.h"
 #include "layouts.h"
 #include "shaders.h"
 
 namespace kiln {
+
+namespace {
+constexpr std::size_t kMappedBytes = std::size_t(1) << 20;  // ZeroedAllocator: mmap from this size on
+}
+
+template <class T>
+void* ZeroedAllocator<T>::allocate_zeroed(std::size_t bytes) {
+  if (bytes < kMappedBytes) {
+    void* p = std::calloc(bytes ? bytes : 1, 1);
+    if (!p) throw std::bad_alloc();
+    return p;
+  }
+  void* p = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (p == MAP_FAILED) throw std::bad_alloc();
+  madvise(p, bytes, MADV_HUGEPAGE);  // a hint: without transparent huge pages it does nothing
+  return p;
+}
+
+template <class T>
+void ZeroedAllocator<T>::free_zeroed(void* p, std::size_t bytes) noexcept {
+  if (!p) return;
+  if (bytes < kMappedBytes)
+    std::free(p);
+  else
+    munmap(p, bytes);
+}
+
+template struct ZeroedAllocator<float>;
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -476,7 +508,8 @@ std::vector<FrameMap> Rasterizer::run() {
     maps[k].width = W;
     maps[k].height = H;
     maps[k].floats_per_texel = passes_[k].output_floats;
-    maps[k].texels.assign(std::size_t(W) * std::size_t(H) * std::size_t(passes_[k].output_floats), 0.0f);
+    // Zero without a store (ZeroedAllocator): dispatched tiles are copied in, the rest stays zero.
+    maps[k].texels.resize(std::size_t(W) * std::size_t(H) * std::size_t(passes_[k].output_floats));
     widest = std::max(widest, passes_[k].output_floats);
   }
 

@@ -13,6 +13,8 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <new>
+#include <utility>
 #include <span>
 #include <vector>
 
@@ -33,7 +35,8 @@ struct FrameOptions {
   int width = 1024, height = 1024;  // texels, 1..32768 each
   int samples = 1;                  // 1, 4, 9, 16: a sqrt(N) x sqrt(N) grid of sub-texel points
   int padding = 16;                 // texels (Euclidean, between texel centres); -1 = "all"; 0 = none
-  int max_tile = 64;                // texels per side of a raster tile (binning granularity), 1..4096
+  int max_tile = 8;                 // texels per side of a raster tile (binning granularity), 1..4096;
+                                    //   8 (one workgroup) measured fastest (docs/benchmarks.md)
   std::int64_t max_band_texels = 0;  // texels per device band; 0: the default (512 Ki), capped by the
                                      //   device's limits. Small values exercise band seams in tests.
 };
@@ -48,13 +51,42 @@ struct FrameStats {
   double host_seconds = 0;           // wall time of the call
 };
 
+// Zeroed memory that is never written to zero it: fresh pages from the kernel are zero (calloc below
+// 1 MiB; above, an anonymous mapping with transparent huge pages requested, so that first touch costs a
+// fault per 2 MiB instead of per 4 KiB), and elements are default-initialized, not value-initialized.
+// A 4096^2 frames map is 805 MB: zero-filling it cost 0.45 s of a bake. resize() of an empty vector
+// gives zeros; growing one that was shrunk leaves the regrown elements unspecified.
+template <class T>
+struct ZeroedAllocator {
+  using value_type = T;
+  ZeroedAllocator() = default;
+  template <class U>
+  ZeroedAllocator(const ZeroedAllocator<U>&) noexcept {}
+  T* allocate(std::size_t n) { return static_cast<T*>(allocate_zeroed(n * sizeof(T))); }
+  void deallocate(T* p, std::size_t n) noexcept { free_zeroed(p, n * sizeof(T)); }
+  template <class U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;  // default-initialization: no store
+  }
+  template <class U, class... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+  friend bool operator==(const ZeroedAllocator&, const ZeroedAllocator&) { return true; }
+
+  static void* allocate_zeroed(std::size_t bytes);  // throws std::bad_alloc
+  static void free_zeroed(void* p, std::size_t bytes) noexcept;
+};
+
+using TexelVector = std::vector<float, ZeroedAllocator<float>>;
+
 // One shading pass's result, row-major, `floats_per_texel` floats per texel. Texels no sample hits, and
 // that padding does not fill, are all zero. For the frames pass: 12 floats, P.xyz N.xyz T.xyzw mask and
 // a 12th float that is always 0 (so that a texel is three aligned vec4).
 struct FrameMap {
   int width = 0, height = 0;
   int floats_per_texel = 12;
-  std::vector<float> texels;
+  TexelVector texels;
   FrameStats stats;  // the same for every pass of one rasterize_and_shade
 };
 

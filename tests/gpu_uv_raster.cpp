@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <functional>
 #include <numbers>
@@ -724,11 +725,11 @@ TEST(UvRasterBenchmark, DISABLED_Timings) {
     const auto start = std::chrono::steady_clock::now();
     const FrameMap map = bake_frames(*context, triangles, o);
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    std::printf("%-44s %zu triangles, samples %2d, padding %3d: host %.3f s (stage %.3f s), device %.3f s, "
-                "tiles %d/%d, covered %.1f %%\n",
+    std::printf("%-44s %zu triangles, samples %2d, padding %3d: host %.3f s (stage %.3f s), device %.3f s "
+                "(coverage %.3f, shading %.3f), tiles %d/%d, covered %.1f %%\n",
                 what, triangles.size(), o.samples, o.padding, wall, map.stats.host_seconds, map.stats.device_seconds,
-                map.stats.tiles_dispatched, map.stats.tiles_total,
-                100.0 * double(map.stats.covered_texels) / (double(side) * side));
+                map.stats.coverage_seconds, map.stats.shading_seconds, map.stats.tiles_dispatched,
+                map.stats.tiles_total, 100.0 * double(map.stats.covered_texels) / (double(side) * side));
   };
   std::vector<RasterTriangle> full;
   add_grid(full, wavy_surface(), 0, 0, 1, 1, 224, 224);  // 100352 triangles over the whole texture
@@ -739,9 +740,15 @@ TEST(UvRasterBenchmark, DISABLED_Timings) {
   }
   FrameOptions o;
   o.padding = 0;
+  if (const char* tile = std::getenv("KILN_RASTER_BENCH_TILE")) o.max_tile = std::atoi(tile);
   report("warm-up (pipelines compiled)", full, o);
   report("grid, 100 % of the texture", full, o);
   report("islands, 10 % of the texture", sparse, o);
+  if (std::getenv("KILN_RASTER_BENCH_QUICK")) {  // the two cases of the targets, twice
+    report("grid, 100 % of the texture", full, o);
+    report("islands, 10 % of the texture", sparse, o);
+    return;
+  }
   o.padding = 16;
   report("grid, 100 % of the texture", full, o);
   report("islands, 10 % of the texture", sparse, o);
