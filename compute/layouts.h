@@ -77,11 +77,13 @@ KILN_STRUCT HeightNormalPush {
 // coverage pass and in every shading pass.
 #define KILN_RASTER_GROUP 8
 // Records in the band's input buffer (binding 0 of every raster shader, an rgba32i texel buffer), in
-// 16-byte texels: a dispatch entry is 2 (tile rectangle x0 y0 w h; list offset and count), a list item
-// 1 (triangle, its texel box packed as (x0 | y0 << 16, x1 | y1 << 16)), a triangle's setup 2 (snapped
-// corners c0.xy c1.xy; c2.xy, flags, floatBitsToInt(1 / 2A)).
+// 16-byte texels: a dispatch entry is 2 (tile rectangle x0 y0 w h; list first item and count), a
+// triangle's setup 2 (snapped corners c0.xy c1.xy; c2.xy, flags, floatBitsToInt(1 / 2A)), a list item 2
+// (for the coverage pass alone: the corners ordered so that the inside is on the positive side of every
+// edge, c0.xy c1.xy; c2.xy, those edges' tie bits 0..2 | KILN_RASTER_SMALL, band-local triangle).
 #define KILN_RASTER_ENTRY_TEXELS 2
 #define KILN_RASTER_SETUP_TEXELS 2
+#define KILN_RASTER_LIST_TEXELS 2
 // The frames pass's attributes per triangle, rgba32f texels: P0 P1 P2 N0 N1 N2 T0 T1 T2.
 #define KILN_RASTER_ATTRIBUTE_TEXELS 9
 // A frames texel is 12 floats, three vec4: (P.xyz, N.x) (N.yz, T.xy) (T.zw, mask, 0).

@@ -12,8 +12,8 @@
 // the lowest index wins.
 //
 // Tiles are small (8 x 8 texels by default: one workgroup), so a tile's list holds only the few
-// triangles whose box meets it, and each invocation simply walks it in order, testing the box first and
-// the edges only inside it, until all its samples have owners. On lavapipe (a subgroup of 8 runs in
+// triangles whose box meets it, and each invocation simply walks it in order, each item holding the
+// triangle's oriented corners and tie bits (two loads), until all its samples have owners. On lavapipe (a subgroup of 8 runs in
 // lockstep; cost is per executed instruction and access, NOTES.md) this measured ~4x faster at 4096^2
 // than 64-texel tiles whose longer lists each subgroup culled with ballots and shuffles (docs/benchmarks.md).
 #extension GL_GOOGLE_include_directive : require
@@ -43,18 +43,21 @@ void main() {
   int owner[SAMPLES];
   for (int q = 0; q < SAMPLES; ++q) owner[q] = KILN_RASTER_NO_OWNER;
   for (int k = 0; k < list.y && remaining != 0u; ++k) {
-    ivec4 item = imageLoad(records, p.list_offset + list.x + k);
-    // Inclusive texel bounds of the snapped triangle.
-    if (texel.x < (item.y & 0xffff) || texel.y < (item.y >> 16) || texel.x > (item.z & 0xffff) ||
-        texel.y > (item.z >> 16))
-      continue;
-    int tri = item.x;
-    int setup = p.setup_offset + KILN_RASTER_SETUP_TEXELS * tri;
-    InsideTest t = inside_test(unpack_setup(imageLoad(records, setup), imageLoad(records, setup + 1)));
+    int item = p.list_offset + KILN_RASTER_LIST_TEXELS * (list.x + k);
+    ivec4 c01 = imageLoad(records, item);
+    ivec4 c2f = imageLoad(records, item + 1);
+    InsideTest t;
+    t.c0 = c01.xy;
+    t.c1 = c01.zw;
+    t.c2 = c2f.xy;
+    t.small = (c2f.z & KILN_RASTER_SMALL) != 0;
+    t.tie0 = (c2f.z & 1) != 0;
+    t.tie1 = (c2f.z & 2) != 0;
+    t.tie2 = (c2f.z & 4) != 0;
     for (int q = 0; q < SAMPLES; ++q) {
       if ((remaining & (1u << q)) == 0u) continue;
       if (covers(t, sample_point(texel, q))) {
-        owner[q] = tri;
+        owner[q] = c2f.w;
         remaining &= ~(1u << q);
       }
     }

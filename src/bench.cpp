@@ -467,7 +467,9 @@ class Bench {
       row.mtexel_per_s = double(size) * size / seconds * 1e-6;
       row.error.count = map.stats.covered_texels;
       row.error.max_deg = row.error.p99_deg = worst_angle * 180 / std::numbers::pi;
-      row.note = "host wall; device timestamps " + std::to_string(map.stats.device_seconds) + " s; " +
+      row.note = "host wall; device timestamps " + std::to_string(map.stats.device_seconds) + " s (coverage " +
+                 std::to_string(map.stats.coverage_seconds) + ", shading " + std::to_string(map.stats.shading_seconds) +
+                 "); " +
                  std::to_string(map.stats.tiles_dispatched) + "/" + std::to_string(map.stats.tiles_total) +
                  " tiles; max |P - exact| " + std::to_string(worst_position) + " (targets: 100k tris <= 0.5 s, 10% <= 25% of 100%)";
       add(row);

@@ -85,12 +85,31 @@ static_assert(sizeof(TriangleSetup) == KILN_RASTER_SETUP_TEXELS * kTexelBytes);
 // Inclusive texel bounds x0 y0 x1 y1 of a snapped triangle, clipped to the image.
 using TexelBox = std::array<std::int32_t, 4>;
 
-// One item of a tile's list (layouts.h): the band-local triangle and its box, packed 16 + 16 bits
-// (sides are at most 32768), so that the subgroup's coarse test needs one load per triangle.
+// One item of a tile's list (layouts.h): the triangle's corners in the order that puts its inside on
+// the positive side of every edge, with the tie bits of those edges, and its band-local number, so that
+// the coverage pass needs two loads and no other record per triangle it tries.
 struct ListItem {
-  std::int32_t triangle, box_lo, box_hi, unused;
+  std::int32_t corners[6];
+  std::int32_t flags;     // tie bits of the oriented edges 0..2, KILN_RASTER_SMALL
+  std::int32_t triangle;  // band-local
 };
-static_assert(sizeof(ListItem) == kTexelBytes);
+static_assert(sizeof(ListItem) == KILN_RASTER_LIST_TEXELS * kTexelBytes);
+
+// The list item of triangle `setup` (band-local number `local`): a clockwise triangle as (c0, c2, c1),
+// whose edges are the original ones reversed; edge 0 stays edge 0, edges 1 and 2 trade places.
+ListItem list_item(const TriangleSetup& setup, std::int32_t local) {
+  ListItem item{};
+  const bool flipped = (setup.flags & KILN_RASTER_FLIPPED) != 0;
+  const int order[3] = {0, flipped ? 2 : 1, flipped ? 1 : 2};
+  for (int c = 0; c < 3; ++c) {
+    item.corners[2 * c] = setup.corners[2 * order[c]];
+    item.corners[2 * c + 1] = setup.corners[2 * order[c] + 1];
+  }
+  const int tie[3] = {setup.flags & 1, (setup.flags >> (flipped ? 2 : 1)) & 1, (setup.flags >> (flipped ? 1 : 2)) & 1};
+  item.flags = tie[0] | (tie[1] << 1) | (tie[2] << 2) | (setup.flags & KILN_RASTER_SMALL);
+  item.triangle = local;
+  return item;
+}
 
 // One dispatched tile of a band: its rectangle (image texels) and its list in the band's list array.
 struct TileEntry {
@@ -341,8 +360,7 @@ void Rasterizer::gather(RasterSlot& s, int band) {
           local_of_[tri] = std::int32_t(locals_.size());
           locals_.push_back(tri);
         }
-        const TexelBox& b = boxes_[tri];
-        lists_.push_back({local_of_[tri], b[0] | (b[1] << 16), b[2] | (b[3] << 16), 0});
+        lists_.push_back(list_item(setups_[tri], local_of_[tri]));
       }
       s.entries.push_back(e);
     }
@@ -359,7 +377,7 @@ void Rasterizer::gather(RasterSlot& s, int band) {
   };
   const std::size_t entry_texels = s.entries.size() * KILN_RASTER_ENTRY_TEXELS;
   const std::size_t setup_texels = locals_.size() * KILN_RASTER_SETUP_TEXELS;
-  const std::size_t total = entry_texels + setup_texels + lists_.size();
+  const std::size_t total = entry_texels + setup_texels + lists_.size() * KILN_RASTER_LIST_TEXELS;
   too_big(total, "triangle data");
   s.sets_stale |= grow_texel_buffer(context_, s.input, s.input_texels, total, texel_limit_, staged_,
                                     VK_FORMAT_R32G32B32A32_SINT);
@@ -431,7 +449,7 @@ void Rasterizer::record(RasterSlot& s, int band_rows) {
   begin_commands(cb);
   const std::size_t entry_texels = s.entries.size() * KILN_RASTER_ENTRY_TEXELS;
   const std::size_t setup_texels = locals_.size() * KILN_RASTER_SETUP_TEXELS;
-  const std::size_t input_bytes = (entry_texels + setup_texels + lists_.size()) * kTexelBytes;
+  const std::size_t input_bytes = (entry_texels + setup_texels) * kTexelBytes + lists_.size() * sizeof(ListItem);
   if (s.queries) vkCmdResetQueryPool(cb, s.queries, 0, 3);
   record_upload(cb, s.input, input_bytes);
   for (PassSlot& ps : s.passes) {
