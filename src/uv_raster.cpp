@@ -16,15 +16,47 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <string>
+
+#include <sys/mman.h>
 
 #include "failure.h"
 #include "layouts.h"
 #include "shaders.h"
 
 namespace kiln {
+
+namespace {
+constexpr std::size_t kMappedBytes = std::size_t(1) << 20;  // ZeroedAllocator: mmap from this size on
+}
+
+template <class T>
+void* ZeroedAllocator<T>::allocate_zeroed(std::size_t bytes) {
+  if (bytes < kMappedBytes) {
+    void* p = std::calloc(bytes ? bytes : 1, 1);
+    if (!p) throw std::bad_alloc();
+    return p;
+  }
+  void* p = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (p == MAP_FAILED) throw std::bad_alloc();
+  madvise(p, bytes, MADV_HUGEPAGE);  // a hint: without transparent huge pages it does nothing
+  return p;
+}
+
+template <class T>
+void ZeroedAllocator<T>::free_zeroed(void* p, std::size_t bytes) noexcept {
+  if (!p) return;
+  if (bytes < kMappedBytes)
+    std::free(p);
+  else
+    munmap(p, bytes);
+}
+
+template struct ZeroedAllocator<float>;
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -53,12 +85,31 @@ static_assert(sizeof(TriangleSetup) == KILN_RASTER_SETUP_TEXELS * kTexelBytes);
 // Inclusive texel bounds x0 y0 x1 y1 of a snapped triangle, clipped to the image.
 using TexelBox = std::array<std::int32_t, 4>;
 
-// One item of a tile's list (layouts.h): the band-local triangle and its box, packed 16 + 16 bits
-// (sides are at most 32768), so that the subgroup's coarse test needs one load per triangle.
+// One item of a tile's list (layouts.h): the triangle's corners in the order that puts its inside on
+// the positive side of every edge, with the tie bits of those edges, and its band-local number, so that
+// the coverage pass needs two loads and no other record per triangle it tries.
 struct ListItem {
-  std::int32_t triangle, box_lo, box_hi, unused;
+  std::int32_t corners[6];
+  std::int32_t flags;     // tie bits of the oriented edges 0..2, KILN_RASTER_SMALL
+  std::int32_t triangle;  // band-local
 };
-static_assert(sizeof(ListItem) == kTexelBytes);
+static_assert(sizeof(ListItem) == KILN_RASTER_LIST_TEXELS * kTexelBytes);
+
+// The list item of triangle `setup` (band-local number `local`): a clockwise triangle as (c0, c2, c1),
+// whose edges are the original ones reversed; edge 0 stays edge 0, edges 1 and 2 trade places.
+ListItem list_item(const TriangleSetup& setup, std::int32_t local) {
+  ListItem item{};
+  const bool flipped = (setup.flags & KILN_RASTER_FLIPPED) != 0;
+  const int order[3] = {0, flipped ? 2 : 1, flipped ? 1 : 2};
+  for (int c = 0; c < 3; ++c) {
+    item.corners[2 * c] = setup.corners[2 * order[c]];
+    item.corners[2 * c + 1] = setup.corners[2 * order[c] + 1];
+  }
+  const int tie[3] = {setup.flags & 1, (setup.flags >> (flipped ? 2 : 1)) & 1, (setup.flags >> (flipped ? 1 : 2)) & 1};
+  item.flags = tie[0] | (tie[1] << 1) | (tie[2] << 2) | (setup.flags & KILN_RASTER_SMALL);
+  item.triangle = local;
+  return item;
+}
 
 // One dispatched tile of a band: its rectangle (image texels) and its list in the band's list array.
 struct TileEntry {
@@ -309,8 +360,7 @@ void Rasterizer::gather(RasterSlot& s, int band) {
           local_of_[tri] = std::int32_t(locals_.size());
           locals_.push_back(tri);
         }
-        const TexelBox& b = boxes_[tri];
-        lists_.push_back({local_of_[tri], b[0] | (b[1] << 16), b[2] | (b[3] << 16), 0});
+        lists_.push_back(list_item(setups_[tri], local_of_[tri]));
       }
       s.entries.push_back(e);
     }
@@ -327,7 +377,7 @@ void Rasterizer::gather(RasterSlot& s, int band) {
   };
   const std::size_t entry_texels = s.entries.size() * KILN_RASTER_ENTRY_TEXELS;
   const std::size_t setup_texels = locals_.size() * KILN_RASTER_SETUP_TEXELS;
-  const std::size_t total = entry_texels + setup_texels + lists_.size();
+  const std::size_t total = entry_texels + setup_texels + lists_.size() * KILN_RASTER_LIST_TEXELS;
   too_big(total, "triangle data");
   s.sets_stale |= grow_texel_buffer(context_, s.input, s.input_texels, total, texel_limit_, staged_,
                                     VK_FORMAT_R32G32B32A32_SINT);
@@ -399,7 +449,7 @@ void Rasterizer::record(RasterSlot& s, int band_rows) {
   begin_commands(cb);
   const std::size_t entry_texels = s.entries.size() * KILN_RASTER_ENTRY_TEXELS;
   const std::size_t setup_texels = locals_.size() * KILN_RASTER_SETUP_TEXELS;
-  const std::size_t input_bytes = (entry_texels + setup_texels + lists_.size()) * kTexelBytes;
+  const std::size_t input_bytes = (entry_texels + setup_texels) * kTexelBytes + lists_.size() * sizeof(ListItem);
   if (s.queries) vkCmdResetQueryPool(cb, s.queries, 0, 3);
   record_upload(cb, s.input, input_bytes);
   for (PassSlot& ps : s.passes) {
@@ -476,7 +526,8 @@ std::vector<FrameMap> Rasterizer::run() {
     maps[k].width = W;
     maps[k].height = H;
     maps[k].floats_per_texel = passes_[k].output_floats;
-    maps[k].texels.assign(std::size_t(W) * std::size_t(H) * std::size_t(passes_[k].output_floats), 0.0f);
+    // Zero without a store (ZeroedAllocator): dispatched tiles are copied in, the rest stays zero.
+    maps[k].texels.resize(std::size_t(W) * std::size_t(H) * std::size_t(passes_[k].output_floats));
     widest = std::max(widest, passes_[k].output_floats);
   }
 
