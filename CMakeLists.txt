@@ -61,6 +61,7 @@ add_library(kiln_core STATIC
   src/height_map.cpp
   src/height_normal.cpp
   src/mesh_frames.cpp
+  src/normal_eval.cpp
   src/output_file.cpp
   src/plan.cpp
   src/report.cpp

@@ -7,11 +7,14 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <iostream>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "kiln/kiln.h"
+#include "normal_eval.h"
 
 namespace {
 
@@ -96,6 +99,153 @@ void print_devices(const std::vector<kiln::DeviceInfo>& devices) {
                 d.max_image_dimension_2d, d.max_push_constants_size);
     std::printf("   %s\n", d.usable ? "usable" : ("rejected: " + d.rejected_because).c_str());
   }
+}
+
+// ---------------------------------------------------------------------------------------------
+// kiln eval: a baked normal map against an analytic height (src/normal_eval.h).
+
+struct EvalCommand {
+  CLI::App* app = nullptr;
+  kiln::NormalEvalRequest request;
+  std::filesystem::path tangent_map, object_map;
+  std::string size_text;
+  std::string tangent_mode = "auto";
+  double height_scale = 0.05;
+  kiln::NormalY normal_y = kiln::NormalY::up;
+  kiln::Encoding encoding = kiln::Encoding::unorm;
+  kiln::Bitangent bitangent = kiln::Bitangent::vertex;
+  CLI::Option *height_scale_option = nullptr, *invert_option = nullptr, *normal_y_option = nullptr,
+              *encoding_option = nullptr, *bitangent_option = nullptr;
+  bool invert_height = false;
+  bool json = false;
+};
+
+// Parses "N" or "WxH"; false when it is neither.
+bool parse_size(const std::string& text, int& width, int& height) {
+  char x = 0, rest = 0;
+  if (std::sscanf(text.c_str(), "%d%c%d%c", &width, &x, &height, &rest) == 3 && (x == 'x' || x == 'X')) return true;
+  if (std::sscanf(text.c_str(), "%d%c", &width, &rest) == 1) {
+    height = width;
+    return true;
+  }
+  return false;
+}
+
+void add_eval_command(CLI::App& app, EvalCommand& c) {
+  c.app = app.add_subcommand("eval", "Measure a baked normal map against an analytic height on a mesh (angles in "
+                                     "degrees, docs/cli.md)");
+  kiln::NormalEvalRequest& r = c.request;
+  c.app->add_option("--mesh", r.mesh_path, "glTF 2.0 mesh the map was baked for")->required()->group("Inputs");
+  auto* ts = c.app->add_option("--normal-ts", c.tangent_map, "Tangent-space normal map (EXR, PNG 8/16-bit)")
+                 ->group("Inputs");
+  auto* os = c.app->add_option("--normal-os", c.object_map,
+                               "Object-space normal map (0.5 n + 0.5 in the primitive's own coordinates)")
+                 ->group("Inputs");
+  ts->excludes(os);
+  c.app->add_option("--height", r.height, "The height it was baked from: analytic:NAME (sines, sines-hf, bumps, "
+                                          "ramp); default: the map's kiln:height")
+      ->group("Inputs");
+  c.app->add_option("--uv", r.uv_set, "UV set: TEXCOORD_N")->check(CLI::Range(0, 7))->capture_default_str()->group("Inputs");
+  c.app->add_option("--node", r.node, "Only the subtree of the node of this name")->group("Inputs");
+  c.app->add_option("--tangents", c.tangent_mode, "auto: the mesh's TANGENTs when valid, else MikkTSpace; recompute")
+      ->check(CLI::IsMember({"auto", "recompute"}))
+      ->capture_default_str()
+      ->group("Inputs");
+  c.height_scale_option = c.app->add_option("--height-scale", c.height_scale,
+                                            "World units per unit of height; default: the map's kiln:heightScale, "
+                                            "else 0.05")
+                              ->check(CLI::Range(-1e6, 1e6))
+                              ->group("Truth");
+  c.invert_option = c.app->add_flag("--invert-height", c.invert_height, "The truth uses 1 - h; default: the map's kiln:invertHeight")
+                        ->group("Truth");
+  c.normal_y_option = add_choice(c.app, "--normal-y", c.normal_y, {kiln::NormalY::up, kiln::NormalY::down},
+                                 "Green up or down (stores -y); default: the map's kiln:normalY, else up")
+                          ->group("Decode");
+  c.encoding_option = add_choice(c.app, "--encoding", c.encoding, {kiln::Encoding::unorm, kiln::Encoding::signed_values},
+                                 "unorm: t = 2 rgb - 1; signed: t = rgb; default: the map's kiln:encoding, else unorm")
+                          ->group("Decode");
+  c.bitangent_option = add_choice(c.app, "--bitangent", c.bitangent, {kiln::Bitangent::vertex, kiln::Bitangent::pixel},
+                                  "vertex: B_k = w cross(N_k, T_k) interpolated; pixel: w cross(N, T) per texel; "
+                                  "default: the map's kiln:bitangent, else vertex")
+                           ->group("Decode");
+  c.app->add_option("--size", c.size_text, "Fail unless the map is N x N or W x H texels");
+  c.app->add_flag("--json", c.json, "Print JSON");
+}
+
+int run_eval_command(EvalCommand& c) {
+  kiln::NormalEvalRequest& r = c.request;
+  r.recompute_tangents = c.tangent_mode == "recompute";
+  r.map_path = c.object_map.empty() ? c.tangent_map : c.object_map;
+  if (r.map_path.empty()) {
+    std::fprintf(stderr, "error: no normal map given; pass --normal-ts FILE or --normal-os FILE\n");
+    return kExitUsage;
+  }
+  if (!c.object_map.empty()) r.space = kiln::NormalSpace::object;
+  if (!c.tangent_map.empty()) r.space = kiln::NormalSpace::tangent;
+  if (!c.size_text.empty() && !parse_size(c.size_text, r.expected_width, r.expected_height)) {
+    std::fprintf(stderr, "error: --size %s: expected N or WxH, e.g. --size 2048\n", c.size_text.c_str());
+    return kExitUsage;
+  }
+  if (c.height_scale_option->count()) r.height_scale = c.height_scale;
+  if (c.invert_option->count()) r.invert_height = true;
+  if (c.normal_y_option->count()) r.normal_y = c.normal_y;
+  if (c.encoding_option->count()) r.encoding = c.encoding;
+  if (c.bitangent_option->count()) r.bitangent = c.bitangent;
+  auto result = kiln::evaluate_normal_map(r);
+  if (!result) return report_error(result.error());
+  if (c.json) {
+    std::printf("%s", kiln::normal_eval_json(*result).c_str());
+    return kExitOk;
+  }
+  const kiln::NormalEvalResult& e = *result;
+  std::printf("%s: %dx%d %s-space map on %llu triangles against %s x %g%s\n", e.map.c_str(), e.width, e.height,
+              std::string(kiln::to_string(e.decode.space)).c_str(), static_cast<unsigned long long>(e.triangles),
+              e.field.c_str(), e.height_scale, e.invert_height ? " (inverted)" : "");
+  std::printf("decode: normal-y %s (%s), encoding %s (%s), bitangent %s (%s)\n",
+              std::string(kiln::to_string(e.decode.normal_y)).c_str(), e.normal_y_from.c_str(),
+              std::string(kiln::to_string(e.decode.encoding)).c_str(), e.encoding_from.c_str(),
+              std::string(kiln::to_string(e.decode.bitangent)).c_str(), e.bitangent_from.c_str());
+  std::printf("error: mean %.5f deg, p99 %.5f deg, max %.5f deg over %llu texels (%llu uncovered, %llu degenerate) "
+              "in %.2f s\n",
+              e.stats.error.mean_deg, e.stats.error.p99_deg, e.stats.error.max_deg,
+              static_cast<unsigned long long>(e.stats.error.count), static_cast<unsigned long long>(e.stats.uncovered),
+              static_cast<unsigned long long>(e.stats.degenerate), e.stats.seconds);
+  return kExitOk;
+}
+
+// ---------------------------------------------------------------------------------------------
+// kiln analytic: an analytic height field as an image, for other tools to bake.
+
+struct AnalyticCommand {
+  CLI::App* app = nullptr;
+  std::string name;
+  std::string size_text = "1024";
+  kiln::AnalyticImageRequest request;
+};
+
+void add_analytic_command(CLI::App& app, AnalyticCommand& c) {
+  c.app = app.add_subcommand("analytic", "Write an analytic height field (docs/conventions.md) sampled at texel "
+                                         "centres: float EXR or 16-bit PNG");
+  std::vector<std::string> names;
+  for (kiln::AnalyticField f : kiln::analytic_fields()) names.emplace_back(kiln::analytic_field_name(f));
+  c.app->add_option("name", c.name, "sines, sines-hf, bumps or ramp")->required()->check(CLI::IsMember(names));
+  c.app->add_option("--size", c.size_text, "N or WxH texels, each side 1..32768")->capture_default_str();
+  c.app->add_option("-o,--output", c.request.output, "OUT.exr (float, channel Y) or OUT.png (16-bit)")->required();
+  add_choice(c.app, "--compression", c.request.compression,
+             {kiln::Compression::none, kiln::Compression::rle, kiln::Compression::zips, kiln::Compression::zip,
+              kiln::Compression::piz},
+             "EXR compression");
+}
+
+int run_analytic_command(AnalyticCommand& c) {
+  if (!parse_size(c.size_text, c.request.width, c.request.height)) {
+    std::fprintf(stderr, "error: --size %s: expected N or WxH, e.g. --size 2048\n", c.size_text.c_str());
+    return kExitUsage;
+  }
+  c.request.field = *kiln::parse_analytic_field(c.name);
+  auto written = kiln::write_analytic_image(c.request);
+  if (!written) return report_error(written.error());
+  return kExitOk;
 }
 
 }  // namespace
@@ -222,6 +372,11 @@ int main(int argc, char** argv) {
   bench->add_option("--device", bench_options.device, "Vulkan device: index or part of its name");
   bench->add_flag("--validate", bench_options.validate, "Enable the Vulkan validation layer");
 
+  EvalCommand eval_command;
+  add_eval_command(app, eval_command);
+  AnalyticCommand analytic_command;
+  add_analytic_command(app, analytic_command);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -243,6 +398,9 @@ int main(int argc, char** argv) {
                 v.glslang.c_str());
     return kExitOk;
   }
+
+  if (*eval_command.app) return run_eval_command(eval_command);
+  if (*analytic_command.app) return run_analytic_command(analytic_command);
 
   if (*devices) {
     auto list = kiln::list_devices(devices_validate || env_flag("KILN_VALIDATE"));
