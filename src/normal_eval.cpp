@@ -74,6 +74,7 @@ struct EvalTriangle {
   std::int64_t area2 = 0;        // twice the signed snapped area
   bool includes_edge[3] = {};    // edge k (opposite corner k) owns the samples on it (top-left rule)
   int primitive = 0;
+  std::int64_t index = 0;        // in scene order
   dvec3 normal[3], tangent[3], bitangent[3];  // world space, per corner
   double w[3] = {};
   dvec3 p_u{0.0}, p_v{0.0};      // world dP/du, dP/dv
@@ -95,20 +96,21 @@ struct Binned {
 
 std::int64_t floor_div(std::int64_t a, std::int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
 
-Binned prepare(const Scene& scene, const std::vector<PrimitiveFrames>& frames, int width, int height) {
+// `frames`: null when only the ownership is wanted (texel_owners).
+Binned prepare(const Scene& scene, const std::vector<PrimitiveFrames>* frames, int width, int height) {
   Binned out;
   struct Range {
     int i0, i1, j0, j1;
   };
   std::vector<Range> ranges;
   const double sx = double(width) * kSubTexel, sy = double(height) * kSubTexel;
+  std::int64_t triangle_index = 0;
   for (std::size_t pi = 0; pi < scene.primitives.size(); ++pi) {
     const ScenePrimitive& p = scene.primitives[pi];
-    const PrimitiveFrames& f = frames[pi];
     const glm::dmat3 linear(p.world);
     const glm::dmat3 normal_matrix = glm::transpose(glm::inverse(linear));
     const double mirror = glm::determinant(linear) < 0 ? -1.0 : 1.0;
-    for (std::size_t c = 0; c + 2 < p.indices.size(); c += 3) {
+    for (std::size_t c = 0; c + 2 < p.indices.size(); c += 3, ++triangle_index) {
       const std::uint32_t v[3] = {p.indices[c], p.indices[c + 1], p.indices[c + 2]};
       // The UV bounding box, on the float UVs the device sees: triangles that miss the texture are ignored.
       double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
@@ -119,6 +121,7 @@ Binned prepare(const Scene& scene, const std::vector<PrimitiveFrames>& frames, i
       if (umax < 0 || umin > 1 || vmax < 0 || vmin > 1) continue;
       EvalTriangle t;
       t.primitive = int(pi);
+      t.index = triangle_index;
       for (int k = 0; k < 3; ++k) {
         const double X = double(float(p.uvs[v[k]].x)) * sx, Y = double(float(p.uvs[v[k]].y)) * sy;  // exact
         if (X < -double(kFarLimit) || X > sx + double(kFarLimit) || Y < -double(kFarLimit) ||
@@ -139,7 +142,8 @@ Binned prepare(const Scene& scene, const std::vector<PrimitiveFrames>& frames, i
         t.includes_edge[k] = ey < 0 || (ey == 0 && ex > 0);
       }
       // Frames, world space, as the bake hands them to the raster (src/frames_output.cpp's rules).
-      for (int k = 0; k < 3; ++k) {
+      for (int k = 0; k < 3 && frames; ++k) {
+        const PrimitiveFrames& f = (*frames)[pi];
         const dvec3 n_object = p.normals.empty() ? dvec3(f.normals[c + k]) : p.normals[v[k]];
         dvec3 n = normal_matrix * n_object;
         const double nl = glm::length(n);
@@ -224,6 +228,19 @@ struct ThreadTally {
 
 }  // namespace
 
+std::vector<TexelOwner> texel_owners(const Scene& scene, int width, int height) {
+  const Binned bins = prepare(scene, nullptr, width, height);
+  std::vector<TexelOwner> out(std::size_t(width) * std::size_t(height));
+  parallel_rows(height, 0, [&](int, int j) {
+    for (int i = 0; i < width; ++i) {
+      TexelOwner& o = out[std::size_t(j) * width + i];
+      const int local = owner(bins, i, j, o.b);
+      o.triangle = local < 0 ? -1 : bins.triangles[std::size_t(local)].index;
+    }
+  });
+  return out;
+}
+
 std::string_view to_string(Bitangent v) { return v == Bitangent::vertex ? "vertex" : "pixel"; }
 std::string_view to_string(NormalSpace v) { return v == NormalSpace::tangent ? "tangent" : "object"; }
 
@@ -235,7 +252,7 @@ NormalEvalStats evaluate_normal_image(const Scene& scene, const std::vector<Prim
     fail(ErrorCode::input, image.name, "has an inconsistent size; width x height x 3 must match the values");
   if (frames.size() != scene.primitives.size())
     fail(ErrorCode::internal, "", "evaluate_normal_image: one PrimitiveFrames per primitive expected");
-  const Binned bins = prepare(scene, frames, image.width, image.height);
+  const Binned bins = prepare(scene, &frames, image.width, image.height);
   std::vector<glm::dmat3> to_object;  // world normals into the primitive's own coordinates: L^T
   for (const ScenePrimitive& p : scene.primitives) to_object.push_back(glm::transpose(glm::dmat3(p.world)));
 

@@ -69,6 +69,15 @@ struct NormalEvalStats {
 NormalEvalStats evaluate_normal_image(const Scene& scene, const std::vector<PrimitiveFrames>& frames,
                                       const NormalImage& image, const NormalEvalOptions& options);
 
+// The texel-to-triangle rule alone, for tests against the device raster: per texel (row-major), the
+// owning triangle's index in scene order (primitives in order, then their triangles; -1: none) and its
+// barycentrics (of the snapped triangle).
+struct TexelOwner {
+  std::int64_t triangle = -1;
+  double b[3] = {0, 0, 0};
+};
+std::vector<TexelOwner> texel_owners(const Scene& scene, int width, int height);
+
 // ---------------------------------------------------------------------------------------------
 // Files (`kiln eval`)
 
