@@ -41,12 +41,13 @@ log="$out/log.txt"
 : > "$log"
 rm -f "$out/decode.txt"
 
-# Whole-process wall time of a command, in seconds; its output goes to the log.
+# Whole-process wall time and CPU time (user + system) of a command, in seconds: "WALL CPU". Its output
+# goes to the log. CPU time is the figure to trust when other work shares the cores.
 wall() {
-  local TIMEFORMAT=%R t
+  local TIMEFORMAT="%R %U %S" t
   { time "$@" >> "$log" 2>&1; } 2> "$out/.time" || { echo "error: failed: $* (see $log)" >&2; return 1; }
   t=$(tail -n 1 "$out/.time")
-  echo "$t"
+  echo "$t" | awk '{ printf "%.2f %.2f", $1, $2 + $3 }'
 }
 
 # "mean p99 max" of `kiln eval --json` with the given extra options.
@@ -73,7 +74,7 @@ if "$kiln" bake --mesh "$out/sphere.glb" --height "$out/h_sines.exr" --height-sc
 fi
 
 rows=()
-row() { rows+=("$(printf '%-8s %7s %6s %-9s %8s %9s %9s %9s' "$@")"); }
+row() { rows+=("$(printf '%-8s %7s %6s %-9s %8s %8s %9s %9s %9s' "$@")"); }
 
 for case in sines sines-hf; do
   truth=(--mesh "$out/sphere.glb" --height "analytic:$case" --height-scale "$scale")
@@ -82,7 +83,7 @@ for case in sines sines-hf; do
     t=$(wall run_blender --mesh "$out/sphere.glb" --height "$out/h_$case.exr" --distance "$scale" \
           --size "$size" --samples "$s" --out "$map")
     # Blender's decode: green up, bitangent per pixel (cross(N, T) of the interpolated frame).
-    row blender "$s" "$size" "$case" "$t" $(figures "${truth[@]}" --normal-ts "$map" --bitangent pixel --normal-y up)
+    row blender "$s" "$size" "$case" $t $(figures "${truth[@]}" --normal-ts "$map" --bitangent pixel --normal-y up)
     if [[ "$s" == 1 ]]; then
       for decode in "vertex up" "pixel down" "vertex down"; do
         set -- $decode
@@ -94,9 +95,9 @@ for case in sines sines-hf; do
       map="$out/kiln_${case}_s$s.exr"
       if t=$(wall "$kiln" bake --mesh "$out/sphere.glb" --height "$out/h_$case.exr" --height-scale "$scale" \
                --normal-ts "$map" --size "${size}x$size" --samples "$s" --format float --compression none --quiet); then
-        row kiln "$s" "$size" "$case" "$t" $(figures "${truth[@]}" --normal-ts "$map")
+        row kiln "$s" "$size" "$case" $t $(figures "${truth[@]}" --normal-ts "$map")
       else
-        row kiln "$s" "$size" "$case" "n/a" - - -
+        row kiln "$s" "$size" "$case" n/a n/a - - -
       fi
     fi
   done
@@ -118,8 +119,9 @@ for s in 0.045 0.055; do
   conventions+=("conventions: the same, bitangent pixel, normal-y up, height scale $s: mean p99 max = $(figures --mesh "$out/coarse.glb" --height analytic:sines --height-scale "$s" --normal-ts "$out/blender_coarse.exr" --bitangent pixel)")
 done
 
-printf '%-8s %7s %6s %-9s %8s %9s %9s %9s\n' tool samples size case seconds "mean deg" "p99 deg" "max deg"
+printf '%-8s %7s %6s %-9s %8s %8s %9s %9s %9s\n' tool samples size case "wall s" "cpu s" "mean deg" "p99 deg" "max deg"
 printf '%s\n' "${rows[@]}"
 [[ -f "$out/decode.txt" ]] && cat "$out/decode.txt" && rm "$out/decode.txt"
 printf '%s\n' "${conventions[@]}"
+echo "load average at the end: $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "height scale $scale on a unit-radius UV sphere (64 segments, 32 rings, 3968 triangles); maps: float RGB EXR, uncompressed; log: $log"
