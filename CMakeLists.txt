@@ -68,6 +68,7 @@ add_library(kiln_core STATIC
   src/mesh_frames.cpp
   src/mesh_normal.cpp
   src/normal_outputs.cpp
+  src/normal_eval.cpp
   src/output_file.cpp
   src/plan.cpp
   src/png_writer.cpp
