@@ -19,6 +19,7 @@ layout(constant_id = KILN_MN_SPEC_ENCODING) const int ENCODING = KILN_ENCODING_U
 layout(constant_id = KILN_MN_SPEC_Y_DOWN) const int Y_DOWN = 0;
 layout(constant_id = KILN_MN_SPEC_TS_FORMAT) const int TS_FORMAT = KILN_MN_FORMAT_HALF;
 layout(constant_id = KILN_MN_SPEC_OS_FORMAT) const int OS_FORMAT = KILN_MN_FORMAT_HALF;
+layout(constant_id = KILN_MN_SPEC_WANT_OS) const int WANT_OS = 1;
 
 layout(set = 0, binding = KILN_SHADING_BINDING_OUTPUT, std430) writeonly buffer Normals { vec4 normals[]; };
 
@@ -70,9 +71,10 @@ void main() {
   g_window = ivec4(imageLoad(extra, 0));
   vec2 to_height = imageLoad(extra, 1).xy;
   float analytic_scale = imageLoad(extra, 2).x;
+  bool estimate = texel.y % KILN_MN_ESTIMATE_ROWS == 0;
 
   vec3 ts_sum = vec3(0.0), ts_ref_sum = vec3(0.0), ts_true_sum = vec3(0.0);
-  vec3 os_sum = vec3(0.0), os_ref_sum = vec3(0.0), os_true_sum = vec3(0.0);
+  vec3 os_sum = vec3(0.0), os_true_sum = vec3(0.0);
   vec3 t_mean = vec3(0.0), b_mean = vec3(0.0), n_mean = vec3(0.0);
   int covered = 0, flags = 0, loaded = -1;
   RasterSetup s;
@@ -125,22 +127,26 @@ void main() {
       d = mix(mix(d, d10, f.x), mix(d01, d11, f.x), f.y);
     }
 
-    vec3 bumped, bumped_ref;
+    vec3 bumped;
     if (!bump_normal(n, pu, pv, d.xy, bumped)) flags |= KILN_MN_FLAG_SINGULAR_BUMP;
-    bump_normal(n, pu, pv, d.zw, bumped_ref);
-    vec3 t, t_ref;
+    vec3 t;
     if (!to_tangent_space(T, B, N, bumped, t)) flags |= KILN_MN_FLAG_SINGULAR_FRAME;
-    to_tangent_space(T, B, N, bumped_ref, t_ref);
     ts_sum += t;
-    ts_ref_sum += t_ref;
-    os_sum += normalize_or(vec3(dot(o0, bumped), dot(o1, bumped), dot(o2, bumped)), vec3(0.0, 0.0, 1.0));
-    os_ref_sum += normalize_or(vec3(dot(o0, bumped_ref), dot(o1, bumped_ref), dot(o2, bumped_ref)), vec3(0.0, 0.0, 1.0));
+    if (WANT_OS != 0)
+      os_sum += normalize_or(vec3(dot(o0, bumped), dot(o1, bumped), dot(o2, bumped)), vec3(0.0, 0.0, 1.0));
+    if (estimate) {
+      vec3 bumped_ref, t_ref;
+      bump_normal(n, pu, pv, d.zw, bumped_ref);
+      to_tangent_space(T, B, N, bumped_ref, t_ref);
+      ts_ref_sum += t_ref;
+    }
     if (ANALYTIC != KILN_ANALYTIC_NONE) {
       vec3 bumped_true, t_true;
       bump_normal(n, pu, pv, analytic_scale * analytic_derivatives(ANALYTIC, nu, du, nv, dv), bumped_true);
       to_tangent_space(T, B, N, bumped_true, t_true);
       ts_true_sum += t_true;
-      os_true_sum += normalize_or(vec3(dot(o0, bumped_true), dot(o1, bumped_true), dot(o2, bumped_true)), vec3(0.0, 0.0, 1.0));
+      if (WANT_OS != 0)
+        os_true_sum += normalize_or(vec3(dot(o0, bumped_true), dot(o1, bumped_true), dot(o2, bumped_true)), vec3(0.0, 0.0, 1.0));
     }
     t_mean += T;
     b_mean += B;
@@ -155,7 +161,7 @@ void main() {
     vec3 stored = quantize3(encode_normal(vec3(0.0, 0.0, 1.0), ENCODING, Y_DOWN != 0), TS_FORMAT, value);
     normals[o] = vec4(stored, 0.0);
     normals[o + 1] = vec4(0.0);
-    normals[o + 2] = vec4(0.0);
+    normals[o + 2] = vec4(0.0, -1.0, -1.0, -1.0);
     return;
   }
   // The texel's frame: the mean of its samples' (for one sample, exactly the engine's).
@@ -166,20 +172,24 @@ void main() {
   vec3 ts_decoded = decode_normal_unnormalized(ts_value, ENCODING, Y_DOWN != 0);
   vec3 world = M * ts;
   float ts_loss = angle_between(world, M * ts_decoded);
-  float discretization = angle_between(world, M * normalize_or(ts_ref_sum, vec3(0.0, 0.0, 1.0)));
+  float discretization = estimate ? angle_between(world, M * normalize_or(ts_ref_sum, vec3(0.0, 0.0, 1.0))) : -1.0;
 
-  vec3 os = normalize_or(os_sum, vec3(0.0, 0.0, 1.0));
-  vec3 os_value;
-  vec3 os_stored = quantize3(0.5 * os + 0.5, OS_FORMAT, os_value);
-  vec3 os_decoded = 2.0 * os_value - 1.0;
-  float os_loss = angle_between(os, os_decoded);
+  vec3 os_stored = vec3(0.0), os_decoded = vec3(0.0);
+  float os_loss = 0.0;
+  if (WANT_OS != 0) {
+    vec3 os = normalize_or(os_sum, vec3(0.0, 0.0, 1.0));
+    vec3 os_value;
+    os_stored = quantize3(0.5 * os + 0.5, OS_FORMAT, os_value);
+    os_decoded = 2.0 * os_value - 1.0;
+    os_loss = angle_between(os, os_decoded);
+  }
   float ts_truth = -1.0, os_truth = -1.0;
   if (ANALYTIC != KILN_ANALYTIC_NONE) {
     ts_truth = angle_between(M * ts_decoded, M * normalize_or(ts_true_sum, vec3(0.0, 0.0, 1.0)));
-    os_truth = angle_between(os_decoded, os_true_sum);
+    if (WANT_OS != 0) os_truth = angle_between(os_decoded, os_true_sum);
   }
   float mask = float(covered) / float(SAMPLES);
-  normals[o] = vec4(ts_stored, ts_loss);
-  normals[o + 1] = vec4(os_stored, os_loss);
-  normals[o + 2] = vec4(discretization, ts_truth, os_truth, mask + 2.0 * float(flags));
+  normals[o] = vec4(ts_stored, mask + 2.0 * float(flags));
+  normals[o + 1] = vec4(os_stored, ts_loss);
+  normals[o + 2] = vec4(os_loss, discretization, ts_truth, os_truth);
 }

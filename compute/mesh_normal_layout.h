@@ -35,12 +35,20 @@
 #define KILN_MN_EXTRA_HEADER 3
 
 // The output: 12 floats a texel (three vec4):
-//   0-2 tangent-space stored values, 3 its file loss (degrees)
-//   4-6 object-space stored values, 7 its file loss
-//   8 discretization estimate (degrees), 9 error of the tangent-space file against the analytic truth,
-//   10 error of the object-space file against it, 11 mask + 2 * flags (KILN_MN_FLAG_*)
+//   0-2 tangent-space stored values, 3 mask + 2 * flags (KILN_MN_FLAG_*),
+//   4-6 object-space stored values, 7 the tangent-space file loss (degrees), 8 the object-space one,
+//   9 discretization estimate (degrees; -1 on rows it is not estimated on), 10 error of the
+//   tangent-space file against the analytic truth, 11 of the object-space file (-1 without one).
+// The maps keep the first 4 floats (7 with an object-space output); the figures go to statistics.
 #define KILN_MN_OUTPUT_FLOATS 12
-#define KILN_MN_MASK_CHANNEL 11
+#define KILN_MN_MASK_CHANNEL 3
+#define KILN_MN_OS_CHANNEL 4
+#define KILN_MN_MAP_FLOATS_TS 4
+#define KILN_MN_MAP_FLOATS_OS 7
+// The discretization estimate is evaluated on every KILN_MN_ESTIMATE_ROWS-th row (a whole subgroup
+// row of a tile takes the branch or none does).
+#define KILN_MN_ESTIMATE_ROWS 4
+#define KILN_MN_SPEC_WANT_OS 7   // 0: no object-space output: its work is skipped
 #define KILN_MN_FLAG_SINGULAR_BUMP 1   // some sample kept the smooth normal: the bump determinant vanished
 #define KILN_MN_FLAG_SINGULAR_FRAME 2  // some sample's [T B N] was singular: stored as +z
 

@@ -1,6 +1,7 @@
 // bake: the library's entry point. Validates the whole request before any work, runs the plan's
 // stages, and turns every internal failure into a returned Error.
 #include <chrono>
+#include <cstdio>
 #include <future>
 #include <cmath>
 #include <new>
@@ -300,6 +301,13 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
     StageReport& bake_stage = stage("mesh_normal");
     bake_stage.seconds = outcome.bake_seconds;
     bake_stage.device_seconds = outcome.stats.raster.device_seconds;
+    if (outcome.stats.raster.coverage_seconds >= 0) {
+      char split[160];
+      std::snprintf(split, sizeof split, "; device: coverage %.3f s, shading %.3f s; %d of %d tiles",
+                    outcome.stats.raster.coverage_seconds, outcome.stats.raster.shading_seconds,
+                    outcome.stats.raster.tiles_dispatched, outcome.stats.raster.tiles_total);
+      bake_stage.reason += split;
+    }
     stage("write_normals").seconds = outcome.write_seconds;
     if (result.mesh) result.mesh->degenerate_triangles = outcome.stats.degenerate_triangles;
     result.tiles = outcome.stats.raster.tiles_dispatched;

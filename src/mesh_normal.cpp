@@ -93,24 +93,43 @@ std::uint32_t analytic_id(const HeightSource& h) {
   return KILN_ANALYTIC_NONE;
 }
 
-// mean, p99 (the smallest value with at least 99 % at or below it) and max of `values`.
-AngleStats summarize(std::vector<float>& values) {
-  AngleStats s;
-  s.count = values.size();
-  if (values.empty()) return s;
-  double sum = 0;
-  float worst = 0;
-  for (float v : values) {
-    sum += v;
-    worst = std::max(worst, v);
+// Angle statistics in O(1) memory: the exact mean and max, and p99 as the smallest value with at least
+// 99 % of the texels at or below it, from a histogram of the angles rounded to half precision (the
+// unit-quad stage's rule; half keeps 11 significant bits, so p99 is exact to 0.05 %).
+class AngleHistogram {
+ public:
+  void add(float degrees) {
+    ++count_;
+    sum_ += degrees;
+    max_ = std::max(max_, degrees);
+    ++bins_[Imath::half(std::min(degrees, 65504.0f)).bits() & 0x7fff];
   }
-  s.mean_deg = sum / double(values.size());
-  s.max_deg = worst;
-  const std::size_t k = std::min(values.size() - 1, std::size_t(std::ceil(0.99 * double(values.size()))) - 1);
-  std::nth_element(values.begin(), values.begin() + std::ptrdiff_t(k), values.end());
-  s.p99_deg = values[k];
-  return s;
-}
+  AngleStats stats() const {
+    AngleStats s;
+    s.count = count_;
+    if (count_ == 0) return s;
+    s.mean_deg = sum_ / double(count_);
+    s.max_deg = max_;
+    const std::uint64_t needed = (99 * count_ + 99) / 100;  // ceil(0.99 count)
+    std::uint64_t seen = 0;
+    for (std::size_t bits = 0; bits < bins_.size(); ++bits) {
+      seen += bins_[bits];
+      if (seen >= needed) {
+        Imath::half h;
+        h.setBits(std::uint16_t(bits));
+        s.p99_deg = std::min<double>(float(h), max_);
+        break;
+      }
+    }
+    return s;
+  }
+
+ private:
+  std::uint64_t count_ = 0;
+  double sum_ = 0;
+  float max_ = 0;
+  std::vector<std::uint64_t> bins_ = std::vector<std::uint64_t>(1 << 15, 0);
+};
 
 }  // namespace
 
@@ -149,6 +168,7 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
       {KILN_MN_SPEC_Y_DOWN, job.normal_y == NormalY::down ? 1u : 0u},
       {KILN_MN_SPEC_TS_FORMAT, format_id(job.ts_format)},
       {KILN_MN_SPEC_OS_FORMAT, format_id(job.os_format)},
+      {KILN_MN_SPEC_WANT_OS, job.want_os ? 1u : 0u},
   };
   pass.output_floats = KILN_MN_OUTPUT_FLOATS;
   pass.attribute_texels = KILN_MN_ATTRIBUTE_TEXELS;
@@ -169,6 +189,25 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
     fill_derivatives(height, window, texels + 4 * KILN_MN_EXTRA_HEADER);
   };
   pass.mask_channel = KILN_MN_MASK_CHANNEL;
+  pass.map_floats = job.want_os ? KILN_MN_MAP_FLOATS_OS : KILN_MN_MAP_FLOATS_TS;
+  // The figures, over covered texels, as the bands arrive.
+  AngleHistogram ts_loss, os_loss, discretization, ts_truth, os_truth;
+  MeshNormalStats& stats = result.stats;
+  pass.on_texels = [&](int, int, int count, const float* t) {
+    for (int i = 0; i < count; ++i, t += KILN_MN_OUTPUT_FLOATS) {
+      const float m = t[KILN_MN_MASK_CHANNEL];
+      if (!(m > 0.0f)) continue;
+      const int flags = int(m / 2.0f);
+      ++stats.covered_texels;
+      if (flags & KILN_MN_FLAG_SINGULAR_BUMP) ++stats.singular_bump_texels;
+      if (flags & KILN_MN_FLAG_SINGULAR_FRAME) ++stats.singular_frame_texels;
+      ts_loss.add(t[7]);
+      if (job.want_os) os_loss.add(t[8]);
+      if (t[9] >= 0.0f) discretization.add(t[9]);
+      if (t[10] >= 0.0f) ts_truth.add(t[10]);
+      if (t[11] >= 0.0f) os_truth.add(t[11]);
+    }
+  };
 
   FrameOptions options;
   options.width = W;
@@ -178,34 +217,13 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
   options.max_band_texels = job.max_band_texels;
   std::vector<FrameMap> maps = rasterize_and_shade(context, triangles, options, {&pass, 1});
   result.map = std::move(maps.front());
-  result.stats.raster = result.map.stats;
-
-  // The figures, over covered texels.
-  const std::size_t texels = std::size_t(W) * std::size_t(H);
-  std::vector<float> ts_loss, os_loss, discretization, ts_truth, os_truth;
-  const bool analytic = height.analytic.has_value();
-  const float* t = result.map.texels.data();
-  for (std::size_t i = 0; i < texels; ++i, t += KILN_MN_OUTPUT_FLOATS) {
-    const float m = t[KILN_MN_MASK_CHANNEL];
-    if (!(m > 0.0f)) continue;
-    const int flags = int(m / 2.0f);
-    ++result.stats.covered_texels;
-    if (flags & KILN_MN_FLAG_SINGULAR_BUMP) ++result.stats.singular_bump_texels;
-    if (flags & KILN_MN_FLAG_SINGULAR_FRAME) ++result.stats.singular_frame_texels;
-    ts_loss.push_back(t[3]);
-    os_loss.push_back(t[7]);
-    discretization.push_back(t[8]);
-    if (analytic) {
-      ts_truth.push_back(t[9]);
-      os_truth.push_back(t[10]);
-    }
-  }
-  result.stats.ts_loss = summarize(ts_loss);
-  result.stats.os_loss = summarize(os_loss);
-  result.stats.discretization = summarize(discretization);
-  if (analytic) {
-    result.stats.ts_truth = summarize(ts_truth);
-    result.stats.os_truth = summarize(os_truth);
+  stats.raster = result.map.stats;
+  stats.ts_loss = ts_loss.stats();
+  stats.os_loss = os_loss.stats();
+  stats.discretization = discretization.stats();
+  if (height.analytic) {
+    stats.ts_truth = ts_truth.stats();
+    if (job.want_os) stats.os_truth = os_truth.stats();
   }
   return result;
 }

@@ -31,6 +31,7 @@ struct MeshNormalJob {
   NormalY normal_y = NormalY::up;
   Encoding encoding = Encoding::unorm;
   Bitangent bitangent = Bitangent::vertex;
+  bool want_os = true;               // false: the object-space values are not computed (map: 4 floats)
   std::int64_t max_band_texels = 0;  // 0: the raster's default
 };
 
@@ -46,7 +47,8 @@ struct MeshNormalStats {
   FrameStats raster;
 };
 
-// The shading pass's result: KILN_MN_OUTPUT_FLOATS floats a texel (compute/mesh_normal_layout.h).
+// The shading pass's result: KILN_MN_MAP_FLOATS_TS or _OS floats a texel (compute/mesh_normal_layout.h):
+// tangent-space stored values, mask + 2 * flags, then the object-space stored values.
 struct MeshNormalMap {
   FrameMap map;
   MeshNormalStats stats;

@@ -101,6 +101,7 @@ NormalOutcome write_mesh_normal_maps(VulkanContext& context, const BakeRequest& 
   bake.normal_y = request.normal_y;
   bake.encoding = request.encoding;
   bake.bitangent = request.bitangent;
+  bake.want_os = os;
   bake.max_band_texels = request.max_band_texels;
   Clock::time_point t = Clock::now();
   MeshNormalMap result = bake_mesh_normals(context, bake);
@@ -156,7 +157,7 @@ NormalOutcome write_mesh_normal_maps(VulkanContext& context, const BakeRequest& 
     a.push_back({"kiln:space", "object"});
     a.push_back({"kiln:encoding", "unorm"});
     const std::uint64_t bytes =
-        write_map(result.map, 4, request.normal_os_path, bake.os_format, request.compression, a, request);
+        write_map(result.map, KILN_MN_OS_CHANNEL, request.normal_os_path, bake.os_format, request.compression, a, request);
     report("normal-os", request.normal_os_path, bake.os_format, bytes, result.stats.os_loss, result.stats.os_truth);
   }
   if (ts && request.encoding == Encoding::unorm && request.normal_y == NormalY::up &&
@@ -165,7 +166,7 @@ NormalOutcome write_mesh_normal_maps(VulkanContext& context, const BakeRequest& 
     const std::size_t n = std::size_t(job.width) * std::size_t(job.height_texels);
     outcome.gltf_normal_texels.resize(3 * n);
     const float* in = result.map.texels.data();
-    for (std::size_t i = 0; i < n; ++i, in += KILN_MN_OUTPUT_FLOATS)
+    for (std::size_t i = 0; i < n; ++i, in += result.map.floats_per_texel)
       for (int c = 0; c < 3; ++c)
         outcome.gltf_normal_texels[3 * i + std::size_t(c)] =
             bake.ts_format == StoredFormat::unorm16

@@ -503,15 +503,21 @@ void Rasterizer::finish(RasterSlot& s, std::vector<FrameMap>& maps) {
   for (std::size_t k = 0; k < passes_.size(); ++k) {
     context_.invalidate(s.passes[k].output.host);
     const std::size_t floats = std::size_t(passes_[k].output_floats);
+    const std::size_t kept = std::size_t(maps[k].floats_per_texel);
     const float* band = static_cast<const float*>(s.passes[k].output.host.mapped);
     const std::size_t mask = std::size_t(passes_[k].mask_channel);
     for (const TileEntry& e : s.entries)
       for (int y = e.y0; y < e.y0 + e.height; ++y) {
         const float* from = band + (std::size_t(y - s.y0) * W + std::size_t(e.x0)) * floats;
-        float* to = maps[k].texels.data() + (std::size_t(y) * W + std::size_t(e.x0)) * floats;
-        std::memcpy(to, from, std::size_t(e.width) * floats * sizeof(float));
+        float* to = maps[k].texels.data() + (std::size_t(y) * W + std::size_t(e.x0)) * kept;
+        if (kept == floats) {
+          std::memcpy(to, from, std::size_t(e.width) * floats * sizeof(float));
+        } else {
+          for (int x = 0; x < e.width; ++x) std::memcpy(to + std::size_t(x) * kept, from + std::size_t(x) * floats, kept * sizeof(float));
+        }
+        if (passes_[k].on_texels) passes_[k].on_texels(y, e.x0, e.width, from);
         if (k == 0)
-          for (int x = 0; x < e.width; ++x) covered_ += to[std::size_t(x) * floats + mask] > 0.0f;
+          for (int x = 0; x < e.width; ++x) covered_ += to[std::size_t(x) * kept + mask] > 0.0f;
       }
   }
   s.band = -1;
@@ -525,9 +531,9 @@ std::vector<FrameMap> Rasterizer::run() {
   for (std::size_t k = 0; k < passes_.size(); ++k) {
     maps[k].width = W;
     maps[k].height = H;
-    maps[k].floats_per_texel = passes_[k].output_floats;
+    maps[k].floats_per_texel = passes_[k].map_floats > 0 ? passes_[k].map_floats : passes_[k].output_floats;
     // Zero without a store (ZeroedAllocator): dispatched tiles are copied in, the rest stays zero.
-    maps[k].texels.resize(std::size_t(W) * std::size_t(H) * std::size_t(passes_[k].output_floats));
+    maps[k].texels.resize(std::size_t(W) * std::size_t(H) * std::size_t(maps[k].floats_per_texel));
     widest = std::max(widest, passes_[k].output_floats);
   }
 
@@ -638,19 +644,31 @@ void Rasterizer::pad(std::vector<FrameMap>& maps) {
   for (int step = largest; step >= 1; step /= 2) steps.push_back(step);
   for (int step = std::min(largest, 16); step >= 1; step /= 2) steps.push_back(step);
 
-  // The rectangles of each window to compute. With a finite padding, a texel within `padding` of a
-  // covered texel lies within ceil(padding / tile) tiles of a non-empty tile, and so does every texel on
-  // a jump-flooding path between them (it lies between the two along each axis): only those tiles run.
-  // Runs of such tiles in a tile row are merged up to a few workgroups wide.
+  // The rectangles of each window to compute. With a finite padding, only background texels change,
+  // and the seed a background texel takes lies within `padding` of it, as does every texel on a
+  // jump-flooding path between them (it lies between the two along each axis): so only tiles within
+  // ceil(padding / tile) tiles of a tile that holds a background texel run. A well-packed atlas has few
+  // such tiles. Runs of them in a tile row are merged up to a few workgroups wide.
   const int T = o_.max_tile;
   std::vector<char> near_tiles;
   if (!all) {
     const int spread = int((reach + T - 1) / T);
+    std::vector<char> background(std::size_t(bins_x_) * bins_y_, 0);
+    {
+      const FrameMap& first = maps.front();
+      const std::size_t stride = std::size_t(first.floats_per_texel), mask = std::size_t(passes_.front().mask_channel);
+      for (int y = 0; y < H; ++y) {
+        const float* row = first.texels.data() + std::size_t(y) * std::size_t(W) * stride + mask;
+        char* bins = background.data() + std::size_t(y / T) * bins_x_;
+        for (int x = 0; x < W; ++x)
+          if (!(row[std::size_t(x) * stride] > 0.0f)) bins[x / T] = 1;
+      }
+    }
     std::vector<char> rows_near(std::size_t(bins_x_) * bins_y_, 0);
     for (int by = 0; by < bins_y_; ++by)
       for (int bx = 0; bx < bins_x_; ++bx) {
         const std::size_t bin = std::size_t(by) * bins_x_ + bx;
-        if (bin_first_[bin + 1] == bin_first_[bin]) continue;
+        if (!background[bin]) continue;
         for (int x = std::max(0, bx - spread); x <= std::min(bins_x_ - 1, bx + spread); ++x)
           rows_near[std::size_t(by) * bins_x_ + x] = 1;
       }
@@ -841,8 +859,11 @@ void validate(std::span<const ShadingPass> passes) {
       bad("attribute texels " + std::to_string(p.attribute_texels) + " is out of range 0.." + std::to_string(kMaxPassFloats));
     if (p.attribute_texels > 0 && !p.fill_attributes) bad("has attribute texels but no fill_attributes");
     if (bool(p.extra_texels) != bool(p.fill_extra)) bad("needs both extra_texels and fill_extra, or neither");
-    if (p.mask_channel < 0 || p.mask_channel >= p.output_floats)
-      bad("mask channel " + std::to_string(p.mask_channel) + " is not one of its output floats");
+    if (p.map_floats < 0 || p.map_floats > p.output_floats)
+      bad("map floats " + std::to_string(p.map_floats) + " is out of range 0.." + std::to_string(p.output_floats));
+    const int kept = p.map_floats > 0 ? p.map_floats : p.output_floats;
+    if (p.mask_channel < 0 || p.mask_channel >= kept)
+      bad("mask channel " + std::to_string(p.mask_channel) + " is not one of its kept floats");
     for (const SpecializationConstant& c : p.constants)
       if (c.id == KILN_SPEC_SAMPLES_PER_AXIS) bad("specialization constant id 0 is the stage's (samples per axis)");
   }

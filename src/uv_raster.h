@@ -110,6 +110,13 @@ struct ShadingPass {
   // Which float of a texel says "covered" (> 0 exactly where some sample is covered). The first pass's
   // gives the stats and padding's seeds; padded texels of every pass have it 0.
   int mask_channel = 10;
+  // The leading floats of each texel kept in the pass's FrameMap (and padded): 0 keeps all
+  // output_floats. The rest (per-texel figures, say) reach only `on_texels`: a map holds less memory.
+  int map_floats = 0;
+  // Called, when set, with the full output of every dispatched texel span before padding (texels
+  // [x0, x0 + count) of image row y, output_floats each), bands in increasing order, from the calling
+  // thread: for statistics of covered texels without keeping them.
+  std::function<void(int y, int x0, int count, const float* texels)> on_texels;
 };
 
 // Offsets of the channels inside one 12-float texel of a FrameMap.

@@ -133,14 +133,14 @@ TEST_P(AgainstReference, EveryTexelWithinAHundredthOfADegree) {
   double worst_ts = 0, worst_os = 0;
   std::size_t covered = 0;
   for (std::size_t i = 0; i < expected.size(); ++i) {
-    const float* t = device.map.texels.data() + i * KILN_MN_OUTPUT_FLOATS;
+    const float* t = device.map.texels.data() + i * std::size_t(device.map.floats_per_texel);
     const float mask = t[KILN_MN_MASK_CHANNEL] - 2.0f * std::floor(t[KILN_MN_MASK_CHANNEL] / 2.0f);
     ASSERT_NEAR(mask, expected[i].mask, 1e-6) << "texel " << i;
     if (expected[i].mask == 0) continue;
     ++covered;
     const glm::dvec3 ts = decode(t, StoredFormat::float32, c.encoding, c.y);
     worst_ts = std::max(worst_ts, angle_deg(ts, glm::dvec3(expected[i].ts[0], expected[i].ts[1], expected[i].ts[2])));
-    const glm::dvec3 os = decode(t + 4, StoredFormat::float32, Encoding::unorm, NormalY::up);
+    const glm::dvec3 os = decode(t + KILN_MN_OS_CHANNEL, StoredFormat::float32, Encoding::unorm, NormalY::up);
     worst_os = std::max(worst_os, angle_deg(os, glm::dvec3(expected[i].os[0], expected[i].os[1], expected[i].os[2])));
   }
   EXPECT_GT(covered, expected.size() / 2);
@@ -211,12 +211,12 @@ TEST_P(AgainstTruth, SmoothMeshes1024) {
   std::vector<double> ts_errors, os_errors;
   for (std::size_t i = 0; i < truth.size(); ++i) {
     if (truth[i].mask == 0) continue;
-    const float* t = device.map.texels.data() + i * KILN_MN_OUTPUT_FLOATS;
+    const float* t = device.map.texels.data() + i * std::size_t(device.map.floats_per_texel);
     const glm::dvec3 ts = decode(t, StoredFormat::float32, Encoding::unorm, NormalY::up);
     const double* f = truth[i].frame;
     const glm::dmat3 m(f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8]);
     ts_errors.push_back(angle_deg(m * ts, glm::dvec3(truth[i].world[0], truth[i].world[1], truth[i].world[2])));
-    const glm::dvec3 os = decode(t + 4, StoredFormat::float32, Encoding::unorm, NormalY::up);
+    const glm::dvec3 os = decode(t + KILN_MN_OS_CHANNEL, StoredFormat::float32, Encoding::unorm, NormalY::up);
     os_errors.push_back(angle_deg(os, glm::dvec3(truth[i].os[0], truth[i].os[1], truth[i].os[2])));
   }
   const Figures ts = figures(ts_errors), os = figures(os_errors);

@@ -23,7 +23,7 @@ double angle_deg(const glm::dvec3& a, const glm::dvec3& b) {
 }
 
 glm::dvec3 stored_ts(const FrameMap& m, std::size_t i) {
-  const float* t = m.texels.data() + i * KILN_MN_OUTPUT_FLOATS;
+  const float* t = m.texels.data() + i * std::size_t(m.floats_per_texel);
   return {2.0 * t[0] - 1, 2.0 * t[1] - 1, 2.0 * t[2] - 1};
 }
 
@@ -85,8 +85,8 @@ TEST_F(Stress, FarFromTheOriginLosesNothing) {
     ASSERT_TRUE(all_finite(far.map));
     // Bit-identical normal maps: a translation reaches no attribute of the normal bake.
     for (std::size_t i = 0; i < 256 * 256; ++i)
-      for (int c = 0; c < 8; ++c)
-        ASSERT_EQ(home.map.texels[i * KILN_MN_OUTPUT_FLOATS + c], far.map.texels[i * KILN_MN_OUTPUT_FLOATS + c])
+      for (int c = 0; c < 7; ++c)
+        ASSERT_EQ(home.map.texels[i * 7 + std::size_t(c)], far.map.texels[i * 7 + std::size_t(c)])
             << "offset " << d << " texel " << i;
   }
 }
@@ -147,7 +147,7 @@ TEST_F(Stress, SliversAndZeroAreaTriangles) {
   double worst = 0;
   std::size_t compared = 0;
   for (std::size_t i = 0; i < expected.size(); ++i) {
-    const float* t = m.map.texels.data() + i * KILN_MN_OUTPUT_FLOATS;
+    const float* t = m.map.texels.data() + i * std::size_t(m.map.floats_per_texel);
     const int flags = int(t[KILN_MN_MASK_CHANNEL] / 2.0f);
     if (expected[i].mask == 0) continue;
     if (flags != 0) {
@@ -170,7 +170,7 @@ TEST_F(Stress, ZeroAndHugeHeights) {
   const MeshNormalMap flat = bake(sphere, &zero, std::nullopt, 64, 1.0);
   ASSERT_TRUE(all_finite(flat.map));
   for (std::size_t i = 0; i < 64 * 64; ++i) {
-    if (flat.map.texels[i * KILN_MN_OUTPUT_FLOATS + KILN_MN_MASK_CHANNEL] > 0) {
+    if (flat.map.texels[i * std::size_t(flat.map.floats_per_texel) + KILN_MN_MASK_CHANNEL] > 0) {
       ASSERT_LT(angle_deg(stored_ts(flat.map, i), glm::dvec3(0, 0, 1)), 1e-4);
     }
   }
