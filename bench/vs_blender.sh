@@ -74,7 +74,7 @@ if "$kiln" bake --mesh "$out/sphere.glb" --height "$out/h_sines.exr" --height-sc
 fi
 
 rows=()
-row() { rows+=("$(printf '%-8s %7s %6s %-9s %8s %8s %9s %9s %9s' "$@")"); }
+row() { rows+=("$(printf '%-14s %7s %6s %-9s %8s %8s %9s %9s %9s' "$@")"); }
 
 for case in sines sines-hf; do
   truth=(--mesh "$out/sphere.glb" --height "analytic:$case" --height-scale "$scale")
@@ -92,13 +92,17 @@ for case in sines sines-hf; do
       done
     fi
     if [[ $kiln_mesh == 1 ]]; then
-      map="$out/kiln_${case}_s$s.exr"
-      if t=$(wall "$kiln" bake --mesh "$out/sphere.glb" --height "$out/h_$case.exr" --height-scale "$scale" \
-               --normal-ts "$map" --size "${size}x$size" --samples "$s" --format float --compression none --quiet); then
-        row kiln "$s" "$size" "$case" $t $(figures "${truth[@]}" --normal-ts "$map")
-      else
-        row kiln "$s" "$size" "$case" n/a n/a - - -
-      fi
+      # kiln with its default filter and with the 6th-order stencil made for high-frequency heights.
+      for filter in central central6; do
+        map="$out/kiln_${case}_${filter}_s$s.exr"
+        if t=$(wall "$kiln" bake --mesh "$out/sphere.glb" --height "$out/h_$case.exr" --height-scale "$scale" \
+                 --normal-ts "$map" --size "${size}x$size" --samples "$s" --filter "$filter" --format float \
+                 --compression none --quiet); then
+          row "kiln/$filter" "$s" "$size" "$case" $t $(figures "${truth[@]}" --normal-ts "$map")
+        else
+          row "kiln/$filter" "$s" "$size" "$case" n/a n/a - - -
+        fi
+      done
     fi
   done
 done
@@ -119,7 +123,7 @@ for s in 0.045 0.055; do
   conventions+=("conventions: the same, bitangent pixel, normal-y up, height scale $s: mean p99 max = $(figures --mesh "$out/coarse.glb" --height analytic:sines --height-scale "$s" --normal-ts "$out/blender_coarse.exr" --bitangent pixel)")
 done
 
-printf '%-8s %7s %6s %-9s %8s %8s %9s %9s %9s\n' tool samples size case "wall s" "cpu s" "mean deg" "p99 deg" "max deg"
+printf '%-14s %7s %6s %-9s %8s %8s %9s %9s %9s\n' tool samples size case "wall s" "cpu s" "mean deg" "p99 deg" "max deg"
 printf '%s\n' "${rows[@]}"
 [[ -f "$out/decode.txt" ]] && cat "$out/decode.txt" && rm "$out/decode.txt"
 printf '%s\n' "${conventions[@]}"
