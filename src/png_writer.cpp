@@ -33,6 +33,15 @@ int filter_flags(PngFilter f) {
   return PNG_FILTER_SUB;
 }
 
+int color_type(int channels) {
+  switch (channels) {
+    case 1: return PNG_COLOR_TYPE_GRAY;
+    case 2: return PNG_COLOR_TYPE_GRAY_ALPHA;
+    case 4: return PNG_COLOR_TYPE_RGB_ALPHA;
+    default: return PNG_COLOR_TYPE_RGB;
+  }
+}
+
 bool is_ascii(const std::string& s) {
   for (unsigned char c : s)
     if (c >= 0x80) return false;
@@ -45,8 +54,9 @@ void check_layout(const PngLayout& l, const std::string& name) {
   if (l.width < 1 || l.height < 1 || l.width > 1'000'000 || l.height > 1'000'000)
     fail(ErrorCode::internal, name,
          "PNG size " + std::to_string(l.width) + "x" + std::to_string(l.height) + " is outside 1..1000000");
-  if (l.channels != 3 && l.channels != 4)
-    fail(ErrorCode::internal, name, "a 16-bit PNG holds 3 (RGB) or 4 (RGBA) channels, not " + std::to_string(l.channels));
+  if (l.channels < 1 || l.channels > 4)
+    fail(ErrorCode::internal, name,
+         "a 16-bit PNG holds 1 (grey), 2 (grey, alpha), 3 (RGB) or 4 (RGBA) channels, not " + std::to_string(l.channels));
   if (l.compression_level < 0 || l.compression_level > 9)
     fail(ErrorCode::internal, name, "PNG compression level " + std::to_string(l.compression_level) + " is outside 0..9");
   for (const auto& [key, value] : l.attributes) {
@@ -141,7 +151,7 @@ void start(PngStream& s) {
           if (!s.info) png_error(s.png, "out of memory");
           png_set_write_fn(s.png, &s, on_png_write, on_png_flush);
           png_set_IHDR(s.png, s.info, png_uint_32(l.width), png_uint_32(l.height), 16,
-                       l.channels == 4 ? PNG_COLOR_TYPE_RGB_ALPHA : PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
+                       color_type(l.channels), PNG_INTERLACE_NONE,
                        PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
           png_set_compression_level(s.png, l.compression_level);
           png_set_filter(s.png, PNG_FILTER_TYPE_BASE, filter_flags(l.filter));

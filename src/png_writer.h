@@ -1,4 +1,4 @@
-// png_writer: 16-bit RGB / RGBA PNG output (libpng), streamed row by row through an OutputFile so the
+// png_writer: 16-bit PNG output (grey, grey + alpha, RGB, RGBA) (libpng), streamed row by row through an OutputFile so the
 // file appears only when complete; and the same encoding into memory, for images embedded in a .glb.
 // The values are written as given (kiln quantizes on the device, round(v · 65535)), so error figures
 // measured on the device describe the file exactly. No colour chunk is written (the texels are data,
@@ -20,7 +20,7 @@ enum class PngFilter { none, sub, up, average, paeth, adaptive };
 struct PngLayout {
   int width = 0;
   int height = 0;
-  int channels = 3;  // 3 (RGB) or 4 (RGBA, straight alpha as PNG defines it)
+  int channels = 3;  // 1 (grey), 2 (grey, alpha), 3 (RGB) or 4 (RGBA); alpha straight, as PNG defines it
   // kiln:* key/value strings (docs/conventions.md), written as text chunks before the image data:
   // tEXt when the value is ASCII, else iTXt (UTF-8). Keys: 1-79 printable ASCII characters.
   std::vector<std::pair<std::string, std::string>> attributes;

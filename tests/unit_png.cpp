@@ -143,8 +143,8 @@ TEST(PngWriter, AbandonedOrRefusedWritesLeaveNoFile) {
     EXPECT_THROW(writer.write_rows(9, 2, rgba.data(), 8, 16 * 8), Failure);
     EXPECT_THROW(writer.finish(), Failure);  // rows missing
   }
-  PngLayout two = layout_of(16, 16, 2);
-  EXPECT_THROW(PngWriter(dir / "two.png", two), Failure);
+  PngLayout five = layout_of(16, 16, 5);
+  EXPECT_THROW(PngWriter(dir / "five.png", five), Failure);
   PngLayout key = layout_of(16, 16, 3);
   key.attributes.push_back({" bad key", "x"});
   EXPECT_THROW(PngWriter(dir / "key.png", key), Failure);
