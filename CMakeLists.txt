@@ -57,6 +57,7 @@ add_library(kiln_core STATIC
   src/analytic.cpp
   src/bake.cpp
   src/bench.cpp
+  src/exr_reader.cpp
   src/exr_writer.cpp
   src/frames_output.cpp
   src/gltf_scene.cpp
@@ -65,12 +66,14 @@ add_library(kiln_core STATIC
   src/height_map.cpp
   src/height_derivatives.cpp
   src/height_normal.cpp
+  src/image_read.cpp
   src/mesh_frames.cpp
   src/mesh_normal.cpp
   src/normal_outputs.cpp
   src/normal_eval.cpp
   src/output_file.cpp
   src/plan.cpp
+  src/png_reader.cpp
   src/png_writer.cpp
   src/report.cpp
   src/shaders.cpp
@@ -85,11 +88,19 @@ target_include_directories(kiln_core
   PRIVATE ${CMAKE_BINARY_DIR}/generated ${CMAKE_BINARY_DIR}/shaders compute)
 target_link_libraries(kiln_core
   PUBLIC Threads::Threads glm::glm
-  PRIVATE kiln_warnings Vulkan::Vulkan OpenImageIO::OpenImageIO OpenEXR::OpenEXR Imath::Imath
-          nlohmann_json::nlohmann_json glm::glm PkgConfig::XXHASH TinyGLTF::TinyGLTF PNG::PNG)
+  PRIVATE kiln_warnings Vulkan::Vulkan OpenEXR::OpenEXR Imath::Imath
+          nlohmann_json::nlohmann_json glm::glm PkgConfig::XXHASH TinyGLTF::TinyGLTF PNG::PNG ${CMAKE_DL_LIBS})
+
+# OpenImageIO (260 shared libraries, ~0.25 s of dynamic loading) only for the formats kiln has no
+# native reader for: a module beside the kiln executable, dlopen()ed on first use (src/image_read.cpp).
+add_library(kiln_oiio MODULE src/oiio_module.cpp)
+set_target_properties(kiln_oiio PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+                      LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+target_link_libraries(kiln_oiio PRIVATE kiln_warnings OpenImageIO::OpenImageIO)
 
 add_executable(kiln cli/main.cpp)
 target_link_libraries(kiln PRIVATE kiln_core kiln_warnings CLI11::CLI11)
+add_dependencies(kiln kiln_oiio)
 
 if(KILN_BUILD_TESTS)
   enable_testing()

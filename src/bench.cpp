@@ -1,7 +1,6 @@
 // bench: `kiln bench`, run time and error side by side (docs/benchmarks.md). Every case bakes an
 // analytic height field whose exact derivatives are known, so each row's error is against the truth,
-// measured on the file as written (read back with OpenImageIO and decoded the engine's way).
-#include <OpenImageIO/imageio.h>
+// measured on the file as written (read back and decoded the engine's way).
 #include <Imath/half.h>
 #include <fcntl.h>
 #include <spawn.h>
@@ -22,6 +21,7 @@
 #include "gltf_asset.h"
 #include "height_map.h"
 #include "height_normal.h"
+#include "image_read.h"
 #include "png_writer.h"
 #include "tangents.h"
 #include "uv_raster.h"
@@ -100,13 +100,12 @@ AngleStats angle_stats(std::vector<float>& angles, double sum) {
 
 // Reads an RGB EXR as float.
 std::vector<float> read_rgb(const fs::path& path, int& w, int& h) {
-  auto in = OIIO::ImageInput::open(path.string());
-  if (!in) fail(ErrorCode::input, path.string(), "cannot be read back: " + OIIO::geterror());
-  w = in->spec().width;
-  h = in->spec().height;
+  const std::unique_ptr<ImageReader> in = open_image(path, "benchmark output");
+  w = in->header().width;
+  h = in->header().height;
+  if (in->header().channels.size() < 3) fail(ErrorCode::input, path.string(), "cannot be read back: fewer than 3 channels");
   std::vector<float> rgb(std::size_t(w) * h * 3);
-  if (!in->read_image(0, 0, 0, 3, OIIO::TypeDesc::FLOAT, rgb.data()))
-    fail(ErrorCode::input, path.string(), "cannot be read back: " + in->geterror());
+  in->read_rows(0, h, 0, 3, rgb.data());
   return rgb;
 }
 
@@ -178,12 +177,13 @@ void write_png16(const fs::path& path, const HeightField& f) {
   std::vector<std::uint16_t> texels(f.texels.size());
   for (std::size_t k = 0; k < texels.size(); ++k)
     texels[k] = std::uint16_t(std::lround(std::clamp(f.texels[k], 0.0f, 1.0f) * 65535.0f));
-  OIIO::ImageSpec spec(f.width, f.height, 1, OIIO::TypeDesc::UINT16);
-  spec.attribute("png:compressionLevel", 1);
-  auto out = OIIO::ImageOutput::create(path.string());
-  if (!out || !out->open(path.string(), spec) || !out->write_image(OIIO::TypeDesc::UINT16, texels.data()) ||
-      !out->close())
-    fail(ErrorCode::output, path.string(), "cannot write the benchmark input");
+  PngLayout layout;
+  layout.width = f.width;
+  layout.height = f.height;
+  layout.channels = 1;
+  PngWriter writer(path, layout);
+  writer.write_rows(0, f.height, texels.data(), sizeof(std::uint16_t), sizeof(std::uint16_t) * std::size_t(f.width));
+  writer.finish();
 }
 
 // A one-primitive .glb of float positions, normals and UVs (3, 3, 2 per vertex) and 32-bit indices.

@@ -5,10 +5,6 @@
 // own (exact integer edge functions on 1/768-texel snapped corners) rather than shared with uv_raster.
 #include "normal_eval.h"
 
-#include <OpenImageIO/imageio.h>
-
-#include <unistd.h>
-
 #include <glm/geometric.hpp>
 #include <glm/mat3x3.hpp>
 #include <glm/matrix.hpp>
@@ -24,9 +20,11 @@
 
 #include "exr_writer.h"
 #include "failure.h"
+#include "image_read.h"
 #include "kiln_version.h"
 #include "mesh_frames.h"
 #include "output_file.h"
+#include "png_writer.h"
 
 namespace kiln {
 namespace {
@@ -356,79 +354,59 @@ std::string lower(std::string s) {
   return s;
 }
 
-std::string oiio_error_text(const std::string& text) {
-  std::string line = text.substr(0, text.find('\n'));
-  return line.empty() ? "unknown reason" : line;
-}
-
 // The map's three channels (R G B by name, else the first three), integers scaled exactly.
-NormalImage read_normal_image(const fs::path& path, OIIO::ImageSpec& spec_out) {
+NormalImage read_normal_image(const fs::path& path, ImageHeader& header_out) {
   const std::string name = path.string();
   std::error_code ec;
   if (!fs::exists(path, ec)) fail(ErrorCode::input, name, "does not exist; check the path");
   if (!fs::is_regular_file(path, ec)) fail(ErrorCode::input, name, "is not a regular file");
-  OIIO::ImageSpec config;
-  config.attribute("oiio:UnassociatedAlpha", 1);  // stored values, never premultiplied
-  auto in = OIIO::ImageInput::open(name, &config);
-  if (!in)
-    fail(ErrorCode::input, name,
-         "is not an image OpenImageIO can read (" + oiio_error_text(OIIO::geterror()) + "); give an EXR or PNG");
-  const OIIO::ImageSpec spec = in->spec();
-  spec_out = spec;
+  const std::unique_ptr<ImageReader> in = open_image(path, "normal map");
+  const ImageHeader& spec = in->header();
+  header_out = spec;
+  const int nchannels = int(spec.channels.size());
   if (spec.width <= 0 || spec.height <= 0 || spec.depth > 1)
     fail(ErrorCode::input, name, "has zero size; give a normal map of at least 1x1 texels");
   if (spec.width > 32768 || spec.height > 32768)
     fail(ErrorCode::input, name, "is larger than 32768 texels on a side");
-  if (spec.nchannels < 3)
+  if (nchannels < 3)
     fail(ErrorCode::input, name,
-         "has " + std::to_string(spec.nchannels) + " channel(s); a normal map needs three (R G B)");
+         "has " + std::to_string(nchannels) + " channel(s); a normal map needs three (R G B)");
   int channel[3] = {0, 1, 2};
   const char* names[3] = {"R", "G", "B"};
   int found[3] = {-1, -1, -1};
-  for (int c = 0; c < spec.nchannels && c < int(spec.channelnames.size()); ++c)
+  for (int c = 0; c < nchannels; ++c)
     for (int k = 0; k < 3; ++k)
-      if (spec.channelnames[c] == names[k]) found[k] = c;
+      if (spec.channels[std::size_t(c)] == names[k]) found[k] = c;
   if (found[0] >= 0 && found[1] >= 0 && found[2] >= 0) std::copy(found, found + 3, channel);
 
-  const bool exact_integer = spec.channelformats.empty() &&
-                             (spec.format == OIIO::TypeDesc::UINT8 || spec.format == OIIO::TypeDesc::UINT16);
-  const OIIO::TypeDesc type = exact_integer ? spec.format : OIIO::TypeDesc(OIIO::TypeDesc::FLOAT);
+  const int first = *std::min_element(channel, channel + 3), last = *std::max_element(channel, channel + 3) + 1;
+  const std::size_t n = std::size_t(last - first);
   const std::size_t texels = std::size_t(spec.width) * std::size_t(spec.height);
-  std::vector<unsigned char> buffer(texels * std::size_t(spec.nchannels) * type.size());
-  if (!in->read_image(0, 0, 0, spec.nchannels, type, buffer.data()))
-    fail(ErrorCode::input, name, "is truncated or corrupt (" + oiio_error_text(in->geterror()) + ")");
-  in->close();
-
   NormalImage image;
   image.width = spec.width;
   image.height = spec.height;
   image.name = name;
   image.rgb.resize(texels * 3);
-  for (std::size_t t = 0; t < texels; ++t)
-    for (int k = 0; k < 3; ++k) {
-      const std::size_t at = t * std::size_t(spec.nchannels) + std::size_t(channel[k]);
-      float value;
-      if (type == OIIO::TypeDesc::UINT8) {
-        value = float(buffer[at]) / 255.0f;
-      } else if (type == OIIO::TypeDesc::UINT16) {
-        std::uint16_t s;
-        std::memcpy(&s, &buffer[at * 2], 2);
-        value = float(s) / 65535.0f;
-      } else {
-        std::memcpy(&value, &buffer[at * 4], 4);
-      }
-      image.rgb[t * 3 + std::size_t(k)] = value;
-    }
+  // Decoded in bands of a few MiB, the three channels picked out of each.
+  const int band = std::max(1, int((std::size_t(8) << 20) / (sizeof(float) * n * std::size_t(spec.width))));
+  std::vector<float> buffer(std::size_t(std::min(band, spec.height)) * std::size_t(spec.width) * n);
+  for (int y = 0; y < spec.height; y += band) {
+    const int rows = std::min(band, spec.height - y);
+    in->read_rows(y, rows, first, last, buffer.data());
+    const std::size_t t0 = std::size_t(y) * std::size_t(spec.width);
+    for (std::size_t t = 0; t < std::size_t(rows) * std::size_t(spec.width); ++t)
+      for (int k = 0; k < 3; ++k) image.rgb[(t0 + t) * 3 + std::size_t(k)] = buffer[t * n + std::size_t(channel[k] - first)];
+  }
   return image;
 }
 
-std::string attribute_text(const OIIO::ImageSpec& spec, const char* name) {
-  const OIIO::ParamValue* p = spec.find_attribute(name, OIIO::TypeDesc::STRING);
-  return p ? std::string(p->get_string()) : std::string();
+std::string attribute_text(const ImageHeader& spec, const char* name) {
+  const ImageAttribute* p = spec.find(name, ImageAttribute::Kind::string);
+  return p ? p->text : std::string();
 }
 
 // The analytic field named by the file: kiln:height, or "height=analytic:NAME" in kiln:inputs.
-std::string height_from_header(const OIIO::ImageSpec& spec) {
+std::string height_from_header(const ImageHeader& spec) {
   std::string h = attribute_text(spec, "kiln:height");
   if (!h.empty()) return h;
   const std::string inputs = attribute_text(spec, "kiln:inputs");
@@ -447,7 +425,7 @@ NormalEvalResult run_evaluation(const NormalEvalRequest& r) {
   const std::string map_name = r.map_path.string();
 
   // The map first (its header may name the field), then the mesh.
-  OIIO::ImageSpec spec;
+  ImageHeader spec;
   NormalImage image = read_normal_image(r.map_path, spec);
   if (r.expected_width > 0 && (image.width != r.expected_width || image.height != r.expected_height))
     fail(ErrorCode::input, map_name,
@@ -503,8 +481,8 @@ NormalEvalResult run_evaluation(const NormalEvalRequest& r) {
   if (r.height_scale) {
     result.height_scale = *r.height_scale;
     result.height_scale_from = "option";
-  } else if (const OIIO::ParamValue* p = spec.find_attribute("kiln:heightScale", OIIO::TypeDesc::FLOAT)) {
-    result.height_scale = p->get_float();
+  } else if (const ImageAttribute* p = spec.find("kiln:heightScale", ImageAttribute::Kind::float32)) {
+    result.height_scale = p->number;
     result.height_scale_from = "file";
   } else {
     result.height_scale = 0.05;
@@ -512,8 +490,8 @@ NormalEvalResult run_evaluation(const NormalEvalRequest& r) {
   }
   if (r.invert_height) {
     result.invert_height = *r.invert_height;
-  } else if (const OIIO::ParamValue* p = spec.find_attribute("kiln:invertHeight", OIIO::TypeDesc::INT)) {
-    result.invert_height = p->get_int() != 0;
+  } else if (const ImageAttribute* p = spec.find("kiln:invertHeight", ImageAttribute::Kind::int32)) {
+    result.invert_height = p->integer != 0;
   }
 
   const std::string height = r.height.empty() ? height_from_header(spec) : r.height;
@@ -604,32 +582,15 @@ std::uint64_t write_analytic(const AnalyticImageRequest& r) {
       pixels[std::size_t(j) * r.width + i] = std::uint16_t(q);
     }
   });
-  // OpenImageIO 2.4's PNG writer takes no I/O proxy: it writes a hidden file beside the destination,
-  // renamed over it only when complete, so no partial PNG ever appears under the name.
-  const fs::path folder = r.output.parent_path().empty() ? fs::path(".") : r.output.parent_path();
-  const fs::path temporary =
-      folder / ("." + r.output.filename().string() + ".tmp-" + std::to_string(::getpid()) + ".png");
-  struct RemoveOnFailure {
-    fs::path path;
-    bool keep = false;
-    ~RemoveOnFailure() {
-      std::error_code ec;
-      if (!keep) fs::remove(path, ec);
-    }
-  } cleanup{temporary};
-  auto out = OIIO::ImageOutput::create("png");
-  if (!out) fail(ErrorCode::internal, name, "OpenImageIO has no PNG writer");
-  OIIO::ImageSpec spec(r.width, r.height, 1, OIIO::TypeDesc::UINT16);
-  spec.attribute("oiio:ColorSpace", "Linear");
-  spec.attribute("png:compressionLevel", 3);
-  if (!out->open(temporary.string(), spec) || !out->write_image(OIIO::TypeDesc::UINT16, pixels.data()) ||
-      !out->close())
-    fail(ErrorCode::output, name, "could not be written (" + oiio_error_text(out->geterror()) + ")");
-  std::error_code ec;
-  fs::rename(temporary, r.output, ec);
-  if (ec) fail(ErrorCode::output, name, "could not be written (" + ec.message() + ")");
-  cleanup.keep = true;
-  return fs::file_size(r.output, ec);
+  PngLayout layout;
+  layout.width = r.width;
+  layout.height = r.height;
+  layout.channels = 1;
+  layout.compression_level = 3;
+  layout.attributes = {{"kiln:version", KILN_VERSION_STRING}, {"kiln:map", "height"}, {"kiln:height", field_name}};
+  PngWriter writer(r.output, layout);
+  writer.write_rows(0, r.height, pixels.data(), sizeof(std::uint16_t), sizeof(std::uint16_t) * std::size_t(r.width));
+  return writer.finish();
 }
 
 }  // namespace

@@ -78,7 +78,7 @@ struct BakeRequest {
   int uv_set = 0;                            // TEXCOORD_n of the mesh (--uv), 0..7
   std::string node;                          // "": the default scene; else only this node's subtree
   bool recompute_tangents = false;           // ignore valid TANGENTs of the file (--tangents recompute)
-  std::filesystem::path height_path;         // height map read with OpenImageIO (EXR, PNG, TIFF, ...)
+  std::filesystem::path height_path;         // height map: EXR, PNG (native), TIFF, ... (OpenImageIO module)
   std::optional<HeightField> height_field;   // in-memory alternative to height_path
   std::string analytic_height;               // or a built-in analytic field (--height analytic:NAME):
                                              //   "sines", "sines-hf", "bumps", "ramp" (docs/conventions.md)
@@ -244,7 +244,7 @@ struct VersionInfo {
   std::string kiln;
   std::string vulkan_loader;   // vkEnumerateInstanceVersion
   std::string vulkan_headers;  // the headers kiln was built with
-  std::string openimageio;
+  std::string openimageio;     // the OpenImageIO module's library and path, or why it is not available
   std::string openexr;
   std::string glslang;         // the glslang that compiled kiln's shaders
   std::vector<std::string> drivers;  // "device name: driver name driver info", one per device

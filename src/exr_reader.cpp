@@ -1,0 +1,195 @@
+// exr_reader: OpenEXR images as data through the OpenEXR library (scanline or tiled, the first part,
+// its top level), channels in OpenImageIO 2.4's order so that `--height-channel first` and error
+// messages list them as they did when OpenImageIO read EXR for kiln.
+#include <ImfChannelList.h>
+#include <ImfFloatAttribute.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfInputFile.h>
+#include <ImfIntAttribute.h>
+#include <ImfPartType.h>
+#include <ImfStringAttribute.h>
+#include <ImfThreading.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cstring>
+
+#include "exr_writer.h"
+#include "failure.h"
+#include "image_read.h"
+
+namespace kiln {
+namespace {
+
+namespace fs = std::filesystem;
+
+bool iequals(std::string_view a, std::string_view b) {
+  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
+           return std::tolower(static_cast<unsigned char>(x)) == std::tolower(static_cast<unsigned char>(y));
+         });
+}
+
+struct ChannelOrder {
+  std::string name;
+  std::string layer;   // up to and including the last '.', or empty
+  std::string suffix;  // after the last '.'
+  int special = 10000;
+};
+
+int special_index(std::string_view suffix, bool xyz) {
+  // The priorities OpenImageIO 2.4's OpenEXR reader gives reserved names (its query_channels): R G B
+  // first, then Y, A, Z; a layer with X and Y or Z puts X Y Z right after R G B.
+  static const char* usual[] = {"R", "Red", "G", "Green", "B", "Blue", "Y", "real", "imag", "A", "Alpha",
+                                "AR", "RA", "AG", "GA", "AB", "BA", "Z", "Depth", "Zback"};
+  static const char* positions[] = {"R", "Red", "G", "Green", "B", "Blue", "X", "Y", "Z", "real", "imag",
+                                    "A", "Alpha", "AR", "RA", "AG", "GA", "AB", "BA", "Depth", "Zback"};
+  if (xyz) {
+    for (int i = 0; i < int(std::size(positions)); ++i)
+      if (iequals(suffix, positions[i])) return i;
+  } else {
+    for (int i = 0; i < int(std::size(usual)); ++i)
+      if (iequals(suffix, usual[i])) return i;
+  }
+  return 10000;
+}
+
+// `names` (OpenEXR's order: sorted by name) in the order OpenImageIO 2.4 presents them: grouped by layer,
+// within a layer by reserved-name priority, then by name.
+std::vector<std::string> oiio_channel_order(const std::vector<std::string>& names) {
+  std::vector<ChannelOrder> order;
+  for (const std::string& n : names) {
+    ChannelOrder c;
+    c.name = n;
+    const std::size_t dot = n.find_last_of('.');
+    c.layer = dot == std::string::npos ? "" : n.substr(0, dot + 1);
+    c.suffix = dot == std::string::npos ? n : n.substr(dot + 1);
+    order.push_back(std::move(c));
+  }
+  std::stable_sort(order.begin(), order.end(), [](const ChannelOrder& a, const ChannelOrder& b) { return a.layer < b.layer; });
+  for (auto begin = order.begin(); begin != order.end();) {
+    auto end = std::find_if(begin, order.end(), [&](const ChannelOrder& c) { return c.layer != begin->layer; });
+    auto has = [&](const char* s) { return std::any_of(begin, end, [&](const ChannelOrder& c) { return iequals(c.suffix, s); }); };
+    const bool xyz = has("X") && (has("Y") || has("Z"));
+    for (auto c = begin; c != end; ++c) c->special = special_index(c->suffix, xyz);
+    std::sort(begin, end, [](const ChannelOrder& a, const ChannelOrder& b) {
+      return a.special != b.special ? a.special < b.special : a.suffix < b.suffix;
+    });
+    begin = end;
+  }
+  std::vector<std::string> out;
+  for (const ChannelOrder& c : order) out.push_back(c.name);
+  return out;
+}
+
+const char* type_name(Imf::PixelType t) {
+  switch (t) {
+    case Imf::UINT: return "uint";
+    case Imf::HALF: return "half";
+    case Imf::FLOAT: return "float";
+    default: return "unknown";
+  }
+}
+
+class ExrImageReader final : public ImageReader {
+ public:
+  ExrImageReader(const fs::path& path, std::string_view role) : name_(path.string()), role_(role) {
+    configure_exr_threads();
+    try {
+      file_ = std::make_unique<Imf::InputFile>(name_.c_str(), Imf::globalThreadCount());
+    } catch (const std::exception& e) {
+      fail(ErrorCode::input, name_,
+           "is not an image kiln can read (" + std::string(e.what()) + "); give an EXR, PNG, TIFF or similar");
+    }
+    const Imf::Header& h = file_->header();
+    if (h.hasType() && Imf::isDeepData(h.type()))
+      fail(ErrorCode::input, name_, "is a deep OpenEXR image; kiln reads flat images only");
+    window_ = h.dataWindow();
+    header_.format = "openexr";
+    header_.width = window_.max.x - window_.min.x + 1;
+    header_.height = window_.max.y - window_.min.y + 1;
+    header_.tiled = h.hasTileDescription();
+
+    std::vector<std::string> names;
+    for (auto c = h.channels().begin(); c != h.channels().end(); ++c) {
+      if (c.channel().xSampling != 1 || c.channel().ySampling != 1)
+        fail(ErrorCode::input, name_,
+             "has subsampled channel " + std::string(c.name()) + "; kiln reads channels stored at every texel");
+      names.emplace_back(c.name());
+    }
+    header_.channels = oiio_channel_order(names);
+    bool uniform = true;
+    for (const std::string& n : header_.channels) {
+      types_.push_back(h.channels().findChannel(n)->type);
+      uniform = uniform && types_.back() == types_.front();
+    }
+    // OpenImageIO's spec.format: the common type, or float for a mix (TypeDesc::basetype_merge).
+    header_.pixel_type = types_.empty() ? "unknown" : uniform ? type_name(types_.front()) : "float";
+
+    for (auto a = h.begin(); a != h.end(); ++a) {
+      ImageAttribute out;
+      out.name = a.name();
+      if (const auto* s = dynamic_cast<const Imf::StringAttribute*>(&a.attribute())) {
+        out.kind = ImageAttribute::Kind::string;
+        out.text = s->value();
+      } else if (const auto* f = dynamic_cast<const Imf::FloatAttribute*>(&a.attribute())) {
+        out.kind = ImageAttribute::Kind::float32;
+        out.number = f->value();
+      } else if (const auto* i = dynamic_cast<const Imf::IntAttribute*>(&a.attribute())) {
+        out.kind = ImageAttribute::Kind::int32;
+        out.integer = i->value();
+      } else {
+        continue;
+      }
+      header_.attributes.push_back(std::move(out));
+    }
+  }
+
+  void read_rows(int y0, int rows, int first, int last, float* out) override {
+    if (y0 < 0 || rows <= 0 || y0 + rows > header_.height || first < 0 || last > int(types_.size()) || first >= last)
+      fail(ErrorCode::internal, name_, "EXR rows or channels out of range");
+    const std::size_t n = std::size_t(last - first);
+    const std::size_t x_stride = n * sizeof(float), y_stride = x_stride * std::size_t(header_.width);
+    // float and uint are both 4 bytes: uint channels land in `out` as stored and are converted in place.
+    Imf::FrameBuffer frame;
+    for (int c = first; c < last; ++c) {
+      const Imf::PixelType type = types_[std::size_t(c)] == Imf::UINT ? Imf::UINT : Imf::FLOAT;
+      frame.insert(header_.channels[std::size_t(c)],
+                   Imf::Slice::Make(type, out + (c - first), Imath::V2i(window_.min.x, window_.min.y + y0),
+                                    header_.width, rows, x_stride, y_stride));
+    }
+    try {
+      file_->setFrameBuffer(frame);
+      file_->readPixels(window_.min.y + y0, window_.min.y + y0 + rows - 1);
+    } catch (const std::exception& e) {
+      fail(ErrorCode::input, name_, "is truncated or corrupt (" + std::string(e.what()) + "); re-export the " + role_);
+    }
+    const std::size_t count = std::size_t(rows) * std::size_t(header_.width);
+    for (int c = first; c < last; ++c) {
+      if (types_[std::size_t(c)] != Imf::UINT) continue;
+      for (std::size_t t = 0; t < count; ++t) {
+        float* v = out + t * n + std::size_t(c - first);
+        std::uint32_t u;
+        std::memcpy(&u, v, 4);
+        // OpenImageIO's integer-to-float conversion (convert_type): v rounded to float, times 1 / max
+        // in float. tests/unit_image_read.cpp checks it bit for bit.
+        *v = float(u) * (1.0f / 4294967295.0f);
+      }
+    }
+  }
+
+ private:
+  std::string name_;
+  std::string role_;
+  std::unique_ptr<Imf::InputFile> file_;
+  Imath::Box2i window_;
+  std::vector<Imf::PixelType> types_;  // per channel, in header_.channels' order
+};
+
+}  // namespace
+
+std::unique_ptr<ImageReader> open_exr_image(const fs::path& path, std::string_view role) {
+  return std::make_unique<ExrImageReader>(path, role);
+}
+
+}  // namespace kiln
