@@ -12,16 +12,18 @@ target_compile_definitions(kiln_test_support PRIVATE KILN_EXE="$<TARGET_FILE:kil
 function(kiln_test name label)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE kiln_test_support kiln_core GTest::gtest_main kiln_warnings nlohmann_json::nlohmann_json
-                        OpenImageIO::OpenImageIO OpenEXR::OpenEXR)
+                        OpenImageIO::OpenImageIO OpenEXR::OpenEXR PNG::PNG)
   target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/compute)
   target_compile_definitions(${name} PRIVATE KILN_EXE="$<TARGET_FILE:kiln>"
                              KILN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  add_dependencies(${name} kiln_oiio)  # formats other than EXR and PNG: build/*/libkiln_oiio.so
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES LABELS ${label}
                        ENVIRONMENT "KILN_VALIDATE=1;MESA_SHADER_CACHE_DIR=${CMAKE_BINARY_DIR}/mesa-shader-cache")
 endfunction()
 
-kiln_test(kiln_unit_tests unit unit_tiling.cpp unit_reference.cpp unit_misc.cpp unit_gltf.cpp unit_mesh_out.cpp unit_png.cpp)
+kiln_test(kiln_unit_tests unit unit_tiling.cpp unit_reference.cpp unit_misc.cpp unit_gltf.cpp unit_mesh_out.cpp unit_png.cpp
+          unit_image_read.cpp)
 kiln_test(kiln_tangent_tests unit unit_tangents.cpp)
 kiln_test(kiln_eval_tests unit unit_normal_eval.cpp)
 kiln_test(kiln_gpu_tests gpu gpu_height_normal.cpp)

@@ -208,6 +208,63 @@ TEST(Cli, MissingChannel) {
   EXPECT_EQ(tmp.entries(), before);
 }
 
+TEST(Cli, TruncatedExr) {
+  TempDir tmp;
+  write_exr(tmp / "h.exr", to_image(random_heights(64, 64, 7)));
+  fs::resize_file(tmp / "h.exr", fs::file_size(tmp / "h.exr") / 2);
+  const auto before = tmp.entries();
+  CommandResult r = run_kiln(bake_args(tmp / "h.exr", tmp / "n.exr"));
+  expect_error(r, kInput, tmp / "h.exr", {"truncated or corrupt"});
+  EXPECT_EQ(tmp.entries(), before);
+}
+
+TEST(Cli, EmptyHeightFile) {
+  TempDir tmp;
+  for (const char* name : {"h.png", "h.exr", "h.tif"}) {
+    std::ofstream(tmp / name).flush();
+    CommandResult r = run_kiln(bake_args(tmp / name, tmp / "n.exr"));
+    expect_error(r, kInput, tmp / name, {"is not an image"});
+  }
+}
+
+// --- EXR and PNG natively; other formats through the OpenImageIO module ---------------------------
+
+TEST(Cli, TiffHeightMapGoesThroughTheOpenImageIOModule) {
+  TempDir tmp;
+  const Image heights = to_image(random_heights(32, 32, 8));
+  write_png(tmp / "h.png", heights, 16);
+  write_png(tmp / "h.tif", heights, 16);  // the same 16-bit values as a TIFF (OpenImageIO picks by extension)
+  ASSERT_EQ(read_file(tmp / "h.tif").substr(0, 2), "II");
+  CommandResult a = run_kiln(bake_args(tmp / "h.png", tmp / "a.exr", {"--format", "float"}));
+  CommandResult b = run_kiln(bake_args(tmp / "h.tif", tmp / "b.exr", {"--format", "float"}));
+  ASSERT_EQ(a.exit_code, kOk) << a.err;
+  ASSERT_EQ(b.exit_code, kOk) << b.err;
+  EXPECT_EQ(read_image(tmp / "a.exr").texels, read_image(tmp / "b.exr").texels);
+
+  // Without the module: a clear error for the TIFF, and EXR and PNG still read.
+  const std::vector<std::string> no_module = {"KILN_OIIO_PLUGIN=" + (tmp / "nowhere").string()};
+  CommandResult c = run_kiln(bake_args(tmp / "h.tif", tmp / "c.exr"), no_module);
+  expect_error(c, kInput, tmp / "h.tif", {"reading .tif needs kiln's OpenImageIO module (libkiln_oiio.so)"});
+  CommandResult d = run_kiln(bake_args(tmp / "h.png", tmp / "d.exr"), no_module);
+  EXPECT_EQ(d.exit_code, kOk) << d.err;
+  CommandResult e = run_kiln(bake_args(tmp / "a.exr", tmp / "e.exr", {"--height-channel", "G"}), no_module);
+  EXPECT_EQ(e.exit_code, kOk) << e.err;
+  CommandResult v = run_kiln({"--version"}, no_module);
+  EXPECT_EQ(v.exit_code, kOk) << v.err;
+  EXPECT_TRUE(contains(v.out, "OpenImageIO not available (no libkiln_oiio.so at " + (tmp / "nowhere").string()))
+      << v.out;
+}
+
+// The point of the module: the kiln executable itself does not link OpenImageIO (docs/benchmarks.md
+// "Process start"): its dynamic section names no libOpenImageIO.
+TEST(Cli, ExecutableDoesNotLinkOpenImageIO) {
+  const std::string exe = read_file(KILN_EXE);
+  ASSERT_FALSE(exe.empty());
+  EXPECT_EQ(exe.find("libOpenImageIO"), std::string::npos);
+  const std::string module = read_file(fs::path(KILN_EXE).parent_path() / "libkiln_oiio.so");
+  EXPECT_NE(module.find("libOpenImageIO"), std::string::npos);
+}
+
 // --- Output errors -------------------------------------------------------------------------------
 
 TEST(Cli, OutputFolderMissing) {
@@ -291,7 +348,7 @@ TEST(Cli, BakeHelpShowsDefaultsAndRanges) {
 TEST(Cli, Version) {
   CommandResult r = run_kiln({"--version"});
   EXPECT_EQ(r.exit_code, kOk) << r.err;
-  for (const char* part : {"kiln 0.1.0", "OpenImageIO", "OpenEXR", "glslang", "Vulkan"})
+  for (const char* part : {"kiln 0.1.0", "OpenImageIO 2.", "(module ", "libkiln_oiio.so)", "OpenEXR", "glslang", "Vulkan"})
     EXPECT_TRUE(contains(r.out, part)) << "missing " << part << " in:\n" << r.out;
 }
 
