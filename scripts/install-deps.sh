@@ -7,7 +7,7 @@ packages=(
   g++ cmake ninja-build pkg-config
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers
   glslang-tools glslang-dev
-  libglm-dev libopenimageio-dev libopenexr-dev libtinygltf-dev
+  libglm-dev libopenimageio-dev libopenexr-dev libpng-dev libtinygltf-dev
   libcli11-dev nlohmann-json3-dev libgtest-dev libxxhash-dev
   openimageio-tools
 )
