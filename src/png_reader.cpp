@@ -4,6 +4,7 @@
 // colour chunk is applied (the texels are data). libpng's messages become kiln errors; nothing is printed.
 #include <png.h>
 
+#include <cerrno>
 #include <csetjmp>
 #include <cstdio>
 #include <cstring>
