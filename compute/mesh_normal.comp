@@ -20,6 +20,12 @@ layout(constant_id = KILN_MN_SPEC_Y_DOWN) const int Y_DOWN = 0;
 layout(constant_id = KILN_MN_SPEC_TS_FORMAT) const int TS_FORMAT = KILN_MN_FORMAT_HALF;
 layout(constant_id = KILN_MN_SPEC_OS_FORMAT) const int OS_FORMAT = KILN_MN_FORMAT_HALF;
 layout(constant_id = KILN_MN_SPEC_WANT_OS) const int WANT_OS = 1;
+layout(constant_id = KILN_MN_SPEC_HEIGHT_WIDTH) const int HEIGHT_WIDTH = 1;
+layout(constant_id = KILN_MN_SPEC_HEIGHT_HEIGHT) const int HEIGHT_HEIGHT = 1;
+layout(constant_id = KILN_MN_SPEC_TO_HEIGHT_X) const float TO_HEIGHT_X = 1.0;
+layout(constant_id = KILN_MN_SPEC_TO_HEIGHT_Y) const float TO_HEIGHT_Y = 1.0;
+layout(constant_id = KILN_MN_SPEC_ANALYTIC_SCALE) const float ANALYTIC_SCALE = 1.0;
+const int WINDOW_COLS = HEIGHT_WIDTH + 2 * KILN_MN_WINDOW_MARGIN;
 
 layout(set = 0, binding = KILN_SHADING_BINDING_OUTPUT, std430) writeonly buffer Normals { vec4 normals[]; };
 
@@ -57,20 +63,24 @@ float angle_between(vec3 a, vec3 b) {
   return degrees(atan(length(cross(a, b)), dot(a, b)));
 }
 
-// The derivative window (src/height_derivatives.h), clamped to its texels.
-ivec4 g_window;
+// The derivative window (mesh_normal_layout.h, src/height_derivatives.h), clamped to its texels.
+int g_row0, g_rows;
 vec4 window_texel(int col, int row) {
-  int c = clamp(col - g_window.x, 0, g_window.z - 1), r = clamp(row - g_window.y, 0, g_window.w - 1);
-  return imageLoad(extra, KILN_MN_EXTRA_HEADER + r * g_window.z + c);
+  int c = clamp(col - KILN_MN_WINDOW_COL0, 0, WINDOW_COLS - 1), r = clamp(row - g_row0, 0, g_rows - 1);
+  return imageLoad(extra, r * WINDOW_COLS + c);
 }
 
 void main() {
   ivec2 texel;
   int index;
   if (!shading_texel(texel, index)) return;
-  g_window = ivec4(imageLoad(extra, 0));
-  vec2 to_height = imageLoad(extra, 1).xy;
-  float analytic_scale = imageLoad(extra, 2).x;
+  {
+    // Window rows (mesh_normal_layout.h): below 2^32 for sides up to 32768.
+    uint y0 = uint(p.band_y0), y1 = uint(p.band_y0 + p.band_rows), hh = uint(HEIGHT_HEIGHT), ho = uint(p.height);
+    g_row0 = int((2u * y0 * hh + ho) / (2u * ho)) - 2;
+    g_rows = int((2u * y1 * hh + ho) / (2u * ho)) + 1 - g_row0 + 1;
+  }
+  const vec2 to_height = vec2(TO_HEIGHT_X, TO_HEIGHT_Y);
   bool estimate = texel.y % KILN_MN_ESTIMATE_ROWS == 0;
 
   vec3 ts_sum = vec3(0.0), ts_ref_sum = vec3(0.0), ts_true_sum = vec3(0.0);
@@ -95,9 +105,11 @@ void main() {
       w3 = vec3(t0.w, t1.w, t2.w);
       pu = imageLoad(attributes, a + KILN_MN_ATTR_PU).xyz;
       pv = imageLoad(attributes, a + KILN_MN_ATTR_PV).xyz;
-      o0 = imageLoad(attributes, a + KILN_MN_ATTR_OBJECT).xyz;
-      o1 = imageLoad(attributes, a + KILN_MN_ATTR_OBJECT + 1).xyz;
-      o2 = imageLoad(attributes, a + KILN_MN_ATTR_OBJECT + 2).xyz;
+      if (WANT_OS != 0) {
+        o0 = imageLoad(attributes, a + KILN_MN_ATTR_OBJECT).xyz;
+        o1 = imageLoad(attributes, a + KILN_MN_ATTR_OBJECT + 1).xyz;
+        o2 = imageLoad(attributes, a + KILN_MN_ATTR_OBJECT + 2).xyz;
+      }
       loaded = tri;
     }
     vec3 b = barycentrics(s, sample_point(texel, q));
@@ -142,7 +154,7 @@ void main() {
     }
     if (ANALYTIC != KILN_ANALYTIC_NONE) {
       vec3 bumped_true, t_true;
-      bump_normal(n, pu, pv, analytic_scale * analytic_derivatives(ANALYTIC, nu, du, nv, dv), bumped_true);
+      bump_normal(n, pu, pv, ANALYTIC_SCALE * analytic_derivatives(ANALYTIC, nu, du, nv, dv), bumped_true);
       to_tangent_space(T, B, N, bumped_true, t_true);
       ts_true_sum += t_true;
       if (WANT_OS != 0)

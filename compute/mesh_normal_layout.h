@@ -27,12 +27,21 @@
 #define KILN_MN_ATTR_OBJECT 8
 #define KILN_MN_ATTRIBUTE_TEXELS 11
 
-// The extra input: two header texels, then the band's window of height derivatives (h_u, h_v, r_u,
-// r_v per height texel, row-major, src/height_derivatives.h).
-//   texel 0: window col0, row0, cols, rows (integers as floats)
-//   texel 1: x scale, y scale (height-map texels per sample-coordinate unit), 0, 0
-//   texel 2: the analytic field's height scale, 0, 0, 0
-#define KILN_MN_EXTRA_HEADER 3
+// The extra input: the band's window of height derivatives (h_u, h_v, r_u, r_v per height texel,
+// row-major, src/height_derivatives.h). Its columns are KILN_MN_WINDOW_COL0 .. W_h + 1 (the whole
+// width and two texels of slack on each side); for output rows [y0, y1) of H_o rows and a height map of
+// H_h rows, its rows are (2 y0 H_h + H_o) / (2 H_o) - 2 .. (2 y1 H_h + H_o) / (2 H_o) + 1 in integer
+// division (the rows bilinear sampling reads, floor(v H_h - 0.5) and the next, and one of slack each
+// side). The device derives the window from these constants and the band's push constants, so no
+// header is loaded per invocation.
+#define KILN_MN_WINDOW_COL0 -2
+#define KILN_MN_WINDOW_MARGIN 2
+// Specialization constants of the window and of the sampling (floats as their bits).
+#define KILN_MN_SPEC_HEIGHT_WIDTH 8    // W_h: height-map texels per row
+#define KILN_MN_SPEC_HEIGHT_HEIGHT 9   // H_h: height-map rows
+#define KILN_MN_SPEC_TO_HEIGHT_X 10    // float: height-map texels per unit of a sample's nu (W_h / (2 S W))
+#define KILN_MN_SPEC_TO_HEIGHT_Y 11    // float: the same along y (H_h / (2 S H))
+#define KILN_MN_SPEC_ANALYTIC_SCALE 12 // float: the analytic field's height scale
 
 // The output: 12 floats a texel (three vec4):
 //   0-2 tangent-space stored values, 3 mask + 2 * flags (KILN_MN_FLAG_*),

@@ -5,8 +5,11 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <thread>
 #include <vector>
+
+#include "mesh_normal_layout.h"
 
 namespace kiln {
 namespace {
@@ -54,15 +57,16 @@ int filter_reach(Filter filter) {
 DerivativeWindow derivative_window(const HeightSource& source, int output_width, int output_height, int y0, int y1) {
   // Sample points of rows [y0, y1) have v in (y0 / H_out, y1 / H_out); their bilinear neighbours lie in
   // rows floor(v H - 0.5) .. that + 1. One texel of slack on each side absorbs float rounding of the
-  // device's position arithmetic.
+  // device's position arithmetic. Exact integers (compute/mesh_normal_layout.h), as the device derives
+  // the same window: floor(y H / H_out - 0.5) = (2 y H + H_out) / (2 H_out) - 1.
   DerivativeWindow w;
-  const double scale_y = double(source.height) / output_height;
-  w.row0 = int(std::floor(y0 * scale_y - 0.5)) - 1;
-  const int last = int(std::floor(y1 * scale_y - 0.5)) + 2;
+  const std::int64_t h = source.height, ho = output_height;
+  w.row0 = int((2 * y0 * h + ho) / (2 * ho)) - 2;
+  const int last = int((2 * y1 * h + ho) / (2 * ho)) + 1;
   w.rows = last - w.row0 + 1;
-  (void)output_width;  // columns: the whole width, plus one texel of slack on each side
-  w.col0 = -2;
-  w.cols = source.width + 4;
+  (void)output_width;  // columns: the whole width, plus two texels of slack on each side
+  w.col0 = KILN_MN_WINDOW_COL0;
+  w.cols = source.width + 2 * KILN_MN_WINDOW_MARGIN;
   return w;
 }
 

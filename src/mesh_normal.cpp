@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstring>
 
@@ -169,24 +170,21 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
       {KILN_MN_SPEC_TS_FORMAT, format_id(job.ts_format)},
       {KILN_MN_SPEC_OS_FORMAT, format_id(job.os_format)},
       {KILN_MN_SPEC_WANT_OS, job.want_os ? 1u : 0u},
+      {KILN_MN_SPEC_HEIGHT_WIDTH, std::uint32_t(height.width)},
+      {KILN_MN_SPEC_HEIGHT_HEIGHT, std::uint32_t(height.height)},
+      // Sample coordinates are (2 (i S + a) + 1) / (2 S W): to height texels, times the map's width.
+      {KILN_MN_SPEC_TO_HEIGHT_X, std::bit_cast<std::uint32_t>(float(double(height.width) / (2.0 * S * W)))},
+      {KILN_MN_SPEC_TO_HEIGHT_Y, std::bit_cast<std::uint32_t>(float(double(height.height) / (2.0 * S * H)))},
+      {KILN_MN_SPEC_ANALYTIC_SCALE, std::bit_cast<std::uint32_t>(float(height.scale))},
   };
   pass.output_floats = KILN_MN_OUTPUT_FLOATS;
   pass.attribute_texels = KILN_MN_ATTRIBUTE_TEXELS;
   pass.fill_attributes = [&attributes](std::size_t triangle, float (*texels)[4]) {
     std::memcpy(texels, attributes[triangle].data(), sizeof(Attributes));
   };
-  pass.extra_texels = [&](int y0, int y1) {
-    return KILN_MN_EXTRA_HEADER + derivative_window(height, W, H, y0, y1).texels();
-  };
+  pass.extra_texels = [&](int y0, int y1) { return derivative_window(height, W, H, y0, y1).texels(); };
   pass.fill_extra = [&](int y0, int y1, float* texels) {
-    const DerivativeWindow window = derivative_window(height, W, H, y0, y1);
-    const float header[4 * KILN_MN_EXTRA_HEADER] = {
-        float(window.col0), float(window.row0), float(window.cols), float(window.rows),
-        // Sample coordinates are (2 (i S + a) + 1) / (2 S W): to height texels, times the map's width.
-        float(double(height.width) / (2.0 * S * W)), float(double(height.height) / (2.0 * S * H)), 0.0f, 0.0f,
-        float(height.scale), 0.0f, 0.0f, 0.0f};
-    std::memcpy(texels, header, sizeof header);
-    fill_derivatives(height, window, texels + 4 * KILN_MN_EXTRA_HEADER);
+    fill_derivatives(height, derivative_window(height, W, H, y0, y1), texels);
   };
   pass.mask_channel = KILN_MN_MASK_CHANNEL;
   pass.map_floats = job.want_os ? KILN_MN_MAP_FLOATS_OS : KILN_MN_MAP_FLOATS_TS;
