@@ -166,14 +166,18 @@ void main() {
     ++covered;
   }
 
-  int o = 3 * index;
+  int o = (WANT_OS != 0 ? 3 : 2) * index;  // vec4s a texel (mesh_normal_layout.h)
   if (covered == 0) {
     // Background (docs/conventions.md): +z in tangent space, 0 in object space, mask 0.
     vec3 value;
     vec3 stored = quantize3(encode_normal(vec3(0.0, 0.0, 1.0), ENCODING, Y_DOWN != 0), TS_FORMAT, value);
     normals[o] = vec4(stored, 0.0);
-    normals[o + 1] = vec4(0.0);
-    normals[o + 2] = vec4(0.0, -1.0, -1.0, -1.0);
+    if (WANT_OS != 0) {
+      normals[o + 1] = vec4(0.0);
+      normals[o + 2] = vec4(0.0, -1.0, -1.0, -1.0);
+    } else {
+      normals[o + 1] = vec4(0.0, -1.0, -1.0, 0.0);
+    }
     return;
   }
   // The texel's frame: the mean of its samples' (for one sample, exactly the engine's).
@@ -202,6 +206,10 @@ void main() {
   }
   float mask = float(covered) / float(SAMPLES);
   normals[o] = vec4(ts_stored, mask + 2.0 * float(flags));
-  normals[o + 1] = vec4(os_stored, ts_loss);
-  normals[o + 2] = vec4(os_loss, discretization, ts_truth, os_truth);
+  if (WANT_OS != 0) {
+    normals[o + 1] = vec4(os_stored, ts_loss);
+    normals[o + 2] = vec4(os_loss, discretization, ts_truth, os_truth);
+  } else {
+    normals[o + 1] = vec4(ts_loss, discretization, ts_truth, 0.0);
+  }
 }

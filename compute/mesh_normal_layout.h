@@ -43,13 +43,24 @@
 #define KILN_MN_SPEC_TO_HEIGHT_Y 11    // float: the same along y (H_h / (2 S H))
 #define KILN_MN_SPEC_ANALYTIC_SCALE 12 // float: the analytic field's height scale
 
-// The output: 12 floats a texel (three vec4):
+// The output: 12 floats a texel (three vec4) with an object-space output:
 //   0-2 tangent-space stored values, 3 mask + 2 * flags (KILN_MN_FLAG_*),
 //   4-6 object-space stored values, 7 the tangent-space file loss (degrees), 8 the object-space one,
 //   9 discretization estimate (degrees; -1 on rows it is not estimated on), 10 error of the
-//   tangent-space file against the analytic truth, 11 of the object-space file (-1 without one).
+//   tangent-space file against the analytic truth, 11 of the object-space file (-1 without one);
+// 8 floats (two vec4) without one: 0-3 as above, 4 the tangent-space file loss, 5 the discretization
+// estimate, 6 the analytic error, 7 unused.
 // The maps keep the first 4 floats (7 with an object-space output); the figures go to statistics.
 #define KILN_MN_OUTPUT_FLOATS 12
+#define KILN_MN_OUTPUT_FLOATS_TS 8
+#define KILN_MN_OUT_TS_LOSS 7
+#define KILN_MN_OUT_OS_LOSS 8
+#define KILN_MN_OUT_DISCRETIZATION 9
+#define KILN_MN_OUT_TS_TRUTH 10
+#define KILN_MN_OUT_OS_TRUTH 11
+#define KILN_MN_OUT_TS_LOSS_TS 4
+#define KILN_MN_OUT_DISCRETIZATION_TS 5
+#define KILN_MN_OUT_TS_TRUTH_TS 6
 #define KILN_MN_MASK_CHANNEL 3
 #define KILN_MN_OS_CHANNEL 4
 #define KILN_MN_MAP_FLOATS_TS 4

@@ -177,7 +177,7 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
       {KILN_MN_SPEC_TO_HEIGHT_Y, std::bit_cast<std::uint32_t>(float(double(height.height) / (2.0 * S * H)))},
       {KILN_MN_SPEC_ANALYTIC_SCALE, std::bit_cast<std::uint32_t>(float(height.scale))},
   };
-  pass.output_floats = KILN_MN_OUTPUT_FLOATS;
+  pass.output_floats = job.want_os ? KILN_MN_OUTPUT_FLOATS : KILN_MN_OUTPUT_FLOATS_TS;
   pass.attribute_texels = KILN_MN_ATTRIBUTE_TEXELS;
   pass.fill_attributes = [&attributes](std::size_t triangle, float (*texels)[4]) {
     std::memcpy(texels, attributes[triangle].data(), sizeof(Attributes));
@@ -191,19 +191,25 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
   // The figures, over covered texels, as the bands arrive.
   AngleHistogram ts_loss, os_loss, discretization, ts_truth, os_truth;
   MeshNormalStats& stats = result.stats;
+  const int floats = pass.output_floats;
+  const int at_ts_loss = job.want_os ? KILN_MN_OUT_TS_LOSS : KILN_MN_OUT_TS_LOSS_TS;
+  const int at_discretization = job.want_os ? KILN_MN_OUT_DISCRETIZATION : KILN_MN_OUT_DISCRETIZATION_TS;
+  const int at_ts_truth = job.want_os ? KILN_MN_OUT_TS_TRUTH : KILN_MN_OUT_TS_TRUTH_TS;
   pass.on_texels = [&](int, int, int count, const float* t) {
-    for (int i = 0; i < count; ++i, t += KILN_MN_OUTPUT_FLOATS) {
+    for (int i = 0; i < count; ++i, t += floats) {
       const float m = t[KILN_MN_MASK_CHANNEL];
       if (!(m > 0.0f)) continue;
       const int flags = int(m / 2.0f);
       ++stats.covered_texels;
       if (flags & KILN_MN_FLAG_SINGULAR_BUMP) ++stats.singular_bump_texels;
       if (flags & KILN_MN_FLAG_SINGULAR_FRAME) ++stats.singular_frame_texels;
-      ts_loss.add(t[7]);
-      if (job.want_os) os_loss.add(t[8]);
-      if (t[9] >= 0.0f) discretization.add(t[9]);
-      if (t[10] >= 0.0f) ts_truth.add(t[10]);
-      if (t[11] >= 0.0f) os_truth.add(t[11]);
+      ts_loss.add(t[at_ts_loss]);
+      if (t[at_discretization] >= 0.0f) discretization.add(t[at_discretization]);
+      if (t[at_ts_truth] >= 0.0f) ts_truth.add(t[at_ts_truth]);
+      if (job.want_os) {
+        os_loss.add(t[KILN_MN_OUT_OS_LOSS]);
+        if (t[KILN_MN_OUT_OS_TRUTH] >= 0.0f) os_truth.add(t[KILN_MN_OUT_OS_TRUTH]);
+      }
     }
   };
 
