@@ -512,6 +512,8 @@ void Rasterizer::finish(RasterSlot& s, std::vector<FrameMap>& maps) {
         float* to = maps[k].texels.data() + (std::size_t(y) * W + std::size_t(e.x0)) * kept;
         if (kept == floats) {
           std::memcpy(to, from, std::size_t(e.width) * floats * sizeof(float));
+        } else if (kept == 4) {  // a mesh normal map's: a fixed-size copy, not a memmove call per texel
+          for (int x = 0; x < e.width; ++x) std::memcpy(to + std::size_t(x) * 4, from + std::size_t(x) * floats, 4 * sizeof(float));
         } else {
           for (int x = 0; x < e.width; ++x) std::memcpy(to + std::size_t(x) * kept, from + std::size_t(x) * floats, kept * sizeof(float));
         }
