@@ -96,19 +96,31 @@ void fill_derivatives(const HeightSource& source, const DerivativeWindow& window
   const double cross_sum = 2 * side + middle;
   const int filter_width = filter_reach(source.filter);
 
-  auto height_at = [&](int i, int j) -> double {
-    if (source.analytic) return evaluate_analytic(*source.analytic, (i + 0.5) / W, (j + 0.5) / H).h;
-    return source.field->texels[std::size_t(wrap_index(j, H, source.wrap)) * std::size_t(W) +
-                                std::size_t(wrap_index(i, W, source.wrap))];
+  auto analytic_height = [&](int i, int j) -> double {
+    return evaluate_analytic(*source.analytic, (i + 0.5) / W, (j + 0.5) / H).h;
   };
+
+  // A map's columns through the wrap mode, once per window (not two integer divisions a texel).
+  std::vector<std::size_t> wrapped_cols;
+  if (!source.analytic) {
+    wrapped_cols.resize(std::size_t(ext_cols));
+    for (int c = 0; c < ext_cols; ++c) wrapped_cols[std::size_t(c)] = std::size_t(wrap_index(window.col0 - reach + c, W, source.wrap));
+  }
 
   auto rows_job = [&](int first, int last) {
     // The extended heights of the rows this job needs, `reach` texels of margin all round.
     const int ext_rows = last - first + 2 * reach;
     std::vector<double> h(std::size_t(ext_rows) * std::size_t(ext_cols));
-    for (int r = 0; r < ext_rows; ++r)
-      for (int c = 0; c < ext_cols; ++c)
-        h[std::size_t(r) * ext_cols + c] = height_at(window.col0 - reach + c, window.row0 + first - reach + r);
+    for (int r = 0; r < ext_rows; ++r) {
+      double* row = h.data() + std::size_t(r) * ext_cols;
+      const int j = window.row0 + first - reach + r;
+      if (source.analytic) {
+        for (int c = 0; c < ext_cols; ++c) row[c] = analytic_height(window.col0 - reach + c, j);
+      } else {
+        const float* texels = source.field->texels.data() + std::size_t(wrap_index(j, H, source.wrap)) * std::size_t(W);
+        for (int c = 0; c < ext_cols; ++c) row[c] = texels[wrapped_cols[std::size_t(c)]];
+      }
+    }
     for (int r = first; r < last; ++r) {
       const double* centre_row = h.data() + std::size_t(r - first + reach) * ext_cols + reach;
       float* o = out + std::size_t(r) * window.cols * 4;
