@@ -27,20 +27,40 @@
 #define KILN_MN_ATTR_OBJECT 8
 #define KILN_MN_ATTRIBUTE_TEXELS 11
 
-// The extra input: two header texels, then the band's window of height derivatives (h_u, h_v, r_u,
-// r_v per height texel, row-major, src/height_derivatives.h).
-//   texel 0: window col0, row0, cols, rows (integers as floats)
-//   texel 1: x scale, y scale (height-map texels per sample-coordinate unit), 0, 0
-//   texel 2: the analytic field's height scale, 0, 0, 0
-#define KILN_MN_EXTRA_HEADER 3
+// The extra input: the band's window of height derivatives (h_u, h_v, r_u, r_v per height texel,
+// row-major, src/height_derivatives.h). Its columns are KILN_MN_WINDOW_COL0 .. W_h + 1 (the whole
+// width and two texels of slack on each side); for output rows [y0, y1) of H_o rows and a height map of
+// H_h rows, its rows are (2 y0 H_h + H_o) / (2 H_o) - 2 .. (2 y1 H_h + H_o) / (2 H_o) + 1 in integer
+// division (the rows bilinear sampling reads, floor(v H_h - 0.5) and the next, and one of slack each
+// side). The device derives the window from these constants and the band's push constants, so no
+// header is loaded per invocation.
+#define KILN_MN_WINDOW_COL0 -2
+#define KILN_MN_WINDOW_MARGIN 2
+// Specialization constants of the window and of the sampling (floats as their bits).
+#define KILN_MN_SPEC_HEIGHT_WIDTH 8    // W_h: height-map texels per row
+#define KILN_MN_SPEC_HEIGHT_HEIGHT 9   // H_h: height-map rows
+#define KILN_MN_SPEC_TO_HEIGHT_X 10    // float: height-map texels per unit of a sample's nu (W_h / (2 S W))
+#define KILN_MN_SPEC_TO_HEIGHT_Y 11    // float: the same along y (H_h / (2 S H))
+#define KILN_MN_SPEC_ANALYTIC_SCALE 12 // float: the analytic field's height scale
 
-// The output: 12 floats a texel (three vec4):
+// The output: 12 floats a texel (three vec4) with an object-space output:
 //   0-2 tangent-space stored values, 3 mask + 2 * flags (KILN_MN_FLAG_*),
 //   4-6 object-space stored values, 7 the tangent-space file loss (degrees), 8 the object-space one,
 //   9 discretization estimate (degrees; -1 on rows it is not estimated on), 10 error of the
-//   tangent-space file against the analytic truth, 11 of the object-space file (-1 without one).
+//   tangent-space file against the analytic truth, 11 of the object-space file (-1 without one);
+// 8 floats (two vec4) without one: 0-3 as above, 4 the tangent-space file loss, 5 the discretization
+// estimate, 6 the analytic error, 7 unused.
 // The maps keep the first 4 floats (7 with an object-space output); the figures go to statistics.
 #define KILN_MN_OUTPUT_FLOATS 12
+#define KILN_MN_OUTPUT_FLOATS_TS 8
+#define KILN_MN_OUT_TS_LOSS 7
+#define KILN_MN_OUT_OS_LOSS 8
+#define KILN_MN_OUT_DISCRETIZATION 9
+#define KILN_MN_OUT_TS_TRUTH 10
+#define KILN_MN_OUT_OS_TRUTH 11
+#define KILN_MN_OUT_TS_LOSS_TS 4
+#define KILN_MN_OUT_DISCRETIZATION_TS 5
+#define KILN_MN_OUT_TS_TRUTH_TS 6
 #define KILN_MN_MASK_CHANNEL 3
 #define KILN_MN_OS_CHANNEL 4
 #define KILN_MN_MAP_FLOATS_TS 4

@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstring>
 
@@ -169,43 +170,46 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
       {KILN_MN_SPEC_TS_FORMAT, format_id(job.ts_format)},
       {KILN_MN_SPEC_OS_FORMAT, format_id(job.os_format)},
       {KILN_MN_SPEC_WANT_OS, job.want_os ? 1u : 0u},
+      {KILN_MN_SPEC_HEIGHT_WIDTH, std::uint32_t(height.width)},
+      {KILN_MN_SPEC_HEIGHT_HEIGHT, std::uint32_t(height.height)},
+      // Sample coordinates are (2 (i S + a) + 1) / (2 S W): to height texels, times the map's width.
+      {KILN_MN_SPEC_TO_HEIGHT_X, std::bit_cast<std::uint32_t>(float(double(height.width) / (2.0 * S * W)))},
+      {KILN_MN_SPEC_TO_HEIGHT_Y, std::bit_cast<std::uint32_t>(float(double(height.height) / (2.0 * S * H)))},
+      {KILN_MN_SPEC_ANALYTIC_SCALE, std::bit_cast<std::uint32_t>(float(height.scale))},
   };
-  pass.output_floats = KILN_MN_OUTPUT_FLOATS;
+  pass.output_floats = job.want_os ? KILN_MN_OUTPUT_FLOATS : KILN_MN_OUTPUT_FLOATS_TS;
   pass.attribute_texels = KILN_MN_ATTRIBUTE_TEXELS;
   pass.fill_attributes = [&attributes](std::size_t triangle, float (*texels)[4]) {
     std::memcpy(texels, attributes[triangle].data(), sizeof(Attributes));
   };
-  pass.extra_texels = [&](int y0, int y1) {
-    return KILN_MN_EXTRA_HEADER + derivative_window(height, W, H, y0, y1).texels();
-  };
+  pass.extra_texels = [&](int y0, int y1) { return derivative_window(height, W, H, y0, y1).texels(); };
   pass.fill_extra = [&](int y0, int y1, float* texels) {
-    const DerivativeWindow window = derivative_window(height, W, H, y0, y1);
-    const float header[4 * KILN_MN_EXTRA_HEADER] = {
-        float(window.col0), float(window.row0), float(window.cols), float(window.rows),
-        // Sample coordinates are (2 (i S + a) + 1) / (2 S W): to height texels, times the map's width.
-        float(double(height.width) / (2.0 * S * W)), float(double(height.height) / (2.0 * S * H)), 0.0f, 0.0f,
-        float(height.scale), 0.0f, 0.0f, 0.0f};
-    std::memcpy(texels, header, sizeof header);
-    fill_derivatives(height, window, texels + 4 * KILN_MN_EXTRA_HEADER);
+    fill_derivatives(height, derivative_window(height, W, H, y0, y1), texels);
   };
   pass.mask_channel = KILN_MN_MASK_CHANNEL;
   pass.map_floats = job.want_os ? KILN_MN_MAP_FLOATS_OS : KILN_MN_MAP_FLOATS_TS;
   // The figures, over covered texels, as the bands arrive.
   AngleHistogram ts_loss, os_loss, discretization, ts_truth, os_truth;
   MeshNormalStats& stats = result.stats;
+  const int floats = pass.output_floats;
+  const int at_ts_loss = job.want_os ? KILN_MN_OUT_TS_LOSS : KILN_MN_OUT_TS_LOSS_TS;
+  const int at_discretization = job.want_os ? KILN_MN_OUT_DISCRETIZATION : KILN_MN_OUT_DISCRETIZATION_TS;
+  const int at_ts_truth = job.want_os ? KILN_MN_OUT_TS_TRUTH : KILN_MN_OUT_TS_TRUTH_TS;
   pass.on_texels = [&](int, int, int count, const float* t) {
-    for (int i = 0; i < count; ++i, t += KILN_MN_OUTPUT_FLOATS) {
+    for (int i = 0; i < count; ++i, t += floats) {
       const float m = t[KILN_MN_MASK_CHANNEL];
       if (!(m > 0.0f)) continue;
       const int flags = int(m / 2.0f);
       ++stats.covered_texels;
       if (flags & KILN_MN_FLAG_SINGULAR_BUMP) ++stats.singular_bump_texels;
       if (flags & KILN_MN_FLAG_SINGULAR_FRAME) ++stats.singular_frame_texels;
-      ts_loss.add(t[7]);
-      if (job.want_os) os_loss.add(t[8]);
-      if (t[9] >= 0.0f) discretization.add(t[9]);
-      if (t[10] >= 0.0f) ts_truth.add(t[10]);
-      if (t[11] >= 0.0f) os_truth.add(t[11]);
+      ts_loss.add(t[at_ts_loss]);
+      if (t[at_discretization] >= 0.0f) discretization.add(t[at_discretization]);
+      if (t[at_ts_truth] >= 0.0f) ts_truth.add(t[at_ts_truth]);
+      if (job.want_os) {
+        os_loss.add(t[KILN_MN_OUT_OS_LOSS]);
+        if (t[KILN_MN_OUT_OS_TRUTH] >= 0.0f) os_truth.add(t[KILN_MN_OUT_OS_TRUTH]);
+      }
     }
   };
 
