@@ -16,6 +16,7 @@ endif()
 # NOTES.md: Threads must be found before glslang, or glslang::OSDependent is missing.
 find_package(Threads REQUIRED)
 find_package(Vulkan REQUIRED COMPONENTS glslangValidator)
+find_package(glslang CONFIG REQUIRED)  # run-time compilation of user patterns (src/solid_user.cpp)
 find_package(OpenImageIO CONFIG REQUIRED)
 find_package(OpenEXR CONFIG REQUIRED)
 find_package(Imath CONFIG REQUIRED)
@@ -51,6 +52,25 @@ kiln_add_shader(uv_raster_owners compute/uv_raster_owners.comp)
 kiln_add_shader(uv_raster_jfa compute/uv_raster_jfa.comp)
 kiln_add_shader(mesh_normal compute/mesh_normal.comp)
 
+# Solid textures (src/solid.cpp): built-in patterns compiled here; the GLSL around a user pattern is
+# embedded as text for glslang at run time (src/solid_user.cpp).
+kiln_add_shader(solid compute/solid.comp)
+kiln_add_shader(solid_volume compute/solid_volume.comp)
+set(KILN_SOLID_GLSL ${CMAKE_BINARY_DIR}/generated/solid_glsl.h)
+add_custom_command(
+  OUTPUT ${KILN_SOLID_GLSL}
+  COMMAND ${CMAKE_COMMAND} -DCOMPUTE_DIR=${CMAKE_SOURCE_DIR}/compute -DOUTPUT=${KILN_SOLID_GLSL}
+          -DENTRIES=user_head=solid_user_head.glsl,user_atlas_tail=solid_user_atlas_tail.glsl,user_volume_tail=solid_user_volume_tail.glsl
+          -P ${CMAKE_SOURCE_DIR}/cmake/KilnEmbedGlsl.cmake
+  DEPENDS cmake/KilnEmbedGlsl.cmake compute/solid_user_head.glsl compute/solid_user_atlas_tail.glsl
+          compute/solid_user_volume_tail.glsl compute/solid_layout.h compute/layouts.h compute/common/noise.glsl
+          compute/common/solid_pattern.glsl compute/common/solid_params.glsl compute/common/solid_user_api.glsl
+          compute/common/solid_user_api_impl.glsl compute/common/solid_color.glsl
+          compute/common/solid_atlas_main.glsl compute/common/solid_volume_main.glsl
+          compute/common/shading_pass.glsl compute/common/raster_setup.glsl
+  COMMENT "embed: the GLSL around user patterns"
+  VERBATIM)
+
 configure_file(src/version.h.in ${CMAKE_BINARY_DIR}/generated/kiln_version.h @ONLY)
 
 add_library(kiln_core STATIC
@@ -74,19 +94,23 @@ add_library(kiln_core STATIC
   src/png_writer.cpp
   src/report.cpp
   src/shaders.cpp
+  src/solid.cpp
+  src/solid_user.cpp
   src/tangents.cpp
   src/tiling.cpp
   src/uv_raster.cpp
   src/version.cpp
   src/vk_context.cpp
-  ${KILN_SHADER_HEADERS})
+  ${KILN_SHADER_HEADERS}
+  ${KILN_SOLID_GLSL})
 target_include_directories(kiln_core
   PUBLIC src
   PRIVATE ${CMAKE_BINARY_DIR}/generated ${CMAKE_BINARY_DIR}/shaders compute)
 target_link_libraries(kiln_core
   PUBLIC Threads::Threads glm::glm
   PRIVATE kiln_warnings Vulkan::Vulkan OpenImageIO::OpenImageIO OpenEXR::OpenEXR Imath::Imath
-          nlohmann_json::nlohmann_json glm::glm PkgConfig::XXHASH TinyGLTF::TinyGLTF PNG::PNG)
+          nlohmann_json::nlohmann_json glm::glm PkgConfig::XXHASH TinyGLTF::TinyGLTF PNG::PNG
+          glslang::glslang glslang::SPIRV glslang::glslang-default-resource-limits)
 
 add_executable(kiln cli/main.cpp)
 target_link_libraries(kiln PRIVATE kiln_core kiln_warnings CLI11::CLI11)

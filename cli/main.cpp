@@ -3,7 +3,10 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
+#include <array>
 #include <atomic>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -98,6 +101,11 @@ void print_devices(const std::vector<kiln::DeviceInfo>& devices) {
                 static_cast<unsigned long long>(d.max_storage_buffer_range >> 20), d.max_texel_buffer_elements >> 20,
                 d.max_image_dimension_2d, d.max_push_constants_size);
     std::printf("   %s\n", d.usable ? "usable" : ("rejected: " + d.rejected_because).c_str());
+    if (d.usable)
+      std::printf("   solid textures: %s\n",
+                  d.shader_float64 ? "yes (shaderFloat64)"
+                                   : "no: lacks shaderFloat64, which the noise lattice split needs; --solid and --volume "
+                                     "are refused on it");
   }
 }
 
@@ -248,6 +256,142 @@ int run_analytic_command(AnalyticCommand& c) {
   return kExitOk;
 }
 
+// ---------------------------------------------------------------------------------------------
+// Solid textures: the option texts of `kiln bake` that need parsing (docs/cli.md, "Solid textures").
+
+struct SolidTexts {
+  std::string volume_res, bounds, phase;
+  std::vector<std::string> transforms;
+};
+
+// Comma-separated finite numbers; false unless exactly `count` (or, when count is 0, any number of) parse.
+bool parse_numbers(const std::string& text, std::size_t count, std::vector<double>& out) {
+  out.clear();
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    const std::size_t end = std::min(text.find(',', start), text.size());
+    const std::string word = text.substr(start, end - start);
+    char* stop = nullptr;
+    const double v = std::strtod(word.c_str(), &stop);
+    if (word.empty() || *stop != '\0' || !std::isfinite(v)) return false;
+    out.push_back(v);
+    start = end + 1;
+  }
+  return count == 0 || out.size() == count;
+}
+
+// --transform: 16 numbers (row-major 4x4), translate:X,Y,Z, scale:S or scale:X,Y,Z; several compose, the
+// first given applied first.
+bool parse_transforms(const std::vector<std::string>& texts, std::array<double, 16>& m, std::string& bad) {
+  auto multiply = [](const std::array<double, 16>& a, const std::array<double, 16>& b) {  // a * b
+    std::array<double, 16> r{};
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j)
+        for (int k = 0; k < 4; ++k) r[std::size_t(4 * i + j)] += a[std::size_t(4 * i + k)] * b[std::size_t(4 * k + j)];
+    return r;
+  };
+  for (const std::string& t : texts) {
+    std::array<double, 16> step = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+    std::vector<double> v;
+    if (t.rfind("translate:", 0) == 0) {
+      if (!parse_numbers(t.substr(10), 3, v)) return bad = t, false;
+      step[3] = v[0], step[7] = v[1], step[11] = v[2];
+    } else if (t.rfind("scale:", 0) == 0) {
+      if (!parse_numbers(t.substr(6), 0, v) || (v.size() != 1 && v.size() != 3)) return bad = t, false;
+      step[0] = v[0], step[5] = v.size() == 3 ? v[1] : v[0], step[10] = v.size() == 3 ? v[2] : v[0];
+    } else {
+      if (!parse_numbers(t, 16, v)) return bad = t, false;
+      std::copy(v.begin(), v.end(), step.begin());
+    }
+    m = multiply(step, m);
+  }
+  return true;
+}
+
+void add_solid_options(CLI::App* bake, kiln::BakeRequest& request, SolidTexts& texts) {
+  const std::string g = "Solid textures";
+  kiln::SolidOptions& o = request.solid;
+  bake->add_option("--solid", request.solid_path,
+                   "Solid texture of the mesh's atlas (.exr): the pattern at each texel's surface point, averaged over "
+                   "--samples, padded as --padding says")
+      ->group(g);
+  bake->add_option("--volume", request.volume_path,
+                   "Solid texture of a volume (.exr): slices stacked top to bottom, width Nx, height Ny*Nz; no mesh")
+      ->group(g);
+  bake->add_option("--volume-res", texts.volume_res, "Voxels N or NXxNYxNZ, each 1..16384")->default_str("64")->group(g);
+  bake->add_option("--bounds", texts.bounds, "The volume's box x0,y0,z0,x1,y1,z1 (world units); voxel centres "
+                                             "x0 + (i + 0.5)(x1 - x0)/Nx")
+      ->default_str("0,0,0,1,1,1")
+      ->group(g);
+  bake->add_option("--pattern", o.pattern,
+                   "noise, turbulence, marble, wood, stripes, rings, ramp (docs/conventions.md), or FILE.glsl defining "
+                   "float pattern(vec3 p) or vec4 pattern(vec3 p)")
+      ->capture_default_str()
+      ->group(g);
+  bake->add_option("--frequency", o.frequency, "f: the pattern's frequency; -1e6..1e6")->capture_default_str()->group(g);
+  bake->add_option("--noise-frequency", o.noise_frequency, "g: the noise frequency of marble and wood; -1e6..1e6")
+      ->capture_default_str()
+      ->group(g);
+  bake->add_option("--phase", texts.phase, "phi x,y,z added to the noise's coordinates after scaling")
+      ->default_str("0,0,0")
+      ->group(g);
+  bake->add_option("--amplitude", o.amplitude, "A: the noise's amplitude in marble and wood; -1e6..1e6")
+      ->capture_default_str()
+      ->group(g);
+  bake->add_option("--octaves", o.octaves, "Turbulence octaves, 1..16")->check(CLI::Range(1, 16))->capture_default_str()->group(g);
+  bake->add_flag("--abs", o.absolute, "Turbulence sums |noise| (veins at the zero crossings)")->group(g);
+  bake->add_option("--colors", o.colors,
+                   "Colour table: marble, wood, grey, or FILE (lines 'position r g b [a]', linear RGB); default: none, "
+                   "the raw value in channel Y")
+      ->group(g);
+  add_choice(bake, "--space", o.space, {kiln::SolidSpace::world, kiln::SolidSpace::object},
+             "The atlas's pattern coordinates: world, or object (the primitive's own: the pattern moves with it)")
+      ->group(g);
+  bake->add_option("--transform", texts.transforms,
+                   "Applied to the point before the pattern: 16 numbers (row-major 4x4), translate:X,Y,Z, scale:S or "
+                   "scale:X,Y,Z; repeat to compose (the first given applies first)")
+      ->group(g);
+}
+
+// False (after printing why) when a text is malformed.
+bool apply_solid_texts(const SolidTexts& texts, kiln::BakeRequest& request) {
+  std::vector<double> v;
+  if (!texts.volume_res.empty()) {
+    int n[3] = {0, 0, 0};
+    char x1 = 0, x2 = 0, rest = 0;
+    const int fields = std::sscanf(texts.volume_res.c_str(), "%d%c%d%c%d%c", &n[0], &x1, &n[1], &x2, &n[2], &rest);
+    if (fields == 1) {
+      n[1] = n[2] = n[0];
+    } else if (fields != 5 || (x1 != 'x' && x1 != 'X') || (x2 != 'x' && x2 != 'X')) {
+      std::fprintf(stderr, "error: --volume-res %s: expected N or NXxNYxNZ, e.g. 128 or 128x128x64\n", texts.volume_res.c_str());
+      return false;
+    }
+    request.volume_resolution = {n[0], n[1], n[2]};
+  }
+  if (!texts.bounds.empty()) {
+    if (!parse_numbers(texts.bounds, 6, v)) {
+      std::fprintf(stderr, "error: --bounds %s: expected six numbers x0,y0,z0,x1,y1,z1\n", texts.bounds.c_str());
+      return false;
+    }
+    std::copy(v.begin(), v.end(), request.volume_bounds.begin());
+  }
+  if (!texts.phase.empty()) {
+    if (!parse_numbers(texts.phase, 3, v)) {
+      std::fprintf(stderr, "error: --phase %s: expected three numbers x,y,z\n", texts.phase.c_str());
+      return false;
+    }
+    std::copy(v.begin(), v.end(), request.solid.phase.begin());
+  }
+  std::string bad;
+  if (!parse_transforms(texts.transforms, request.solid.transform, bad)) {
+    std::fprintf(stderr,
+                 "error: --transform %s: expected 16 numbers (row-major 4x4), translate:X,Y,Z, scale:S or scale:X,Y,Z\n",
+                 bad.c_str());
+    return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -358,6 +502,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(std::int64_t(1), std::int64_t(1) << 30))
       ->group("Advanced");
   bake->add_flag("--quiet", quiet, "Print nothing but errors");
+  SolidTexts solid_texts;
+  add_solid_options(bake, request, solid_texts);
 
   // kiln devices
   bool json_output = false;
@@ -501,6 +647,7 @@ int main(int argc, char** argv) {
     request.padding = int(k);
   }
   request.command_line = join_args(argc, argv);
+  if (!apply_solid_texts(solid_texts, request)) return kExitUsage;
 
   std::signal(SIGINT, on_interrupt);
   std::signal(SIGTERM, on_interrupt);
@@ -540,6 +687,16 @@ int main(int argc, char** argv) {
                     o.path.c_str(), static_cast<unsigned long long>(m.triangles),
                     static_cast<unsigned long long>(m.primitives), static_cast<unsigned long long>(m.primitives_generated),
                     static_cast<unsigned long long>(m.primitives_with_valid_tangents), result->seconds);
+        continue;
+      }
+      if (o.role == "solid" || o.role == "volume") {
+        std::printf("kiln: wrote %s (%dx%d %s %s %s, pattern %s, %.1f MiB) in %.2f s on %s", o.path.c_str(), o.width,
+                    o.height, o.channels.c_str(), o.pixel_type.c_str(), o.compression.c_str(), o.pattern.c_str(),
+                    double(o.bytes) / (1 << 20), result->seconds, result->device.name.c_str());
+        if (o.solid_error)
+          std::printf("; against the CPU reference: max %.3g, mean %.3g over %llu values", o.solid_error->max_abs,
+                      o.solid_error->mean_abs, static_cast<unsigned long long>(o.solid_error->count));
+        std::printf("\n");
         continue;
       }
       if (o.role == "frames") {

@@ -27,6 +27,7 @@
 #include "output_file.h"
 #include "png_writer.h"
 #include "plan.h"
+#include "solid.h"
 #include "vk_context.h"
 
 namespace kiln {
@@ -69,9 +70,12 @@ void validate_request(const BakeRequest& r) {
   const bool normals = ts || os;
   const bool mesh_out = !r.mesh_out_path.empty();
   const bool frames = !r.frames_path.empty();
-  if (!normals && !mesh_out && !frames)
+  const bool solid = !r.solid_path.empty() || !r.volume_path.empty();
+  if (!normals && !mesh_out && !frames && !solid)
     fail(ErrorCode::usage, "",
-         "nothing to bake; ask for an output such as --normal-ts OUT.exr, --frames OUT.exr or --mesh-out OUT.glb");
+         "nothing to bake; ask for an output such as --normal-ts OUT.exr, --frames OUT.exr, --mesh-out OUT.glb, "
+         "--solid OUT.exr or --volume OUT.exr");
+  validate_solid_request(r);
   if (frames) {
     if (r.mesh_path.empty()) fail(ErrorCode::usage, r.frames_path.string(), "needs a mesh; pass --mesh FILE");
     if (lower_extension(r.frames_path) != ".exr")
@@ -156,6 +160,17 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
   if (!request.normal_os_path.empty()) check_output_location(request.normal_os_path);
   if (!request.mesh_out_path.empty()) check_output_location(request.mesh_out_path);
   if (!request.frames_path.empty()) check_output_location(request.frames_path);
+  // Solid textures: the pattern (a user pattern compiled, its errors against the user's file and
+  // line) and the colour table resolved before any work.
+  std::optional<ResolvedSolid> solid;
+  if (!request.solid_path.empty() || !request.volume_path.empty()) {
+    if (!request.solid_path.empty()) check_output_location(request.solid_path);
+    if (!request.volume_path.empty()) check_output_location(request.volume_path);
+    std::vector<SolidTarget> targets;
+    if (!request.solid_path.empty()) targets.push_back(SolidTarget::atlas);
+    if (!request.volume_path.empty()) targets.push_back(SolidTarget::volume);
+    solid = resolve_solid(request.solid, targets);
+  }
 
   BakeResult result;
   result.kiln_version = KILN_VERSION_STRING;
@@ -202,7 +217,9 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
     result.inputs.push_back(in);
     t = Clock::now();
     report_progress("tangents", 0.0);
-    frames = corner_frames(*scene, request.recompute_tangents);
+    const bool needs_frames = !request.normal_ts_path.empty() || !request.normal_os_path.empty() ||
+                              !request.mesh_out_path.empty() || !request.frames_path.empty();
+    if (needs_frames) frames = corner_frames(*scene, request.recompute_tangents);
     MeshReport mesh;
     mesh.primitives = scene->primitives.size();
     mesh.triangles = scene->triangles;
@@ -213,7 +230,8 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
     StageReport& tangents = stage("tangents");
     tangents.seconds = seconds_since(t);
     tangents.ran = mesh.primitives_generated > 0;
-    tangents.reason = mesh.primitives_generated == 0
+    tangents.reason = !needs_frames ? "no output needs tangent frames (a solid texture needs positions only)"
+                      : mesh.primitives_generated == 0
                           ? "every primitive has valid TANGENTs (--tangents recompute to regenerate)"
                           : "MikkTSpace for " + std::to_string(mesh.primitives_generated) + " of " +
                                 std::to_string(mesh.primitives) + " primitives" +
@@ -234,6 +252,26 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
       result.tiles = frames_out.stats.tiles_dispatched;
       result.outputs.push_back(frames_out.output);
     }
+    if (!request.solid_path.empty()) {  // --solid: the pattern on the mesh's atlas (src/solid.cpp)
+      VulkanContext& vk = device();
+      report_progress("solid", 0.0);
+      SolidOutcome out = write_solid_atlas(vk, request, *solid, *scene, result.inputs.front().hash);
+      StageReport& st = stage("solid");
+      st.seconds = out.bake_seconds + out.write_seconds;
+      st.device_seconds = out.device_seconds;
+      st.reason += "; " + out.detail;
+      result.outputs.push_back(out.output);
+    }
+  }
+  if (!request.volume_path.empty()) {  // --volume: the pattern at voxel centres, no mesh (src/solid.cpp)
+    VulkanContext& vk = device();
+    report_progress("volume", 0.0);
+    SolidOutcome out = write_solid_volume(vk, request, *solid);
+    StageReport& st = stage("volume");
+    st.seconds = out.bake_seconds + out.write_seconds;
+    st.device_seconds = out.device_seconds;
+    st.reason += "; " + out.detail;
+    result.outputs.push_back(out.output);
   }
 
   // Normal maps through the mesh stage: on the mesh, or on the unit quad as a two-triangle mesh.

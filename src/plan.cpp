@@ -21,8 +21,12 @@ std::vector<PlannedStage> plan_bake(const BakeRequest& request) {
   const bool mesh_stage = normals && !quad_stage;
   const bool analytic = !request.analytic_height.empty();
   std::vector<PlannedStage> stages;
+  const bool solid = !request.solid_path.empty(), volume = !request.volume_path.empty();
+  const bool only_volume = volume && !normals && !mesh_out && !frames && !solid;
   stages.push_back({"mesh", mesh,
-                    mesh ? "--mesh given" : "no mesh given: the bake is on the unit quad (docs/conventions.md)"});
+                    mesh          ? "--mesh given"
+                    : only_volume ? "a volume needs no mesh: the pattern is evaluated at voxel centres"
+                                  : "no mesh given: the bake is on the unit quad (docs/conventions.md)"});
   stages.push_back({"tangents", mesh,
                     mesh ? "per-corner frames for the mesh's outputs"
                          : "the unit quad's frame is constant: T = +x, B = +y, N = +z"});
@@ -35,10 +39,11 @@ std::vector<PlannedStage> plan_bake(const BakeRequest& request) {
                     : mesh_stage ? "the mesh normal stage rasterizes the atlas itself"
                     : mesh       ? "no output needs texel frames"
                                  : "the unit quad covers every texel with one surface"});
-  stages.push_back({"device", normals || frames,
+  stages.push_back({"device", normals || frames || solid || volume,
                     quad_stage ? "height_normal runs on the device; set up and compiled while the height map is read"
                     : mesh_stage ? "uv_raster and mesh_normal run on the device"
                     : frames     ? "uv_raster runs on the device"
+                    : solid || volume ? "solid patterns run on the device"
                                  : "no output needs the device"});
   stages.push_back({"height_normal", quad_stage,
                     quad_stage   ? "--normal-ts on the unit quad, filter " + std::string(to_string(request.filter))
@@ -62,6 +67,14 @@ std::vector<PlannedStage> plan_bake(const BakeRequest& request) {
   stages.push_back({"mesh_normal", mesh_stage, mesh_stage ? why_mesh : "no normal map for the mesh stage"});
   stages.push_back({"write_normals", mesh_stage, mesh_stage ? "EXR or PNG by extension" : "no mesh-stage normal map"});
   stages.push_back({"write_mesh", mesh_out, mesh_out ? "--mesh-out asked for" : "no --mesh-out"});
+  // Solid textures (src/solid.cpp).
+  stages.push_back({"solid", solid,
+                    solid ? "--solid: pattern " + request.solid.pattern +
+                                " at each texel's surface point (uv_raster coverage, then the solid shading pass)"
+                          : "no --solid"});
+  stages.push_back({"volume", volume,
+                    volume ? "--volume: pattern " + request.solid.pattern + " at voxel centres, no mesh stage"
+                           : "no --volume"});
   return stages;
 }
 

@@ -25,6 +25,7 @@ nlohmann::json device_json(const DeviceInfo& d) {
         {"max_image_dimension_2d", d.max_image_dimension_2d},
         {"max_texel_buffer_elements", d.max_texel_buffer_elements},
         {"max_push_constants_size", d.max_push_constants_size}}},
+      {"shader_float64", d.shader_float64},
       {"usable", d.usable},
       {"rejected_because", d.rejected_because},
   };
@@ -71,6 +72,19 @@ std::string report_json(const BakeResult& r) {
       j["outputs"].push_back({{"role", o.role}, {"path", o.path}, {"width", o.width}, {"height", o.height},
                               {"channels", o.channels}, {"pixel_type", o.pixel_type},
                               {"compression", o.compression}, {"bytes", o.bytes}});
+      continue;
+    }
+    if (o.role == "solid" || o.role == "volume") {  // solid textures (src/solid.cpp)
+      nlohmann::json out = {{"role", o.role},         {"path", o.path},         {"width", o.width},
+                            {"height", o.height},     {"channels", o.channels}, {"pixel_type", o.pixel_type},
+                            {"compression", o.compression}, {"bytes", o.bytes}, {"pattern", o.pattern}};
+      if (o.role == "solid") out["covered_texels"] = o.covered_texels;
+      if (o.solid_error)
+        out["error"] = {{"against", "kiln's double-precision CPU evaluation"},
+                        {"max_abs", o.solid_error->max_abs},
+                        {"mean_abs", o.solid_error->mean_abs},
+                        {"values", o.solid_error->count}};
+      j["outputs"].push_back(out);
       continue;
     }
     nlohmann::json error = {{"file_loss", angles_json(o.file_loss)}};

@@ -10,6 +10,8 @@
 #include "mesh_normal.spv.h"
 #include "uv_raster_owners.spv.h"
 #include "uv_raster_jfa.spv.h"
+#include "solid.spv.h"
+#include "solid_volume.spv.h"
 
 namespace kiln {
 
@@ -22,6 +24,8 @@ std::span<const std::uint32_t> shader_code(ShaderId id) {
     case ShaderId::mesh_normal: return kiln_spirv_mesh_normal;
     case ShaderId::uv_raster_owners: return kiln_spirv_uv_raster_owners;
     case ShaderId::uv_raster_jfa: return kiln_spirv_uv_raster_jfa;
+    case ShaderId::solid: return kiln_spirv_solid;
+    case ShaderId::solid_volume: return kiln_spirv_solid_volume;
   }
   return {};
 }

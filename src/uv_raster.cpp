@@ -564,7 +564,8 @@ std::vector<FrameMap> Rasterizer::run() {
     for (const ShadingPass& pass : passes_) {
       std::vector<SpecializationConstant> constants = pass.constants;
       constants.push_back(samples);
-      shading_.push_back(context_.create_compute_pipeline(shader_code(pass.shader), shading_bindings,
+      const std::span<const std::uint32_t> code = pass.spirv.empty() ? shader_code(pass.shader) : pass.spirv;
+      shading_.push_back(context_.create_compute_pipeline(code, shading_bindings,
                                                           sizeof(gpu::UvRasterPush), constants));
     }
     const std::size_t slots_used = std::min<std::size_t>(kSlots, std::size_t(bands_));

@@ -96,6 +96,9 @@ struct FrameMap {
 // "Shading passes"); compute/uv_raster_frames.comp is the model.
 struct ShadingPass {
   ShaderId shader = ShaderId::uv_raster_frames;
+  // When non-empty, this SPIR-V instead of `shader` (a user pattern compiled at run time); it must
+  // outlive the call.
+  std::span<const std::uint32_t> spirv;
   // Specialization constants besides KILN_SPEC_SAMPLES_PER_AXIS (id 0, set by the stage): use ids >= 1.
   std::vector<SpecializationConstant> constants;
   int output_floats = 12;     // floats per texel of its result (the stride of binding 3), 1..64

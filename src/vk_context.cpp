@@ -108,6 +108,9 @@ DeviceInfo describe_device(VkPhysicalDevice physical, int index) {
   info.max_image_dimension_2d = limits.maxImageDimension2D;
   info.max_texel_buffer_elements = limits.maxTexelBufferElements;
   info.max_push_constants_size = limits.maxPushConstantsSize;
+  VkPhysicalDeviceFeatures features{};
+  vkGetPhysicalDeviceFeatures(physical, &features);
+  info.shader_float64 = features.shaderFloat64 == VK_TRUE;  // solid textures (src/solid.cpp) need it
 
   // Each requirement of kiln's stages, with the reason a device fails it.
   std::string why;
@@ -311,6 +314,10 @@ std::unique_ptr<VulkanContext> VulkanContext::create(const VulkanContextOptions&
   VkDeviceCreateInfo create{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
   create.queueCreateInfoCount = 1;
   create.pQueueCreateInfos = &queue;
+  // Solid textures split the noise lattice in double (compute/common/noise.glsl).
+  VkPhysicalDeviceFeatures enabled{};
+  enabled.shaderFloat64 = c.info_.shader_float64 ? VK_TRUE : VK_FALSE;
+  create.pEnabledFeatures = &enabled;
   check(vkCreateDevice(c.physical_, &create, nullptr, &c.device_), "vkCreateDevice");
   vkGetDeviceQueue(c.device_, c.queue_family_, 0, &c.queue_);
 

@@ -6,6 +6,7 @@
 // Conventions (texel centres, the bump formula, encodings, EXR channels): docs/conventions.md.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <expected>
 #include <filesystem>
@@ -71,6 +72,25 @@ struct HeightField {
   std::string name = "memory";  // shown in messages and reports in place of a file name
 };
 
+// Solid (procedural) textures (docs/conventions.md, "Solid textures"): a pattern evaluated at each
+// texel's surface point (--solid) or at voxel centres (--volume).
+enum class SolidSpace { world, object };  // object: the primitive's own coordinates (node transforms not applied)
+std::string_view to_string(SolidSpace v);
+
+struct SolidOptions {
+  std::string pattern = "noise";   // noise, turbulence, marble, wood, stripes, rings, ramp; or FILE.glsl
+  double frequency = 1.0;          // f; finite, |f| <= 1e6
+  double noise_frequency = 1.0;    // g (--noise-frequency); marble's and wood's noise; finite, |g| <= 1e6
+  std::array<double, 3> phase = {0.0, 0.0, 0.0};  // phi, added after scaling; finite
+  double amplitude = 1.0;          // A; finite, |A| <= 1e6
+  int octaves = 6;                 // turbulence octaves, 1..16
+  bool absolute = false;           // turbulence sums |noise| (--abs)
+  std::string colors;              // "": the raw value (channel Y); marble, wood, grey; or a table FILE
+  SolidSpace space = SolidSpace::world;  // atlas only; volumes are in world units
+  // Row-major 4x4 applied to the point before the pattern: p' = M (p, 1) (--transform). Identity default.
+  std::array<double, 16> transform = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+};
+
 struct BakeRequest {
   // Inputs. A height map (exactly one of height_path / height_field) for normal maps; a mesh for
   // tangents (--mesh-out).
@@ -91,6 +111,11 @@ struct BakeRequest {
   std::filesystem::path normal_os_path;      // object-space normal map (.exr or .png); needs a mesh or the quad
   std::filesystem::path mesh_out_path;       // the mesh with TANGENT added (.gltf or .glb); needs mesh_path
   std::filesystem::path frames_path;         // per-texel P N T mask of the mesh's atlas (.exr, float)
+  std::filesystem::path solid_path;          // the solid pattern on the mesh's atlas (.exr); needs mesh_path
+  std::filesystem::path volume_path;         // the solid pattern at voxel centres (.exr, slices stacked)
+  std::array<int, 3> volume_resolution = {64, 64, 64};   // Nx, Ny, Nz voxels, each 1..16384
+  std::array<double, 6> volume_bounds = {0, 0, 0, 1, 1, 1};  // x0, y0, z0, x1, y1, z1 (x1 != x0, ...)
+  SolidOptions solid;
   int samples = 1;                           // sub-texel points per texel: 1, 4, 9 or 16
   int padding = 16;                          // texels filled around islands; -1: all; 0: none
   int output_width = 0;                      // 0: the height map's size (frames: else 1024); another size resamples
@@ -139,6 +164,7 @@ struct DeviceInfo {
   std::uint32_t max_image_dimension_2d = 0;
   std::uint32_t max_texel_buffer_elements = 0;
   std::uint32_t max_push_constants_size = 0;
+  bool shader_float64 = false;   // solid textures need it (the lattice split in double)
   bool usable = false;
   std::string rejected_because;  // why kiln cannot use it; empty when usable
 };
@@ -189,6 +215,15 @@ struct OutputReport {
   std::optional<AngleStats> analytic_error;
   std::uint64_t covered_texels = 0;
   std::uint64_t singular_texels = 0;
+  // Solid textures: the device's values against kiln's double-precision CPU evaluation of the same
+  // pattern on a lattice of texels or voxels (absolute error per channel, before the file's rounding);
+  // absent for user patterns.
+  struct ValueError {
+    double max_abs = 0.0, mean_abs = 0.0;
+    std::uint64_t count = 0;  // values compared
+  };
+  std::optional<ValueError> solid_error;
+  std::string pattern;  // solid textures: the pattern's name
 };
 
 struct MeshReport {

@@ -1,0 +1,63 @@
+// solid_atlas_main: the solid-texture shading pass's bindings, the noise (its table is the start of the
+// pass's extra input, then the colour table) and main() (src/uv_raster.h ShadingPass; docs/conventions.md,
+// "Solid textures"). Include after solid_params.glsl; the including file defines
+// `vec4 kiln_pattern_value(dvec3 p)` (the built-in pattern, or the user's), before or after. Per sample, the pattern-space point is the triangle's
+// double anchor plus float barycentric offsets along its edges, so the lattice survives far from the
+// origin; the texel stores the mean over its covered samples.
+#ifndef KILN_SOLID_ATLAS_MAIN_GLSL
+#define KILN_SOLID_ATLAS_MAIN_GLSL
+
+#include "layouts.h"
+#include "common/shading_pass.glsl"
+
+layout(set = 0, binding = KILN_SHADING_BINDING_OUTPUT, std430) writeonly buffer Solid { vec4 solid[]; };
+#define KILN_NOISE_TABLE extra
+#define KILN_SOLID_TABLE(k) imageLoad(extra, KILN_NOISE_TABLE_TEXELS + (k))
+#include "common/noise.glsl"
+#include "common/solid_color.glsl"
+
+vec4 kiln_pattern_value(dvec3 p);
+
+void main() {
+  ivec2 texel;
+  int index;
+  if (!shading_texel(texel, index)) return;
+  int out_index = (KILN_SOLID_OUTPUT_FLOATS / 4) * index;
+
+  vec4 sum = vec4(0.0), first = vec4(0.0);
+  vec3 first_hi = vec3(0.0), first_lo = vec3(0.0);
+  int covered = 0, loaded = -1;
+  RasterSetup s;
+  dvec3 anchor = dvec3(0.0);
+  vec3 e1 = vec3(0.0), e2 = vec3(0.0);
+  for (int q = 0; q < SAMPLES; ++q) {
+    int tri = sample_owner(index, q);
+    if (tri < 0) continue;
+    if (tri != loaded) {
+      s = triangle_setup(tri);
+      int a = KILN_SOLID_ATTRIBUTE_TEXELS * tri;
+      anchor = dvec3(imageLoad(attributes, a + KILN_SOLID_ATTR_ANCHOR_HI).xyz) +
+               dvec3(imageLoad(attributes, a + KILN_SOLID_ATTR_ANCHOR_LO).xyz);
+      e1 = imageLoad(attributes, a + KILN_SOLID_ATTR_EDGE1).xyz;
+      e2 = imageLoad(attributes, a + KILN_SOLID_ATTR_EDGE2).xyz;
+      loaded = tri;
+    }
+    vec3 b = barycentrics(s, sample_point(texel, q));
+    dvec3 p = anchor + dvec3(b.y * e1 + b.z * e2);
+    vec4 value = kiln_solid_output(kiln_pattern_value(p));
+    if (covered == 0) {
+      first = value;
+      first_hi = vec3(p);
+      first_lo = vec3(p - dvec3(first_hi));
+    }
+    sum += value;
+    ++covered;
+  }
+  float mask = float(covered) / float(SAMPLES);
+  solid[out_index] = covered > 0 ? sum / float(covered) : vec4(0.0);
+  solid[out_index + 1] = vec4(mask, first_hi);
+  solid[out_index + 2] = vec4(first_lo, covered > 0 ? 1.0 : 0.0);
+  solid[out_index + 3] = first;
+}
+
+#endif

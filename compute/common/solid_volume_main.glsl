@@ -1,0 +1,72 @@
+// solid_volume_main: the volume shader's bindings and main() (docs/conventions.md, "Solid textures":
+// voxel centres, slices stacked top to bottom), with the noise (its table at the start of binding 1, then
+// the colour table). Include after solid_params.glsl; the including file defines
+// `vec4 kiln_pattern_value(dvec3 p)` (the built-in pattern, or the user's), before or after.
+#ifndef KILN_SOLID_VOLUME_MAIN_GLSL
+#define KILN_SOLID_VOLUME_MAIN_GLSL
+
+layout(local_size_x = KILN_SOLID_VOLUME_GROUP, local_size_y = KILN_SOLID_VOLUME_GROUP, local_size_z = 1) in;
+
+layout(set = 0, binding = 0, std430) writeonly buffer Voxels { float voxels[]; };
+layout(set = 0, binding = 1, rgba32f) uniform readonly imageBuffer solid_table;
+#define KILN_NOISE_TABLE solid_table
+#define KILN_SOLID_TABLE(k) imageLoad(solid_table, KILN_NOISE_TABLE_TEXELS + (k))
+#include "common/noise.glsl"
+#include "common/solid_color.glsl"
+
+vec4 kiln_pattern_value(dvec3 p);
+
+layout(push_constant) uniform Push { SolidVolumePush v; };
+
+layout(constant_id = KILN_SOLID_SPEC_CHANNELS) const int kiln_channels = 1;
+// The pattern-space point of voxel (i, j, k): origin + (i + 0.5) step_x + (j + 0.5) step_y + (k + 0.5) step_z,
+// where origin = M (x0, y0, z0) and step_a = M's linear part times the voxel size along a (with the
+// identity: x0 + (i + 0.5) (x1 - x0) / Nx, ...). Doubles as low/high words, ids 40..63.
+layout(constant_id = 40) const uint kiln_o0 = 0u;
+layout(constant_id = 41) const uint kiln_o1 = 0u;
+layout(constant_id = 42) const uint kiln_o2 = 0u;
+layout(constant_id = 43) const uint kiln_o3 = 0u;
+layout(constant_id = 44) const uint kiln_o4 = 0u;
+layout(constant_id = 45) const uint kiln_o5 = 0u;
+layout(constant_id = 46) const uint kiln_x0 = 0u;
+layout(constant_id = 47) const uint kiln_x1 = 0u;
+layout(constant_id = 48) const uint kiln_x2 = 0u;
+layout(constant_id = 49) const uint kiln_x3 = 0u;
+layout(constant_id = 50) const uint kiln_x4 = 0u;
+layout(constant_id = 51) const uint kiln_x5 = 0u;
+layout(constant_id = 52) const uint kiln_y0 = 0u;
+layout(constant_id = 53) const uint kiln_y1 = 0u;
+layout(constant_id = 54) const uint kiln_y2 = 0u;
+layout(constant_id = 55) const uint kiln_y3 = 0u;
+layout(constant_id = 56) const uint kiln_y4 = 0u;
+layout(constant_id = 57) const uint kiln_y5 = 0u;
+layout(constant_id = 58) const uint kiln_z0 = 0u;
+layout(constant_id = 59) const uint kiln_z1 = 0u;
+layout(constant_id = 60) const uint kiln_z2 = 0u;
+layout(constant_id = 61) const uint kiln_z3 = 0u;
+layout(constant_id = 62) const uint kiln_z4 = 0u;
+layout(constant_id = 63) const uint kiln_z5 = 0u;
+
+dvec3 kiln_dvec3(uint a, uint b, uint c, uint d, uint e, uint f) {
+  return dvec3(packDouble2x32(uvec2(a, b)), packDouble2x32(uvec2(c, d)), packDouble2x32(uvec2(e, f)));
+}
+
+void main() {
+  int i = int(gl_GlobalInvocationID.x), row = int(gl_GlobalInvocationID.y);
+  if (i >= v.nx || row >= v.ny * v.slices) return;
+  int j = row % v.ny, k = v.z0 + row / v.ny;
+  dvec3 p = kiln_dvec3(kiln_o0, kiln_o1, kiln_o2, kiln_o3, kiln_o4, kiln_o5) +
+            (double(i) + 0.5LF) * kiln_dvec3(kiln_x0, kiln_x1, kiln_x2, kiln_x3, kiln_x4, kiln_x5) +
+            (double(j) + 0.5LF) * kiln_dvec3(kiln_y0, kiln_y1, kiln_y2, kiln_y3, kiln_y4, kiln_y5) +
+            (double(k) + 0.5LF) * kiln_dvec3(kiln_z0, kiln_z1, kiln_z2, kiln_z3, kiln_z4, kiln_z5);
+  vec4 value = kiln_solid_output(kiln_pattern_value(p));
+  int out_index = (row * v.nx + i) * kiln_channels;
+  voxels[out_index] = value.x;
+  if (kiln_channels > 1) {
+    voxels[out_index + 1] = value.y;
+    voxels[out_index + 2] = value.z;
+  }
+  if (kiln_channels > 3) voxels[out_index + 3] = value.w;
+}
+
+#endif

@@ -1,0 +1,82 @@
+// Layout of the solid-texture shaders (compute/solid.comp, compute/solid_volume.comp, user patterns;
+// src/solid.cpp), shared by C++ and GLSL (STYLE.md 3). docs/conventions.md, "Solid textures".
+#ifndef KILN_SOLID_LAYOUT_H
+#define KILN_SOLID_LAYOUT_H
+
+// Pattern ids (KILN_SOLID_SPEC_PATTERN). USER: the pattern is the user's `pattern(vec3 p)`.
+#define KILN_PATTERN_NOISE 0
+#define KILN_PATTERN_TURBULENCE 1
+#define KILN_PATTERN_MARBLE 2
+#define KILN_PATTERN_WOOD 3
+#define KILN_PATTERN_STRIPES 4
+#define KILN_PATTERN_RINGS 5
+#define KILN_PATTERN_RAMP 6
+#define KILN_PATTERN_USER 7
+
+// Specialization constants (id 0 is the raster's samples per axis in the atlas pass). Doubles are two
+// uint constants, the low and the high word of the IEEE bits, so that nothing is rounded to float.
+#define KILN_SOLID_SPEC_PATTERN 10
+#define KILN_SOLID_SPEC_OCTAVES 11      // 1..16
+#define KILN_SOLID_SPEC_ABS 12          // 1: turbulence sums |noise|
+#define KILN_SOLID_SPEC_COLORS 13       // entries of the colour table, 0: none (the raw value)
+#define KILN_SOLID_SPEC_SIGNED 14       // 1: the value is in [-1, 1]: the table reads 0.5 (v + 1)
+#define KILN_SOLID_SPEC_RGBA 15         // 1: the pattern gives RGBA itself (a user vec4 pattern)
+#define KILN_SOLID_SPEC_CHANNELS 16     // volume: floats stored per voxel (1, 3 or 4)
+#define KILN_SOLID_SPEC_FREQUENCY 20    // f: 20 low word, 21 high word
+#define KILN_SOLID_SPEC_NOISE_FREQ 22   // g
+#define KILN_SOLID_SPEC_AMPLITUDE 24    // A
+#define KILN_SOLID_SPEC_PHASE 26        // phi: x 26/27, y 28/29, z 30/31
+#define KILN_SOLID_SPEC_ORIGIN 40       // volume: M (x0, y0, z0) (40..45; common/solid_volume_main.glsl)
+#define KILN_SOLID_SPEC_STEP 46         // volume: the steps along i, j, k (46..51, 52..57, 58..63)
+
+// The pattern's table input (atlas: the extra input, binding KILN_SHADING_BINDING_EXTRA; volume:
+// binding 1), rgba32f texels: first Perlin's permutation doubled, p[i] in texel i's x for i < 512, then
+// the colour table: up to KILN_SOLID_MAX_COLORS entries, each two texels (position, 0, 0, 0), (r, g, b, a).
+#define KILN_NOISE_TABLE_TEXELS 512
+#define KILN_SOLID_MAX_COLORS 64
+#define KILN_SOLID_TABLE_TEXELS 2
+
+// The atlas pass's output, 16 floats a texel (four vec4):
+//   0-3 the mean over covered samples of the pattern's RGBA (a scalar pattern without a table: the
+//       value in 0 and zeros), 4 the mask (covered fraction),
+//   5-7 and 8-10: the first covered sample's point (the pattern's coordinates) as float hi + lo parts,
+//   11 1 when the texel has a covered sample, 12-15 that sample's RGBA: the host checks it against
+//   its double-precision reference on a lattice of texels.
+// The maps keep floats 0-4.
+#define KILN_SOLID_OUTPUT_FLOATS 16
+#define KILN_SOLID_MASK_CHANNEL 4
+#define KILN_SOLID_MAP_FLOATS 5
+
+// Triangle attributes of the atlas pass (rgba32f texels): the pattern-space point of corner 0 as float
+// hi and lo parts (hi + lo = the double value to 2^-48 relative), then the edges from corner 0 to
+// corners 1 and 2 (pattern space, float: small numbers lose nothing that matters).
+#define KILN_SOLID_ATTR_ANCHOR_HI 0
+#define KILN_SOLID_ATTR_ANCHOR_LO 1
+#define KILN_SOLID_ATTR_EDGE1 2
+#define KILN_SOLID_ATTR_EDGE2 3
+#define KILN_SOLID_ATTRIBUTE_TEXELS 4
+
+// The volume shader: workgroups of 8 x 8 voxels of one slice chunk, seen as an image of Nx columns
+// and Ny * slices rows; output float[] of `channels` per voxel in the file's order.
+#define KILN_SOLID_VOLUME_GROUP 8
+
+#ifdef __cplusplus
+namespace kiln::gpu {
+struct SolidVolumePush {
+  std::int32_t nx, ny, nz;
+  std::int32_t z0;      // first slice of this dispatch
+  std::int32_t slices;  // slices in this dispatch
+  std::int32_t pad[3];
+};
+static_assert(sizeof(SolidVolumePush) == 32, "push constant layout must match GLSL std430");
+}  // namespace kiln::gpu
+#else
+struct SolidVolumePush {
+  int nx, ny, nz;
+  int z0;
+  int slices;
+  int pad0, pad1, pad2;
+};
+#endif
+
+#endif

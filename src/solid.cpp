@@ -1,0 +1,798 @@
+// solid: solid textures on the device (volumes and mesh atlases) and kiln's CPU evaluation of the same
+// definitions in double (docs/conventions.md, "Solid textures"; Perlin 2002 for the noise).
+#include "solid.h"
+
+#include <Imath/half.h>
+
+#include <glm/mat3x3.hpp>
+#include <glm/mat4x4.hpp>
+
+#include <algorithm>
+#include <bit>
+#include <charconv>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+
+#include "exr_writer.h"
+#include "failure.h"
+#include "hash.h"
+#include "kiln_version.h"
+#include "layouts.h"
+#include "shaders.h"
+#include "solid_layout.h"
+
+namespace kiln {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// Perlin's reference permutation (Perlin 2002, ImprovedNoise.java).
+constexpr int kPerm[256] = {
+    151, 160, 137, 91,  90,  15,  131, 13,  201, 95,  96,  53,  194, 233, 7,   225, 140, 36,  103, 30,  69,  142,
+    8,   99,  37,  240, 21,  10,  23,  190, 6,   148, 247, 120, 234, 75,  0,   26,  197, 62,  94,  252, 219, 203,
+    117, 35,  11,  32,  57,  177, 33,  88,  237, 149, 56,  87,  174, 20,  125, 136, 171, 168, 68,  175, 74,  165,
+    71,  134, 139, 48,  27,  166, 77,  146, 158, 231, 83,  111, 229, 122, 60,  211, 133, 230, 220, 105, 92,  41,
+    55,  46,  245, 40,  244, 102, 143, 54,  65,  25,  63,  161, 1,   216, 80,  73,  209, 76,  132, 187, 208, 89,
+    18,  169, 200, 196, 135, 130, 116, 188, 159, 86,  164, 100, 109, 198, 173, 186, 3,   64,  52,  217, 226, 250,
+    124, 123, 5,   202, 38,  147, 118, 126, 255, 82,  85,  212, 207, 206, 59,  227, 47,  16,  58,  17,  182, 189,
+    28,  42,  223, 183, 170, 213, 119, 248, 152, 2,   44,  154, 163, 70,  221, 153, 101, 155, 167, 43,  172, 9,
+    129, 22,  39,  253, 19,  98,  108, 110, 79,  113, 224, 232, 178, 185, 112, 104, 218, 246, 97,  228, 251, 34,
+    242, 193, 238, 210, 144, 12,  191, 179, 162, 241, 81,  51,  145, 235, 249, 14,  239, 107, 49,  192, 214, 31,
+    181, 199, 106, 157, 184, 84,  204, 176, 115, 121, 50,  45,  127, 4,   150, 254, 138, 236, 205, 93,  222, 114,
+    67,  29,  24,  72,  243, 141, 128, 195, 78,  66,  215, 61,  156, 180};
+
+int perm(int i) { return kPerm[i & 255]; }
+double fade(double t) { return t * t * t * (t * (t * 6 - 15) + 10); }
+double lerp(double t, double a, double b) { return a + t * (b - a); }
+double grad(int hash, double x, double y, double z) {
+  const int h = hash & 15;
+  const double u = h < 8 ? x : y;
+  const double v = h < 4 ? y : (h == 12 || h == 14) ? x : z;
+  return ((h & 1) == 0 ? u : -u) + ((h & 2) == 0 ? v : -v);
+}
+
+// The lattice cell modulo 256 of floor(x), exactly for |x| < 2^53.
+int cell(double fl) { return int(fl - 256.0 * std::floor(fl / 256.0)); }
+
+double turbulence_cpu(const SolidOptions& o, const glm::dvec3& p, double g) {
+  double sum = 0.0, scale = g, weight = 1.0;
+  for (int i = 1; i <= o.octaves; ++i) {
+    scale *= 2.0;
+    weight *= 0.5;
+    const glm::dvec3 q = scale * p + glm::dvec3(o.phase[0], o.phase[1], o.phase[2]);
+    const double n = perlin_noise_cpu(q.x, q.y, q.z);
+    sum += weight * (o.absolute ? std::fabs(n) : n);
+  }
+  return sum;
+}
+
+double parity(double x) {
+  const double k = std::floor(x);
+  return k - 2.0 * std::floor(k / 2.0);
+}
+
+double raw_value_cpu(const ResolvedSolid& s, const glm::dvec3& p) {
+  const SolidOptions& o = s.options;
+  const double f = o.frequency;
+  const glm::dvec3 phase(o.phase[0], o.phase[1], o.phase[2]);
+  switch (s.pattern_id) {
+    case KILN_PATTERN_NOISE: {
+      const glm::dvec3 q = f * p + phase;
+      return perlin_noise_cpu(q.x, q.y, q.z);
+    }
+    case KILN_PATTERN_TURBULENCE: return turbulence_cpu(o, p, f);
+    case KILN_PATTERN_MARBLE: return std::sin(f * p.x + o.amplitude * turbulence_cpu(o, p, o.noise_frequency));
+    case KILN_PATTERN_WOOD: {
+      const glm::dvec3 q = o.noise_frequency * p + phase;
+      const double v = f * (p.x * p.x + p.y * p.y) + o.amplitude * perlin_noise_cpu(q.x, q.y, q.z);
+      return v - std::floor(v);
+    }
+    case KILN_PATTERN_STRIPES: return parity(f * p.z);
+    case KILN_PATTERN_RINGS: return parity(f * std::sqrt(p.x * p.x + p.y * p.y));
+    case KILN_PATTERN_RAMP: {
+      const double v = f * p.x;
+      return v - std::floor(v);
+    }
+    default: return 0.0;
+  }
+}
+
+std::array<double, 4> color_cpu(const ResolvedSolid& s, double v) {
+  const double t = s.signed_value ? 0.5 * (v + 1.0) : v;
+  const std::vector<ColorEntry>& c = s.colors;
+  if (t <= c.front().position) return c.front().rgba;
+  for (std::size_t k = 1; k < c.size(); ++k) {
+    if (t <= c[k].position) {
+      const double span = c[k].position - c[k - 1].position;
+      if (!(span > 0)) return c[k].rgba;
+      const double w = (t - c[k - 1].position) / span;
+      std::array<double, 4> out{};
+      for (int i = 0; i < 4; ++i) out[std::size_t(i)] = lerp(w, c[k - 1].rgba[std::size_t(i)], c[k].rgba[std::size_t(i)]);
+      return out;
+    }
+  }
+  return c.back().rgba;
+}
+
+void push_double(std::vector<SpecializationConstant>& out, std::uint32_t id, double value) {
+  const std::uint64_t bits = std::bit_cast<std::uint64_t>(value);
+  out.push_back({id, std::uint32_t(bits & 0xffffffffu)});
+  out.push_back({id + 1, std::uint32_t(bits >> 32)});
+}
+
+int pattern_id(const std::string& name) {
+  static const std::pair<const char*, int> names[] = {
+      {"noise", KILN_PATTERN_NOISE},   {"turbulence", KILN_PATTERN_TURBULENCE}, {"marble", KILN_PATTERN_MARBLE},
+      {"wood", KILN_PATTERN_WOOD},     {"stripes", KILN_PATTERN_STRIPES},       {"rings", KILN_PATTERN_RINGS},
+      {"ramp", KILN_PATTERN_RAMP}};
+  for (auto [n, id] : names)
+    if (name == n) return id;
+  return -1;
+}
+
+bool ends_with_glsl(const std::string& s) {
+  return s.size() > 5 && s.compare(s.size() - 5, 5, ".glsl") == 0;
+}
+
+std::string read_text_file(const std::filesystem::path& path, std::size_t max_bytes) {
+  std::error_code ec;
+  const auto size = std::filesystem::file_size(path, ec);
+  if (ec) fail(ErrorCode::input, path.string(), "cannot be read (" + ec.message() + ")");
+  if (size > max_bytes)
+    fail(ErrorCode::input, path.string(), "is " + std::to_string(size) + " bytes; at most " +
+                                              std::to_string(max_bytes) + " are accepted");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) fail(ErrorCode::input, path.string(), "cannot be opened");
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+glm::dmat4 transform_matrix(const SolidOptions& o) {
+  glm::dmat4 m(1.0);
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) m[c][r] = o.transform[std::size_t(4 * r + c)];  // row-major in, glm column-major
+  return m;
+}
+
+std::string number_text(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+}  // namespace
+
+double perlin_noise_cpu(double x, double y, double z) {
+  const double fx = std::floor(x), fy = std::floor(y), fz = std::floor(z);
+  const int X = cell(fx), Y = cell(fy), Z = cell(fz);
+  x -= fx;
+  y -= fy;
+  z -= fz;
+  const double u = fade(x), v = fade(y), w = fade(z);
+  const int A = perm(X) + Y, AA = perm(A) + Z, AB = perm(A + 1) + Z;
+  const int B = perm(X + 1) + Y, BA = perm(B) + Z, BB = perm(B + 1) + Z;
+  return lerp(w,
+              lerp(v, lerp(u, grad(perm(AA), x, y, z), grad(perm(BA), x - 1, y, z)),
+                   lerp(u, grad(perm(AB), x, y - 1, z), grad(perm(BB), x - 1, y - 1, z))),
+              lerp(v, lerp(u, grad(perm(AA + 1), x, y, z - 1), grad(perm(BA + 1), x - 1, y, z - 1)),
+                   lerp(u, grad(perm(AB + 1), x, y - 1, z - 1), grad(perm(BB + 1), x - 1, y - 1, z - 1))));
+}
+
+std::array<double, 4> solid_value_cpu(const ResolvedSolid& s, const glm::dvec3& p) {
+  const double v = raw_value_cpu(s, p);
+  if (s.colors.empty()) return {v, 0.0, 0.0, 0.0};
+  return color_cpu(s, v);
+}
+
+void ValueErrorAccumulator::add(double device, double cpu) {
+  const double e = std::fabs(device - cpu);
+  max_abs = std::max(max_abs, std::isfinite(e) ? e : INFINITY);
+  sum_abs += e;
+  ++count;
+}
+
+OutputReport::ValueError ValueErrorAccumulator::figure() const {
+  OutputReport::ValueError f;
+  f.max_abs = max_abs;
+  f.mean_abs = count ? sum_abs / double(count) : 0.0;
+  f.count = count;
+  return f;
+}
+
+std::vector<ColorEntry> builtin_color_table(const std::string& name) {
+  // Linear RGB. grey: black to white. marble: dark veins (where the sine is low) into off-white stone.
+  // wood: the course notes' woodmap, brown earlywood (0) to tan latewood (1).
+  if (name == "grey") return {{0.0, {0, 0, 0, 1}}, {1.0, {1, 1, 1, 1}}};
+  if (name == "marble")
+    return {{0.0, {0.05, 0.05, 0.07, 1}}, {0.25, {0.35, 0.33, 0.33, 1}}, {0.5, {0.75, 0.73, 0.70, 1}},
+            {1.0, {0.93, 0.92, 0.90, 1}}};
+  if (name == "wood") return {{0.0, {0.24, 0.11, 0.04, 1}}, {1.0, {0.70, 0.47, 0.25, 1}}};
+  return {};
+}
+
+std::vector<ColorEntry> parse_color_table(const std::string& text, const std::string& file, bool& has_alpha) {
+  std::vector<ColorEntry> out;
+  int width = 0;
+  std::istringstream lines(text);
+  std::string line;
+  int line_number = 0;
+  while (std::getline(lines, line)) {
+    ++line_number;
+    const std::string where = file + ":" + std::to_string(line_number);
+    if (const auto hash = line.find('#'); hash != std::string::npos) line.resize(hash);
+    for (char& c : line)
+      if (c == ',' || c == '\t' || c == '\r') c = ' ';
+    std::vector<double> numbers;
+    std::istringstream words(line);
+    std::string word;
+    while (words >> word) {
+      double v = 0.0;
+      const auto [end, ec] = std::from_chars(word.data(), word.data() + word.size(), v);
+      if (ec != std::errc() || end != word.data() + word.size() || !std::isfinite(v))
+        fail(ErrorCode::input, where, "'" + word + "' is not a finite number; a line is: position r g b [a]");
+      numbers.push_back(v);
+    }
+    if (numbers.empty()) continue;
+    if (numbers.size() != 4 && numbers.size() != 5)
+      fail(ErrorCode::input, where, "has " + std::to_string(numbers.size()) + " numbers; a line is: position r g b [a]");
+    if (width == 0) width = int(numbers.size());
+    if (int(numbers.size()) != width)
+      fail(ErrorCode::input, where, "every line needs the same count of numbers (all RGB or all RGBA)");
+    ColorEntry e;
+    e.position = numbers[0];
+    if (e.position < 0.0 || e.position > 1.0) fail(ErrorCode::input, where, "positions must be within [0, 1]");
+    if (!out.empty() && e.position < out.back().position)
+      fail(ErrorCode::input, where, "positions must be in ascending order");
+    for (std::size_t i = 1; i < numbers.size(); ++i) e.rgba[i - 1] = numbers[i];
+    out.push_back(e);
+    if (out.size() > KILN_SOLID_MAX_COLORS)
+      fail(ErrorCode::input, file, "has more than " + std::to_string(KILN_SOLID_MAX_COLORS) + " colours");
+  }
+  if (out.empty()) fail(ErrorCode::input, file, "holds no colours; a line is: position r g b [a]");
+  has_alpha = width == 5;
+  return out;
+}
+
+ResolvedSolid resolve_solid(const SolidOptions& o, std::span<const SolidTarget> targets) {
+  ResolvedSolid s;
+  s.options = o;
+  auto finite_within = [](double v, double limit) { return std::isfinite(v) && std::fabs(v) <= limit; };
+  if (!finite_within(o.frequency, 1e6)) fail(ErrorCode::usage, "", "--frequency must be finite and within [-1e6, 1e6]");
+  if (!finite_within(o.noise_frequency, 1e6))
+    fail(ErrorCode::usage, "", "--noise-frequency must be finite and within [-1e6, 1e6]");
+  if (!finite_within(o.amplitude, 1e6)) fail(ErrorCode::usage, "", "--amplitude must be finite and within [-1e6, 1e6]");
+  for (double v : o.phase)
+    if (!finite_within(v, 1e12)) fail(ErrorCode::usage, "", "--phase must be three finite numbers within [-1e12, 1e12]");
+  for (double v : o.transform)
+    if (!finite_within(v, 1e12)) fail(ErrorCode::usage, "", "--transform must hold finite numbers within [-1e12, 1e12]");
+  if (o.octaves < 1 || o.octaves > 16) fail(ErrorCode::usage, "", "--octaves must be within [1, 16]");
+
+  s.pattern_id = pattern_id(o.pattern);
+  if (s.pattern_id < 0) {
+    if (!ends_with_glsl(o.pattern))
+      fail(ErrorCode::usage, "",
+           "unknown pattern '" + o.pattern +
+               "'; the built-in patterns are noise, turbulence, marble, wood, stripes, rings, ramp, or give a FILE.glsl");
+    s.pattern_id = KILN_PATTERN_USER;
+    s.user.name = o.pattern;
+    const std::string source = read_text_file(o.pattern, 1 << 20);
+    if (const std::string why = check_user_pattern(o.pattern, source); !why.empty()) fail(ErrorCode::input, "", why);
+    s.user.rgba = source.find("vec4 pattern") != std::string::npos;
+    for (SolidTarget t : targets) {
+      std::vector<std::uint32_t> code = compile_user_pattern(o.pattern, source, s.user.rgba, t);
+      (t == SolidTarget::atlas ? s.user.atlas : s.user.volume) = std::move(code);
+    }
+  }
+  s.pattern_name = s.pattern_id == KILN_PATTERN_USER ? std::filesystem::path(o.pattern).filename().string() : o.pattern;
+  s.signed_value = s.pattern_id == KILN_PATTERN_NOISE || s.pattern_id == KILN_PATTERN_MARBLE ||
+                   (s.pattern_id == KILN_PATTERN_TURBULENCE && !o.absolute);
+
+  if (!o.colors.empty()) {
+    s.colors = builtin_color_table(o.colors);
+    s.colors_name = o.colors;
+    if (s.colors.empty()) {
+      s.colors = parse_color_table(read_text_file(o.colors, 1 << 20), o.colors, s.table_alpha);
+      s.colors_name = std::filesystem::path(o.colors).filename().string();
+    }
+    if (s.user.rgba) fail(ErrorCode::usage, "", "--colors: the pattern " + o.pattern + " gives colours itself (vec4)");
+  }
+  s.channels = s.user.rgba || s.table_alpha ? 4 : s.colors.empty() ? 1 : 3;
+  return s;
+}
+
+std::vector<SpecializationConstant> solid_constants(const ResolvedSolid& s) {
+  std::vector<SpecializationConstant> c = {
+      {KILN_SOLID_SPEC_PATTERN, std::uint32_t(s.pattern_id)},
+      {KILN_SOLID_SPEC_OCTAVES, std::uint32_t(s.options.octaves)},
+      {KILN_SOLID_SPEC_ABS, s.options.absolute ? 1u : 0u},
+      {KILN_SOLID_SPEC_COLORS, std::uint32_t(s.colors.size())},
+      {KILN_SOLID_SPEC_SIGNED, s.signed_value ? 1u : 0u},
+      {KILN_SOLID_SPEC_RGBA, s.user.rgba ? 1u : 0u},
+  };
+  push_double(c, KILN_SOLID_SPEC_FREQUENCY, s.options.frequency);
+  push_double(c, KILN_SOLID_SPEC_NOISE_FREQ, s.options.noise_frequency);
+  push_double(c, KILN_SOLID_SPEC_AMPLITUDE, s.options.amplitude);
+  for (int a = 0; a < 3; ++a) push_double(c, KILN_SOLID_SPEC_PHASE + 2 * std::uint32_t(a), s.options.phase[std::size_t(a)]);
+  return c;
+}
+
+namespace {
+
+// The pattern's table input (compute/solid_layout.h): the doubled permutation, then the colour table.
+std::vector<float> table_texels(const ResolvedSolid& s) {
+  std::vector<float> t((KILN_NOISE_TABLE_TEXELS + std::max<std::size_t>(1, s.colors.size()) * KILN_SOLID_TABLE_TEXELS) * 4,
+                       0.0f);
+  for (int i = 0; i < KILN_NOISE_TABLE_TEXELS; ++i) t[4 * std::size_t(i)] = float(kPerm[i & 255]);
+  float* colors = t.data() + 4 * KILN_NOISE_TABLE_TEXELS;
+  for (std::size_t k = 0; k < s.colors.size(); ++k) {
+    colors[8 * k] = float(s.colors[k].position);
+    for (int i = 0; i < 4; ++i) colors[8 * k + 4 + std::size_t(i)] = float(s.colors[k].rgba[std::size_t(i)]);
+  }
+  return t;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Volumes
+
+SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob& job, const VolumeSink& sink) {
+  const ResolvedSolid& solid = *job.solid;
+  const DeviceInfo& device = context.device_info();
+  if (!device.shader_float64)
+    fail(ErrorCode::device, "",
+         device.name + " lacks shaderFloat64, which solid textures need (the noise lattice is split in double); "
+                       "choose another --device");
+  const int nx = job.resolution[0], ny = job.resolution[1], nz = job.resolution[2];
+  const std::size_t channels = std::size_t(solid.channels);
+  const std::size_t slice_bytes = std::size_t(nx) * std::size_t(ny) * channels * sizeof(float);
+  if (slice_bytes > device.max_storage_buffer_range)
+    fail(ErrorCode::usage, "",
+         "--volume-res: one slice (" + std::to_string(nx) + "x" + std::to_string(ny) + ", " + std::to_string(channels) +
+             " floats a voxel) exceeds the device's storage buffer range of " +
+             std::to_string(device.max_storage_buffer_range >> 20) + " MiB; use fewer voxels per slice");
+  std::size_t budget = job.max_chunk_bytes > 0 ? std::size_t(job.max_chunk_bytes) : std::size_t(64) << 20;
+  budget = std::min<std::size_t>(budget, device.max_storage_buffer_range);
+  int slices_per_chunk = int(std::clamp<std::size_t>(budget / slice_bytes, 1, std::size_t(nz)));
+  const int max_rows = int(std::min<std::uint32_t>(device.max_workgroup_count[1], 65535u)) * KILN_SOLID_VOLUME_GROUP;
+  slices_per_chunk = std::max(1, std::min(slices_per_chunk, max_rows / ny));
+  if (ny > max_rows) fail(ErrorCode::usage, "", "--volume-res: Ny is larger than the device's dispatch grid allows");
+  const int chunks = (nz + slices_per_chunk - 1) / slices_per_chunk;
+
+  // The pattern-space point of voxel (i, j, k) (common/solid_volume_main.glsl).
+  const glm::dmat4 m = transform_matrix(solid.options);
+  const std::array<double, 6>& b = job.bounds;
+  const glm::dvec3 origin = glm::dvec3(m * glm::dvec4(b[0], b[1], b[2], 1.0));
+  const glm::dmat3 linear(m);
+  const glm::dvec3 step_x = linear * glm::dvec3((b[3] - b[0]) / nx, 0, 0);
+  const glm::dvec3 step_y = linear * glm::dvec3(0, (b[4] - b[1]) / ny, 0);
+  const glm::dvec3 step_z = linear * glm::dvec3(0, 0, (b[5] - b[2]) / nz);
+  std::vector<SpecializationConstant> constants = solid_constants(solid);
+  constants.push_back({KILN_SOLID_SPEC_CHANNELS, std::uint32_t(channels)});
+  for (int a = 0; a < 3; ++a) {
+    push_double(constants, KILN_SOLID_SPEC_ORIGIN + 2 * std::uint32_t(a), origin[a]);
+    push_double(constants, KILN_SOLID_SPEC_STEP + 2 * std::uint32_t(a), step_x[a]);
+    push_double(constants, KILN_SOLID_SPEC_STEP + 6 + 2 * std::uint32_t(a), step_y[a]);
+    push_double(constants, KILN_SOLID_SPEC_STEP + 12 + 2 * std::uint32_t(a), step_z[a]);
+  }
+  const VkDescriptorType bindings[] = {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER};
+  const std::span<const std::uint32_t> code =
+      solid.pattern_id == KILN_PATTERN_USER ? std::span<const std::uint32_t>(solid.user.volume)
+                                            : shader_code(ShaderId::solid_volume);
+  ComputePipeline pipeline = context.create_compute_pipeline(code, bindings, sizeof(gpu::SolidVolumePush), constants);
+
+  const std::vector<float> table = table_texels(solid);
+  Buffer table_buffer = context.create_buffer(table.size() * sizeof(float), VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT, true, false);
+  std::memcpy(table_buffer.mapped, table.data(), table.size() * sizeof(float));
+  context.flush(table_buffer);
+  context.create_texel_view(table_buffer, VK_FORMAT_R32G32B32A32_SFLOAT);
+
+  struct Slot {
+    SharedBuffer out;
+    VkDescriptorSet set = VK_NULL_HANDLE;
+    VkCommandBuffer cb = VK_NULL_HANDLE;
+    VkFence fence = VK_NULL_HANDLE;
+    VkQueryPool queries = VK_NULL_HANDLE;
+    int z0 = 0, slices = 0;
+  };
+  const bool staged = wants_staging(device);
+  const std::size_t slots_used = std::size_t(std::min(2, chunks));
+  std::vector<Slot> slots(slots_used);
+  for (Slot& s : slots) {
+    s.out.create(context, slice_bytes * std::size_t(slices_per_chunk), staged, false, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    const DescriptorResource resources[] = {{VK_NULL_HANDLE, s.out.gpu().handle}, {table_buffer.view, VK_NULL_HANDLE}};
+    s.set = context.allocate_descriptor_set(pipeline, resources);
+    s.cb = context.allocate_command_buffer();
+    s.fence = context.create_fence(false);
+    if (context.has_timestamps()) s.queries = context.create_timestamp_pool(2);
+  }
+
+  SolidVolumeStats stats;
+  stats.chunks = chunks;
+  double device_seconds = 0.0;
+  ValueErrorAccumulator error;
+  const std::uint64_t total = std::uint64_t(nx) * std::uint64_t(ny) * std::uint64_t(nz);
+  const std::uint64_t check_step = std::max<std::uint64_t>(1, total / std::uint64_t(std::max(1, job.check_voxels)));
+  // The slot's chunk: read back, checked on its lattice of voxels, handed on.
+  auto finish = [&](Slot& s) {
+    context.wait(s.fence);
+    context.invalidate(s.out.host);
+    if (s.queries) device_seconds += context.timestamp_seconds(s.queries, 0, 1);
+    const float* voxels = static_cast<const float*>(s.out.host.mapped);
+    if (solid.pattern_id != KILN_PATTERN_USER) {
+      const std::uint64_t first = std::uint64_t(s.z0) * std::uint64_t(nx) * std::uint64_t(ny);
+      const std::uint64_t end = first + std::uint64_t(s.slices) * std::uint64_t(nx) * std::uint64_t(ny);
+      for (std::uint64_t v = (first + check_step - 1) / check_step * check_step; v < end; v += check_step) {
+        const int i = int(v % std::uint64_t(nx)), j = int(v / std::uint64_t(nx) % std::uint64_t(ny));
+        const int k = int(v / (std::uint64_t(nx) * std::uint64_t(ny)));
+        const glm::dvec3 p(voxel_centre(b[0], b[3], nx, i), voxel_centre(b[1], b[4], ny, j), voxel_centre(b[2], b[5], nz, k));
+        const std::array<double, 4> cpu = solid_value_cpu(solid, glm::dvec3(m * glm::dvec4(p, 1.0)));
+        for (std::size_t c = 0; c < channels; ++c) error.add(voxels[(v - first) * channels + c], cpu[c]);
+      }
+    }
+    sink(s.z0, s.slices, voxels);
+  };
+  for (int c = 0; c < chunks; ++c) {
+    Slot& s = slots[std::size_t(c) % slots_used];
+    s.z0 = c * slices_per_chunk;
+    s.slices = std::min(slices_per_chunk, nz - s.z0);
+    begin_commands(s.cb);
+    if (s.queries) {
+      vkCmdResetQueryPool(s.cb, s.queries, 0, 2);
+      vkCmdWriteTimestamp(s.cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, s.queries, 0);
+    }
+    vkCmdBindPipeline(s.cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.pipeline);
+    vkCmdBindDescriptorSets(s.cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout, 0, 1, &s.set, 0, nullptr);
+    gpu::SolidVolumePush push{};
+    push.nx = nx;
+    push.ny = ny;
+    push.nz = nz;
+    push.z0 = s.z0;
+    push.slices = s.slices;
+    vkCmdPushConstants(s.cb, pipeline.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof push, &push);
+    const std::uint32_t groups_x = std::uint32_t((nx + KILN_SOLID_VOLUME_GROUP - 1) / KILN_SOLID_VOLUME_GROUP);
+    const std::uint32_t groups_y = std::uint32_t((ny * s.slices + KILN_SOLID_VOLUME_GROUP - 1) / KILN_SOLID_VOLUME_GROUP);
+    vkCmdDispatch(s.cb, groups_x, groups_y, 1);
+    if (s.queries) vkCmdWriteTimestamp(s.cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, s.queries, 1);
+    record_to_host(s.cb, s.out, slice_bytes * std::size_t(s.slices));
+    VulkanContext::check(vkEndCommandBuffer(s.cb), "vkEndCommandBuffer");
+    vkResetFences(context.device(), 1, &s.fence);
+    context.submit(s.cb, s.fence);
+    // The device computes chunk c while the previous chunk is checked and written.
+    if (c > 0) finish(slots[std::size_t(c - 1) % slots_used]);
+  }
+  finish(slots[std::size_t(chunks - 1) % slots_used]);
+
+  for (Slot& s : slots) {
+    context.free(s.set);
+    context.free(s.cb);
+    context.destroy_fence(s.fence);
+  }
+  context.destroy(pipeline);
+  stats.device_seconds = context.has_timestamps() ? device_seconds : -1.0;
+  stats.error = error.figure();
+  return stats;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Atlas
+
+SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& job) {
+  const ResolvedSolid& solid = *job.solid;
+  if (!context.device_info().shader_float64)
+    fail(ErrorCode::device, "",
+         context.device_info().name +
+             " lacks shaderFloat64, which solid textures need (the noise lattice is split in double); choose another "
+             "--device");
+  const glm::dmat4 m = transform_matrix(solid.options);
+  const bool object = solid.options.space == SolidSpace::object;
+
+  // Per triangle: UVs for the coverage, and the pattern-space corners in double.
+  std::vector<RasterTriangle> triangles;
+  triangles.reserve(job.scene->triangles);
+  struct Attributes {
+    float texels[KILN_SOLID_ATTRIBUTE_TEXELS][4];
+  };
+  std::vector<Attributes> attributes;
+  attributes.reserve(job.scene->triangles);
+  for (const ScenePrimitive& p : job.scene->primitives) {
+    const glm::dmat4 to_pattern = object ? m : m * p.world;
+    for (std::size_t c = 0; c < p.indices.size(); c += 3) {
+      RasterTriangle t{};
+      glm::dvec3 q[3];
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t v = p.indices[c + std::size_t(k)];
+        const glm::dvec3 world = glm::dvec3(p.world * glm::dvec4(p.positions[v], 1.0));
+        q[k] = glm::dvec3(to_pattern * glm::dvec4(p.positions[v], 1.0));
+        t.uv[k][0] = float(p.uvs[v].x);
+        t.uv[k][1] = float(p.uvs[v].y);
+        for (int a = 0; a < 3; ++a) t.position[k][a] = float(world[a]);
+        t.normal[k][2] = 1.0f;
+        t.tangent[k][0] = 1.0f;
+        t.tangent[k][3] = 1.0f;
+      }
+      Attributes a{};
+      for (int i = 0; i < 3; ++i) {
+        const float hi = float(q[0][i]);
+        a.texels[KILN_SOLID_ATTR_ANCHOR_HI][i] = hi;
+        a.texels[KILN_SOLID_ATTR_ANCHOR_LO][i] = float(q[0][i] - double(hi));
+        a.texels[KILN_SOLID_ATTR_EDGE1][i] = float(q[1][i] - q[0][i]);
+        a.texels[KILN_SOLID_ATTR_EDGE2][i] = float(q[2][i] - q[0][i]);
+      }
+      triangles.push_back(t);
+      attributes.push_back(a);
+    }
+  }
+
+  const std::vector<float> table = table_texels(solid);
+  ShadingPass pass;
+  pass.shader = ShaderId::solid;
+  if (solid.pattern_id == KILN_PATTERN_USER) pass.spirv = solid.user.atlas;
+  pass.constants = solid_constants(solid);
+  pass.output_floats = KILN_SOLID_OUTPUT_FLOATS;
+  pass.attribute_texels = KILN_SOLID_ATTRIBUTE_TEXELS;
+  pass.fill_attributes = [&attributes](std::size_t triangle, float (*texels)[4]) {
+    std::memcpy(texels, attributes[triangle].texels, sizeof(Attributes));
+  };
+  pass.extra_texels = [&table](int, int) { return table.size() / 4; };
+  pass.fill_extra = [&table](int, int, float* texels) { std::memcpy(texels, table.data(), table.size() * sizeof(float)); };
+  pass.mask_channel = KILN_SOLID_MASK_CHANNEL;
+  pass.map_floats = KILN_SOLID_MAP_FLOATS;
+  ValueErrorAccumulator error;
+  const bool check = solid.pattern_id != KILN_PATTERN_USER && job.check_every > 0;
+  const std::size_t channels = std::size_t(solid.channels);
+  pass.on_texels = [&](int y, int x0, int count, const float* t) {
+    if (!check || y % job.check_every != 0) return;
+    for (int i = 0; i < count; ++i, t += KILN_SOLID_OUTPUT_FLOATS) {
+      if ((x0 + i) % job.check_every != 0 || !(t[11] > 0.0f)) continue;
+      const glm::dvec3 p(double(t[5]) + double(t[8]), double(t[6]) + double(t[9]), double(t[7]) + double(t[10]));
+      const std::array<double, 4> cpu = solid_value_cpu(solid, p);
+      for (std::size_t c = 0; c < channels; ++c) error.add(t[12 + c], cpu[c]);
+    }
+  };
+
+  FrameOptions options;
+  options.width = job.width;
+  options.height = job.height;
+  options.samples = job.samples;
+  options.padding = job.padding;
+  options.max_band_texels = job.max_band_texels;
+  std::vector<FrameMap> maps = rasterize_and_shade(context, triangles, options, {&pass, 1});
+  SolidAtlasResult result;
+  result.map = std::move(maps.front());
+  if (check) result.error = error.figure();
+  return result;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Outputs
+
+namespace {
+
+std::string lower_extension(const std::filesystem::path& p) {
+  std::string e = p.extension().string();
+  for (char& c : e) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return e;
+}
+
+std::vector<std::string> channel_names(int channels) {
+  if (channels == 1) return {"Y"};
+  if (channels == 3) return {"R", "G", "B"};
+  return {"R", "G", "B", "A"};
+}
+
+std::vector<ExrAttribute> solid_attributes(const BakeRequest& r, const ResolvedSolid& s, const std::string& map) {
+  const SolidOptions& o = s.options;
+  auto text = [](std::string name, std::string value) {
+    return ExrAttribute{ExrAttribute::Kind::string, std::move(name), std::move(value), 0.0f, 0};
+  };
+  auto integer = [](std::string name, int value) {
+    return ExrAttribute{ExrAttribute::Kind::int32, std::move(name), {}, 0.0f, value};
+  };
+  std::string transform;
+  for (std::size_t i = 0; i < 16; ++i) transform += (i ? "," : "") + number_text(o.transform[i]);
+  std::vector<ExrAttribute> a = {
+      text("kiln:version", KILN_VERSION_STRING),
+      text("kiln:map", map),
+      text("kiln:pattern", s.pattern_name),
+      text("kiln:frequency", number_text(o.frequency)),
+      text("kiln:noiseFrequency", number_text(o.noise_frequency)),
+      text("kiln:phase", number_text(o.phase[0]) + "," + number_text(o.phase[1]) + "," + number_text(o.phase[2])),
+      text("kiln:amplitude", number_text(o.amplitude)),
+      integer("kiln:octaves", o.octaves),
+      integer("kiln:abs", o.absolute ? 1 : 0),
+      text("kiln:colors", s.colors_name.empty() ? "none" : s.colors_name),
+      text("kiln:transform", transform),
+      text("kiln:noise", "perlin-improved-2002"),
+  };
+  std::string inputs;
+  if (s.pattern_id == KILN_PATTERN_USER) inputs += "pattern=" + s.pattern_name + " " + hash_file(o.pattern);
+  if (!s.colors_name.empty() && builtin_color_table(o.colors).empty())
+    inputs += (inputs.empty() ? "" : "; ") + ("colors=" + s.colors_name + " " + hash_file(o.colors));
+  if (!inputs.empty()) a.push_back(text("kiln:inputs", inputs));
+  (void)r;
+  return a;
+}
+
+OutputReport solid_report(const std::string& role, const std::filesystem::path& path, int w, int h, const ResolvedSolid& s,
+                          const BakeRequest& r, std::uint64_t bytes) {
+  OutputReport out;
+  out.role = role;
+  out.path = path.string();
+  out.width = w;
+  out.height = h;
+  out.channels = s.channels == 1 ? "Y" : s.channels == 3 ? "RGB" : "RGBA";
+  out.pixel_type = std::string(to_string(r.format));
+  out.compression = std::string(to_string(r.compression));
+  out.bytes = bytes;
+  out.pattern = s.pattern_name;
+  return out;
+}
+
+// `count` values of `floats` (stride `stride`, the first `channels` of each) as the writer's type.
+void convert(const float* in, std::size_t count, std::size_t stride, std::size_t channels, PixelFormat format,
+             std::vector<std::uint8_t>& out) {
+  if (format == PixelFormat::half) {
+    out.resize(count * channels * 2);
+    auto* o = reinterpret_cast<std::uint16_t*>(out.data());
+    for (std::size_t i = 0; i < count; ++i, in += stride)
+      for (std::size_t c = 0; c < channels; ++c) *o++ = Imath::half(in[c]).bits();
+  } else {
+    out.resize(count * channels * 4);
+    auto* o = reinterpret_cast<float*>(out.data());
+    for (std::size_t i = 0; i < count; ++i, in += stride)
+      for (std::size_t c = 0; c < channels; ++c) *o++ = in[c];
+  }
+}
+
+}  // namespace
+
+void validate_solid_request(const BakeRequest& r) {
+  const bool volume = !r.volume_path.empty(), atlas = !r.solid_path.empty();
+  if (!volume && !atlas) return;
+  if (atlas) {
+    if (r.mesh_path.empty()) fail(ErrorCode::usage, r.solid_path.string(), "needs a mesh; pass --mesh FILE (or bake a --volume)");
+    if (lower_extension(r.solid_path) != ".exr")
+      fail(ErrorCode::usage, r.solid_path.string(), "solid textures are written as OpenEXR; give a name ending in .exr");
+  }
+  if (volume) {
+    if (lower_extension(r.volume_path) != ".exr")
+      fail(ErrorCode::usage, r.volume_path.string(), "volumes are written as OpenEXR; give a name ending in .exr");
+    std::uint64_t rows = 1;
+    for (int a = 0; a < 3; ++a)
+      if (r.volume_resolution[std::size_t(a)] < 1 || r.volume_resolution[std::size_t(a)] > 16384)
+        fail(ErrorCode::usage, "", "--volume-res must be N or NXxNYxNZ with each within [1, 16384]");
+    rows = std::uint64_t(r.volume_resolution[1]) * std::uint64_t(r.volume_resolution[2]);
+    if (rows > 0x7fffffffu) fail(ErrorCode::usage, "", "--volume-res: Ny x Nz (the file's height) must be below 2^31");
+    for (int a = 0; a < 3; ++a) {
+      const double lo = r.volume_bounds[std::size_t(a)], hi = r.volume_bounds[std::size_t(a + 3)];
+      if (!std::isfinite(lo) || !std::isfinite(hi) || std::fabs(lo) > 1e12 || std::fabs(hi) > 1e12 || !(hi != lo))
+        fail(ErrorCode::usage, "",
+             "--bounds must be x0,y0,z0,x1,y1,z1: finite, within [-1e12, 1e12], with x1 != x0, y1 != y0, z1 != z0");
+    }
+  }
+  for (const std::filesystem::path* out : {&r.solid_path, &r.volume_path}) {
+    if (out->empty()) continue;
+    if (!r.mesh_path.empty() && std::filesystem::path(r.mesh_path) == *out)
+      fail(ErrorCode::usage, out->string(), "is also the mesh input; choose another output name");
+    if (!r.solid.pattern.empty() && std::filesystem::path(r.solid.pattern) == *out)
+      fail(ErrorCode::usage, out->string(), "is also the pattern input; choose another output name");
+  }
+  if (volume && atlas && r.volume_path == r.solid_path)
+    fail(ErrorCode::usage, r.volume_path.string(), "is also the --solid output; choose another name");
+}
+
+SolidOutcome write_solid_volume(VulkanContext& context, const BakeRequest& request, const ResolvedSolid& solid) {
+  SolidOutcome outcome;
+  const int nx = request.volume_resolution[0], ny = request.volume_resolution[1], nz = request.volume_resolution[2];
+  ExrLayout layout;
+  layout.width = nx;
+  layout.height = ny * nz;
+  layout.channels = channel_names(solid.channels);
+  layout.format = request.format;
+  layout.compression = request.compression;
+  layout.attributes = solid_attributes(request, solid, "volume");
+  const auto& b = request.volume_bounds;
+  layout.attributes.push_back({ExrAttribute::Kind::string, "kiln:resolution",
+                               std::to_string(nx) + "x" + std::to_string(ny) + "x" + std::to_string(nz), 0.0f, 0});
+  std::string bounds;
+  for (std::size_t i = 0; i < 6; ++i) bounds += (i ? "," : "") + number_text(b[i]);
+  layout.attributes.push_back({ExrAttribute::Kind::string, "kiln:bounds", bounds, 0.0f, 0});
+  layout.attributes.push_back({ExrAttribute::Kind::string, "kiln:slices",
+                               "z slices stacked top to bottom: slice z is rows [z Ny, (z + 1) Ny); row j = y index j, "
+                               "column i = x index i; voxel centres x0 + (i + 0.5)(x1 - x0) / Nx",
+                               0.0f, 0});
+  ExrWriter writer(request.volume_path, layout);
+  const Clock::time_point start = Clock::now();
+  double write_seconds = 0.0;
+  std::vector<std::uint8_t> rows;
+  const std::size_t channels = std::size_t(solid.channels);
+  const std::size_t bytes = request.format == PixelFormat::half ? 2 : 4;
+  SolidVolumeJob job;
+  job.solid = &solid;
+  job.resolution = request.volume_resolution;
+  job.bounds = request.volume_bounds;
+  const SolidVolumeStats stats = bake_solid_volume(context, job, [&](int z0, int slices, const float* voxels) {
+    const Clock::time_point t = Clock::now();
+    const std::size_t count = std::size_t(nx) * std::size_t(ny) * std::size_t(slices);
+    if (request.format == PixelFormat::float32) {
+      writer.write_rows(z0 * ny, ny * slices, voxels, channels * 4, std::size_t(nx) * channels * 4);
+    } else {
+      convert(voxels, count, channels, channels, request.format, rows);
+      writer.write_rows(z0 * ny, ny * slices, rows.data(), channels * bytes, std::size_t(nx) * channels * bytes);
+    }
+    write_seconds += seconds_since(t);
+  });
+  const Clock::time_point t = Clock::now();
+  const std::uint64_t file_bytes = writer.finish();
+  write_seconds += seconds_since(t);
+  outcome.bake_seconds = seconds_since(start) - write_seconds;
+  outcome.write_seconds = write_seconds;
+  outcome.device_seconds = stats.device_seconds;
+  outcome.output = solid_report("volume", request.volume_path, nx, ny * nz, solid, request, file_bytes);
+  if (solid.pattern_id != KILN_PATTERN_USER) outcome.output.solid_error = stats.error;
+  outcome.detail = std::to_string(nx) + "x" + std::to_string(ny) + "x" + std::to_string(nz) + " voxels in " +
+                   std::to_string(stats.chunks) + " chunk(s) of whole slices";
+  return outcome;
+}
+
+SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& request, const ResolvedSolid& solid,
+                               const Scene& scene, const std::string& mesh_hash) {
+  SolidOutcome outcome;
+  SolidAtlasJob job;
+  job.scene = &scene;
+  job.solid = &solid;
+  job.width = request.output_width ? request.output_width : 1024;
+  job.height = request.output_height ? request.output_height : 1024;
+  job.samples = request.samples;
+  job.padding = request.padding;
+  job.max_band_texels = request.max_band_texels;
+  Clock::time_point t = Clock::now();
+  const SolidAtlasResult result = bake_solid_atlas(context, job);
+  outcome.bake_seconds = seconds_since(t);
+  outcome.device_seconds = result.map.stats.device_seconds;
+  t = Clock::now();
+
+  ExrLayout layout;
+  layout.width = job.width;
+  layout.height = job.height;
+  layout.channels = channel_names(solid.channels);
+  layout.format = request.format;
+  layout.compression = request.compression;
+  layout.attributes = solid_attributes(request, solid, "solid");
+  layout.attributes.push_back({ExrAttribute::Kind::string, "kiln:space", std::string(to_string(solid.options.space)), 0.0f, 0});
+  layout.attributes.push_back({ExrAttribute::Kind::int32, "kiln:samples", {}, 0.0f, request.samples});
+  layout.attributes.push_back({ExrAttribute::Kind::int32, "kiln:padding", {}, 0.0f, request.padding});
+  layout.attributes.push_back({ExrAttribute::Kind::int32, "kiln:uvSet", {}, 0.0f, request.uv_set});
+  layout.attributes.push_back({ExrAttribute::Kind::string, "kiln:inputHash", mesh_hash, 0.0f, 0});
+  ExrWriter writer(request.solid_path, layout);
+  const std::size_t channels = std::size_t(solid.channels);
+  const std::size_t bytes = request.format == PixelFormat::half ? 2 : 4;
+  std::vector<std::uint8_t> rows;
+  constexpr int kRows = 256;
+  const std::size_t stride = std::size_t(result.map.floats_per_texel);
+  for (int y = 0; y < job.height; y += kRows) {
+    const int n = std::min(kRows, job.height - y);
+    const float* in = result.map.texels.data() + std::size_t(y) * std::size_t(job.width) * stride;
+    convert(in, std::size_t(job.width) * std::size_t(n), stride, channels, request.format, rows);
+    writer.write_rows(y, n, rows.data(), channels * bytes, std::size_t(job.width) * channels * bytes);
+  }
+  const std::uint64_t file_bytes = writer.finish();
+  outcome.write_seconds = seconds_since(t);
+  outcome.output = solid_report("solid", request.solid_path, job.width, job.height, solid, request, file_bytes);
+  outcome.output.solid_error = result.error;
+  outcome.output.covered_texels = result.map.stats.covered_texels;
+  outcome.detail = std::to_string(result.map.stats.tiles_dispatched) + " of " +
+                   std::to_string(result.map.stats.tiles_total) + " tiles";
+  return outcome;
+}
+
+std::string_view to_string(SolidSpace v) { return v == SolidSpace::world ? "world" : "object"; }
+
+}  // namespace kiln

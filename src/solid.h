@@ -1,0 +1,148 @@
+// solid: solid (procedural) textures (docs/conventions.md, "Solid textures"): Perlin's improved noise
+// (Perlin 2002), turbulence, marble, wood, stripes, rings, ramp and user GLSL patterns, evaluated on the
+// device at voxel centres of a volume (solid_volume.comp) or at the surface points of a mesh's atlas (a
+// uv_raster shading pass, solid.comp), with the lattice split in double so that the pattern survives
+// far from the origin. A CPU evaluation in double of the same definitions gives the report's figure.
+#pragma once
+
+#include <glm/vec3.hpp>
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "gltf_scene.h"
+#include "kiln/kiln.h"
+#include "uv_raster.h"
+#include "vk_context.h"
+
+namespace kiln {
+
+// One entry of a colour table: a position in [0, 1] and a linear RGBA colour.
+struct ColorEntry {
+  double position = 0.0;
+  std::array<double, 4> rgba = {0, 0, 0, 1};
+};
+
+// A user pattern (`--pattern FILE.glsl`) checked and compiled for the targets a bake needs.
+struct UserPattern {
+  std::string name;                   // the file as given: messages name it
+  bool rgba = false;                  // vec4 pattern(vec3 p); else float pattern(vec3 p)
+  std::vector<std::uint32_t> atlas;   // SPIR-V of the atlas shading pass (empty: not asked)
+  std::vector<std::uint32_t> volume;  // SPIR-V of the volume shader (empty: not asked)
+};
+
+// The request's solid options, validated and resolved: pattern id, colour table, stored channels.
+struct ResolvedSolid {
+  SolidOptions options;
+  int pattern_id = 0;              // KILN_PATTERN_* (compute/solid_layout.h)
+  std::string pattern_name;        // "marble", or the user file's name
+  std::string colors_name;         // "" none, "marble", ..., or the table file's name
+  std::vector<ColorEntry> colors;  // empty: the raw value is stored
+  bool table_alpha = false;        // the table file gives alpha: RGBA is stored
+  bool signed_value = false;       // the value is in [-1, 1] (noise, turbulence without --abs, marble)
+  UserPattern user;                // pattern_id == KILN_PATTERN_USER
+  int channels = 1;                // stored per texel: 1 (Y), 3 (RGB) or 4 (RGBA)
+};
+
+enum class SolidTarget { atlas, volume };
+
+// Validates the options (ErrorCode::usage), reads a colour-table file and a user pattern file
+// (ErrorCode::input, with the user's file and line for GLSL errors) and compiles the user pattern for
+// `targets`. Throws Failure.
+ResolvedSolid resolve_solid(const SolidOptions& options, std::span<const SolidTarget> targets);
+
+// The built-in colour tables: "marble", "wood", "grey"; empty for another name.
+std::vector<ColorEntry> builtin_color_table(const std::string& name);
+// Parses a colour-table file's text (docs/conventions.md, "Colour tables"). Throws Failure(input).
+std::vector<ColorEntry> parse_color_table(const std::string& text, const std::string& file, bool& has_alpha);
+
+// The specialization constants of a resolved pattern (compute/solid_layout.h).
+std::vector<SpecializationConstant> solid_constants(const ResolvedSolid& solid);
+
+// kiln's own CPU evaluation in double of what the device stores at point p (after the transform): the
+// raw value in [0] (no table) or the table's RGBA. Not defined for user patterns.
+std::array<double, 4> solid_value_cpu(const ResolvedSolid& solid, const glm::dvec3& p);
+// Perlin's improved noise in double (his reference implementation).
+double perlin_noise_cpu(double x, double y, double z);
+
+// Folds |device - cpu| into an error figure.
+struct ValueErrorAccumulator {
+  double max_abs = 0.0, sum_abs = 0.0;
+  std::uint64_t count = 0;
+  void add(double device, double cpu);
+  OutputReport::ValueError figure() const;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Volumes
+
+struct SolidVolumeJob {
+  const ResolvedSolid* solid = nullptr;
+  std::array<int, 3> resolution = {64, 64, 64};
+  std::array<double, 6> bounds = {0, 0, 0, 1, 1, 1};
+  std::int64_t max_chunk_bytes = 0;  // 0: min(64 MiB, the device's storage buffer range)
+  int check_voxels = 4096;           // about this many voxels are checked against the CPU evaluation
+};
+
+struct SolidVolumeStats {
+  double device_seconds = -1;  // sum of the dispatches' timestamps; -1 unsupported
+  int chunks = 0;
+  OutputReport::ValueError error;
+};
+
+// Calls `sink(z0, slices, voxels)` for consecutive chunks of whole slices in increasing z; `voxels` holds
+// channels floats per voxel, slice by slice, rows of Nx (the file's layout). Throws Failure.
+using VolumeSink = std::function<void(int z0, int slices, const float* voxels)>;
+SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob& job, const VolumeSink& sink);
+
+// The centre of voxel index i of N over [a, b]: a + (i + 0.5) (b - a) / N.
+inline double voxel_centre(double a, double b, int n, int i) { return a + (double(i) + 0.5) * ((b - a) / double(n)); }
+
+// ---------------------------------------------------------------------------------------------
+// Atlas of a mesh
+
+struct SolidAtlasJob {
+  const Scene* scene = nullptr;
+  const ResolvedSolid* solid = nullptr;
+  int width = 1024, height = 1024;
+  int samples = 1;
+  int padding = 16;
+  std::int64_t max_band_texels = 0;
+  int check_every = 7;  // texels whose x and y are multiples of this are checked against the CPU
+};
+
+struct SolidAtlasResult {
+  FrameMap map;  // KILN_SOLID_MAP_FLOATS a texel: RGBA (or the value in R), mask
+  std::optional<OutputReport::ValueError> error;  // absent for user patterns
+};
+
+// Throws Failure.
+SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& job);
+
+// ---------------------------------------------------------------------------------------------
+// The bake's outputs (--volume, --solid): validated in validate_solid_request, written here.
+
+void validate_solid_request(const BakeRequest& request);
+
+struct SolidOutcome {
+  OutputReport output;
+  double bake_seconds = 0.0, write_seconds = 0.0, device_seconds = -1.0;
+  std::string detail;  // for the stage's reason
+};
+
+SolidOutcome write_solid_volume(VulkanContext& context, const BakeRequest& request, const ResolvedSolid& solid);
+SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& request, const ResolvedSolid& solid,
+                               const Scene& scene, const std::string& mesh_hash);
+
+// A user pattern: checks its text (no #version, #extension, layout, buffers, ...) and compiles it with
+// glslang for `target`. Throws Failure(ErrorCode::input) with "FILE:LINE: message".
+std::vector<std::uint32_t> compile_user_pattern(const std::string& name, const std::string& source, bool rgba,
+                                                SolidTarget target);
+// Why `source` may not be used as a pattern, as "FILE:LINE: message"; empty when it may.
+std::string check_user_pattern(const std::string& name, const std::string& source);
+
+}  // namespace kiln
