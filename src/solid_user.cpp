@@ -124,17 +124,19 @@ std::vector<std::uint32_t> compile_user_pattern(const std::string& name, const s
     while (std::getline(lines, l))
       if (std::regex_search(l, m, define)) undefs += "#undef " + m[1].str() + "\n";
   }
-  const std::string preamble = std::string("#version 460\n") + kiln_glsl_user_head;
+  // glslang inserts the preamble after the #version line, which must come first: a string of its own.
+  const std::string version = "#version 460\n";
+  const std::string preamble = kiln_glsl_user_head;
   const std::string tail =
       undefs + (target == SolidTarget::atlas ? kiln_glsl_user_atlas_tail : kiln_glsl_user_volume_tail);
   const std::string user = source + "\n";
-  const char* strings[] = {user.c_str(), tail.c_str()};
-  const int lengths[] = {int(user.size()), int(tail.size())};
-  const char* names[] = {name.c_str(), "kiln-pattern-tail"};
+  const char* strings[] = {version.c_str(), user.c_str(), tail.c_str()};
+  const int lengths[] = {int(version.size()), int(user.size()), int(tail.size())};
+  const char* names[] = {"kiln-pattern-version", name.c_str(), "kiln-pattern-tail"};
 
   glslang::TShader shader(EShLangCompute);
   shader.setPreamble(preamble.c_str());
-  shader.setStringsWithLengthsAndNames(strings, lengths, names, 2);
+  shader.setStringsWithLengthsAndNames(strings, lengths, names, 3);
   shader.setEnvInput(glslang::EShSourceGlsl, EShLangCompute, glslang::EShClientVulkan, 100);
   shader.setEnvClient(glslang::EShClientVulkan, glslang::EShTargetVulkan_1_2);
   shader.setEnvTarget(glslang::EShTargetSpv, glslang::EShTargetSpv_1_5);
@@ -146,6 +148,7 @@ std::vector<std::uint32_t> compile_user_pattern(const std::string& name, const s
     while (std::getline(lines, l)) {
       if (l.rfind("ERROR: ", 0) == 0) {
         l = l.substr(7);
+        while (!l.empty() && (l.back() == ' ' || l.back() == '\r')) l.pop_back();
         if (l.find(name + ":") == 0) return l;
         if (l.find("kiln-pattern-tail") != std::string::npos)
           return name + ": " + l + " (the pattern clashes with kiln's shader; check that it defines pattern() once "

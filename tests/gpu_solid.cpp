@@ -1,0 +1,375 @@
+// Solid textures on the device against the tests' double-precision reference (solid_reference.h):
+// noise and marble near and far from the origin (offsets 0 to 1e7), every built-in pattern and colour
+// tables, the volume's file layout, chunking by slices, the atlas of a mesh moved far from the origin,
+// supersampling, user patterns and determinism.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <fstream>
+
+#include "gltf_builder.h"
+#include "solid.h"
+#include "solid_layout.h"
+#include "solid_reference.h"
+#include "test_support.h"
+
+namespace kiln {
+namespace {
+
+using test::PatternParams;
+
+class SolidTest : public testing::Test {
+ protected:
+  static void SetUpTestSuite() { context_ = VulkanContext::create({"", true}).release(); }
+  static void TearDownTestSuite() {
+    delete context_;
+    context_ = nullptr;
+  }
+  void TearDown() override {
+    for (const std::string& m : context_->take_validation_messages()) ADD_FAILURE() << "validation: " << m;
+  }
+
+  // The whole volume, channels floats a voxel in the file's order.
+  static std::vector<float> volume(const ResolvedSolid& s, std::array<int, 3> n, std::array<double, 6> bounds,
+                                   std::int64_t chunk_bytes = 0, SolidVolumeStats* stats = nullptr) {
+    SolidVolumeJob job;
+    job.solid = &s;
+    job.resolution = n;
+    job.bounds = bounds;
+    job.max_chunk_bytes = chunk_bytes;
+    const std::size_t per_slice = std::size_t(n[0]) * std::size_t(n[1]) * std::size_t(s.channels);
+    std::vector<float> out(per_slice * std::size_t(n[2]), NAN);
+    int next = 0;
+    SolidVolumeStats st = bake_solid_volume(*context_, job, [&](int z0, int slices, const float* v) {
+      EXPECT_EQ(z0, next);
+      next = z0 + slices;
+      std::memcpy(out.data() + std::size_t(z0) * per_slice, v, per_slice * std::size_t(slices) * sizeof(float));
+    });
+    EXPECT_EQ(next, n[2]);
+    if (stats) *stats = st;
+    return out;
+  }
+
+  static VulkanContext* context_;
+};
+VulkanContext* SolidTest::context_ = nullptr;
+
+struct Figure {
+  double max = 0, sum = 0;
+  std::size_t count = 0;
+  void add(double e) {
+    max = std::max(max, e);
+    sum += e;
+    ++count;
+  }
+};
+
+// Device against the reference over a 16 x 16 x 8 box of side `side` at `offset` on every axis.
+Figure compare(const std::vector<float>& device, const std::string& name, const PatternParams& k, double offset,
+               double side, bool circular = false) {
+  const int n[3] = {16, 16, 8};
+  Figure f;
+  for (int z = 0; z < n[2]; ++z)
+    for (int y = 0; y < n[1]; ++y)
+      for (int x = 0; x < n[0]; ++x) {
+        auto centre = [&](int i, int N) { return offset + (i + 0.5) * (side / N); };
+        const double want = test::ref_pattern(name, k, centre(x, n[0]), centre(y, n[1]), centre(z, n[2]));
+        double e = std::fabs(device[(std::size_t(z) * n[1] + y) * n[0] + x] - want);
+        if (circular) e = std::min(e, 1.0 - e);  // fract() near its jump: 0.9999 and 0.0001 are neighbours
+        f.add(e);
+      }
+  return f;
+}
+
+ResolvedSolid resolve(const std::string& pattern, const PatternParams& k, const std::string& colors = "") {
+  SolidOptions o;
+  o.pattern = pattern;
+  o.frequency = k.f;
+  o.noise_frequency = k.g;
+  o.amplitude = k.A;
+  o.phase = k.phase;
+  o.octaves = k.octaves;
+  o.absolute = k.abs;
+  o.colors = colors;
+  const SolidTarget targets[] = {SolidTarget::volume, SolidTarget::atlas};
+  return resolve_solid(o, targets);
+}
+
+const double kOffsets[] = {0.0, 1e3, 1e5, 1e6, 1e7};
+
+TEST_F(SolidTest, NoiseMatchesTheDoubleReferenceUpTo1e7FromTheOrigin) {
+  for (double f : {1.0, 4.0}) {
+    const PatternParams k{f, 1, 1, {0.5, 0.25, 0.125}, 6, false};
+    const ResolvedSolid s = resolve("noise", k);
+    for (double offset : kOffsets) {
+      SolidVolumeStats stats;
+      const Figure e = compare(volume(s, {16, 16, 8}, {offset, offset, offset, offset + 3.7, offset + 3.7, offset + 3.7}, 0, &stats),
+                               "noise", k, offset, 3.7);
+      const double tolerance = offset == 0.0 ? 1e-5 : 1e-4;
+      EXPECT_LT(e.max, tolerance) << "f " << f << " offset " << offset;
+      EXPECT_LT(stats.error.max_abs, tolerance) << "the report's own figure";
+      EXPECT_EQ(stats.error.count, 2048u);
+    }
+  }
+}
+
+TEST_F(SolidTest, MarbleMatchesTheDoubleReferenceFarFromTheOrigin) {
+  const PatternParams k{4, 1, 3, {0, 0, 0}, 6, false};
+  const ResolvedSolid s = resolve("marble", k);
+  for (double offset : kOffsets) {
+    const Figure e = compare(volume(s, {16, 16, 8}, {offset, offset, offset, offset + 2, offset + 2, offset + 2}),
+                             "marble", k, offset, 2);
+    EXPECT_LT(e.max, offset == 0.0 ? 2e-4 : 2e-3) << "offset " << offset;
+    EXPECT_LT(e.sum / double(e.count), 1e-5) << "offset " << offset;
+  }
+}
+
+TEST_F(SolidTest, FloatCoordinatesLoseTheLatticeAt1e7) {
+  // A user pattern gets a float point: at 1e7 its ulp is 1, and noise(p) is no longer the pattern. This
+  // is what the built-in patterns' double split avoids (the test above).
+  const std::string file = (std::filesystem::temp_directory_path() / "kiln_float_noise.glsl").string();
+  std::ofstream(file) << "float pattern(vec3 p) { return noise(p); }\n";
+  SolidOptions o;
+  o.pattern = file;
+  const SolidTarget targets[] = {SolidTarget::volume};
+  const ResolvedSolid s = resolve_solid(o, targets);
+  const PatternParams k{1, 1, 1, {0, 0, 0}, 6, false};
+  const double near = compare(volume(s, {16, 16, 8}, {0, 0, 0, 3.7, 3.7, 3.7}), "noise", k, 0.0, 3.7).max;
+  const double far = compare(volume(s, {16, 16, 8}, {1e7, 1e7, 1e7, 1e7 + 3.7, 1e7 + 3.7, 1e7 + 3.7}), "noise", k, 1e7, 3.7).max;
+  EXPECT_LT(near, 1e-5);
+  EXPECT_GT(far, 0.1);
+  std::filesystem::remove(file);
+}
+
+TEST_F(SolidTest, EveryBuiltInPatternNearTheOrigin) {
+  struct Case {
+    const char* name;
+    PatternParams k;
+    bool circular;
+  };
+  const Case cases[] = {
+      {"turbulence", {1.7, 1, 1, {0.3, 0, 0}, 6, false}, false},
+      {"turbulence", {1.7, 1, 1, {0, 0, 0}, 4, true}, false},
+      {"marble", {3, 2, 2.5, {0, 1, 0}, 5, true}, false},
+      {"wood", {2, 1.3, 0.8, {0.1, 0.2, 0.3}, 6, false}, true},
+      {"stripes", {3.1, 1, 1, {0, 0, 0}, 1, false}, false},
+      {"rings", {2.9, 1, 1, {0, 0, 0}, 1, false}, false},
+      {"ramp", {1.3, 1, 1, {0, 0, 0}, 1, false}, true},
+  };
+  for (const Case& c : cases) {
+    const ResolvedSolid s = resolve(c.name, c.k);
+    for (double offset : {0.0, 1e3}) {
+      const double side = 3.3;
+      const Figure e = compare(volume(s, {16, 16, 8}, {offset, offset, offset, offset + side, offset + side, offset + side}),
+                               c.name, c.k, offset, side, c.circular);
+      EXPECT_LT(e.max, offset == 0.0 ? 1e-5 : 1e-4) << c.name << " offset " << offset;
+    }
+  }
+}
+
+TEST_F(SolidTest, ColourTablesBuiltInAndFromAFile) {
+  const PatternParams k{4, 1, 3, {0, 0, 0}, 6, false};
+  const std::vector<test::RefColor> grey = {{0, {0, 0, 0, 1}}, {1, {1, 1, 1, 1}}};
+  const ResolvedSolid s = resolve("marble", k, "grey");
+  ASSERT_EQ(s.channels, 3);
+  const std::vector<float> v = volume(s, {16, 16, 8}, {0, 0, 0, 2, 2, 2});
+  double worst = 0;
+  for (int z = 0, at = 0; z < 8; ++z)
+    for (int y = 0; y < 16; ++y)
+      for (int x = 0; x < 16; ++x, ++at) {
+        const double m = test::ref_pattern("marble", k, (x + 0.5) / 8, (y + 0.5) / 8, (z + 0.5) / 4);
+        const auto want = test::ref_lookup(grey, 0.5 * (m + 1));
+        for (int c = 0; c < 3; ++c) worst = std::max(worst, std::fabs(v[3 * std::size_t(at) + c] - want[c]));
+      }
+  EXPECT_LT(worst, 1e-4);
+
+  // A table file with alpha: RGBA, interpolated linearly between its positions.
+  const auto file = std::filesystem::temp_directory_path() / "kiln_table.txt";
+  std::ofstream(file) << "# position r g b a\n0.0 1 0 0 0\n0.25 0 1 0 0.5\n1.0 0 0 1 1\n";
+  const std::vector<test::RefColor> table = {{0, {1, 0, 0, 0}}, {0.25, {0, 1, 0, 0.5}}, {1, {0, 0, 1, 1}}};
+  const PatternParams r{0.9, 1, 1, {0, 0, 0}, 1, false};
+  const ResolvedSolid t = resolve("ramp", r, file.string());
+  ASSERT_EQ(t.channels, 4);
+  const std::vector<float> w = volume(t, {16, 16, 8}, {0, 0, 0, 1, 1, 1});
+  worst = 0;
+  for (int x = 0; x < 16; ++x) {
+    const auto want = test::ref_lookup(table, std::fmod(0.9 * (x + 0.5) / 16, 1.0));
+    for (int c = 0; c < 4; ++c) worst = std::max(worst, std::fabs(w[4 * std::size_t(x) + c] - want[c]));
+  }
+  EXPECT_LT(worst, 1e-6);
+  std::filesystem::remove(file);
+}
+
+TEST_F(SolidTest, VolumeFileLayoutSlicesStackedTopToBottom) {
+  // A user pattern that stores its point: each texel of the file names its voxel centre.
+  test::TempDir dir;
+  std::ofstream(dir / "where.glsl") << "vec4 pattern(vec3 p) { return vec4(p, 1.0); }\n";
+  BakeRequest r;
+  r.volume_path = dir / "v.exr";
+  r.volume_resolution = {5, 3, 4};
+  r.volume_bounds = {1, 2, 3, 6, 5, 11};
+  r.solid.pattern = (dir / "where.glsl").string();
+  r.format = PixelFormat::float32;
+  r.validate = true;
+  auto result = bake(r);
+  ASSERT_TRUE(result) << result.error().describe();
+  EXPECT_TRUE(result->validation_messages.empty());
+  const test::Image img = test::read_image(r.volume_path);
+  ASSERT_EQ(img.width, 5);
+  ASSERT_EQ(img.height, 3 * 4);
+  ASSERT_EQ(img.channels, 4);
+  for (int z = 0; z < 4; ++z)
+    for (int j = 0; j < 3; ++j)
+      for (int i = 0; i < 5; ++i) {
+        const int row = z * 3 + j;  // slice z is rows [z Ny, (z + 1) Ny); row j is y index j
+        EXPECT_FLOAT_EQ(img.at(i, row, 0), float(1 + (i + 0.5) * 5.0 / 5)) << i << " " << j << " " << z;
+        EXPECT_FLOAT_EQ(img.at(i, row, 1), float(2 + (j + 0.5) * 3.0 / 3));
+        EXPECT_FLOAT_EQ(img.at(i, row, 2), float(3 + (z + 0.5) * 8.0 / 4));
+        EXPECT_FLOAT_EQ(img.at(i, row, 3), 1.0f);
+      }
+  // The plan: no mesh stage, the volume stage ran.
+  for (const StageReport& s : result->stages) {
+    if (s.name == "mesh" || s.name == "tangents" || s.name == "uv_raster" || s.name == "solid") {
+      EXPECT_FALSE(s.ran) << s.name;
+    }
+    if (s.name == "volume") {
+      EXPECT_TRUE(s.ran);
+    }
+  }
+}
+
+TEST_F(SolidTest, ChunksOfSlicesGiveTheSameVoxels) {
+  const PatternParams k{3, 1, 2, {0, 0, 0}, 6, false};
+  const ResolvedSolid s = resolve("marble", k, "marble");
+  SolidVolumeStats one, many;
+  const std::vector<float> a = volume(s, {24, 20, 9}, {0, 0, 0, 2, 2, 1}, 0, &one);
+  const std::vector<float> b = volume(s, {24, 20, 9}, {0, 0, 0, 2, 2, 1}, 2 * 24 * 20 * 3 * 4, &many);
+  EXPECT_EQ(one.chunks, 1);
+  EXPECT_EQ(many.chunks, 5);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(float)), 0);
+}
+
+// A unit quad (P = (u, 1 - v, 0)) moved by a node translation of `offset` on every axis.
+std::filesystem::path quad_at(const test::TempDir& dir, double offset) {
+  test::GltfBuilder b = test::GltfBuilder::quad();
+  b.json["nodes"][0]["translation"] = {offset, offset, offset};
+  const auto path = dir / "quad.gltf";
+  b.write_gltf(path);
+  return path;
+}
+
+TEST_F(SolidTest, AtlasOfAMeshFarFromTheOrigin) {
+  test::TempDir dir;
+  const int W = 64;
+  for (const char* name : {"noise", "marble"}) {
+    const bool marble = std::string(name) == "marble";
+    const PatternParams k{4, 1, 3, {0, 0, 0}, 6, false};
+    const ResolvedSolid s = resolve(name, k);
+    for (double offset : kOffsets) {
+      const Scene scene = load_scene(quad_at(dir, offset), {});
+      SolidAtlasJob job;
+      job.scene = &scene;
+      job.solid = &s;
+      job.width = job.height = W;
+      job.padding = 0;
+      const SolidAtlasResult r = bake_solid_atlas(*context_, job);
+      Figure e;
+      for (int j = 0; j < W; ++j)
+        for (int i = 0; i < W; ++i) {
+          const float* t = r.map.texels.data() + (std::size_t(j) * W + i) * std::size_t(r.map.floats_per_texel);
+          ASSERT_EQ(t[4], 1.0f) << "every texel of the quad is covered";
+          const double u = (i + 0.5) / W, v = (j + 0.5) / W;
+          e.add(std::fabs(t[0] - test::ref_pattern(name, k, offset + u, offset + 1 - v, offset)));
+        }
+      const double tolerance = marble ? (offset == 0.0 ? 2e-4 : 2e-3) : (offset == 0.0 ? 1e-5 : 1e-4);
+      EXPECT_LT(e.max, tolerance) << name << " offset " << offset;
+      ASSERT_TRUE(r.error.has_value());
+      EXPECT_LT(r.error->max_abs, tolerance);
+      EXPECT_GT(r.error->count, 0u);
+    }
+  }
+}
+
+TEST_F(SolidTest, AtlasSamplesAverageThePattern) {
+  test::TempDir dir;
+  const Scene scene = load_scene(quad_at(dir, 1e5), {});
+  const PatternParams k{9, 1, 1, {0, 0, 0}, 6, false};
+  const ResolvedSolid s = resolve("turbulence", k);
+  SolidAtlasJob job;
+  job.scene = &scene;
+  job.solid = &s;
+  job.width = job.height = 32;
+  job.samples = 4;
+  job.padding = 0;
+  const SolidAtlasResult r = bake_solid_atlas(*context_, job);
+  double worst = 0;
+  for (int j = 0; j < 32; ++j)
+    for (int i = 0; i < 32; ++i) {
+      double mean = 0;
+      for (int b = 0; b < 2; ++b)
+        for (int a = 0; a < 2; ++a) {
+          const double u = (i + (a + 0.5) / 2) / 32, v = (j + (b + 0.5) / 2) / 32;
+          mean += 0.25 * test::ref_pattern("turbulence", k, 1e5 + u, 1e5 + 1 - v, 1e5);
+        }
+      worst = std::max(worst, std::fabs(r.map.texels[(std::size_t(j) * 32 + i) * KILN_SOLID_MAP_FLOATS] - mean));
+    }
+  EXPECT_LT(worst, 1e-4);
+}
+
+TEST_F(SolidTest, ObjectSpaceAndTransformPinThePattern) {
+  test::TempDir dir;
+  // In object space the node's translation does not move the pattern; --transform does.
+  const PatternParams k{4, 1, 1, {0, 0, 0}, 6, false};
+  SolidOptions o;
+  o.pattern = "noise";
+  o.frequency = 4;
+  o.space = SolidSpace::object;
+  o.transform = {2, 0, 0, 10, 0, 2, 0, 20, 0, 0, 2, 30, 0, 0, 0, 1};  // scale 2, then translate (10, 20, 30)
+  const ResolvedSolid s = resolve_solid(o, {});
+  const Scene scene = load_scene(quad_at(dir, 1e6), {});
+  SolidAtlasJob job;
+  job.scene = &scene;
+  job.solid = &s;
+  job.width = job.height = 16;
+  job.padding = 0;
+  const SolidAtlasResult r = bake_solid_atlas(*context_, job);
+  double worst = 0;
+  for (int j = 0; j < 16; ++j)
+    for (int i = 0; i < 16; ++i) {
+      const double u = (i + 0.5) / 16, v = (j + 0.5) / 16;
+      const double want = test::ref_pattern("noise", k, 2 * u + 10, 2 * (1 - v) + 20, 30);
+      worst = std::max(worst, std::fabs(r.map.texels[(std::size_t(j) * 16 + i) * KILN_SOLID_MAP_FLOATS] - want));
+    }
+  EXPECT_LT(worst, 1e-5);
+}
+
+TEST_F(SolidTest, BakesAreDeterministic) {
+  test::TempDir dir;
+  const auto mesh = quad_at(dir, 123.25);
+  std::string first;
+  for (int run = 0; run < 2; ++run) {
+    BakeRequest r;
+    r.mesh_path = mesh;
+    r.solid_path = dir / ("s" + std::to_string(run) + ".exr");
+    r.volume_path = dir / ("v" + std::to_string(run) + ".exr");
+    r.volume_resolution = {16, 8, 4};
+    r.solid.pattern = "wood";
+    r.solid.colors = "wood";
+    r.output_width = r.output_height = 64;
+    r.samples = 4;
+    r.max_band_texels = run == 0 ? 0 : 64 * 8;  // other bands, same bytes
+    auto result = bake(r);
+    ASSERT_TRUE(result) << result.error().describe();
+    const std::string bytes = test::read_file(r.solid_path) + test::read_file(r.volume_path);
+    if (run == 0) {
+      first = bytes;
+    } else {
+      EXPECT_TRUE(bytes == first);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace kiln

@@ -1,0 +1,152 @@
+// Solid textures without a device: the tests' reference against Perlin's published values, kiln's own
+// CPU evaluation against the reference, colour-table files and the user-pattern checks.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "failure.h"
+#include "solid.h"
+#include "solid_layout.h"
+#include "solid_reference.h"
+
+namespace kiln {
+namespace {
+
+using test::PatternParams;
+
+TEST(SolidReference, PerlinsPublishedValues) {
+  // Perlin's ImprovedNoise.java gives these (the values every port checks against).
+  EXPECT_EQ(test::ref_noise(3.14, 42, 7), 0.13691995878400012);
+  EXPECT_EQ(test::ref_noise(-4.20, 10, 6), 0.14208000000000043);
+  EXPECT_EQ(test::ref_noise(0.5, 0.5, 0.5), -0.25);
+  for (int i = -3; i <= 3; ++i) EXPECT_EQ(test::ref_noise(i, 2 * i, -i), 0.0) << "zero at every lattice point";
+}
+
+TEST(SolidReference, NoisePeriodIs256AndFarPointsKeepIt) {
+  for (double offset : {256.0, 1e3 * 256, 2.0 * 16777216.0})
+    EXPECT_NEAR(test::ref_noise(0.3 + offset, 0.7, 0.1), test::ref_noise(0.3, 0.7, 0.1), 1e-6);
+}
+
+TEST(SolidCpu, KilnsEvaluationMatchesTheReference) {
+  const char* patterns[] = {"noise", "turbulence", "marble", "wood", "stripes", "rings", "ramp"};
+  for (const char* name : patterns) {
+    for (bool abs : {false, true}) {
+      SolidOptions o;
+      o.pattern = name;
+      o.frequency = 2.5;
+      o.noise_frequency = 1.5;
+      o.amplitude = 3.0;
+      o.octaves = 5;
+      o.absolute = abs;
+      o.phase = {0.25, -1.5, 3.0};
+      const ResolvedSolid s = resolve_solid(o, {});
+      PatternParams k{2.5, 1.5, 3.0, {0.25, -1.5, 3.0}, 5, abs};
+      for (int i = 0; i < 200; ++i) {
+        const double x = 0.37 * i - 20.1, y = 0.11 * i + 3.3, z = -0.23 * i + 0.05;
+        const double want = test::ref_pattern(name, k, x, y, z);
+        EXPECT_NEAR(solid_value_cpu(s, {x, y, z})[0], want, 1e-12) << name << " at " << i;
+      }
+    }
+  }
+}
+
+TEST(SolidCpu, ColourTables) {
+  SolidOptions o;
+  o.pattern = "ramp";
+  o.colors = "grey";
+  ResolvedSolid s = resolve_solid(o, {});
+  EXPECT_EQ(s.channels, 3);
+  EXPECT_NEAR(solid_value_cpu(s, {0.25, 0, 0})[1], 0.25, 1e-12);
+  bool alpha = false;
+  const auto table = parse_color_table("# a table\n0 0 0 0 0\n0.5, 1, 0.5, 0, 0.5\n1 1 1 1 1 # white\n", "t.txt", alpha);
+  ASSERT_EQ(table.size(), 3u);
+  EXPECT_TRUE(alpha);
+  s.colors = table;
+  s.table_alpha = alpha;
+  const std::vector<test::RefColor> ref = {{0, {0, 0, 0, 0}}, {0.5, {1, 0.5, 0, 0.5}}, {1, {1, 1, 1, 1}}};
+  for (double t : {-0.5, 0.0, 0.2, 0.5, 0.75, 1.0, 3.0}) {
+    const auto got = solid_value_cpu(s, {t, 0, 0});
+    const auto want = test::ref_lookup(ref, t - std::floor(t));
+    for (int c = 0; c < 4; ++c) EXPECT_NEAR(got[c], want[c], 1e-12) << t;
+  }
+  auto error = [](const std::string& text) {
+    bool a = false;
+    try {
+      parse_color_table(text, "t.txt", a);
+    } catch (const Failure& f) {
+      return f.error().describe();
+    }
+    return std::string();
+  };
+  EXPECT_EQ(error("0 1 2\n"), "t.txt:1: has 3 numbers; a line is: position r g b [a]");
+  EXPECT_EQ(error("0.5 1 1 1\n0.2 0 0 0\n"), "t.txt:2: positions must be in ascending order");
+  EXPECT_EQ(error("0 1 1 1\n1 1 1 1 1\n"), "t.txt:2: every line needs the same count of numbers (all RGB or all RGBA)");
+  EXPECT_EQ(error("0 x 1 1\n"), "t.txt:1: 'x' is not a finite number; a line is: position r g b [a]");
+  EXPECT_EQ(error("# nothing\n"), "t.txt: holds no colours; a line is: position r g b [a]");
+}
+
+TEST(SolidOptionsCheck, OutOfRangeIsAUsageError) {
+  auto code = [](SolidOptions o) {
+    try {
+      resolve_solid(o, {});
+    } catch (const Failure& f) {
+      return f.error().code;
+    }
+    return ErrorCode::internal;
+  };
+  SolidOptions o;
+  o.octaves = 0;
+  EXPECT_EQ(code(o), ErrorCode::usage);
+  o = {};
+  o.frequency = NAN;
+  EXPECT_EQ(code(o), ErrorCode::usage);
+  o = {};
+  o.pattern = "granite";
+  EXPECT_EQ(code(o), ErrorCode::usage);
+}
+
+TEST(UserPattern, WordsThatReachMemoryAreRefusedWithTheirLine) {
+  EXPECT_EQ(check_user_pattern("p.glsl", "float pattern(vec3 p) { return p.x; }\n"), "");
+  EXPECT_EQ(check_user_pattern("p.glsl", "// layout in a comment is fine\nvec4 pattern(vec3 q) { return vec4(q, 1); }"), "");
+  EXPECT_EQ(check_user_pattern("p.glsl", "#extension GL_EXT_debug_printf : enable\nfloat pattern(vec3 p) { return 0.0; }"),
+            "p.glsl:1: '#extension' is not allowed in a pattern (kiln sets the version and extensions)");
+  EXPECT_EQ(check_user_pattern("p.glsl", "\nlayout(binding = 3) buffer B { float x[]; };\nfloat pattern(vec3 p) { return x[0]; }"),
+            "p.glsl:2: 'layout' is not allowed in a pattern: a pattern reads nothing but its argument p");
+  for (const char* word : {"uniform", "buffer", "shared", "gl_GlobalInvocationID", "imageLoad", "samplerBuffer", "subgroupAdd",
+                           "atomicAdd", "barrier"}) {
+    const std::string code = "float pattern(vec3 p) {\n  return float(" + std::string(word) + ");\n}\n";
+    EXPECT_EQ(check_user_pattern("p.glsl", code),
+              "p.glsl:2: '" + std::string(word) + "' is not allowed in a pattern: a pattern reads nothing but its argument p");
+  }
+  EXPECT_EQ(check_user_pattern("p.glsl", "float patterns(vec3 p) { return 0.0; }"),
+            "p.glsl: defines no pattern; write `float pattern(vec3 p)` or `vec4 pattern(vec3 p)`");
+}
+
+TEST(UserPattern, CompileErrorsNameTheUsersFileAndLine) {
+  try {
+    compile_user_pattern("my_pattern.glsl", "float pattern(vec3 p) {\n  return undefined_thing + noise(p);\n}\n", false,
+                         SolidTarget::atlas);
+    FAIL() << "compiled";
+  } catch (const Failure& f) {
+    EXPECT_EQ(f.error().code, ErrorCode::input);
+    EXPECT_EQ(f.error().describe(), "my_pattern.glsl:2: 'undefined_thing' : undeclared identifier");
+  }
+  // The tail's bindings are declared after the user's code: undeclared there.
+  for (const char* name : {"owners", "attributes", "extra", "solid", "records", "p.width", "voxels", "solid_table"}) {
+    const std::string code = "float pattern(vec3 q) {\n\n  return float(" + std::string(name) + ");\n}\n";
+    const std::string word = std::string(name).substr(0, std::string(name).find('.'));
+    try {
+      compile_user_pattern("u.glsl", code, false, SolidTarget::volume);
+      compile_user_pattern("u.glsl", code, false, SolidTarget::atlas);
+      ADD_FAILURE() << name << " compiled";
+    } catch (const Failure& f) {
+      EXPECT_EQ(f.error().describe(), "u.glsl:3: '" + word + "' : undeclared identifier") << name;
+    }
+  }
+  EXPECT_FALSE(compile_user_pattern("ok.glsl", "#define K 2.0\nvec4 pattern(vec3 p) { return vec4(turbulence(K * p)); }\n",
+                                    true, SolidTarget::atlas)
+                   .empty());
+}
+
+}  // namespace
+}  // namespace kiln
