@@ -1,0 +1,122 @@
+// `kiln bake --solid / --volume` from the command line: user-pattern errors against the user's file and
+// line with no output, option errors, --help, header attributes and the JSON report.
+#include <gtest/gtest.h>
+
+#include <OpenImageIO/imageio.h>
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "gltf_builder.h"
+#include "test_support.h"
+
+using namespace kiln::test;
+namespace fs = std::filesystem;
+
+namespace {
+
+TEST(CliSolid, UserPatternCompileErrorNamesTheFileAndLineAndWritesNothing) {
+  TempDir dir;
+  std::ofstream(dir / "my_pattern.glsl") << "float pattern(vec3 p) {\n  return undefined_thing + noise(p);\n}\n";
+  GltfBuilder::quad().write_gltf(dir / "quad.gltf");
+  const fs::path previous = fs::current_path();
+  fs::current_path(dir.path());  // the pattern named as the user typed it
+  const CommandResult r = run_kiln({"bake", "--mesh", "quad.gltf", "--solid", "out.exr", "--pattern", "my_pattern.glsl"});
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.err, "error: my_pattern.glsl:2: 'undefined_thing' : undeclared identifier\n");
+  EXPECT_FALSE(fs::exists(dir / "out.exr"));
+  EXPECT_EQ(dir.entries(), (std::vector<std::string>{"my_pattern.glsl", "quad.gltf"}));
+  const CommandResult v = run_kiln({"bake", "--volume", "v.exr", "--pattern", "my_pattern.glsl"});
+  EXPECT_EQ(v.err, "error: my_pattern.glsl:2: 'undefined_thing' : undeclared identifier\n");
+  EXPECT_FALSE(fs::exists(dir / "v.exr"));
+  fs::current_path(previous);
+}
+
+TEST(CliSolid, UserPatternMayNotDeclareBindings) {
+  TempDir dir;
+  std::ofstream(dir / "steal.glsl") << "float pattern(vec3 p) { return p.x; }\nlayout(binding = 3) buffer Out { float x[]; };\n";
+  const CommandResult r = run_kiln({"bake", "--volume", (dir / "v.exr").string(), "--pattern", (dir / "steal.glsl").string()});
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_NE(r.err.find("steal.glsl:2: 'layout' is not allowed in a pattern"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "v.exr"));
+}
+
+TEST(CliSolid, OptionErrorsAreUsageErrors) {
+  TempDir dir;
+  const std::string out = (dir / "v.exr").string();
+  EXPECT_EQ(run_kiln({"bake", "--volume", out, "--volume-res", "12x"}).exit_code, 2);
+  EXPECT_EQ(run_kiln({"bake", "--volume", out, "--bounds", "0,0,0,1,1"}).exit_code, 2);
+  EXPECT_EQ(run_kiln({"bake", "--volume", out, "--bounds", "0,0,0,1,1,0"}).exit_code, 2);
+  EXPECT_EQ(run_kiln({"bake", "--volume", out, "--pattern", "granite"}).exit_code, 2);
+  EXPECT_EQ(run_kiln({"bake", "--volume", out, "--octaves", "17"}).exit_code, 2);
+  EXPECT_EQ(run_kiln({"bake", "--volume", out, "--transform", "scale:1,2"}).exit_code, 2);
+  const CommandResult r = run_kiln({"bake", "--solid", out});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("needs a mesh"), std::string::npos) << r.err;
+  EXPECT_TRUE(dir.entries().empty());
+}
+
+TEST(CliSolid, HelpListsTheOptionsWithDefaults) {
+  const CommandResult r = run_kiln({"bake", "--help"});
+  EXPECT_EQ(r.exit_code, 0);
+  for (const char* s : {"--solid", "--volume", "--volume-res", "--bounds", "--pattern", "--frequency", "--noise-frequency",
+                        "--phase", "--amplitude", "--octaves", "--abs", "--colors", "--space", "--transform", "1..16",
+                        "0,0,0,1,1,1"})
+    EXPECT_NE(r.out.find(s), std::string::npos) << s;
+}
+
+TEST(CliSolid, VolumeHeaderAndReport) {
+  TempDir dir;
+  const std::string out = (dir / "fog.exr").string(), report = (dir / "r.json").string();
+  const CommandResult r = run_kiln({"bake", "--volume", out, "--volume-res", "16x8x4", "--bounds", "0,0,0,4,4,2",
+                                    "--pattern", "turbulence", "--octaves", "5", "--abs", "--report", report});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto in = OIIO::ImageInput::open(out);
+  ASSERT_TRUE(in);
+  const OIIO::ImageSpec& spec = in->spec();
+  EXPECT_EQ(spec.width, 16);
+  EXPECT_EQ(spec.height, 32);
+  EXPECT_EQ(spec.nchannels, 1);
+  EXPECT_EQ(spec.channel_name(0), "Y");
+  EXPECT_EQ(spec.get_string_attribute("kiln:map"), "volume");
+  EXPECT_EQ(spec.get_string_attribute("kiln:pattern"), "turbulence");
+  EXPECT_EQ(spec.get_int_attribute("kiln:octaves"), 5);
+  EXPECT_EQ(spec.get_int_attribute("kiln:abs"), 1);
+  EXPECT_EQ(spec.get_string_attribute("kiln:resolution"), "16x8x4");
+  EXPECT_EQ(spec.get_string_attribute("kiln:bounds"), "0,0,0,4,4,2");
+  const nlohmann::json j = nlohmann::json::parse(read_file(report));
+  const auto& o = j["outputs"][0];
+  EXPECT_EQ(o["role"], "volume");
+  EXPECT_EQ(o["channels"], "Y");
+  EXPECT_LT(o["error"]["max_abs"].get<double>(), 1e-3);  // against the CPU evaluation, stored as half
+  EXPECT_EQ(o["error"]["values"].get<int>(), 512);
+  for (const auto& s : j["stages"]) {
+    if (s["name"] == "mesh") {
+      EXPECT_FALSE(s["ran"].get<bool>());
+    }
+    if (s["name"] == "volume") {
+      EXPECT_TRUE(s["ran"].get<bool>());
+    }
+  }
+}
+
+TEST(CliSolid, AtlasHeaderAndDevices) {
+  TempDir dir;
+  GltfBuilder::quad().write_gltf(dir / "quad.gltf");
+  const std::string out = (dir / "m.exr").string();
+  const CommandResult r = run_kiln({"bake", "--mesh", (dir / "quad.gltf").string(), "--solid", out, "--pattern", "marble",
+                                    "--frequency", "4", "--amplitude", "3", "--colors", "marble", "--size", "32",
+                                    "--samples", "4", "--space", "object"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto in = OIIO::ImageInput::open(out);
+  ASSERT_TRUE(in);
+  EXPECT_EQ(in->spec().nchannels, 3);
+  EXPECT_EQ(in->spec().get_string_attribute("kiln:map"), "solid");
+  EXPECT_EQ(in->spec().get_string_attribute("kiln:space"), "object");
+  EXPECT_EQ(in->spec().get_string_attribute("kiln:colors"), "marble");
+  EXPECT_EQ(in->spec().get_int_attribute("kiln:samples"), 4);
+  const CommandResult d = run_kiln({"devices"});
+  EXPECT_NE(d.out.find("solid textures: yes"), std::string::npos) << d.out;
+}
+
+}  // namespace
