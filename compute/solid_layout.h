@@ -30,9 +30,12 @@
 #define KILN_SOLID_SPEC_STEP 46         // volume: the steps along i, j, k (46..51, 52..57, 58..63)
 
 // The pattern's table input (atlas: the extra input, binding KILN_SHADING_BINDING_EXTRA; volume:
-// binding 1), rgba32f texels: first Perlin's permutation doubled, p[i] in texel i's x for i < 512, then
-// the colour table: up to KILN_SOLID_MAX_COLORS entries, each two texels (position, 0, 0, 0), (r, g, b, a).
-#define KILN_NOISE_TABLE_TEXELS 512
+// binding 1), rgba32f texels: Perlin's permutation precomposed (common/noise.glsl: 512 pair texels, then
+// 256 x 256 quad texels), then the colour table: up to KILN_SOLID_MAX_COLORS entries, each two texels
+// (position, 0, 0, 0), (r, g, b, a).
+#define KILN_NOISE_PAIRS 0
+#define KILN_NOISE_QUADS 512
+#define KILN_NOISE_TABLE_TEXELS (512 + 65536)
 #define KILN_SOLID_MAX_COLORS 64
 #define KILN_SOLID_TABLE_TEXELS 2
 

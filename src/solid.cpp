@@ -328,7 +328,20 @@ namespace {
 std::vector<float> table_texels(const ResolvedSolid& s) {
   std::vector<float> t((KILN_NOISE_TABLE_TEXELS + std::max<std::size_t>(1, s.colors.size()) * KILN_SOLID_TABLE_TEXELS) * 4,
                        0.0f);
-  for (int i = 0; i < KILN_NOISE_TABLE_TEXELS; ++i) t[4 * std::size_t(i)] = float(kPerm[i & 255]);
+  // common/noise.glsl: pairs (p[i], p[i + 1]), then quads of p[p[x] + y] and its neighbours.
+  for (int i = 0; i < 512; ++i) {
+    t[4 * std::size_t(KILN_NOISE_PAIRS + i)] = float(kPerm[i & 255]);
+    t[4 * std::size_t(KILN_NOISE_PAIRS + i) + 1] = float(kPerm[(i + 1) & 255]);
+  }
+  auto p2 = [](int x, int y) { return kPerm[(kPerm[x & 255] + y) & 255]; };  // p[p[x] + y], p doubled
+  for (int x = 0; x < 256; ++x)
+    for (int y = 0; y < 256; ++y) {
+      float* q = t.data() + 4 * std::size_t(KILN_NOISE_QUADS + 256 * x + y);
+      q[0] = float(p2(x, y));
+      q[1] = float(p2(x, y + 1));
+      q[2] = float(p2(x + 1, y));
+      q[3] = float(p2(x + 1, y + 1));
+    }
   float* colors = t.data() + 4 * KILN_NOISE_TABLE_TEXELS;
   for (std::size_t k = 0; k < s.colors.size(); ++k) {
     colors[8 * k] = float(s.colors[k].position);

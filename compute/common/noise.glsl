@@ -9,10 +9,14 @@
 #ifndef KILN_NOISE_GLSL
 #define KILN_NOISE_GLSL
 
-// The permutation, doubled to 512 entries as in Perlin's code (p[i + 256] = p[i]), is read from texels
-// 0..511 (.x) of the image buffer KILN_NOISE_TABLE, which the including shader declares: a constant
-// array indexed at run time became a compare-and-select ladder that LLVM took minutes to compile.
-int kiln_p(int i) { return int(imageLoad(KILN_NOISE_TABLE, i).x); }
+// The permutation comes from the image buffer KILN_NOISE_TABLE, which the including shader declares
+// (compute/solid_layout.h, "table input"), precomposed so that one cell costs 5 loads instead of
+// Perlin's 14 (loads dominate on lavapipe; a constant array indexed at run time became a compare-and-
+// select ladder that LLVM took minutes to compile):
+//   texel KILN_NOISE_QUADS + 256 x + y = (AA, AB, BA, BB) - z of cell (x, y, z), i.e. p[p[x] + y],
+//     p[p[x] + y + 1], p[p[x + 1] + y], p[p[x + 1] + y + 1] with p doubled to 512 entries as in Perlin's code;
+//   texel KILN_NOISE_PAIRS + i = (p[i], p[i + 1]) for i < 512: the gradient hashes of z and z + 1.
+vec2 kiln_pair(int i) { return imageLoad(KILN_NOISE_TABLE, KILN_NOISE_PAIRS + i).xy; }
 
 float kiln_fade(float t) { return t * t * t * (t * (t * 6.0 - 15.0) + 10.0); }
 
@@ -27,14 +31,13 @@ float kiln_grad(int hash, float x, float y, float z) {
 // Noise of the lattice cell c (each in 0..255) at fraction f (each in [0, 1)).
 float kiln_noise_cell(ivec3 c, vec3 f) {
   vec3 w = vec3(kiln_fade(f.x), kiln_fade(f.y), kiln_fade(f.z));
-  int A = kiln_p(c.x) + c.y, AA = kiln_p(A) + c.z, AB = kiln_p(A + 1) + c.z;
-  int B = kiln_p(c.x + 1) + c.y, BA = kiln_p(B) + c.z, BB = kiln_p(B + 1) + c.z;
+  ivec4 h = ivec4(imageLoad(KILN_NOISE_TABLE, KILN_NOISE_QUADS + 256 * c.x + c.y)) + c.z;  // AA AB BA BB
+  vec2 aa = kiln_pair(h.x), ab = kiln_pair(h.y), ba = kiln_pair(h.z), bb = kiln_pair(h.w);
   float x = f.x, y = f.y, z = f.z;
-  return mix(mix(mix(kiln_grad(kiln_p(AA), x, y, z), kiln_grad(kiln_p(BA), x - 1.0, y, z), w.x),
-                 mix(kiln_grad(kiln_p(AB), x, y - 1.0, z), kiln_grad(kiln_p(BB), x - 1.0, y - 1.0, z), w.x), w.y),
-             mix(mix(kiln_grad(kiln_p(AA + 1), x, y, z - 1.0), kiln_grad(kiln_p(BA + 1), x - 1.0, y, z - 1.0), w.x),
-                 mix(kiln_grad(kiln_p(AB + 1), x, y - 1.0, z - 1.0),
-                     kiln_grad(kiln_p(BB + 1), x - 1.0, y - 1.0, z - 1.0), w.x),
+  return mix(mix(mix(kiln_grad(int(aa.x), x, y, z), kiln_grad(int(ba.x), x - 1.0, y, z), w.x),
+                 mix(kiln_grad(int(ab.x), x, y - 1.0, z), kiln_grad(int(bb.x), x - 1.0, y - 1.0, z), w.x), w.y),
+             mix(mix(kiln_grad(int(aa.y), x, y, z - 1.0), kiln_grad(int(ba.y), x - 1.0, y, z - 1.0), w.x),
+                 mix(kiln_grad(int(ab.y), x, y - 1.0, z - 1.0), kiln_grad(int(bb.y), x - 1.0, y - 1.0, z - 1.0), w.x),
                  w.y),
              w.z);
 }

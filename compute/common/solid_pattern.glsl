@@ -5,15 +5,27 @@
 #define KILN_SOLID_PATTERN_GLSL
 
 // turbulence(p) = sum_{i=1..octaves} 2^-i noise(2^i g p + phi); |noise| with --abs.
+// The double work is done once, not per octave: g p = S + r and phi = Phi + rho with S, Phi integers
+// (taken modulo 256, the noise's period) and r, rho in [0, 1); then octave i's coordinate is
+// 2^i S + Phi + (2^i r + rho), whose first two terms are integers (exact in int arithmetic modulo 256)
+// and whose last is small enough for float: its rounding, 2^(i - 24), is weighted by 2^-i.
 float kiln_turbulence_d(dvec3 p, double g) {
+  dvec3 s = g * p;
+  dvec3 s_floor = floor(s);
+  ivec3 s_cell = ivec3(s_floor - 256.0LF * floor(s_floor * (1.0LF / 256.0LF)));
+  vec3 r = vec3(s - s_floor);
   dvec3 phase = kiln_phase_d();
-  float sum = 0.0;
-  double scale = g;
-  float weight = 1.0;
+  dvec3 phase_floor = floor(phase);
+  ivec3 phase_cell = ivec3(phase_floor - 256.0LF * floor(phase_floor * (1.0LF / 256.0LF)));
+  vec3 rho = vec3(phase - phase_floor);
+  float sum = 0.0, scale = 1.0, weight = 1.0;
   for (int i = 1; i <= kiln_octaves; ++i) {
-    scale *= 2.0LF;
+    scale *= 2.0;
     weight *= 0.5;
-    float n = kiln_noise_d(scale * p + phase);
+    vec3 t = scale * r + rho;
+    vec3 t_floor = floor(t);
+    ivec3 c = ((s_cell << i) + phase_cell + ivec3(t_floor)) & 255;
+    float n = kiln_noise_cell(c, t - t_floor);
     sum += weight * (kiln_abs != 0 ? abs(n) : n);
   }
   return sum;
