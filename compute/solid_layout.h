@@ -45,7 +45,9 @@
 //   5-7 and 8-10: the first covered sample's point (the pattern's coordinates) as float hi + lo parts,
 //   11 1 when the texel has a covered sample, 12-15 that sample's RGBA: the host checks it against
 //   its double-precision reference on a lattice of texels.
-// The maps keep floats 0-4.
+// The maps keep floats 0-4. Floats 8-15 are written only on texels whose x and y are multiples of
+// KILN_SOLID_CHECK_EVERY (the lattice the host checks); elsewhere they hold whatever the buffer held.
+#define KILN_SOLID_CHECK_EVERY 7
 #define KILN_SOLID_OUTPUT_FLOATS 16
 #define KILN_SOLID_MASK_CHANNEL 4
 #define KILN_SOLID_MAP_FLOATS 5

@@ -558,12 +558,12 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
   pass.mask_channel = KILN_SOLID_MASK_CHANNEL;
   pass.map_floats = KILN_SOLID_MAP_FLOATS;
   ValueErrorAccumulator error;
-  const bool check = solid.pattern_id != KILN_PATTERN_USER && job.check_every > 0;
+  const bool check = solid.pattern_id != KILN_PATTERN_USER && job.check;
   const std::size_t channels = std::size_t(solid.channels);
   pass.on_texels = [&](int y, int x0, int count, const float* t) {
-    if (!check || y % job.check_every != 0) return;
+    if (!check || y % KILN_SOLID_CHECK_EVERY != 0) return;
     for (int i = 0; i < count; ++i, t += KILN_SOLID_OUTPUT_FLOATS) {
-      if ((x0 + i) % job.check_every != 0 || !(t[11] > 0.0f)) continue;
+      if ((x0 + i) % KILN_SOLID_CHECK_EVERY != 0 || !(t[11] > 0.0f)) continue;
       const glm::dvec3 p(double(t[5]) + double(t[8]), double(t[6]) + double(t[9]), double(t[7]) + double(t[10]));
       const std::array<double, 4> cpu = solid_value_cpu(solid, p);
       for (std::size_t c = 0; c < channels; ++c) error.add(t[12 + c], cpu[c]);

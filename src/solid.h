@@ -112,7 +112,7 @@ struct SolidAtlasJob {
   int samples = 1;
   int padding = 16;
   std::int64_t max_band_texels = 0;
-  int check_every = 7;  // texels whose x and y are multiples of this are checked against the CPU
+  bool check = true;  // texels on the KILN_SOLID_CHECK_EVERY lattice are checked against the CPU
 };
 
 struct SolidAtlasResult {

@@ -1,0 +1,73 @@
+#!/usr/bin/env bash
+# solid.sh: solid-texture benchmarks (docs/benchmarks.md, "Solid textures"), each a whole kiln process:
+#   1. 6-octave marble samples/s: a 256^3 volume's device time (timestamps) -> samples per second
+#   2. a 256^3 6-octave marble volume, float uncompressed EXR: device seconds and whole process
+#   3. a 2048^2 atlas of 6-octave turbulence on a UV sphere vs Blender 3.4's Emit bake of a Noise Texture
+#      (detail 6), both float uncompressed EXR, whole processes (wall and CPU seconds)
+#
+#   bench/solid.sh [--quick] [--no-blender] [--out DIR] [--kiln PATH]
+set -euo pipefail
+
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+root="$(dirname "$here")"
+out="bench-out/solid"
+kiln="$root/build/release/kiln"
+blender="${BLENDER:-blender}"
+size=2048
+res=256
+with_blender=1
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --quick) size=512; res=128; shift ;;
+    --no-blender) with_blender=0; shift ;;
+    --out) out="$2"; shift 2 ;;
+    --kiln) kiln="$2"; shift 2 ;;
+    -h|--help) sed -n '2,9p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "error: unknown option $1 (see --help)" >&2; exit 2 ;;
+  esac
+done
+[[ -x "$kiln" ]] || { echo "error: $kiln: not an executable; build kiln first" >&2; exit 2; }
+mkdir -p "$out"
+log="$out/log.txt"
+: > "$log"
+
+# "WALL CPU" seconds of a whole process (CPU = user + system: the figure to trust on shared cores).
+timed() {
+  local TIMEFORMAT="%R %U %S"
+  { time "$@" >> "$log" 2>&1; } 2> "$out/.time" || { echo "error: failed: $* (see $log)" >&2; return 1; }
+  tail -n 1 "$out/.time" | awk '{ printf "%.2f %.2f", $1, $2 + $3 }'
+}
+json() { python3 -c "import json,sys; r=json.load(open(sys.argv[1])); print(eval(sys.argv[2]))" "$@"; }
+
+echo "machine: $(nproc) cores, $("$kiln" devices | sed -n 1p), load $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "Mesa shader cache: ${MESA_SHADER_CACHE_DIR:-default} (warm after the first run of each pattern)"
+
+# 1 + 2: the marble volume (run twice: the first compiles the pipeline into Mesa's cache).
+for run in cold warm; do
+  t=$(timed "$kiln" bake --volume "$out/marble.exr" --volume-res "$res" --bounds 0,0,0,4,4,4 --pattern marble \
+      --frequency 4 --amplitude 3 --octaves 6 --format float --compression none --report "$out/marble.json" --quiet)
+done
+dev=$(json "$out/marble.json" "[s for s in r['stages'] if s['name']=='volume'][0]['device_seconds']")
+err=$(json "$out/marble.json" "r['outputs'][0]['error']['max_abs']")
+awk -v d="$dev" -v n="$res" -v t="$t" -v e="$err" 'BEGIN {
+  split(t, w, " ");
+  printf "marble %d^3, 6 octaves: device %.3f s = %.1f M samples/s; whole process %s s wall, %s s CPU; max |err| %s\n",
+         n, d, n * n * n / d / 1e6, w[1], w[2], e }'
+
+# 3: the atlas against Blender.
+sphere="$out/sphere.glb"
+if [[ ! -f "$sphere" ]]; then
+  "$blender" -b --factory-startup --python "$here/blender/bake_normal.py" -- --make-sphere "$sphere" >> "$log" 2>&1
+fi
+for run in cold warm; do
+  tk=$(timed "$kiln" bake --mesh "$sphere" --solid "$out/kiln_turbulence.exr" --pattern turbulence --frequency 4 \
+       --octaves 6 --size "$size" --format float --compression none --padding 0 --report "$out/atlas.json" --quiet)
+done
+echo "kiln atlas ${size}^2 turbulence, 6 octaves, float uncompressed EXR: $tk (wall CPU seconds)"
+if [[ $with_blender == 1 ]]; then
+  tb=$(timed "$blender" -b --factory-startup --python "$here/blender/bake_noise.py" -- --mesh "$sphere" \
+       --size "$size" --samples 1 --out "$out/blender_noise.exr")
+  echo "Blender 3.4 Emit bake of Noise Texture detail 6, ${size}^2, 1 sample, float uncompressed EXR: $tb (wall CPU seconds)"
+  awk -v k="$tk" -v b="$tb" 'BEGIN { split(k, a, " "); split(b, c, " ");
+    printf "kiln is %.1fx faster (wall), %.1fx (CPU)\n", c[1] / a[1], c[2] / a[2] }'
+fi
