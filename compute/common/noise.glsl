@@ -1,0 +1,58 @@
+// noise: Perlin's improved noise (Perlin 2002, "Improving Noise", SIGGRAPH; his reference Java
+// implementation's permutation table, fade 6t^5 - 15t^4 + 10t^3 and 12 gradient directions) and
+// turbulence (docs/conventions.md, "Solid textures").
+//
+// Precision: a float coordinate near 1e7 has an ulp of 1, so its lattice cell and its fraction are
+// gone before noise starts. The double-precision entry kiln_noise_d() splits the coordinate into the
+// lattice cell (modulo 256, exactly) and the fraction in double; only the fraction, in [0, 1), goes on in
+// float, where it keeps 2^-24. So noise at 1e7 from the origin is as exact as at the origin.
+#ifndef KILN_NOISE_GLSL
+#define KILN_NOISE_GLSL
+
+// The permutation comes from the image buffer KILN_NOISE_TABLE, which the including shader declares
+// (compute/solid_layout.h, "table input"), precomposed so that one cell costs 5 loads instead of
+// Perlin's 14 (loads dominate on lavapipe; a constant array indexed at run time became a compare-and-
+// select ladder that LLVM took minutes to compile):
+//   texel KILN_NOISE_QUADS + 256 x + y = (AA, AB, BA, BB) - z of cell (x, y, z), i.e. p[p[x] + y],
+//     p[p[x] + y + 1], p[p[x + 1] + y], p[p[x + 1] + y + 1] with p doubled to 512 entries as in Perlin's code;
+//   texel KILN_NOISE_PAIRS + i = (p[i], p[i + 1]) for i < 512: the gradient hashes of z and z + 1.
+vec2 kiln_pair(int i) { return imageLoad(KILN_NOISE_TABLE, KILN_NOISE_PAIRS + i).xy; }
+
+float kiln_fade(float t) { return t * t * t * (t * (t * 6.0 - 15.0) + 10.0); }
+
+// The low 4 bits of the hash pick one of 12 gradient directions (16 with 4 repeated), as in Perlin's grad().
+float kiln_grad(int hash, float x, float y, float z) {
+  int h = hash & 15;
+  float u = h < 8 ? x : y;
+  float v = h < 4 ? y : ((h == 12 || h == 14) ? x : z);
+  return ((h & 1) == 0 ? u : -u) + ((h & 2) == 0 ? v : -v);
+}
+
+// Noise of the lattice cell c (each in 0..255) at fraction f (each in [0, 1)).
+float kiln_noise_cell(ivec3 c, vec3 f) {
+  vec3 w = vec3(kiln_fade(f.x), kiln_fade(f.y), kiln_fade(f.z));
+  ivec4 h = ivec4(imageLoad(KILN_NOISE_TABLE, KILN_NOISE_QUADS + 256 * c.x + c.y)) + c.z;  // AA AB BA BB
+  vec2 aa = kiln_pair(h.x), ab = kiln_pair(h.y), ba = kiln_pair(h.z), bb = kiln_pair(h.w);
+  float x = f.x, y = f.y, z = f.z;
+  return mix(mix(mix(kiln_grad(int(aa.x), x, y, z), kiln_grad(int(ba.x), x - 1.0, y, z), w.x),
+                 mix(kiln_grad(int(ab.x), x, y - 1.0, z), kiln_grad(int(bb.x), x - 1.0, y - 1.0, z), w.x), w.y),
+             mix(mix(kiln_grad(int(aa.y), x, y, z - 1.0), kiln_grad(int(ba.y), x - 1.0, y, z - 1.0), w.x),
+                 mix(kiln_grad(int(ab.y), x, y - 1.0, z - 1.0), kiln_grad(int(bb.y), x - 1.0, y - 1.0, z - 1.0), w.x),
+                 w.y),
+             w.z);
+}
+
+// noise(q) with the lattice split in double: exact cell modulo 256 for |q| < 2^53.
+float kiln_noise_d(dvec3 q) {
+  dvec3 fl = floor(q);
+  dvec3 cell = fl - 256.0LF * floor(fl * (1.0LF / 256.0LF));  // exact: a power of two
+  return kiln_noise_cell(ivec3(cell), vec3(q - fl));
+}
+
+// noise(p) of a float point, for user patterns: exact only as far as p itself is.
+float noise(vec3 p) {
+  vec3 fl = floor(p);
+  return kiln_noise_cell(ivec3(fl - 256.0 * floor(fl * (1.0 / 256.0))), p - fl);
+}
+
+#endif
