@@ -122,6 +122,10 @@ set_target_properties(kiln_oiio PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILI
                       LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 target_link_libraries(kiln_oiio PRIVATE kiln_warnings OpenImageIO::OpenImageIO)
 
+# Debian's glslang is built without RTTI, so UBSan's vptr check (part of -fsanitize=undefined in the asan
+# preset) finds no typeinfo for its classes: the one file that uses them is compiled without it.
+set_source_files_properties(src/solid_user.cpp PROPERTIES COMPILE_OPTIONS "-fno-sanitize=vptr")
+
 add_executable(kiln cli/main.cpp)
 target_link_libraries(kiln PRIVATE kiln_core kiln_warnings CLI11::CLI11)
 add_dependencies(kiln kiln_oiio)
