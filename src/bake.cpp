@@ -519,16 +519,8 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
 }
 
 template <class F>
-auto guarded(F&& body) -> std::expected<decltype(body()), Error> {
-  try {
-    return body();
-  } catch (const Failure& f) {
-    return std::unexpected(f.error());
-  } catch (const std::bad_alloc&) {
-    return std::unexpected(Error{ErrorCode::input, "", "out of memory; bake a smaller image or free memory"});
-  } catch (const std::exception& e) {
-    return std::unexpected(Error{ErrorCode::internal, "", std::string("unexpected failure: ") + e.what()});
-  }
+auto guarded_here(F&& body) {
+  return guarded(std::forward<F>(body), "bake a smaller image or free memory");
 }
 
 }  // namespace
@@ -536,15 +528,15 @@ auto guarded(F&& body) -> std::expected<decltype(body()), Error> {
 std::string Error::describe() const { return file.empty() ? message : file + ": " + message; }
 
 std::expected<BakeResult, Error> bake(const BakeRequest& request, const ProgressFn& progress) {
-  return guarded([&] { return run_bake(request, progress); });
+  return guarded_here([&] { return run_bake(request, progress); });
 }
 
 std::expected<std::vector<DeviceInfo>, Error> list_devices(bool validate) {
-  return guarded([&] { return enumerate_devices(validate); });
+  return guarded_here([&] { return enumerate_devices(validate); });
 }
 
 std::expected<void, Error> write_file_atomically(const std::filesystem::path& path, std::string_view text) {
-  auto written = guarded([&] {
+  auto written = guarded_here([&] {
     OutputFile file(path);
     file.write_at(0, text.data(), text.size());
     file.commit();

@@ -3,7 +3,10 @@
 #pragma once
 
 #include <exception>
+#include <expected>
+#include <new>
 #include <string>
+#include <string_view>
 
 #include "kiln/kiln.h"
 
@@ -21,6 +24,22 @@ class Failure : public std::exception {
 
 [[noreturn]] inline void fail(ErrorCode code, std::string file, std::string message) {
   throw Failure(Error{code, std::move(file), std::move(message)});
+}
+
+// Runs `body` at a public entry point and returns its value, or the Error of what it threw: a Failure as
+// it is, running out of memory as an input error ending in `out_of_memory_advice` (what to make smaller),
+// anything else as an internal error.
+template <class F>
+auto guarded(F&& body, std::string_view out_of_memory_advice) -> std::expected<decltype(body()), Error> {
+  try {
+    return body();
+  } catch (const Failure& f) {
+    return std::unexpected(f.error());
+  } catch (const std::bad_alloc&) {
+    return std::unexpected(Error{ErrorCode::input, "", "out of memory; " + std::string(out_of_memory_advice)});
+  } catch (const std::exception& e) {
+    return std::unexpected(Error{ErrorCode::internal, "", std::string("unexpected failure: ") + e.what()});
+  }
 }
 
 }  // namespace kiln

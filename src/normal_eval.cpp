@@ -523,19 +523,6 @@ NormalEvalResult run_evaluation(const NormalEvalRequest& r) {
   return result;
 }
 
-template <class F>
-auto guarded(F&& body) -> std::expected<decltype(body()), Error> {
-  try {
-    return body();
-  } catch (const Failure& f) {
-    return std::unexpected(f.error());
-  } catch (const std::bad_alloc&) {
-    return std::unexpected(Error{ErrorCode::input, "", "out of memory; evaluate a smaller map or free memory"});
-  } catch (const std::exception& e) {
-    return std::unexpected(Error{ErrorCode::internal, "", std::string("unexpected failure: ") + e.what()});
-  }
-}
-
 std::uint64_t write_analytic(const AnalyticImageRequest& r) {
   const std::string name = r.output.string();
   if (r.width < 1 || r.height < 1 || r.width > 32768 || r.height > 32768)
@@ -593,14 +580,19 @@ std::uint64_t write_analytic(const AnalyticImageRequest& r) {
   return writer.finish();
 }
 
+template <class F>
+auto guarded_here(F&& body) {
+  return guarded(std::forward<F>(body), "evaluate a smaller map or free memory");
+}
+
 }  // namespace
 
 std::expected<NormalEvalResult, Error> evaluate_normal_map(const NormalEvalRequest& request) {
-  return guarded([&] { return run_evaluation(request); });
+  return guarded_here([&] { return run_evaluation(request); });
 }
 
 std::expected<std::uint64_t, Error> write_analytic_image(const AnalyticImageRequest& request) {
-  return guarded([&] { return write_analytic(request); });
+  return guarded_here([&] { return write_analytic(request); });
 }
 
 std::string normal_eval_json(const NormalEvalResult& r) {
