@@ -18,6 +18,7 @@
 #include "mesh_normal.h"
 #include "mesh_normal_layout.h"
 #include "mesh_shapes.h"
+#include "device_test.h"
 #include "normal_reference.h"
 #include "test_support.h"
 
@@ -25,10 +26,7 @@ namespace kiln {
 namespace {
 
 namespace nref = normal_reference;
-
-double angle_deg(const glm::dvec3& a, const glm::dvec3& b) {
-  return std::atan2(glm::length(glm::cross(a, b)), glm::dot(a, b)) * 180.0 / std::numbers::pi;
-}
+using test::angle_deg;
 
 // The engine's decode of stored values (docs/conventions.md) to a tangent-space vector.
 glm::dvec3 decode(const float* stored, StoredFormat format, Encoding encoding, NormalY y) {
@@ -56,12 +54,8 @@ Figures figures(std::vector<double> a) {
   return f;
 }
 
-class MeshNormalTest : public testing::Test {
+class MeshNormalTest : public test::DeviceTest {
  protected:
-  void SetUp() override { context_ = VulkanContext::create({"", true}); }
-  void TearDown() override {
-    for (const std::string& m : context_->take_validation_messages()) ADD_FAILURE() << "validation: " << m;
-  }
 
   MeshNormalMap run(const Scene& scene, const std::vector<PrimitiveFrames>& frames, const HeightField* field,
                     std::optional<AnalyticField> analytic, const nref::Options& o, StoredFormat format,
@@ -89,7 +83,6 @@ class MeshNormalTest : public testing::Test {
     return bake_mesh_normals(*context_, job);
   }
 
-  std::unique_ptr<VulkanContext> context_;
 };
 
 struct Case {

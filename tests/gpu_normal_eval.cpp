@@ -9,21 +9,14 @@
 #include <cmath>
 #include <random>
 
+#include "device_test.h"
 #include "normal_eval.h"
 #include "uv_raster.h"
 
 namespace kiln {
 namespace {
 
-void random_unit(std::mt19937& rng, float v[3]) {
-  std::normal_distribution<double> g;
-  double x, y, z, l;
-  do {
-    x = g(rng), y = g(rng), z = g(rng);
-    l = std::sqrt(x * x + y * y + z * z);
-  } while (l < 1e-3);
-  v[0] = float(x / l), v[1] = float(y / l), v[2] = float(z / l);
-}
+using test::random_unit;
 
 RasterTriangle random_attributes(std::mt19937& rng, const double (&uv)[3][2]) {
   RasterTriangle t{};

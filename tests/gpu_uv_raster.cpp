@@ -14,6 +14,7 @@
 #include <numbers>
 #include <random>
 
+#include "device_test.h"
 #include "failure.h"
 #include "layouts.h"
 #include "raster_reference.h"
@@ -23,6 +24,7 @@ namespace kiln {
 namespace {
 
 namespace ref = raster_reference;
+using test::random_unit;
 
 // A smooth surface over UV space, so that corners shared by neighbouring triangles share attributes as
 // a mesh's vertices do: P, N, T and w at (u, v).
@@ -78,16 +80,6 @@ void add_grid(std::vector<RasterTriangle>& out, const Surface& s, double u0, dou
     }
 }
 
-void random_unit(std::mt19937& rng, float v[3]) {
-  std::normal_distribution<double> g;
-  double x, y, z, l;
-  do {
-    x = g(rng), y = g(rng), z = g(rng);
-    l = std::sqrt(x * x + y * y + z * z);
-  } while (l < 1e-3);
-  v[0] = float(x / l), v[1] = float(y / l), v[2] = float(z / l);
-}
-
 // Overlapping triangles of random sizes and orientations, partly outside [0, 1]^2, with unrelated
 // positions, normals and tangents per corner (w per triangle), and a few degenerate ones.
 std::vector<RasterTriangle> random_soup(int count, unsigned seed) {
@@ -129,13 +121,8 @@ const float* texel_of(const FrameMap& map, int i, int j) {
   return &map.texels[(std::size_t(j) * map.width + i) * kFrameFloats];
 }
 
-class UvRaster : public ::testing::Test {
+class UvRaster : public test::DeviceTest {
  protected:
-  void SetUp() override { context_ = VulkanContext::create({"", true}); }
-  void TearDown() override {
-    for (const std::string& m : context_->take_validation_messages()) ADD_FAILURE() << "validation: " << m;
-  }
-
   // Bakes and checks what every frames map promises: its size, finite values, mask in [0, 1].
   FrameMap bake(std::span<const RasterTriangle> triangles, const FrameOptions& o) {
     FrameMap map = bake_frames(*context_, triangles, o);
@@ -152,8 +139,6 @@ class UvRaster : public ::testing::Test {
     }
     return map;
   }
-
-  std::unique_ptr<VulkanContext> context_;
 };
 
 // Device against reference: the same coverage, and P, N, T within `tolerance` where the reference

@@ -13,14 +13,13 @@
 #include "mesh_normal.h"
 #include "mesh_normal_layout.h"
 #include "mesh_shapes.h"
+#include "device_test.h"
 #include "normal_reference.h"
 
 namespace kiln {
 namespace {
 
-double angle_deg(const glm::dvec3& a, const glm::dvec3& b) {
-  return std::atan2(glm::length(glm::cross(a, b)), glm::dot(a, b)) * 180.0 / std::numbers::pi;
-}
+using test::angle_deg;
 
 glm::dvec3 stored_ts(const FrameMap& m, std::size_t i) {
   const float* t = m.texels.data() + i * std::size_t(m.floats_per_texel);
@@ -33,12 +32,8 @@ bool all_finite(const FrameMap& m) {
   return true;
 }
 
-class Stress : public testing::Test {
+class Stress : public test::DeviceTest {
  protected:
-  void SetUp() override { context_ = VulkanContext::create({"", true}); }
-  void TearDown() override {
-    for (const std::string& m : context_->take_validation_messages()) ADD_FAILURE() << "validation: " << m;
-  }
   MeshNormalMap bake(const Scene& scene, const HeightField* field, std::optional<AnalyticField> analytic, int size,
                      double scale, int samples = 1) {
     frames_ = corner_frames(scene, true);
@@ -56,7 +51,6 @@ class Stress : public testing::Test {
     job.ts_format = job.os_format = StoredFormat::float32;
     return bake_mesh_normals(*context_, job);
   }
-  std::unique_ptr<VulkanContext> context_;
   std::vector<PrimitiveFrames> frames_;
 };
 
