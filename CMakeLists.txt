@@ -77,6 +77,7 @@ add_library(kiln_core STATIC
   src/analytic.cpp
   src/bake.cpp
   src/bench.cpp
+  src/compare.cpp
   src/exr_reader.cpp
   src/exr_writer.cpp
   src/frames_output.cpp
@@ -126,7 +127,7 @@ target_link_libraries(kiln_oiio PRIVATE kiln_warnings OpenImageIO::OpenImageIO)
 # preset) finds no typeinfo for its classes: the one file that uses them is compiled without it.
 set_source_files_properties(src/solid_user.cpp PROPERTIES COMPILE_OPTIONS "-fno-sanitize=vptr")
 
-add_executable(kiln cli/main.cpp)
+add_executable(kiln cli/main.cpp cli/compare_command.cpp)
 target_link_libraries(kiln PRIVATE kiln_core kiln_warnings CLI11::CLI11)
 add_dependencies(kiln kiln_oiio)
 

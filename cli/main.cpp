@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "compare_command.h"
 #include "kiln/kiln.h"
 #include "normal_eval.h"
 
@@ -537,6 +538,7 @@ int main(int argc, char** argv) {
   add_eval_command(app, eval_command);
   AnalyticCommand analytic_command;
   add_analytic_command(app, analytic_command);
+  kiln::cli::CompareCommand compare_command(app);
 
   try {
     app.parse(argc, argv);
@@ -562,6 +564,7 @@ int main(int argc, char** argv) {
 
   if (*eval_command.app) return run_eval_command(eval_command);
   if (*analytic_command.app) return run_analytic_command(analytic_command);
+  if (compare_command.selected()) return compare_command.run();
 
   if (*devices) {
     auto list = kiln::list_devices(devices_validate || env_flag("KILN_VALIDATE"));

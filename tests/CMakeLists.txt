@@ -39,3 +39,10 @@ kiln_test(kiln_cli_eval_tests cli cli_eval_tests.cpp)
 add_dependencies(kiln_cli_eval_tests kiln)
 kiln_test(kiln_cli_solid_tests cli cli_solid_tests.cpp)
 add_dependencies(kiln_cli_solid_tests kiln)
+kiln_test(kiln_cli_compare_tests cli cli_compare_tests.cpp)
+add_dependencies(kiln_cli_compare_tests kiln)
+# Golden references (tests/golden/, docs/ci.md): rebaked and compared with `kiln compare`.
+add_test(NAME kiln_golden_tests COMMAND bash ${CMAKE_SOURCE_DIR}/tests/golden/run.sh $<TARGET_FILE:kiln>
+         ${CMAKE_CURRENT_BINARY_DIR}/golden)
+set_tests_properties(kiln_golden_tests PROPERTIES LABELS "cli;golden"
+                     ENVIRONMENT "KILN_VALIDATE=1;MESA_SHADER_CACHE_DIR=${CMAKE_BINARY_DIR}/mesa-shader-cache")
