@@ -181,6 +181,30 @@ TEST(CliCompare, AngleDecodesEachFileByItsHeaderElseTheOptions) {
   EXPECT_EQ(run_kiln({"compare", up, down, "--fail", "0.01"}).exit_code, kFailure);
 }
 
+TEST(CliCompare, KilnBakesWithGreenUpAndDownCompareEqualByAngle) {
+  TempDir tmp;
+  const std::string up = (tmp / "up.exr").string(), down = (tmp / "down.png").string();
+  for (const std::vector<std::string>& bake :
+       {std::vector<std::string>{"--normal-ts", up}, std::vector<std::string>{"--normal-y", "down", "--normal-ts", down}}) {
+    std::vector<std::string> args = {"bake", "--quiet", "--height", "analytic:bumps", "--size", "16", "--height-scale", "0.1"};
+    args.insert(args.end(), bake.begin(), bake.end());
+    const CommandResult r = run_kiln(args);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  // The half EXR and the 16-bit PNG differ by their rounding only (a half step is at most ~0.03 deg).
+  CommandResult r = run_kiln({"compare", down, up, "--angle", "--fail", "0.1", "--warn", "0.1", "--report", "-"});
+  EXPECT_EQ(r.exit_code, kMatch) << r.out << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["a"]["normal_y"]["value"], "down");
+  EXPECT_EQ(j["a"]["normal_y"]["from"], "file");
+  EXPECT_GT(j["error"]["max"].get<double>(), 0.0);
+  EXPECT_LT(j["error"]["max"].get<double>(), 0.05);
+  // As stored, their green channels are mirror images.
+  r = run_kiln({"compare", down, up, "--fail", "0.01"});
+  EXPECT_EQ(r.exit_code, kFailure) << r.out << r.err;
+  EXPECT_TRUE(contains(r.out, "channel G")) << r.out;
+}
+
 TEST(CliCompare, SignedAgainstUnormDecodesBoth) {
   TempDir tmp;
   Image unorm = quad_normal_map(8), signed_map = unorm;
