@@ -46,3 +46,7 @@ add_test(NAME kiln_golden_tests COMMAND bash ${CMAKE_SOURCE_DIR}/tests/golden/ru
          ${CMAKE_CURRENT_BINARY_DIR}/golden)
 set_tests_properties(kiln_golden_tests PROPERTIES LABELS "cli;golden"
                      ENVIRONMENT "KILN_VALIDATE=1;MESA_SHADER_CACHE_DIR=${CMAKE_BINARY_DIR}/mesa-shader-cache")
+add_test(NAME kiln_golden_selftest COMMAND bash ${CMAKE_SOURCE_DIR}/tests/golden/selftest.sh $<TARGET_FILE:kiln>
+         ${CMAKE_CURRENT_BINARY_DIR}/golden-selftest)
+set_tests_properties(kiln_golden_selftest PROPERTIES LABELS "cli;golden"
+                     ENVIRONMENT "KILN_VALIDATE=1;MESA_SHADER_CACHE_DIR=${CMAKE_BINARY_DIR}/mesa-shader-cache")

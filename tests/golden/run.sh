@@ -4,6 +4,8 @@
 #   tests/golden/run.sh KILN OUT_DIR        compare; exit 1 if any reference fails (or is missing)
 #   KILN_UPDATE_GOLDENS=1 tests/golden/run.sh KILN OUT_DIR
 #                                           rewrite the references that changed (scripts/update-goldens.sh)
+#   KILN_GOLDEN_DIR=DIR: references in DIR instead of tests/golden/ (tests/golden/selftest.sh)
+#   KILN_GOLDEN_ONLY=REGEX: only the references whose names match
 # Each bake, its comparison report (NAME.json) and, when it does not match, a difference picture
 # (NAME.diff.png, full brightness at the --fail threshold) are left in OUT_DIR for a CI job to upload.
 set -u -o pipefail
@@ -14,8 +16,10 @@ if [ $# -ne 2 ]; then
 fi
 kiln=$1
 out=$2
-golden=$(cd "$(dirname "$0")" && pwd)
-root=$(cd "$golden/../.." && pwd)
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(cd "$here/../.." && pwd)
+golden=${KILN_GOLDEN_DIR:-$here}
+only=${KILN_GOLDEN_ONLY:-}
 samples=$root/samples
 update=${KILN_UPDATE_GOLDENS:-0}
 [ "$update" = 0 ] && update=
@@ -26,6 +30,7 @@ failed=0
 golden() {
   local name=$1 options=$2
   shift 2
+  if [ -n "$only" ] && ! [[ $name =~ $only ]]; then return; fi
   local new=$out/$name ref=$golden/$name
   local args=() a
   for a in "$@"; do args+=("${a//@OUT@/$new}"); done
