@@ -10,6 +10,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -283,6 +284,34 @@ TEST(CliCompare, TexelsMaskedInBothAreSkipped) {
   r = run_kiln({"compare", (tmp / "a.exr").string(), (tmp / "b.exr").string(), "--fail", "0.01", "--channels", "R,G,B"});
   EXPECT_EQ(r.exit_code, kFailure) << r.out << r.err;
   EXPECT_TRUE(contains(r.out, "at texel (2, 1) channel R")) << r.out;
+}
+
+TEST(CliCompare, NonFiniteValuesAndZeroNormalsFail) {
+  TempDir tmp;
+  Image a = ramp(4, 4, 3), b = a;
+  at(a, 0, 0, 0) = at(b, 0, 0, 0) = std::numeric_limits<float>::quiet_NaN();  // the same NaN: no difference
+  at(b, 2, 3, 1) = std::numeric_limits<float>::infinity();
+  write_exr_with(tmp / "a.exr", a, {}, {});
+  write_exr_with(tmp / "b.exr", b, {}, {});
+  CommandResult r = run_kiln({"compare", (tmp / "a.exr").string(), (tmp / "b.exr").string(), "--fail", "0.5",
+                              "--fail-percent", "10", "--report", "-"});
+  EXPECT_EQ(r.exit_code, kWarning) << r.out << r.err;  // 1 of 16 texels fails: within 10 %
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["nonfinite"], 1);
+  EXPECT_TRUE(j["error"]["max"].is_null());  // infinite
+  EXPECT_EQ(j["worst"]["x"], 2);
+  EXPECT_EQ(j["worst"]["y"], 3);
+  EXPECT_EQ(j["error"]["mean"], 0.0);  // over the finite texels
+  // --angle: a texel that decodes to a zero vector (0.5, 0.5, 0.5 in unorm) is 180 degrees from any normal.
+  Image n = quad_normal_map(4), zero = n;
+  for (int c = 0; c < 3; ++c) at(zero, 1, 1, c) = 0.5f;
+  write_exr_with(tmp / "n.exr", n, {}, {});
+  write_exr_with(tmp / "z.exr", zero, {}, {});
+  r = run_kiln({"compare", (tmp / "n.exr").string(), (tmp / "z.exr").string(), "--angle", "--fail", "1", "--report", "-"});
+  EXPECT_EQ(r.exit_code, kFailure) << r.out << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["error"]["max"], 180.0);
+  EXPECT_EQ(j["nonfinite"], 1);
 }
 
 TEST(CliCompare, DiffPictureIsScaledToTheFailThreshold) {
