@@ -25,6 +25,7 @@ find_package(nlohmann_json CONFIG REQUIRED)
 find_package(glm CONFIG REQUIRED)
 find_package(PNG REQUIRED)  # libpng 1.6: 16-bit PNG output (src/png_writer.cpp)
 find_package(TinyGLTF CONFIG REQUIRED)  # NOTES.md: the target is TinyGLTF::TinyGLTF
+find_package(tomlplusplus CONFIG REQUIRED)  # recipes (src/recipe.cpp)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 
@@ -76,6 +77,7 @@ configure_file(src/version.h.in ${CMAKE_BINARY_DIR}/generated/kiln_version.h @ON
 add_library(kiln_core STATIC
   src/analytic.cpp
   src/bake.cpp
+  src/bake_record.cpp
   src/bench.cpp
   src/exr_reader.cpp
   src/exr_writer.cpp
@@ -95,6 +97,7 @@ add_library(kiln_core STATIC
   src/plan.cpp
   src/png_reader.cpp
   src/png_writer.cpp
+  src/recipe.cpp
   src/report.cpp
   src/shaders.cpp
   src/solid.cpp
@@ -113,7 +116,8 @@ target_link_libraries(kiln_core
   PUBLIC Threads::Threads glm::glm
   PRIVATE kiln_warnings Vulkan::Vulkan OpenEXR::OpenEXR Imath::Imath
           nlohmann_json::nlohmann_json glm::glm PkgConfig::XXHASH TinyGLTF::TinyGLTF PNG::PNG ${CMAKE_DL_LIBS}
-          glslang::glslang glslang::SPIRV glslang::glslang-default-resource-limits)
+          glslang::glslang glslang::SPIRV glslang::glslang-default-resource-limits
+          tomlplusplus::tomlplusplus)
 
 # OpenImageIO (260 shared libraries, ~0.25 s of dynamic loading) only for the formats kiln has no
 # native reader for: a module beside the kiln executable, dlopen()ed on first use (src/image_read.cpp).
@@ -126,7 +130,7 @@ target_link_libraries(kiln_oiio PRIVATE kiln_warnings OpenImageIO::OpenImageIO)
 # preset) finds no typeinfo for its classes: the one file that uses them is compiled without it.
 set_source_files_properties(src/solid_user.cpp PROPERTIES COMPILE_OPTIONS "-fno-sanitize=vptr")
 
-add_executable(kiln cli/main.cpp)
+add_executable(kiln cli/main.cpp cli/recipe_command.cpp)
 target_link_libraries(kiln PRIVATE kiln_core kiln_warnings CLI11::CLI11)
 add_dependencies(kiln kiln_oiio)
 

@@ -13,11 +13,13 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
 #include "kiln/kiln.h"
 #include "normal_eval.h"
+#include "recipe_command.h"
 
 namespace {
 
@@ -502,6 +504,20 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(std::int64_t(1), std::int64_t(1) << 30))
       ->group("Advanced");
   bake->add_flag("--quiet", quiet, "Print nothing but errors");
+  // Build pipelines (docs/pipeline.md).
+  RecipeCommand recipe_command;
+  bool force = false;
+  bake->add_option("--recipe", recipe_command.recipe, "Bake every [[bake]] of a TOML recipe in one process on one device")
+      ->group("Pipeline");
+  bake->add_option("--jobs", recipe_command.jobs, "Recipe bakes in flight (loading and writing overlap device work)")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str()
+      ->group("Pipeline");
+  bake->add_flag("--keep-going", recipe_command.keep_going, "Recipe: after a failed bake, bake the rest")->group("Pipeline");
+  bake->add_flag("--force", force, "Bake even when every output's kiln:record matches its inputs and options")
+      ->group("Pipeline");
+  bake->add_option("--depfile", request.depfile_path, "Write a Make-style depfile of every file the bake read")
+      ->group("Pipeline");
   SolidTexts solid_texts;
   add_solid_options(bake, request, solid_texts);
 
@@ -613,6 +629,24 @@ int main(int argc, char** argv) {
     std::printf("%s", app.help().c_str());
     return kExitUsage;
   }
+  if (!recipe_command.recipe.empty()) {
+    for (const CLI::Option* o : bake->get_options()) {
+      static const std::set<std::string> process = {"--recipe", "--jobs", "--keep-going", "--force", "--depfile",
+                                                    "--report", "--device", "--validate", "--quiet", "--help"};
+      if (o->count() && !process.count(o->get_name()))
+        return std::fprintf(stderr, "error: %s: with --recipe, bake options go into the recipe (docs/pipeline.md)\n",
+                            o->get_name().c_str()),
+               kExitUsage;
+    }
+    recipe_command.force = force;
+    recipe_command.quiet = quiet;
+    recipe_command.validate = request.validate || env_flag("KILN_VALIDATE");
+    recipe_command.device = request.device;
+    recipe_command.report_path = report_path;
+    recipe_command.depfile = request.depfile_path;
+    return run_recipe_command(recipe_command, exit_code);
+  }
+  request.incremental = !force;
 
   if (!size_text.empty()) {
     int w = 0, h = 0;
@@ -677,6 +711,14 @@ int main(int argc, char** argv) {
   } else if (!report_path.empty()) {
     auto written = kiln::write_file_atomically(report_path, json);
     if (!written) return report_error(written.error());
+  }
+  if (!quiet && report_path != "-" && result->up_to_date) {
+    std::string names;
+    for (const std::filesystem::path& p : {request.normal_ts_path, request.normal_os_path, request.frames_path,
+                                           request.solid_path, request.volume_path, request.mesh_out_path})
+      if (!p.empty()) names += (names.empty() ? "" : ", ") + p.string();
+    std::printf("kiln: nothing to do: %s up to date (%s; --force bakes anyway)\n", names.c_str(),
+                result->incremental_reason.c_str());
   }
   if (!quiet && report_path != "-") {
     for (const kiln::OutputReport& o : result->outputs) {

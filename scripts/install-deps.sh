@@ -8,7 +8,7 @@ packages=(
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers
   glslang-tools glslang-dev
   libglm-dev libopenimageio-dev libopenexr-dev libpng-dev libtinygltf-dev
-  libcli11-dev nlohmann-json3-dev libgtest-dev libxxhash-dev
+  libcli11-dev nlohmann-json3-dev libgtest-dev libxxhash-dev libtomlplusplus-dev
   openimageio-tools
 )
 

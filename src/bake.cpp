@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cstdio>
 #include <future>
+#include <mutex>
 #include <cmath>
 #include <new>
 #include <system_error>
@@ -18,6 +19,7 @@
 #include "mesh_normal.h"
 #include "normal_outputs.h"
 #include "analytic.h"
+#include "bake_record.h"
 #include "failure.h"
 #include "hash.h"
 #include "height_map.h"
@@ -31,6 +33,26 @@
 #include "vk_context.h"
 
 namespace kiln {
+
+// One device for many bakes (kiln.h): a bake holds `turn` from its first device use to its end, so that
+// bakes on other threads read and decode their inputs meanwhile. The context is created by the first
+// bake that needs it: a recipe whose bakes are all up to date starts no Vulkan.
+class SharedDevice {
+ public:
+  VulkanContextOptions options;
+  std::unique_ptr<VulkanContext> context;
+  std::mutex turn;
+  double setup_seconds = 0.0;
+  VulkanContext& get() {  // with `turn` held
+    if (!context) {
+      const auto t = std::chrono::steady_clock::now();
+      context = VulkanContext::create(options);
+      setup_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+    }
+    return *context;
+  }
+};
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -153,7 +175,8 @@ ExrAttribute integer(std::string name, int value) {
   return {ExrAttribute::Kind::int32, std::move(name), {}, 0.0f, value};
 }
 
-BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
+BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, SharedDevice* shared) {
+  std::unique_lock<std::mutex> turn;  // of the shared device; released after every device object is gone
   const Clock::time_point start = Clock::now();
   validate_request(request);
   if (!request.normal_ts_path.empty()) check_output_location(request.normal_ts_path);
@@ -166,15 +189,30 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
   if (!request.solid_path.empty() || !request.volume_path.empty()) {
     if (!request.solid_path.empty()) check_output_location(request.solid_path);
     if (!request.volume_path.empty()) check_output_location(request.volume_path);
-    std::vector<SolidTarget> targets;
-    if (!request.solid_path.empty()) targets.push_back(SolidTarget::atlas);
-    if (!request.volume_path.empty()) targets.push_back(SolidTarget::volume);
-    solid = resolve_solid(request.solid, targets);
   }
 
   BakeResult result;
   result.kiln_version = KILN_VERSION_STRING;
   result.command_line = request.command_line;
+  if (request.incremental) {  // docs/pipeline.md: the records of the existing outputs decide
+    UpToDate u = check_up_to_date(request);
+    result.incremental_reason = u.reason;
+    if (u.up_to_date) {
+      touch_outputs(request);
+      for (const fs::path& f : u.files) result.files_read.push_back(f.string());
+      if (!request.depfile_path.empty()) write_depfile(request.depfile_path, output_paths(request), u.files);
+      result.up_to_date = true;
+      result.seconds = seconds_since(start);
+      return result;
+    }
+  }
+  ScopedBakeRecord record(request);  // every file read from here on is noted and hashed
+  if (!request.solid_path.empty() || !request.volume_path.empty()) {
+    std::vector<SolidTarget> targets;
+    if (!request.solid_path.empty()) targets.push_back(SolidTarget::atlas);
+    if (!request.volume_path.empty()) targets.push_back(SolidTarget::volume);
+    solid = resolve_solid(request.solid, targets);
+  }
   std::vector<PlannedStage> plan = plan_bake(request);
   auto stage = [&](std::string_view name) -> StageReport& {
     for (StageReport& s : result.stages)
@@ -191,16 +229,24 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
   std::optional<Scene> scene;
   std::vector<PrimitiveFrames> frames;
   std::unique_ptr<VulkanContext> context;
+  VulkanContext* active = nullptr;  // `context`, or the shared device's
   auto device = [&]() -> VulkanContext& {
-    if (!context) {
+    if (!active) {
       Clock::time_point t = Clock::now();
       report_progress("device", 0.0);
-      context = VulkanContext::create({request.device, request.validate});
+      if (shared) {
+        turn = std::unique_lock<std::mutex>(shared->turn);
+        active = &shared->get();
+        stage("device").reason = "shared by every bake of this process (created once)";
+      } else {
+        context = VulkanContext::create({request.device, request.validate});
+        active = context.get();
+      }
       stage("device").seconds = seconds_since(t);
-      result.device = context->device_info();
-      result.devices_considered = context->devices_considered();
+      result.device = active->device_info();
+      result.devices_considered = active->devices_considered();
     }
-    return *context;
+    return *active;
   };
   if (!request.mesh_path.empty()) {
     Clock::time_point t = Clock::now();
@@ -385,7 +431,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
     out.bytes = std::filesystem::file_size(request.mesh_out_path, ec);
     result.outputs.push_back(out);
   }
-  if (context) result.validation_messages = context->take_validation_messages();
+  if (active) result.validation_messages = active->take_validation_messages();
 
   if (normals && uses_unit_quad_stage(request)) {
     // The device is set up, and the bake's pipeline compiled, on another thread while the height map is
@@ -402,15 +448,17 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
       std::unique_ptr<HeightNormalPipeline> pipeline;  // destroyed before the context
       double seconds = 0.0;
     };
-    std::future<DeviceSetup> device_setup = std::async(std::launch::async, [&request, guess] {
-      Clock::time_point begin = Clock::now();
-      DeviceSetup setup;
-      setup.context = VulkanContext::create({request.device, request.validate});
-      setup.pipeline = std::make_unique<HeightNormalPipeline>(*setup.context, guess);
-      setup.pipeline->warm_up();
-      setup.seconds = seconds_since(begin);
-      return setup;
-    });
+    std::future<DeviceSetup> device_setup;
+    if (!shared)
+      device_setup = std::async(std::launch::async, [&request, guess] {
+        Clock::time_point begin = Clock::now();
+        DeviceSetup setup;
+        setup.context = VulkanContext::create({request.device, request.validate});
+        setup.pipeline = std::make_unique<HeightNormalPipeline>(*setup.context, guess);
+        setup.pipeline->warm_up();
+        setup.seconds = seconds_since(begin);
+        return setup;
+      });
 
     // Inputs.
     Clock::time_point t = Clock::now();
@@ -425,8 +473,18 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
 
     // Device.
     report_progress("device", 0.0);
-    DeviceSetup setup = device_setup.get();
-    VulkanContext& quad_context = *setup.context;
+    DeviceSetup setup;
+    if (shared) {  // the pipeline was compiled by the first bake that needed it (VulkanContext keeps it)
+      Clock::time_point begin = Clock::now();
+      if (!turn.owns_lock()) turn = std::unique_lock<std::mutex>(shared->turn);  // a --volume may hold it
+      setup.pipeline = std::make_unique<HeightNormalPipeline>(shared->get(), guess);
+      setup.pipeline->warm_up();
+      setup.seconds = seconds_since(begin);
+      stage("device").reason = "shared by every bake of this process (created once)";
+    } else {
+      setup = device_setup.get();
+    }
+    VulkanContext& quad_context = shared ? *shared->context : *setup.context;
     stage("device").seconds = setup.seconds;
     result.device = quad_context.device_info();
     result.devices_considered = quad_context.devices_considered();
@@ -513,6 +571,9 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
 
     result.validation_messages = quad_context.take_validation_messages();
   }
+  for (OutputReport& o : result.outputs) o.record = record.written_record(o.path);
+  for (const fs::path& f : record.files()) result.files_read.push_back(f.string());
+  if (!request.depfile_path.empty()) write_depfile(request.depfile_path, output_paths(request), record.files());
   result.seconds = seconds_since(start);
   report_progress("done", 1.0);
   return result;
@@ -528,7 +589,25 @@ auto guarded_here(F&& body) {
 std::string Error::describe() const { return file.empty() ? message : file + ": " + message; }
 
 std::expected<BakeResult, Error> bake(const BakeRequest& request, const ProgressFn& progress) {
-  return guarded_here([&] { return run_bake(request, progress); });
+  return guarded_here([&] { return run_bake(request, progress, nullptr); });
+}
+
+std::expected<BakeResult, Error> bake(const BakeRequest& request, SharedDevice& device, const ProgressFn& progress) {
+  return guarded_here([&] { return run_bake(request, progress, &device); });
+}
+
+std::string device_name(const SharedDevice& device) { return device.context ? device.context->device_info().name : ""; }
+std::size_t pipelines_compiled(const SharedDevice& device) {
+  return device.context ? device.context->pipelines_created() : 0;
+}
+double shared_device_seconds(const SharedDevice& device) { return device.setup_seconds; }
+
+std::expected<std::shared_ptr<SharedDevice>, Error> open_shared_device(const std::string& device, bool validate) {
+  return guarded_here([&] {
+    auto shared = std::make_shared<SharedDevice>();
+    shared->options = {device, validate};
+    return shared;
+  });
 }
 
 std::expected<std::vector<DeviceInfo>, Error> list_devices(bool validate) {

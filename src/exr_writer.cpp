@@ -1,5 +1,6 @@
 // exr_writer: banded OpenEXR output with multi-threaded compression into an atomic OutputFile.
 #include "exr_writer.h"
+#include "bake_record.h"
 
 #include <ImfChannelList.h>
 #include <ImfFloatAttribute.h>
@@ -93,6 +94,8 @@ ExrWriter::ExrWriter(const std::filesystem::path& destination, const ExrLayout& 
   header.lineOrder() = Imf::INCREASING_Y;
   const Imf::PixelType type = layout.format == PixelFormat::half ? Imf::HALF : Imf::FLOAT;
   for (const std::string& c : layout.channels) header.channels().insert(c, Imf::Channel(type));
+  if (const std::string record = bake_record_for(destination); !record.empty())
+    header.insert(kRecordAttribute, Imf::StringAttribute(record));
   for (const ExrAttribute& a : layout.attributes) {
     switch (a.kind) {
       case ExrAttribute::Kind::string: header.insert(a.name, Imf::StringAttribute(a.text)); break;

@@ -2,6 +2,7 @@
 // Spec references: glTF 2.0 §3.6 (buffers, buffer views, accessors, sparse accessors), §3.7.2.1
 // (primitive topologies), §3.5.3 (node transforms), §3.11 (normalized integers), KHR_mesh_quantization.
 #include "gltf_scene.h"
+#include "bake_record.h"
 
 #include <tiny_gltf.h>
 
@@ -79,6 +80,7 @@ bool confined_read(std::vector<unsigned char>* out, std::string* err, const std:
     if (err) *err = "too large";
     return false;
   }
+  note_input_file(resolved);
   std::ifstream in(resolved, std::ios::binary);
   out->resize(size);
   if (size && !in.read(reinterpret_cast<char*>(out->data()), std::streamsize(size))) {
@@ -357,6 +359,7 @@ Scene load_scene(const fs::path& path, const SceneOptions& options) {
   if (size > options.max_file_bytes)
     fail(ErrorCode::input, name, "is larger than kiln accepts (" + std::to_string(options.max_file_bytes) + " bytes)");
   std::vector<unsigned char> bytes(size);
+  note_input_file(path);
   {
     std::ifstream in(path, std::ios::binary);
     if (size && !in.read(reinterpret_cast<char*>(bytes.data()), std::streamsize(size)))

@@ -4,6 +4,7 @@
 // of the document (materials, nodes, images, unknown extensions) passed through by tinygltf; and,
 // when given, the baked normal map recorded as the baked primitives' normalTexture (glTF 2.0 §3.9.3).
 #include "gltf_writer.h"
+#include "bake_record.h"
 
 #include <glm/geometric.hpp>
 
@@ -321,6 +322,14 @@ void write_mesh_with_tangents(const Scene& scene, const std::vector<PrimitiveFra
       sibling.emplace(sibling_path);
       sibling->write_at(0, normal_texture->png.data(), normal_texture->png.size());
     }
+  }
+
+  if (std::string record = bake_record_for(destination); !record.empty()) {
+    tinygltf::Value::Object extras;
+    if (model.asset.extras.IsObject())
+      for (const std::string& k : model.asset.extras.Keys()) extras[k] = model.asset.extras.Get(k);
+    extras[kRecordAttribute] = tinygltf::Value(std::move(record));
+    model.asset.extras = tinygltf::Value(std::move(extras));
   }
 
   tinygltf::TinyGLTF writer;

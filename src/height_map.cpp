@@ -1,5 +1,6 @@
 // height_map: reading of height maps as data (src/image_read.h), validated before and after decoding.
 #include "height_map.h"
+#include "bake_record.h"
 
 #include <algorithm>
 #include <cctype>
@@ -76,6 +77,7 @@ LoadedHeight load_height(const BakeRequest& request) {
   if (!fs::is_regular_file(path, ec)) fail(ErrorCode::input, name, "is not a regular file");
 
   const std::unique_ptr<ImageReader> in = open_image(path, "height map");
+  note_input_file(path);
   const ImageHeader& spec = in->header();
   const int nchannels = int(spec.channels.size());
   report.width = spec.width;

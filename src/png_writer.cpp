@@ -1,5 +1,6 @@
 // png_writer: 16-bit PNG (PNG 3rd edition, libpng 1.6) into an atomic OutputFile or into memory.
 #include "png_writer.h"
+#include "bake_record.h"
 
 #include <png.h>
 
@@ -230,7 +231,10 @@ struct PngWriter::State {
 
 PngWriter::PngWriter(const std::filesystem::path& destination, const PngLayout& layout) {
   check_layout(layout, destination.string());
-  state_ = std::make_unique<State>(destination, layout);
+  PngLayout recorded = layout;
+  if (std::string record = bake_record_for(destination); !record.empty())
+    recorded.attributes.emplace_back(kRecordAttribute, std::move(record));
+  state_ = std::make_unique<State>(destination, recorded);
   start(state_->stream);
 }
 

@@ -116,6 +116,12 @@ std::string report_json(const BakeResult& r) {
   j["bands"] = r.bands;
   j["validation_messages"] = r.validation_messages;
   j["seconds"] = r.seconds;
+  // Build pipelines (docs/pipeline.md): each output's kiln:record, every file read, the incremental check.
+  for (std::size_t i = 0; i < r.outputs.size(); ++i)
+    if (!r.outputs[i].record.empty()) j["outputs"][i]["record"] = nlohmann::json::parse(r.outputs[i].record);
+  j["files_read"] = r.files_read;
+  j["up_to_date"] = r.up_to_date;
+  if (!r.incremental_reason.empty()) j["incremental"] = r.incremental_reason;
   return j.dump(2) + "\n";
 }
 

@@ -1,6 +1,7 @@
 // solid: solid textures on the device (volumes and mesh atlases) and kiln's CPU evaluation of the same
 // definitions in double (docs/conventions.md, "Solid textures"; Perlin 2002 for the noise).
 #include "solid.h"
+#include "bake_record.h"
 
 #include <Imath/half.h>
 
@@ -148,6 +149,7 @@ std::string read_text_file(const std::filesystem::path& path, std::size_t max_by
                                               std::to_string(max_bytes) + " are accepted");
   std::ifstream in(path, std::ios::binary);
   if (!in) fail(ErrorCode::input, path.string(), "cannot be opened");
+  note_input_file(path);
   std::ostringstream s;
   s << in.rdbuf();
   return s.str();

@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "failure.h"
+#include "hash.h"
 
 namespace kiln {
 namespace {
@@ -349,6 +350,11 @@ std::unique_ptr<VulkanContext> VulkanContext::create(const VulkanContextOptions&
 VulkanContext::~VulkanContext() {
   if (device_) {
     vkDeviceWaitIdle(device_);
+    for (auto& [key, p] : pipelines_) {
+      vkDestroyPipeline(device_, p.pipeline, nullptr);
+      vkDestroyPipelineLayout(device_, p.layout, nullptr);
+      vkDestroyDescriptorSetLayout(device_, p.set_layout, nullptr);
+    }
     for (VkQueryPool pool : query_pools_) vkDestroyQueryPool(device_, pool, nullptr);
     if (descriptor_pool_) vkDestroyDescriptorPool(device_, descriptor_pool_, nullptr);
     if (command_pool_) vkDestroyCommandPool(device_, command_pool_, nullptr);
@@ -426,6 +432,11 @@ ComputePipeline VulkanContext::create_compute_pipeline(std::span<const std::uint
                                                        std::span<const VkDescriptorType> types,
                                                        std::uint32_t push_constant_bytes,
                                                        std::span<const SpecializationConstant> constants) {
+  std::string key = hash_bytes(spirv.data(), spirv.size_bytes());
+  for (VkDescriptorType t : types) key += ',' + std::to_string(int(t));
+  key += ';' + std::to_string(push_constant_bytes);
+  for (const SpecializationConstant& c : constants) key += ';' + std::to_string(c.id) + '=' + std::to_string(c.value);
+  if (auto found = pipelines_.find(key); found != pipelines_.end()) return found->second;
   ComputePipeline p;
   p.bindings.assign(types.begin(), types.end());
   std::vector<VkDescriptorSetLayoutBinding> bindings(types.size());
@@ -468,10 +479,17 @@ ComputePipeline VulkanContext::create_compute_pipeline(std::span<const std::uint
   VkResult r = vkCreateComputePipelines(device_, VK_NULL_HANDLE, 1, &create, nullptr, &p.pipeline);
   vkDestroyShaderModule(device_, module, nullptr);
   check(r, "vkCreateComputePipelines");
+  ++pipelines_created_;
+  pipelines_.emplace(std::move(key), p);
   return p;
 }
 
 void VulkanContext::destroy(ComputePipeline& p) {
+  for (const auto& [key, kept] : pipelines_)
+    if (kept.pipeline == p.pipeline) {
+      p = {};
+      return;
+    }
   if (p.pipeline) vkDestroyPipeline(device_, p.pipeline, nullptr);
   if (p.layout) vkDestroyPipelineLayout(device_, p.layout, nullptr);
   if (p.set_layout) vkDestroyDescriptorSetLayout(device_, p.set_layout, nullptr);

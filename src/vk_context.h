@@ -7,6 +7,7 @@
 #include <vulkan/vulkan.h>
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <span>
@@ -87,11 +88,15 @@ class VulkanContext {
   Buffer create_buffer(VkDeviceSize size, VkBufferUsageFlags usage, bool host_visible, bool host_cached);
   // A texel view of the whole buffer (storage texel buffer of `format`); owned by the buffer.
   void create_texel_view(Buffer& buffer, VkFormat format, int slot = 0);
+  // Pipelines are kept for the context's lifetime, keyed by their SPIR-V, bindings, push constant size and
+  // specialization constants: a second request for the same one (the next bake of a recipe) gets the
+  // pipeline the driver already compiled. destroy() of such a pipeline only clears the caller's copy.
   ComputePipeline create_compute_pipeline(std::span<const std::uint32_t> spirv,
                                           std::span<const VkDescriptorType> bindings,
                                           std::uint32_t push_constant_bytes,
                                           std::span<const SpecializationConstant> constants);
   void destroy(ComputePipeline& pipeline);
+  std::size_t pipelines_created() const { return pipelines_created_; }  // driver pipelines, not memo hits
 
   VkDescriptorSet allocate_descriptor_set(const ComputePipeline& pipeline,
                                           std::span<const DescriptorResource> resources);
@@ -135,6 +140,9 @@ class VulkanContext {
   double timestamp_period_ns_ = 0.0;
   DeviceInfo info_;
   std::vector<DeviceInfo> considered_;
+
+  std::map<std::string, ComputePipeline> pipelines_;  // key: see create_compute_pipeline
+  std::size_t pipelines_created_ = 0;
 
   std::mutex messages_mutex_;
   std::vector<std::string> messages_;

@@ -39,3 +39,9 @@ kiln_test(kiln_cli_eval_tests cli cli_eval_tests.cpp)
 add_dependencies(kiln_cli_eval_tests kiln)
 kiln_test(kiln_cli_solid_tests cli cli_solid_tests.cpp)
 add_dependencies(kiln_cli_solid_tests kiln)
+kiln_test(kiln_cli_recipe_tests cli cli_recipe_tests.cpp)
+add_dependencies(kiln_cli_recipe_tests kiln)
+add_test(NAME kiln_pipeline_sample COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/pipeline_sample_test.sh $<TARGET_FILE:kiln>
+         ${CMAKE_SOURCE_DIR})
+set_tests_properties(kiln_pipeline_sample PROPERTIES LABELS cli
+                     ENVIRONMENT "MESA_SHADER_CACHE_DIR=${CMAKE_BINARY_DIR}/mesa-shader-cache")

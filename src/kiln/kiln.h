@@ -11,6 +11,7 @@
 #include <expected>
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -142,6 +143,12 @@ struct BakeRequest {
 
   // Free text recorded in the report (the CLI passes its command line).
   std::string command_line;
+
+  // Build pipelines (docs/pipeline.md). incremental: when every output exists and its kiln:record
+  // matches (kiln's version, these options, the hash of every file the bake read), nothing is baked,
+  // the outputs' modification times are set to now and the result says up_to_date.
+  bool incremental = false;
+  std::filesystem::path depfile_path;  // a Make-style depfile of every file the bake read; empty: none
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -224,6 +231,7 @@ struct OutputReport {
   };
   std::optional<ValueError> solid_error;
   std::string pattern;  // solid textures: the pattern's name
+  std::string record;   // the kiln:record in the file's header (docs/pipeline.md); JSON text
 };
 
 struct MeshReport {
@@ -249,6 +257,10 @@ struct BakeResult {
   double seconds = 0.0;          // whole bake, host wall time
   std::string options_json;      // the options that shaped the result, as a JSON object
   std::string command_line;
+  // Build pipelines (docs/pipeline.md).
+  bool up_to_date = false;              // incremental and nothing to do: no output was written
+  std::string incremental_reason;       // why it was baked or skipped ("" unless incremental)
+  std::vector<std::string> files_read;  // every input file, as opened (the depfile's prerequisites)
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -261,6 +273,13 @@ using ProgressFn = std::function<bool(std::string_view stage, double fraction)>;
 // Runs the bake the request describes. Everything is validated before any work; on error nothing is
 // written (outputs go to a hidden temporary file that is linked in only when complete).
 std::expected<BakeResult, Error> bake(const BakeRequest& request, const ProgressFn& progress = {});
+
+// One Vulkan device for many bakes (`kiln bake --recipe`): created by the first bake that needs it, each
+// pipeline compiled once and kept. Bakes on several threads may share it; their device work takes turns.
+class SharedDevice;
+std::expected<std::shared_ptr<SharedDevice>, Error> open_shared_device(const std::string& device, bool validate);
+// As bake(), on the shared device (request.device and request.validate are then not used).
+std::expected<BakeResult, Error> bake(const BakeRequest& request, SharedDevice& device, const ProgressFn& progress = {});
 
 // Every Vulkan physical device, whether kiln can use it and why not.
 std::expected<std::vector<DeviceInfo>, Error> list_devices(bool validate = false);
