@@ -27,8 +27,8 @@ python3 "$here/bench/uv_sphere.py" "$work/sphere.glb" 23 >/dev/null
 
 # user+sys CPU and wall seconds of a command, "wall cpu"
 timed() {
-  local t
-  t=$( { /usr/bin/time -f "%e %U %S" "$@" >/dev/null 2>/dev/null; } 2>&1 | tail -1)
+  local TIMEFORMAT='%R %U %S' t
+  t=$( { time "$@" >/dev/null 2>&1; } 2>&1 | tail -1)
   awk '{printf "%.3f %.3f\n", $1, $2 + $3}' <<<"$t"
 }
 recipe() { "$kiln" bake --recipe "$work/assets.toml" --jobs "$jobs" --force --quiet --report "$work/recipe.json"; }

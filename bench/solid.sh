@@ -44,7 +44,7 @@ echo "Mesa shader cache: ${MESA_SHADER_CACHE_DIR:-default} (warm after the first
 
 # 1 + 2: the marble volume (run twice: the first compiles the pipeline into Mesa's cache).
 for run in cold warm; do
-  t=$(timed "$kiln" bake --volume "$out/marble.exr" --volume-res "$res" --bounds 0,0,0,4,4,4 --pattern marble \
+  t=$(timed "$kiln" bake --force --volume "$out/marble.exr" --volume-res "$res" --bounds 0,0,0,4,4,4 --pattern marble \
       --frequency 4 --amplitude 3 --octaves 6 --format float --compression none --report "$out/marble.json" --quiet)
 done
 dev=$(json "$out/marble.json" "[s for s in r['stages'] if s['name']=='volume'][0]['device_seconds']")
@@ -60,7 +60,7 @@ if [[ ! -f "$sphere" ]]; then
   "$blender" -b --factory-startup --python "$here/blender/bake_normal.py" -- --make-sphere "$sphere" >> "$log" 2>&1
 fi
 for run in cold warm; do
-  tk=$(timed "$kiln" bake --mesh "$sphere" --solid "$out/kiln_turbulence.exr" --pattern turbulence --frequency 4 \
+  tk=$(timed "$kiln" bake --force --mesh "$sphere" --solid "$out/kiln_turbulence.exr" --pattern turbulence --frequency 4 \
        --octaves 6 --size "$size" --format float --compression none --padding 0 --report "$out/atlas.json" --quiet)
 done
 echo "kiln atlas ${size}^2 turbulence, 6 octaves, float uncompressed EXR: $tk (wall CPU seconds)"

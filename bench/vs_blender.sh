@@ -68,7 +68,7 @@ done
 
 # Does this kiln bake normal maps on meshes yet? (kiln 0.1 refuses --mesh with --normal-ts.)
 kiln_mesh=0
-if "$kiln" bake --mesh "$out/sphere.glb" --height "$out/h_sines.exr" --height-scale "$scale" \
+if "$kiln" bake --force --mesh "$out/sphere.glb" --height "$out/h_sines.exr" --height-scale "$scale" \
      --normal-ts "$out/kiln_probe.exr" --format float --compression none --quiet >> "$log" 2>&1; then
   kiln_mesh=1  # also warms Mesa's shader cache, so the timed runs below start warm
 fi
@@ -95,7 +95,7 @@ for case in sines sines-hf; do
       # kiln with its default filter and with the 6th-order stencil made for high-frequency heights.
       for filter in central central6; do
         map="$out/kiln_${case}_${filter}_s$s.exr"
-        if t=$(wall "$kiln" bake --mesh "$out/sphere.glb" --height "$out/h_$case.exr" --height-scale "$scale" \
+        if t=$(wall "$kiln" bake --force --mesh "$out/sphere.glb" --height "$out/h_$case.exr" --height-scale "$scale" \
                  --normal-ts "$map" --size "${size}x$size" --samples "$s" --filter "$filter" --format float \
                  --compression none --quiet); then
           row "kiln/$filter" "$s" "$size" "$case" $t $(figures "${truth[@]}" --normal-ts "$map")

@@ -356,7 +356,7 @@ class Bench {
     const fs::path png = options_.work_dir / ("height_" + std::to_string(size) + ".png");
     const fs::path out = options_.work_dir / ("normal_" + std::to_string(size) + ".exr");
     write_png16(png, sample_height(a, size, size));
-    std::vector<std::string> args = {options_.kiln_exe.string(), "bake", "--height", png.string(), "--normal-ts",
+    std::vector<std::string> args = {options_.kiln_exe.string(), "bake", "--force", "--height", png.string(), "--normal-ts",
                                      out.string(), "--height-scale", std::to_string(a.height_scale), "--quiet"};
     if (!options_.device.empty()) args.insert(args.end(), {"--device", options_.device});
     const int runs = floors ? 3 : 1;
@@ -571,7 +571,7 @@ class Bench {
         written = c.triangles;
       }
       const fs::path out = options_.work_dir / "sphere_n.exr", report = options_.work_dir / "sphere_n.json";
-      std::vector<std::string> args = {options_.kiln_exe.string(), "bake", "--mesh", glb.string(), "--height",
+      std::vector<std::string> args = {options_.kiln_exe.string(), "bake", "--force", "--mesh", glb.string(), "--height",
                                        std::string("analytic:") + c.height, "--size", std::to_string(c.size),
                                        "--height-scale", std::to_string(c.scale), "--filter",
                                        std::string(to_string(c.filter)), "--samples", std::to_string(c.samples),
@@ -693,7 +693,7 @@ class Bench {
     const fs::path glb = options_.work_dir / "grid.glb";
     const fs::path out = options_.work_dir / "grid_frames.exr";
     write_glb(glb, positions, normals, uvs, indices);
-    std::vector<std::string> args = {options_.kiln_exe.string(), "bake", "--mesh", glb.string(), "--frames",
+    std::vector<std::string> args = {options_.kiln_exe.string(), "bake", "--force", "--mesh", glb.string(), "--frames",
                                      out.string(), "--size", size_name(size, size), "--padding", "0", "--quiet"};
     if (!options_.device.empty()) args.insert(args.end(), {"--device", options_.device});
     const ProcessResult r = run_process(args);
