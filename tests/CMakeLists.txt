@@ -50,3 +50,9 @@ add_test(NAME kiln_golden_selftest COMMAND bash ${CMAKE_SOURCE_DIR}/tests/golden
          ${CMAKE_CURRENT_BINARY_DIR}/golden-selftest)
 set_tests_properties(kiln_golden_selftest PROPERTIES LABELS "cli;golden"
                      ENVIRONMENT "KILN_VALIDATE=1;MESA_SHADER_CACHE_DIR=${CMAKE_BINARY_DIR}/mesa-shader-cache")
+kiln_test(kiln_cli_recipe_tests cli cli_recipe_tests.cpp)
+add_dependencies(kiln_cli_recipe_tests kiln)
+add_test(NAME kiln_pipeline_sample COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/pipeline_sample_test.sh $<TARGET_FILE:kiln>
+         ${CMAKE_SOURCE_DIR})
+set_tests_properties(kiln_pipeline_sample PROPERTIES LABELS cli
+                     ENVIRONMENT "MESA_SHADER_CACHE_DIR=${CMAKE_BINARY_DIR}/mesa-shader-cache")
