@@ -7,6 +7,10 @@
 #include <glm/gtc/matrix_transform.hpp>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
 #include <numbers>
 
 #include "mesh_frames.h"
@@ -173,6 +177,257 @@ TEST_F(Stress, ZeroAndHugeHeights) {
   const MeshNormalMap wild = bake(sphere, &huge, std::nullopt, 64, 1.0);
   ASSERT_TRUE(all_finite(wild.map));
   EXPECT_GT(wild.stats.singular_bump_texels, 0u);
+}
+
+
+// --- Regimes of issue 7 (docs/numerics.md) -------------------------------------------------------------
+
+// Whether the suite runs its long cases (docs/numerics.md: KILN_STRESS_FULL=1 ctest -L stress).
+bool full_mode() {
+  const char* v = std::getenv("KILN_STRESS_FULL");
+  return v && std::string(v) == "1";
+}
+
+class Regimes : public test::DeviceTest {
+ protected:
+  struct Setup {
+    int size = 64, samples = 1, padding = 0;
+    double scale = 0.05;
+    Wrap wrap = Wrap::repeat;
+    Filter filter = Filter::central;
+  };
+  // Bakes twice and asserts the two maps are bit-identical (a rerun gives the same bytes).
+  MeshNormalMap bake(const Scene& scene, const HeightField* field, std::optional<AnalyticField> analytic, const Setup& s) {
+    frames_ = corner_frames(scene, true);
+    MeshNormalJob job;
+    job.scene = &scene;
+    job.frames = &frames_;
+    job.height.field = field;
+    job.height.analytic = analytic;
+    job.height.width = field ? field->width : s.size;
+    job.height.height = field ? field->height : s.size;
+    job.height.scale = s.scale;
+    job.height.wrap = s.wrap;
+    job.height.filter = s.filter;
+    job.width = job.height_texels = s.size;
+    job.samples = s.samples;
+    job.padding = s.padding;
+    job.ts_format = job.os_format = StoredFormat::float32;
+    MeshNormalMap first = bake_mesh_normals(*context_, job);
+    const MeshNormalMap again = bake_mesh_normals(*context_, job);
+    EXPECT_EQ(first.map.texels.size(), again.map.texels.size());
+    EXPECT_EQ(std::memcmp(first.map.texels.data(), again.map.texels.data(), first.map.texels.size() * sizeof(float)), 0)
+        << "a rerun gave other bits";
+    return first;
+  }
+  std::vector<normal_reference::Texel> reference(const Scene& scene, const HeightField* field,
+                                                 std::optional<AnalyticField> analytic, const Setup& s) {
+    normal_reference::Options o;
+    o.width = o.height = s.size;
+    o.samples = s.samples;
+    o.height_scale = s.scale;
+    o.wrap = s.wrap;
+    o.filter = s.filter;
+    return normal_reference::bake(scene, frames_, field, analytic, o);
+  }
+  // The largest angle (degrees) between the map and the reference over texels both cover and the map
+  // does not flag; `compared` counts them.
+  static double worst_against(const MeshNormalMap& m, const std::vector<normal_reference::Texel>& expected,
+                              std::size_t& compared) {
+    double worst = 0;
+    compared = 0;
+    for (std::size_t i = 0; i < expected.size(); ++i) {
+      const float* t = m.map.texels.data() + i * std::size_t(m.map.floats_per_texel);
+      if (expected[i].mask == 0 || t[KILN_MN_MASK_CHANNEL] == 0 || int(t[KILN_MN_MASK_CHANNEL] / 2.0f) != 0) continue;
+      ++compared;
+      worst = std::max(worst, angle_deg(stored_ts(m.map, i), glm::dvec3(expected[i].ts[0], expected[i].ts[1], expected[i].ts[2])));
+    }
+    return worst;
+  }
+  static void expect_finite_stats(const MeshNormalStats& s) {
+    for (const AngleStats* a : {&s.ts_loss, &s.os_loss, &s.discretization}) {
+      EXPECT_TRUE(std::isfinite(a->mean_deg) && std::isfinite(a->p99_deg) && std::isfinite(a->max_deg))
+          << a->mean_deg << " " << a->p99_deg << " " << a->max_deg;
+    }
+  }
+  std::vector<PrimitiveFrames> frames_;
+};
+
+// A curved mesh: a cylinder patch (radius 1, 1.2 rad wide) in n x n quads, UVs over the whole texture.
+Scene cylinder_patch(int n, const glm::dmat4& world = glm::dmat4(1.0)) {
+  Scene scene;
+  scene.file = "cylinder patch";
+  ScenePrimitive p;
+  p.world = world;
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) {
+      const double u = double(i) / n, v = double(j) / n, theta = 1.2 * (u - 0.5);
+      p.positions.push_back({std::sin(theta), 1 - v, std::cos(theta)});
+      p.normals.push_back({std::sin(theta), 0, std::cos(theta)});
+      p.uvs.push_back({u, v});
+    }
+  auto at = [&](int i, int j) { return std::uint32_t(j * (n + 1) + i); };
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      p.indices.insert(p.indices.end(), {at(i, j), at(i, j + 1), at(i + 1, j + 1)});
+      p.indices.insert(p.indices.end(), {at(i, j), at(i + 1, j + 1), at(i + 1, j)});
+    }
+  p.mode = "triangles";
+  scene.triangles = p.indices.size() / 3;
+  scene.primitives.push_back(std::move(p));
+  return scene;
+}
+
+// Slopes up to 89.9 degrees on a curved mesh (not only the unit quad): the ramp h = u with
+// height-scale tan(angle), against the double CPU reference of the same filter.
+TEST_F(Regimes, SteepSlopesOnACurvedMesh) {
+  const Scene patch = cylinder_patch(8);
+  for (double degrees : {45.0, 80.0, 89.0, 89.9}) {
+    Setup s;
+    s.scale = std::tan(degrees * std::numbers::pi / 180.0);
+    s.wrap = Wrap::clamp;
+    s.samples = 4;
+    const MeshNormalMap m = bake(patch, nullptr, AnalyticField::ramp, s);
+    ASSERT_TRUE(all_finite(m.map)) << degrees;
+    expect_finite_stats(m.stats);
+    std::size_t compared = 0;
+    const double worst = worst_against(m, reference(patch, nullptr, AnalyticField::ramp, s), compared);
+    EXPECT_EQ(compared, 64u * 64u) << degrees;
+    EXPECT_LT(worst, 1e-3) << degrees;  // docs/numerics.md: "steep slopes"
+    std::printf("[ figures ] steep %.1f deg on a mesh: max %.3g deg against the reference\n", degrees, worst);
+  }
+}
+
+// Needle triangles of aspect 1e4 (1e5 in the full mode; a fan of 10 000 from (0, 0.5) to the right edge, each 1 long and 1e-4 wide in
+// UV and in 3D), then the same fan stretched 1e4 : 1 in 3D by the node: against the CPU reference.
+TEST_F(Regimes, NeedleTriangles) {
+  for (double stretch : {1.0, 1e4}) {
+    Scene scene = unit_quad_scene();
+    ScenePrimitive& p = scene.primitives[0];
+    p.positions.clear();
+    p.normals.clear();
+    p.uvs.clear();
+    p.tangents.clear();
+    p.indices.clear();
+    p.world = glm::scale(glm::dmat4(1.0), glm::dvec3(stretch, 1, 1));
+    auto vertex = [&](double u, double v) {
+      p.positions.push_back({u, 1 - v, 0.0});
+      p.normals.push_back(glm::normalize(glm::dvec3(0.1 * u, -0.2 * v, 1)));
+      p.uvs.push_back({u, v});
+      return std::uint32_t(p.positions.size() - 1);
+    };
+    const std::uint32_t apex = vertex(0.0, 0.5);
+    const int needles = full_mode() ? 100000 : 10000;  // aspect 1e5 in the full mode
+    std::uint32_t previous = vertex(1.0, 0.0);
+    for (int k = 0; k < needles; ++k) {
+      const std::uint32_t next = vertex(1.0, double(k + 1) / needles);
+      p.indices.insert(p.indices.end(), {apex, next, previous});
+      previous = next;
+    }
+    scene.triangles = p.indices.size() / 3;
+    Setup s;
+    s.scale = 0.05 * stretch;
+    const MeshNormalMap m = bake(scene, nullptr, AnalyticField::sines, s);
+    ASSERT_TRUE(all_finite(m.map)) << stretch;
+    expect_finite_stats(m.stats);
+    EXPECT_EQ(m.stats.degenerate_triangles, 0u);
+    std::size_t compared = 0;
+    const double worst = worst_against(m, reference(scene, nullptr, AnalyticField::sines, s), compared);
+    EXPECT_GT(compared, 64u * 64u * 45 / 100) << stretch;  // the fan covers half the square
+    EXPECT_LT(worst, 0.01) << stretch;  // docs/numerics.md: "slivers and needles"
+    std::printf("[ figures ] needles (3D stretch %g): max %.3g deg against the reference over %zu texels\n", stretch,
+                worst, compared);
+  }
+}
+
+// A triangle of zero UV area (its UVs on a line) but a real 3D area covers nothing: it is counted and the
+// map is bit-identical to the map without it.
+TEST_F(Regimes, ZeroUvAreaTriangleCoversNothing) {
+  const Scene plain = cylinder_patch(4);
+  Scene with = plain;
+  ScenePrimitive& p = with.primitives[0];
+  const auto base = std::uint32_t(p.positions.size());
+  for (double t : {0.1, 0.5, 0.9}) {
+    p.positions.push_back({t, t * t, 1.0});
+    p.normals.push_back({0, 0, 1});
+    p.uvs.push_back({t, t});
+  }
+  p.indices.insert(p.indices.begin(), {base, base + 1, base + 2});
+  with.triangles = p.indices.size() / 3;
+  Setup s;
+  const MeshNormalMap a = bake(plain, nullptr, AnalyticField::bumps, s);
+  const MeshNormalMap b = bake(with, nullptr, AnalyticField::bumps, s);
+  ASSERT_TRUE(all_finite(b.map));
+  EXPECT_EQ(b.stats.degenerate_triangles, 1u);
+  EXPECT_EQ(a.stats.degenerate_triangles, 0u);
+  ASSERT_EQ(a.map.texels.size(), b.map.texels.size());
+  EXPECT_EQ(std::memcmp(a.map.texels.data(), b.map.texels.data(), a.map.texels.size() * sizeof(float)), 0);
+}
+
+// A UV island that crosses the texture's border (u in [-0.25, 0.75], v in [0.5, 1.5]): the part inside is
+// baked as the reference bakes it, the part outside is dropped, padding fills around it with finite values.
+TEST_F(Regimes, IslandAcrossTheTextureBorderWithPadding) {
+  Scene scene = unit_quad_scene();
+  for (glm::dvec2& uv : scene.primitives[0].uvs) uv += glm::dvec2(-0.25, 0.5);
+  for (Wrap wrap : {Wrap::repeat, Wrap::clamp, Wrap::mirror}) {
+    Setup s;
+    s.padding = 4;
+    s.wrap = wrap;
+    s.samples = 4;
+    const MeshNormalMap m = bake(scene, nullptr, AnalyticField::sines, s);
+    ASSERT_TRUE(all_finite(m.map));
+    expect_finite_stats(m.stats);
+    EXPECT_EQ(m.stats.covered_texels, 48u * 32u);
+    std::size_t compared = 0;
+    const double worst = worst_against(m, reference(scene, nullptr, AnalyticField::sines, s), compared);
+    EXPECT_EQ(compared, 48u * 32u);
+    EXPECT_LT(worst, 1e-3);
+    // Padded texels (mask 0, not the background) hold a unit normal and lie within 4 texels of the
+    // island (columns 0..47, rows 32..63): 4 x 32 to its right, 48 x 4 above, 8 at the corner.
+    std::size_t padded = 0;
+    for (int j = 0; j < 64; ++j)
+      for (int i = 0; i < 64; ++i) {
+        const std::size_t k = std::size_t(j) * 64 + std::size_t(i);
+        if (m.map.texels[k * std::size_t(m.map.floats_per_texel) + KILN_MN_MASK_CHANNEL] != 0) continue;
+        const float* stored = m.map.texels.data() + k * std::size_t(m.map.floats_per_texel);
+        // Background: (0.5, 0.5, 1) in dispatched tiles, zeros in tiles never dispatched (the writer fills those).
+        if ((stored[0] == 0 && stored[1] == 0 && stored[2] == 0) || (stored[0] == 0.5f && stored[1] == 0.5f && stored[2] == 1))
+          continue;
+        const glm::dvec3 t = stored_ts(m.map, k);
+        ++padded;
+        EXPECT_NEAR(glm::length(t), 1.0, 1e-5) << i << " " << j;
+        const int dx = std::max(0, i - 47), dy = std::max(0, 32 - j);
+        EXPECT_LE(dx * dx + dy * dy, 16) << i << " " << j;
+      }
+    EXPECT_EQ(padded, 4u * 32 + 48 * 4 + 8);
+  }
+}
+
+// Heights of 1e30 times the largest height scale (1e6) overflow float: 1e36 per unit, times the
+// stencil's W / 2 and the reference stencil's 672 W / 840 beyond 3.4e38. A constant 1e30 has slope 0
+// exactly. No NaN, in the map or in the report's figures; overflowing texels keep the smooth normal.
+TEST_F(Regimes, HugeHeightsTimesHugeScaleOverflow) {
+  const Scene sphere = test::uv_sphere(24, 12);
+  Setup s;
+  s.scale = 1e6;
+  HeightField flat{64, 64, std::vector<float>(64 * 64, 1e30f), "flat 1e30"};
+  const MeshNormalMap level = bake(sphere, &flat, std::nullopt, s);
+  ASSERT_TRUE(all_finite(level.map));
+  expect_finite_stats(level.stats);
+  for (std::size_t i = 0; i < 64 * 64; ++i) {
+    if (level.map.texels[i * std::size_t(level.map.floats_per_texel) + KILN_MN_MASK_CHANNEL] > 0) {
+      ASSERT_LT(angle_deg(stored_ts(level.map, i), glm::dvec3(0, 0, 1)), 1e-4) << i;
+    }
+  }
+  HeightField wild{64, 64, std::vector<float>(64 * 64, 0.0f), "wild 1e30"};
+  for (std::size_t i = 0; i < wild.texels.size(); i += 3) wild.texels[i] = 1e30f;
+  for (Filter f : {Filter::central, Filter::sobel, Filter::central6}) {
+    s.filter = f;
+    const MeshNormalMap m = bake(sphere, &wild, std::nullopt, s);
+    ASSERT_TRUE(all_finite(m.map));
+    expect_finite_stats(m.stats);
+    EXPECT_GT(m.stats.singular_bump_texels, 0u);
+  }
 }
 
 }  // namespace
