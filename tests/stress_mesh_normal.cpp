@@ -19,6 +19,7 @@
 #include "mesh_shapes.h"
 #include "device_test.h"
 #include "normal_reference.h"
+#include "test_support.h"
 
 namespace kiln {
 namespace {
@@ -59,7 +60,7 @@ class Stress : public test::DeviceTest {
 };
 
 // The bump formula is invariant when the mesh and the height scale grow together: a sphere of radius
-// 1e-4 or 1e4 with a height scale scaled alike gives the same tangent-space map as radius 1.
+// 1e-6 ... 1e6 with a height scale scaled alike gives the same tangent-space map as radius 1.
 TEST_F(Stress, TinyAndHugeMeshesGiveTheSameMap) {
   const MeshNormalMap unit = bake(test::uv_sphere(32, 16), nullptr, AnalyticField::sines, 256, 0.3);
   for (double s : {1e-6, 1e-4, 1e4, 1e6}) {
@@ -68,15 +69,16 @@ TEST_F(Stress, TinyAndHugeMeshesGiveTheSameMap) {
     double worst = 0;
     for (std::size_t i = 0; i < 256 * 256; ++i) worst = std::max(worst, angle_deg(stored_ts(unit.map, i), stored_ts(scaled.map, i)));
     EXPECT_LT(worst, 1e-3) << "radius " << s;
+    std::printf("[ figures ] radius %g: max %.3g deg from the radius-1 map\n", s, worst);
     EXPECT_EQ(scaled.stats.singular_bump_texels, 0u) << s;
     EXPECT_NEAR(scaled.stats.ts_truth->p99_deg, unit.stats.ts_truth->p99_deg, 1e-3) << s;
   }
 }
 
-// P_u and P_v come from the primitive's own positions: a node 1e5 or 1e7 from the origin changes nothing.
+// P_u and P_v come from the primitive's own positions: a node 1e3 ... 1e7 from the origin changes nothing.
 TEST_F(Stress, FarFromTheOriginLosesNothing) {
   const MeshNormalMap home = bake(test::uv_sphere(32, 16), nullptr, AnalyticField::bumps, 256, 0.2);
-  for (double d : {1e3, 1e5, 1e7}) {
+  for (double d : {1e3, 1e5, 1e6, 1e7}) {
     glm::dmat4 world(1.0);
     world[3] = glm::dvec4(d, -d, 0.5 * d, 1.0);
     const MeshNormalMap far = bake(test::uv_sphere(32, 16, world), nullptr, AnalyticField::bumps, 256, 0.2);
@@ -369,19 +371,23 @@ TEST_F(Regimes, ZeroUvAreaTriangleCoversNothing) {
 TEST_F(Regimes, IslandAcrossTheTextureBorderWithPadding) {
   Scene scene = unit_quad_scene();
   for (glm::dvec2& uv : scene.primitives[0].uvs) uv += glm::dvec2(-0.25, 0.5);
+  // A height map (not an analytic field, which extends itself): the stencils at the border read through --wrap.
+  const HeightField heights = test::random_heights(64, 64, 11);
+  std::vector<std::vector<float>> border_columns;
   for (Wrap wrap : {Wrap::repeat, Wrap::clamp, Wrap::mirror}) {
     Setup s;
     s.padding = 4;
     s.wrap = wrap;
     s.samples = 4;
-    const MeshNormalMap m = bake(scene, nullptr, AnalyticField::sines, s);
+    const MeshNormalMap m = bake(scene, &heights, std::nullopt, s);
     ASSERT_TRUE(all_finite(m.map));
     expect_finite_stats(m.stats);
     EXPECT_EQ(m.stats.covered_texels, 48u * 32u);
     std::size_t compared = 0;
-    const double worst = worst_against(m, reference(scene, nullptr, AnalyticField::sines, s), compared);
+    const double worst = worst_against(m, reference(scene, &heights, std::nullopt, s), compared);
     EXPECT_EQ(compared, 48u * 32u);
     EXPECT_LT(worst, 1e-3);
+    std::printf("[ figures ] island across the border, wrap %d: max %.3g deg against the reference\n", int(wrap), worst);
     // Padded texels (mask 0, not the background) hold a unit normal and lie within 4 texels of the
     // island (columns 0..47, rows 32..63): 4 x 32 to its right, 48 x 4 above, 8 at the corner.
     std::size_t padded = 0;
@@ -400,7 +406,13 @@ TEST_F(Regimes, IslandAcrossTheTextureBorderWithPadding) {
         EXPECT_LE(dx * dx + dy * dy, 16) << i << " " << j;
       }
     EXPECT_EQ(padded, 4u * 32 + 48 * 4 + 8);
+    border_columns.emplace_back();
+    for (std::size_t j = 32; j < 64; ++j)
+      for (int c = 0; c < 3; ++c) border_columns.back().push_back(m.map.texels[j * 64 * std::size_t(m.map.floats_per_texel) + std::size_t(c)]);
   }
+  // The texels at u = 0 read across the border: each wrap mode gives them other normals.
+  EXPECT_NE(border_columns[0], border_columns[1]);
+  EXPECT_NE(border_columns[1], border_columns[2]);
 }
 
 // Heights of 1e30 times the largest height scale (1e6) overflow float: 1e36 per unit, times the
@@ -427,6 +439,9 @@ TEST_F(Regimes, HugeHeightsTimesHugeScaleOverflow) {
     ASSERT_TRUE(all_finite(m.map));
     expect_finite_stats(m.stats);
     EXPECT_GT(m.stats.singular_bump_texels, 0u);
+    std::printf("[ figures ] 1e30 x 1e6 heights, filter %d: %llu of %llu covered texels flagged\n", int(f),
+                static_cast<unsigned long long>(m.stats.singular_bump_texels),
+                static_cast<unsigned long long>(m.stats.covered_texels));
   }
 }
 
