@@ -370,14 +370,14 @@ bool apply_solid_texts(const SolidTexts& texts, kiln::BakeRequest& request) {
   }
   if (!texts.bounds.empty()) {
     if (!parse_numbers(texts.bounds, 6, v)) {
-      std::fprintf(stderr, "error: --bounds %s: expected six numbers x0,y0,z0,x1,y1,z1\n", texts.bounds.c_str());
+      std::fprintf(stderr, "error: --bounds %s: expected six finite numbers x0,y0,z0,x1,y1,z1\n", texts.bounds.c_str());
       return false;
     }
     std::copy(v.begin(), v.end(), request.volume_bounds.begin());
   }
   if (!texts.phase.empty()) {
     if (!parse_numbers(texts.phase, 3, v)) {
-      std::fprintf(stderr, "error: --phase %s: expected three numbers x,y,z\n", texts.phase.c_str());
+      std::fprintf(stderr, "error: --phase %s: expected three finite numbers x,y,z\n", texts.phase.c_str());
       return false;
     }
     std::copy(v.begin(), v.end(), request.solid.phase.begin());
@@ -385,7 +385,7 @@ bool apply_solid_texts(const SolidTexts& texts, kiln::BakeRequest& request) {
   std::string bad;
   if (!parse_transforms(texts.transforms, request.solid.transform, bad)) {
     std::fprintf(stderr,
-                 "error: --transform %s: expected 16 numbers (row-major 4x4), translate:X,Y,Z, scale:S or scale:X,Y,Z\n",
+                 "error: --transform %s: expected 16 finite numbers (row-major 4x4), translate:X,Y,Z, scale:S or scale:X,Y,Z\n",
                  bad.c_str());
     return false;
   }

@@ -158,17 +158,19 @@ TEST(StressCli, NonFiniteHeightTexelsOnAMeshAreRefused) {
 TEST(StressCli, NonFiniteOptionsAreRefused) {
   TempDir dir;
   const std::string out = (dir / "n.exr").string(), vol = (dir / "v.exr").string();
+  // The message names the option (checked as the `file`) and says the value must be finite or in range.
+  const std::initializer_list<std::string> problem = {"must be finite", "finite numbers", "not in range"};
   for (const char* bad : {"nan", "inf", "-inf", "1e400"}) {
     SCOPED_TRACE(bad);
     expect_refused(dir, {"bake", "--height", "analytic:sines", "--size", "8", "--normal-ts", out, "--height-scale", bad},
-                   kUsage, "", {"--height-scale"});
+                   kUsage, "--height-scale", problem);
     const std::string b = std::string("0,0,0,1,") + bad + ",1";
-    expect_refused(dir, {"bake", "--volume", vol, "--volume-res", "4", "--bounds", b}, kUsage, "", {"--bounds"});
-    expect_refused(dir, {"bake", "--volume", vol, "--volume-res", "4", "--frequency", bad}, kUsage, "", {"--frequency"});
-    expect_refused(dir, {"bake", "--volume", vol, "--volume-res", "4", "--phase", std::string("0,") + bad + ",0"}, kUsage, "",
-                   {"--phase"});
+    expect_refused(dir, {"bake", "--volume", vol, "--volume-res", "4", "--bounds", b}, kUsage, "--bounds", problem);
+    expect_refused(dir, {"bake", "--volume", vol, "--volume-res", "4", "--frequency", bad}, kUsage, "--frequency", problem);
+    expect_refused(dir, {"bake", "--volume", vol, "--volume-res", "4", "--phase", std::string("0,") + bad + ",0"}, kUsage,
+                   "--phase", problem);
     expect_refused(dir, {"bake", "--volume", vol, "--volume-res", "4", "--transform", std::string("translate:0,") + bad + ",0"},
-                   kUsage, "", {"--transform"});
+                   kUsage, "--transform", problem);
   }
 }
 
