@@ -1,6 +1,7 @@
 # Tests by kind (STYLE.md 7), selected with ctest labels:
 #   unit: no Vulkan;  gpu: any Vulkan device (lavapipe on CI), validation layer on;  cli: the kiln
 #   executable's exit codes, messages and files.
+#   stress: numerical regimes (docs/numerics.md); KILN_STRESS_FULL=1 adds the long cases.
 find_package(GTest CONFIG REQUIRED)
 
 add_library(kiln_test_support STATIC reference.cpp test_support.cpp)
