@@ -336,7 +336,9 @@ TEST_F(Regimes, NeedleTriangles) {
     std::size_t compared = 0;
     const double worst = worst_against(m, reference(scene, nullptr, AnalyticField::sines, s), compared);
     EXPECT_GT(compared, 64u * 64u * 45 / 100) << stretch;  // the fan covers half the square
-    EXPECT_LT(worst, 0.01) << stretch;  // docs/numerics.md: "slivers and needles"
+    // docs/numerics.md, "needles": 3e-4 deg at aspect 1e4; at 1e5 a needle is 0.5 snap units (1/768 texel)
+    // wide at 64^2, the device's float barycentrics of such triangles differ from the double ones by 0.022 deg.
+    EXPECT_LT(worst, needles > 10000 ? 0.05 : 0.01) << stretch;
     std::printf("[ figures ] needles (3D stretch %g): max %.3g deg against the reference over %zu texels\n", stretch,
                 worst, compared);
   }
