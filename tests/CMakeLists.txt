@@ -1,6 +1,7 @@
 # Tests by kind (STYLE.md 7), selected with ctest labels:
 #   unit: no Vulkan;  gpu: any Vulkan device (lavapipe on CI), validation layer on;  cli: the kiln
 #   executable's exit codes, messages and files.
+#   stress: numerical regimes (docs/numerics.md); KILN_STRESS_FULL=1 adds the long cases.
 find_package(GTest CONFIG REQUIRED)
 
 add_library(kiln_test_support STATIC reference.cpp test_support.cpp)
@@ -30,6 +31,8 @@ kiln_test(kiln_gpu_tests gpu gpu_height_normal.cpp)
 kiln_test(kiln_raster_tests gpu gpu_uv_raster.cpp raster_reference.cpp)
 kiln_test(kiln_mesh_normal_tests gpu gpu_mesh_normal.cpp normal_reference.cpp raster_reference.cpp)
 kiln_test(kiln_stress_tests stress stress_mesh_normal.cpp normal_reference.cpp raster_reference.cpp)
+kiln_test(kiln_stress_cli_tests stress stress_cli.cpp solid_reference.cpp)
+add_dependencies(kiln_stress_cli_tests kiln)
 kiln_test(kiln_eval_gpu_tests gpu gpu_normal_eval.cpp)
 kiln_test(kiln_solid_unit_tests unit unit_solid.cpp solid_reference.cpp)
 kiln_test(kiln_solid_gpu_tests gpu gpu_solid.cpp solid_reference.cpp)
