@@ -71,12 +71,24 @@ add_custom_command(
   COMMENT "embed: the GLSL around user patterns"
   VERBATIM)
 
+# Scripts `kiln bench` writes out and runs: the Blender bake of its Pareto planes and the plot.
+set(KILN_BENCH_TEXT ${CMAKE_BINARY_DIR}/generated/kiln_bench_text.h)
+add_custom_command(
+  OUTPUT ${KILN_BENCH_TEXT}
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${KILN_BENCH_TEXT}
+          -DENTRIES=blender_bake_normal=${CMAKE_SOURCE_DIR}/bench/blender/bake_normal.py,pareto=${CMAKE_SOURCE_DIR}/bench/pareto.py
+          -P ${CMAKE_SOURCE_DIR}/cmake/KilnEmbedText.cmake
+  DEPENDS cmake/KilnEmbedText.cmake bench/blender/bake_normal.py bench/pareto.py
+  COMMENT "embed: the benchmark's Python scripts"
+  VERBATIM)
+
 configure_file(src/version.h.in ${CMAKE_BINARY_DIR}/generated/kiln_version.h @ONLY)
 
 add_library(kiln_core STATIC
   src/analytic.cpp
   src/bake.cpp
   src/bench.cpp
+  src/bench_compare.cpp
   src/exr_reader.cpp
   src/exr_writer.cpp
   src/frames_output.cpp
@@ -105,7 +117,8 @@ add_library(kiln_core STATIC
   src/version.cpp
   src/vk_context.cpp
   ${KILN_SHADER_HEADERS}
-  ${KILN_SOLID_GLSL})
+  ${KILN_SOLID_GLSL}
+  ${KILN_BENCH_TEXT})
 target_include_directories(kiln_core
   PUBLIC src
   PRIVATE ${CMAKE_BINARY_DIR}/generated ${CMAKE_BINARY_DIR}/shaders compute)

@@ -28,6 +28,7 @@ constexpr int kExitUsage = 2;
 constexpr int kExitInput = 3;
 constexpr int kExitDevice = 4;
 constexpr int kExitOutput = 5;
+constexpr int kExitRegression = 6;  // kiln bench --compare: a configuration got slower or less accurate
 constexpr int kExitCancelled = 130;
 
 int exit_code(kiln::ErrorCode code) {
@@ -532,6 +533,15 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   bench->add_option("--device", bench_options.device, "Vulkan device: index or part of its name");
   bench->add_flag("--validate", bench_options.validate, "Enable the Vulkan validation layer");
+  bench->add_flag("!--no-blender", bench_options.blender,
+                  "Leave Blender out of the Pareto planes even when `blender` is on PATH");
+  bench->add_option("--compare", bench_options.compare,
+                    "A former run's bench.json: mark every configuration slower (beyond the noise measured) or "
+                    "less accurate; exit 6 when any is")
+      ->check(CLI::ExistingFile);
+  bench->add_option("--only", bench_options.only,
+                    "Run only these sections (comma-separated): compute, filters, tangents, frames, normals, "
+                    "pareto, skips, png");
 
   EvalCommand eval_command;
   add_eval_command(app, eval_command);
@@ -604,9 +614,10 @@ int main(int argc, char** argv) {
       std::fflush(stdout);
     });
     if (!result) return report_error(result.error());
+    for (const std::string& line : result->summary) std::printf("%s\n", line.c_str());
     std::printf("machine: %s\nresults: %s/bench.json, %s/bench.csv\n", result->machine.c_str(), bench_out.c_str(),
                 bench_out.c_str());
-    return kExitOk;
+    return result->regressions > 0 ? kExitRegression : kExitOk;
   }
 
   if (!*bake) {

@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages kiln needs that are not installed yet (apt-get; sudo when not root).
 # Every dependency is a Debian package; nothing is downloaded from elsewhere.
+#   scripts/install-deps.sh          what building, testing and baking need
+#   scripts/install-deps.sh --bench  also what `kiln bench` draws its Pareto plots with (matplotlib)
 set -euo pipefail
 
 packages=(
@@ -11,6 +13,7 @@ packages=(
   libcli11-dev nlohmann-json3-dev libgtest-dev libxxhash-dev
   openimageio-tools
 )
+[ "${1:-}" = "--bench" ] && packages+=(python3 python3-matplotlib)
 
 # The Khronos glTF-Validator (npm) checks the meshes kiln writes; Node.js from Debian when none is here.
 command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)

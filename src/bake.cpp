@@ -202,7 +202,10 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress) {
     }
     return *context;
   };
-  if (!request.mesh_path.empty()) {
+  // A mesh given with nothing but a --volume is not read: no output would use it (plan.cpp says so).
+  const bool mesh_used = !request.normal_ts_path.empty() || !request.normal_os_path.empty() ||
+                         !request.mesh_out_path.empty() || !request.frames_path.empty() || !request.solid_path.empty();
+  if (!request.mesh_path.empty() && mesh_used) {
     Clock::time_point t = Clock::now();
     report_progress("mesh", 0.0);
     SceneOptions scene_options;

@@ -4,6 +4,8 @@
 #include <Imath/half.h>
 #include <fcntl.h>
 #include <spawn.h>
+#include <sys/resource.h>
+#include <unistd.h>
 #include <sys/wait.h>
 
 #include <algorithm>
@@ -16,7 +18,11 @@
 
 #include <nlohmann/json.hpp>
 
+#include "analytic.h"
+#include "bench_compare.h"
 #include "exr_writer.h"
+#include "kiln_bench_text.h"
+#include "normal_eval.h"
 #include "failure.h"
 #include "gltf_asset.h"
 #include "height_map.h"
@@ -133,6 +139,7 @@ AngleStats error_against_truth(const fs::path& exr, const AnalyticHeight& a) {
 struct ProcessResult {
   int status = -1;
   double seconds = 0;
+  double cpu_seconds = 0;  // user + system of the child
   double peak_rss_mib = 0;
 };
 
@@ -147,14 +154,16 @@ double peak_resident_mib(pid_t pid) {
   return 0.0;
 }
 
-// Runs a command as a child process: its wall time and peak resident memory, sampled every 5 ms.
-ProcessResult run_process(const std::vector<std::string>& args) {
+// Runs a command as a child process: its wall time, CPU time and peak resident memory (sampled every
+// 5 ms). Its standard output goes to /dev/null, and its standard error too when `quiet`.
+ProcessResult run_process(const std::vector<std::string>& args, bool quiet = false) {
   std::vector<char*> argv;
   for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+  if (quiet) posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
   ProcessResult r;
   Clock::time_point start = Clock::now();
   pid_t pid = 0;
@@ -162,15 +171,69 @@ ProcessResult run_process(const std::vector<std::string>& args) {
   posix_spawn_file_actions_destroy(&actions);
   if (spawned != 0) return r;
   int status = 0;
+  rusage usage{};
   for (;;) {
     r.peak_rss_mib = std::max(r.peak_rss_mib, peak_resident_mib(pid));
-    pid_t done = waitpid(pid, &status, WNOHANG);
+    pid_t done = wait4(pid, &status, WNOHANG, &usage);
     if (done == pid || done < 0) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   r.seconds = seconds_since(start);
+  r.cpu_seconds = double(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+                  1e-6 * double(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
   r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
+}
+
+// The best of `runs` whole processes: seconds, CPU seconds and memory of the fastest, the spread
+// (slowest - fastest) / fastest that `kiln bench --compare` takes as this row's noise.
+BenchRow timed_process(const std::vector<std::string>& args, int runs, const std::string& what) {
+  BenchRow row;
+  double slowest = 0;
+  row.seconds = 1e30;
+  for (int k = 0; k < runs; ++k) {
+    const ProcessResult r = run_process(args);
+    if (r.status != 0) fail(ErrorCode::internal, what, "the benchmark process failed (exit " + std::to_string(r.status) + ")");
+    slowest = std::max(slowest, r.seconds);
+    if (r.seconds < row.seconds) {
+      row.seconds = r.seconds;
+      row.cpu_seconds = r.cpu_seconds;
+      row.peak_rss_mib = r.peak_rss_mib;
+    }
+  }
+  row.runs = runs;
+  row.spread = runs > 1 ? (slowest - row.seconds) / row.seconds : 0.0;
+  return row;
+}
+
+// The seconds a bake's JSON report gives a stage (-1 when absent).
+double stage_seconds(const fs::path& report, const std::string& stage) {
+  std::ifstream in(report);
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (!j.is_object() || !j.contains("stages")) return -1;
+  for (const auto& st : j["stages"])
+    if (st.value("name", std::string()) == stage) return st.value("seconds", -1.0);
+  return -1;
+}
+
+std::string fixed(double v, int digits) {
+  char text[64];
+  std::snprintf(text, sizeof text, "%.*f", digits, v);
+  return text;
+}
+
+// The full path of an executable on PATH, or "".
+std::string find_on_path(const std::string& name) {
+  const char* path = std::getenv("PATH");
+  std::string dirs = path ? path : "";
+  std::size_t start = 0;
+  while (start <= dirs.size()) {
+    const std::size_t end = std::min(dirs.find(':', start), dirs.size());
+    const fs::path candidate = fs::path(dirs.substr(start, end - start)) / name;
+    if (end > start && access(candidate.c_str(), X_OK) == 0) return candidate.string();
+    start = end + 1;
+  }
+  return "";
 }
 
 void write_png16(const fs::path& path, const HeightField& f) {
@@ -257,6 +320,34 @@ void write_uv_sphere(const fs::path& glb, std::uint64_t triangles) {
   write_glb(glb, positions, normals, uvs, indices);
 }
 
+// A torus (major radius 1, minor 0.4, around +y) of about `triangles` triangles whose second half is a
+// mirrored UV island: phi in [0, pi] maps to u in [0, 0.5], phi in [pi, 2 pi] to u falling from 1 to 0.5,
+// so MikkTSpace gives that half w = -1. v = tube angle / 2 pi.
+void write_mirrored_torus(const fs::path& glb, std::uint64_t triangles) {
+  const int tube = std::max(4, int(std::sqrt(double(triangles) / 5.0)));
+  const int half = std::max(2, int(double(triangles) / (4.0 * tube)));
+  std::vector<float> positions, normals, uvs;
+  std::vector<std::uint32_t> indices;
+  for (int side = 0; side < 2; ++side) {
+    const std::uint32_t base = std::uint32_t(positions.size() / 3);
+    for (int j = 0; j <= half; ++j)
+      for (int k = 0; k <= tube; ++k) {
+        const double s = double(j) / half, phi = std::numbers::pi * (side + s), theta = 2 * std::numbers::pi * k / tube;
+        const double c[3] = {std::cos(phi), 0.0, -std::sin(phi)};
+        const double n[3] = {std::cos(theta) * c[0], std::sin(theta), std::cos(theta) * c[2]};
+        for (int a = 0; a < 3; ++a) positions.push_back(float(c[a] + 0.4 * n[a])), normals.push_back(float(n[a]));
+        uvs.insert(uvs.end(), {float(side == 0 ? 0.5 * s : 1.0 - 0.5 * s), float(double(k) / tube)});
+      }
+    for (int j = 0; j < half; ++j)
+      for (int k = 0; k < tube; ++k) {
+        const std::uint32_t a = base + std::uint32_t(j * (tube + 1) + k), b = a + 1,
+                            c = a + std::uint32_t(tube + 1), d = c + 1;
+        indices.insert(indices.end(), {a, b, c, b, d, c});
+      }
+  }
+  write_glb(glb, positions, normals, uvs, indices);
+}
+
 std::string size_name(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
 
 class Bench {
@@ -314,8 +405,7 @@ class Bench {
     const AnalyticHeight a = smooth_sines();
     const HeightField field = sample_height(a, size, size);
     auto context = VulkanContext::create({options_.device, options_.validate});
-    result_.machine = context->device_info().name + " (" + context->device_info().driver_info + "), " +
-                      std::to_string(std::thread::hardware_concurrency()) + " CPU threads";
+    describe_machine(*context);
     for (Filter filter : {Filter::central, Filter::sobel}) {
       HeightNormalJob job;
       job.height = &field;
@@ -549,6 +639,7 @@ class Bench {
       const char* format;
       const char* compression;
       float scale;
+      const char* mesh = "sphere";  // or "torus": mirrored UV islands
     };
     std::vector<Case> cases;
     if (quick) {
@@ -560,15 +651,26 @@ class Bench {
         for (Filter f : {Filter::central, Filter::sobel, Filter::central4, Filter::central6})
           for (int samples : {1, 4})
             cases.push_back({2048, 20'000, h, f, samples, "float", "none", std::string(h) == "sines" ? 0.3f : 0.01f});
+      // Steep Gaussian bumps (slopes to ~80 degrees on the sphere) and a torus whose second half is a
+      // mirrored UV island (MikkTSpace w = -1 there).
+      for (Filter f : {Filter::central, Filter::central6}) {
+        cases.push_back({2048, 20'000, "bumps", f, 1, "float", "none", 1.0f});
+        cases.push_back({2048, 20'000, "sines", f, 1, "float", "none", 0.3f, "torus"});
+      }
       cases.push_back({4096, 100'000, "sines", Filter::central, 4, "half", "zip", 0.3f});
       cases.push_back({4096, 100'000, "sines", Filter::central, 1, "half", "zip", 0.3f});
     }
-    std::uint64_t written = 0;
-    const fs::path glb = options_.work_dir / "sphere.glb";
+    std::string written;
+    const fs::path glb = options_.work_dir / "mesh.glb";
     for (const Case& c : cases) {
-      if (c.triangles != written) {
-        write_uv_sphere(glb, c.triangles);
-        written = c.triangles;
+      const std::string mesh = std::string(c.mesh) + " " + std::to_string(c.triangles);
+      if (mesh != written) {
+        if (std::string(c.mesh) == "torus") {
+          write_mirrored_torus(glb, c.triangles);
+        } else {
+          write_uv_sphere(glb, c.triangles);
+        }
+        written = mesh;
       }
       const fs::path out = options_.work_dir / "sphere_n.exr", report = options_.work_dir / "sphere_n.json";
       std::vector<std::string> args = {options_.kiln_exe.string(), "bake", "--mesh", glb.string(), "--height",
@@ -584,7 +686,7 @@ class Bench {
       const nlohmann::json j = nlohmann::json::parse(in);
       const nlohmann::json& e = j["outputs"][0]["error"];
       BenchRow row;
-      row.name = std::string("normal-ts: sphere ") + c.height;
+      row.name = std::string("normal-ts: ") + c.mesh + " " + c.height;
       row.config = size_name(c.size, c.size) + " " + std::string(to_string(c.filter)) + " s" + std::to_string(c.samples) +
                    " " + c.format + (std::string(c.compression) == "none" ? "" : " zip");
       row.seconds = r.seconds;
@@ -597,6 +699,8 @@ class Bench {
       double stage = 0;
       for (const auto& st : j["stages"])
         if (st["name"] == "mesh_normal") stage = st["seconds"];
+      row.compute_seconds = stage;
+      row.cpu_seconds = r.cpu_seconds;
       row.note = "whole process, " + std::to_string(j["mesh"]["triangles"].get<std::uint64_t>()) + " tris, scale " +
                  std::to_string(c.scale).substr(0, 4) + "; mesh stage " + std::to_string(stage).substr(0, 5) +
                  " s; discretization estimate mean " + std::to_string(e["discretization"]["mean_deg"].get<double>()) +
@@ -709,26 +813,264 @@ class Bench {
     add(row);
   }
 
+  // Time against error on planes shared with Blender (docs/benchmarks.md, "Pareto planes"): the bench
+  // UV sphere (~4k triangles) with the `sines` and `sines-hf` heights written as float EXRs that both
+  // tools read, height scale 0.003 (= Blender's Bump Distance), both writing an uncompressed float EXR.
+  // kiln: filters central and central6 at 1, 4 and 16 samples, each the best of two whole processes;
+  // Blender 3.4 Cycles (when on PATH and asked for) at 1, 4 and 16 samples, one run each. Every map is
+  // measured by kiln eval's CPU evaluation against the exact bump normal (Blender's decoded with its
+  // per-pixel bitangent, green up: measured in docs/benchmarks.md).
+  void pareto(int size, bool quick) {
+    const fs::path glb = options_.work_dir / "pareto_sphere.glb";
+    write_uv_sphere(glb, 4000);
+    const std::string blender = options_.blender && !quick ? find_on_path("blender") : "";
+    const fs::path script = options_.work_dir / "bake_normal.py";
+    if (!blender.empty()) std::ofstream(script) << kiln_text_blender_bake_normal;
+    const double scale = 0.003;
+    const std::vector<int> sample_counts = quick ? std::vector<int>{1, 4} : std::vector<int>{1, 4, 16};
+    bool warm = false;
+    for (AnalyticField field : {AnalyticField::sines, AnalyticField::sines_hf}) {
+      const std::string height(analytic_field_name(field));
+      const fs::path h = options_.work_dir / ("pareto_h_" + height + ".exr");
+      AnalyticImageRequest image;
+      image.field = field;
+      image.width = image.height = size;
+      image.output = h;
+      image.compression = Compression::none;
+      if (auto written = write_analytic_image(image); !written) throw Failure(written.error());
+      const std::string plane = "normal-ts: sphere " + height + " " + size_name(size, size);
+      auto measure = [&](const fs::path& map, Bitangent bitangent) {
+        NormalEvalRequest q;
+        q.mesh_path = glb;
+        q.map_path = map;
+        q.space = NormalSpace::tangent;
+        q.height = "analytic:" + height;
+        q.height_scale = scale;
+        q.normal_y = NormalY::up;
+        q.encoding = Encoding::unorm;
+        q.bitangent = bitangent;
+        auto r = evaluate_normal_map(q);
+        if (!r) throw Failure(r.error());
+        return r->stats.error;
+      };
+      for (Filter filter : {Filter::central, Filter::central6})
+        for (int samples : sample_counts) {
+          const fs::path out = options_.work_dir / "pareto_kiln.exr", report = options_.work_dir / "pareto_kiln.json";
+          std::vector<std::string> args = {options_.kiln_exe.string(), "bake", "--mesh", glb.string(), "--height",
+                                           h.string(), "--height-scale", std::to_string(scale), "--size",
+                                           std::to_string(size), "--filter", std::string(to_string(filter)),
+                                           "--samples", std::to_string(samples), "--format", "float",
+                                           "--compression", "none", "--normal-ts", out.string(), "--report",
+                                           report.string(), "--quiet"};
+          if (!options_.device.empty()) args.insert(args.end(), {"--device", options_.device});
+          if (!warm) run_process(args), warm = true;  // Mesa's shader cache, the page cache
+          BenchRow row = timed_process(args, quick ? 1 : 2, out.string());
+          row.name = "pareto: " + plane;
+          row.plane = plane;
+          row.config = std::string(to_string(filter)) + " s" + std::to_string(samples);
+          row.compute_seconds = stage_seconds(report, "mesh_normal");
+          row.mtexel_per_s = double(size) * size / row.seconds * 1e-6;
+          row.error = measure(out, Bitangent::vertex);
+          row.note = "whole process, float uncompressed EXR in and out; cpu " + fixed(row.cpu_seconds, 2) +
+                     " s; mesh stage " + fixed(row.compute_seconds, 3) + " s";
+          add(row);
+        }
+      if (blender.empty()) continue;
+      for (int samples : sample_counts) {
+        const fs::path out = options_.work_dir / "pareto_blender.exr";
+        const std::vector<std::string> args = {blender, "-b", "--factory-startup", "--python", script.string(), "--",
+                                               "--mesh", glb.string(), "--height", h.string(), "--distance",
+                                               std::to_string(scale), "--size", std::to_string(size), "--samples",
+                                               std::to_string(samples), "--out", out.string()};
+        fs::remove(out);
+        const ProcessResult r = run_process(args, true);
+        BenchRow row;
+        row.name = "pareto: " + plane;
+        row.plane = plane;
+        row.tool = "blender";
+        row.config = "cycles s" + std::to_string(samples);
+        if (r.status != 0 || !fs::exists(out)) {
+          row.seconds = -1;
+          row.note = "Blender failed (exit " + std::to_string(r.status) + "): run " + script.string() + " by hand";
+          add(row);
+          continue;
+        }
+        row.seconds = r.seconds;
+        row.cpu_seconds = r.cpu_seconds;
+        row.mtexel_per_s = double(size) * size / r.seconds * 1e-6;
+        row.peak_rss_mib = r.peak_rss_mib;
+        row.error = measure(out, Bitangent::pixel);
+        row.note = "Blender 3.4 Cycles Bump node, 1 run, whole process; cpu " + fixed(r.cpu_seconds, 2) + " s";
+        add(row);
+      }
+    }
+    if (options_.blender && !quick && blender.empty())
+      result_.summary.push_back("Blender not found on PATH: the Pareto planes have kiln's points only");
+  }
+
+  // "Skip what the scene doesn't need": pairs of whole processes where the second asks for less, or for
+  // the same in a way kiln can shortcut, each with the stages its report says ran and were skipped.
+  void skips(int size) {
+    const fs::path quad = options_.work_dir / "skip_quad.glb", sphere = options_.work_dir / "skip_sphere.glb",
+                   tangents = options_.work_dir / "skip_sphere_t.glb";
+    write_glb(quad, {0, 1, 0, 0, 0, 0, 1, 1, 0, 1, 0, 0}, {0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1},
+              {0, 0, 0, 1, 1, 0, 1, 1}, {0, 1, 2, 2, 1, 3});
+    write_uv_sphere(sphere, 20'000);
+    const std::string n = std::to_string(size);
+    const fs::path h = options_.work_dir / "skip_h.exr";
+    AnalyticImageRequest image;
+    image.width = image.height = size;
+    image.output = h;
+    if (auto written = write_analytic_image(image); !written) throw Failure(written.error());
+    const fs::path out = options_.work_dir / "skip_out.exr", out2 = options_.work_dir / "skip_out2.exr",
+                   glb_out = options_.work_dir / "skip_out.glb";
+    // Makes the sphere with valid tangents for the third pair.
+    run_process({options_.kiln_exe.string(), "bake", "--mesh", sphere.string(), "--mesh-out", tangents.string(),
+                 "--quiet"});
+    struct Pair {
+      const char* what;
+      std::vector<std::string> full, lean;
+      const char* full_name;
+      const char* lean_name;
+    };
+    const std::vector<std::string> normal = {"--height", h.string(), "--normal-ts", out.string(), "--size", n};
+    auto join = [](std::vector<std::string> a, const std::vector<std::string>& b) {
+      a.insert(a.end(), b.begin(), b.end());
+      return a;
+    };
+    const std::vector<Pair> pairs = {
+        {"unit quad: no mesh stages", join({"--mesh", quad.string()}, normal), normal, "the quad as a mesh",
+         "no --mesh (unit quad)"},
+        {"--mesh-out only: no device", join({"--mesh", sphere.string(), "--mesh-out", glb_out.string()}, normal),
+         {"--mesh", sphere.string(), "--mesh-out", glb_out.string()}, "with --normal-ts", "--mesh-out only"},
+        {"valid tangents: no MikkTSpace",
+         {"--mesh", tangents.string(), "--tangents", "recompute", "--mesh-out", glb_out.string()},
+         {"--mesh", tangents.string(), "--mesh-out", glb_out.string()}, "--tangents recompute", "tangents kept"},
+        {"second output from the same frames", join({"--mesh", sphere.string(), "--normal-os", out2.string()}, normal),
+         join({"--mesh", sphere.string()}, normal), "--normal-ts + --normal-os", "--normal-ts alone"},
+        {"volume: no mesh stages",
+         {"--mesh", sphere.string(), "--volume", out.string(), "--volume-res", "64", "--bounds", "-1,-1,-1,1,1,1",
+          "--pattern", "marble"},
+         {"--volume", out.string(), "--volume-res", "64", "--bounds", "-1,-1,-1,1,1,1", "--pattern", "marble"},
+         "with --mesh", "no --mesh"},
+    };
+    for (const Pair& p : pairs)
+      for (int lean = 0; lean < 2; ++lean) {
+        const fs::path report = options_.work_dir / "skip_report.json";
+        std::vector<std::string> args = {options_.kiln_exe.string(), "bake"};
+        const std::vector<std::string>& extra = lean ? p.lean : p.full;
+        args.insert(args.end(), extra.begin(), extra.end());
+        args.insert(args.end(), {"--report", report.string(), "--quiet"});
+        if (!options_.device.empty()) args.insert(args.end(), {"--device", options_.device});
+        run_process(args);  // warm-up
+        BenchRow row = timed_process(args, 2, p.what);
+        row.mtexel_per_s = double(size) * size / row.seconds * 1e-6;
+        row.name = std::string("skip: ") + p.what;
+        row.config = lean ? p.lean_name : p.full_name;
+        std::ifstream in(report);
+        const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+        std::string ran, skipped;
+        if (j.is_object() && j.contains("stages"))
+          for (const auto& st : j["stages"]) {
+            const bool did = st.value("ran", false);
+            std::string& list = did ? ran : skipped;
+            list += (list.empty() ? "" : " ") + st.value("name", std::string("?"));
+          }
+        row.note = "cpu " + fixed(row.cpu_seconds, 2) + " s; ran: " + ran + "; skipped: " + skipped;
+        add(row);
+      }
+  }
+
+  void describe_machine(VulkanContext& context) {
+    result_.machine = context.device_info().name + " (" + context.device_info().driver_info + "), " +
+                      std::to_string(std::thread::hardware_concurrency()) + " CPU threads";
+  }
+
   BenchResult finish() {
+    if (result_.machine.empty()) describe_machine(*VulkanContext::create({options_.device, options_.validate}));
+    for (const ParetoVerdict& v : pareto_verdicts(result_.rows))
+      result_.summary.push_back("pareto " + v.plane + ": kiln " + (v.kiln_dominates ? "dominates " : "does not dominate ") +
+                                v.other + " (" + std::to_string(v.dominated) + " of " + std::to_string(v.other_points) +
+                                " " + v.other + " settings beaten in time, mean and p99 by a kiln setting: " + v.detail +
+                                ")");
     nlohmann::json rows = nlohmann::json::array();
     std::ofstream csv(options_.work_dir / "bench.csv");
-    csv << "name,config,seconds,mtexel_per_s,peak_rss_mib,mean_deg,p99_deg,max_deg,note\n";
+    csv << "name,config,tool,plane,seconds,cpu_seconds,compute_seconds,runs,spread,mtexel_per_s,peak_rss_mib,"
+           "mean_deg,p99_deg,max_deg,note\n";
     for (const BenchRow& r : result_.rows) {
       rows.push_back({{"name", r.name},
                       {"config", r.config},
+                      {"tool", r.tool},
+                      {"plane", r.plane},
                       {"seconds", r.seconds},
+                      {"cpu_seconds", r.cpu_seconds},
+                      {"compute_seconds", r.compute_seconds},
+                      {"runs", r.runs},
+                      {"spread", r.spread},
                       {"mtexel_per_s", r.mtexel_per_s},
                       {"peak_rss_mib", r.peak_rss_mib},
                       {"error", {{"mean_deg", r.error.mean_deg}, {"p99_deg", r.error.p99_deg},
                                  {"max_deg", r.error.max_deg}, {"texels", r.error.count}}},
                       {"note", r.note}});
-      csv << '"' << r.name << "\",\"" << r.config << "\"," << r.seconds << ',' << r.mtexel_per_s << ','
-          << r.peak_rss_mib << ',' << r.error.mean_deg << ',' << r.error.p99_deg << ',' << r.error.max_deg << ",\""
-          << r.note << "\"\n";
+      csv << '"' << r.name << "\",\"" << r.config << "\"," << r.tool << ",\"" << r.plane << "\"," << r.seconds << ','
+          << r.cpu_seconds << ',' << r.compute_seconds << ',' << r.runs << ',' << r.spread << ',' << r.mtexel_per_s
+          << ',' << r.peak_rss_mib << ',' << r.error.mean_deg << ',' << r.error.p99_deg << ',' << r.error.max_deg
+          << ",\"" << r.note << "\"\n";
     }
-    std::ofstream(options_.work_dir / "bench.json") << nlohmann::json{{"machine", result_.machine}, {"rows", rows}}.dump(2)
-                                                    << "\n";
+    if (!options_.compare.empty()) {
+      const BenchComparison c = compare_bench(options_.compare, result_.rows);
+      nlohmann::json changes = nlohmann::json::array();
+      for (const BenchChange& ch : c.changes) {
+        changes.push_back({{"name", ch.name}, {"config", ch.config}, {"tool", ch.tool},
+                           {"old_seconds", ch.old_seconds}, {"new_seconds", ch.new_seconds}, {"noise", ch.noise},
+                           {"old_mean_deg", ch.old_mean}, {"new_mean_deg", ch.new_mean},
+                           {"old_p99_deg", ch.old_p99}, {"new_p99_deg", ch.new_p99},
+                           {"slower", ch.slower}, {"less_accurate", ch.less_accurate}});
+        if (!ch.slower && !ch.less_accurate) continue;
+        std::string line = "regression: " + ch.name + " [" + ch.config + "]";
+        if (ch.slower)
+          line += " slower: " + fixed(ch.old_seconds, 3) + " -> " + fixed(ch.new_seconds, 3) + " s (noise " +
+                  fixed(100 * ch.noise, 0) + " %)";
+        if (ch.less_accurate)
+          line += " less accurate: mean " + fixed(ch.old_mean, 5) + " -> " + fixed(ch.new_mean, 5) + ", p99 " +
+                  fixed(ch.old_p99, 5) + " -> " + fixed(ch.new_p99, 5) + " deg";
+        result_.summary.push_back(line);
+      }
+      result_.regressions = c.regressions();
+      result_.summary.push_back("compared with " + options_.compare.string() + ": " + std::to_string(c.changes.size()) +
+                                " configurations matched, " + std::to_string(c.regressions()) + " slower or less accurate, " +
+                                std::to_string(c.unmatched_new) + " new, " + std::to_string(c.unmatched_old) + " gone");
+      std::ofstream(options_.work_dir / "compare.json") << nlohmann::json{{"against", options_.compare.string()},
+                                                                          {"regressions", c.regressions()},
+                                                                          {"changes", changes}}.dump(2) << "\n";
+    }
+    const fs::path json = options_.work_dir / "bench.json";
+    std::ofstream(json) << nlohmann::json{{"machine", result_.machine}, {"rows", rows}, {"summary", result_.summary}}.dump(2)
+                        << "\n";
+    plot(json);
     return result_;
+  }
+
+  // The time-vs-error pictures: bench/pareto.py (embedded) when python3 and matplotlib are here.
+  void plot(const fs::path& json) {
+    bool planes = false;
+    for (const BenchRow& r : result_.rows) planes = planes || !r.plane.empty();
+    if (!planes) return;
+    // The python3 on PATH first, then Debian's (where python3-matplotlib installs) if that one lacks it.
+    std::vector<std::string> pythons;
+    for (const std::string& p : {find_on_path("python3"), std::string("/usr/bin/python3")})
+      if (!p.empty() && access(p.c_str(), X_OK) == 0 && std::find(pythons.begin(), pythons.end(), p) == pythons.end())
+        pythons.push_back(p);
+    const fs::path script = options_.work_dir / "pareto.py";
+    std::ofstream(script) << kiln_text_pareto;
+    for (const std::string& python : pythons)
+      if (run_process({python, script.string(), json.string(), options_.work_dir.string()}, true).status == 0) {
+        result_.summary.push_back("Pareto plots: " + (options_.work_dir / "pareto_*.png").string());
+        return;
+      }
+    result_.summary.push_back(pythons.empty() ? "no python3: the Pareto plots were not drawn"
+                                              : "the Pareto plots need matplotlib (Debian: python3-matplotlib; "
+                                                "scripts/install-deps.sh --bench installs it)");
   }
 
   BenchResult& result() { return result_; }
@@ -744,17 +1086,37 @@ class Bench {
 std::expected<BenchResult, Error> run_bench(const BenchOptions& options,
                                             const std::function<void(const BenchRow&)>& on_row) {
   try {
+    if (!options.compare.empty()) read_bench_rows(options.compare);  // a bad file fails before the suite runs
     Bench bench(options, on_row);
-    bench.compute_throughput(4096);
-    bench.filter_errors(smooth_sines(), options.quick ? std::vector<int>{512} : std::vector<int>{512, 2048, 4096});
-    bench.filter_errors(high_frequency_sines(), {512});
-    bench.tangents(options.quick ? 100'000 : 1'000'000);
-    bench.frames(options.quick ? 1024 : 4096, 100'000);
-    bench.frames_process(options.quick ? 1024 : 4096, 100'000);
-    bench.mesh_normals(options.quick);
-    bench.png_write(4096, !options.quick);
-    if (!options.quick) bench.png_to_exr(4096, true);
-    if (options.full) bench.png_to_exr(16384, false);
+    // --only: the sections whose names contain one of the comma-separated words.
+    auto want = [&](std::string_view section) {
+      if (options.only.empty()) return true;
+      for (std::size_t start = 0; start <= options.only.size();) {
+        const std::size_t end = std::min(options.only.find(',', start), options.only.size());
+        const std::string_view word = std::string_view(options.only).substr(start, end - start);
+        if (!word.empty() && section.find(word) != std::string_view::npos) return true;
+        start = end + 1;
+      }
+      return false;
+    };
+    if (want("compute")) bench.compute_throughput(4096);
+    if (want("filters")) {
+      bench.filter_errors(smooth_sines(), options.quick ? std::vector<int>{512} : std::vector<int>{512, 2048, 4096});
+      bench.filter_errors(high_frequency_sines(), {512});
+    }
+    if (want("tangents")) bench.tangents(options.quick ? 100'000 : 1'000'000);
+    if (want("frames")) {
+      bench.frames(options.quick ? 1024 : 4096, 100'000);
+      bench.frames_process(options.quick ? 1024 : 4096, 100'000);
+    }
+    if (want("normals")) bench.mesh_normals(options.quick);
+    if (want("pareto")) bench.pareto(options.quick ? 512 : 2048, options.quick);
+    if (want("skips")) bench.skips(options.quick ? 256 : 1024);
+    if (want("png")) {
+      bench.png_write(4096, !options.quick);
+      if (!options.quick) bench.png_to_exr(4096, true);
+      if (options.full) bench.png_to_exr(16384, false);
+    }
     return bench.finish();
   } catch (const Failure& f) {
     return std::unexpected(f.error());

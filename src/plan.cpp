@@ -23,12 +23,14 @@ std::vector<PlannedStage> plan_bake(const BakeRequest& request) {
   std::vector<PlannedStage> stages;
   const bool solid = !request.solid_path.empty(), volume = !request.volume_path.empty();
   const bool only_volume = volume && !normals && !mesh_out && !frames && !solid;
-  stages.push_back({"mesh", mesh,
-                    mesh          ? "--mesh given"
-                    : only_volume ? "a volume needs no mesh: the pattern is evaluated at voxel centres"
-                                  : "no mesh given: the bake is on the unit quad (docs/conventions.md)"});
-  stages.push_back({"tangents", mesh,
-                    mesh ? "per-corner frames for the mesh's outputs"
+  stages.push_back({"mesh", mesh && !only_volume,
+                    only_volume ? std::string("a volume needs no mesh: the pattern is evaluated at voxel centres") +
+                                      (mesh ? " (--mesh is not read)" : "")
+                    : mesh      ? "--mesh given"
+                                : "no mesh given: the bake is on the unit quad (docs/conventions.md)"});
+  stages.push_back({"tangents", mesh && !only_volume,
+                    only_volume ? "no output needs tangent frames"
+                    : mesh      ? "per-corner frames for the mesh's outputs"
                          : "the unit quad's frame is constant: T = +x, B = +y, N = +z"});
   stages.push_back({"read_height", normals && !analytic,
                     !normals   ? "no output needs a height map"

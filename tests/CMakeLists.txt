@@ -25,6 +25,7 @@ endfunction()
 kiln_test(kiln_unit_tests unit unit_tiling.cpp unit_reference.cpp unit_misc.cpp unit_gltf.cpp unit_mesh_out.cpp unit_png.cpp
           unit_image_read.cpp)
 kiln_test(kiln_tangent_tests unit unit_tangents.cpp)
+kiln_test(kiln_bench_compare_tests unit unit_bench_compare.cpp)
 kiln_test(kiln_eval_tests unit unit_normal_eval.cpp)
 kiln_test(kiln_gpu_tests gpu gpu_height_normal.cpp)
 kiln_test(kiln_raster_tests gpu gpu_uv_raster.cpp raster_reference.cpp)

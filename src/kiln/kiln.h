@@ -319,6 +319,9 @@ std::string mesh_info_json(const MeshInfo& info);
 struct BenchOptions {
   bool quick = false;                 // a smaller suite that runs in well under a minute
   bool full = false;                  // adds the 16384² bake
+  bool blender = true;                // Blender rows on the Pareto planes when `blender` is on PATH
+  std::filesystem::path compare;      // a former bench.json: mark what got slower or less accurate
+  std::string only;                   // comma-separated words: run only the sections whose names hold one
   std::filesystem::path work_dir;     // scratch folder for inputs and outputs (created)
   std::filesystem::path kiln_exe;     // the kiln executable, timed as whole processes
   std::string device;
@@ -333,11 +336,19 @@ struct BenchRow {
   double peak_rss_mib = 0.0;
   AngleStats error;        // against analytic truth where the input is analytic
   std::string note;
+  std::string tool = "kiln";        // who baked it: "kiln", or "blender" on a Pareto plane
+  std::string plane;                 // the time-vs-error plane (case) it is a point of; empty: none
+  double cpu_seconds = -1.0;         // user + system CPU of a whole process (-1: not measured)
+  double compute_seconds = -1.0;     // the device stage's own time within it (-1: not measured)
+  int runs = 1;                      // how many timed runs `seconds` is the best of
+  double spread = 0.0;               // (slowest - fastest) / fastest over those runs
 };
 
 struct BenchResult {
   std::vector<BenchRow> rows;
   std::string machine;     // device and CPU description
+  std::vector<std::string> summary;  // verdicts (Pareto dominance, --compare) and notes, a line each
+  int regressions = 0;               // with --compare: configurations slower or less accurate
 };
 
 std::expected<BenchResult, Error> run_bench(const BenchOptions& options,
