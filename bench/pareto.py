@@ -53,9 +53,12 @@ def main():
             for p in mine:
                 ax.annotate(p["config"], (p["seconds"], p["mean"]), fontsize=6, xytext=(4, 3),
                             textcoords="offset points", color=colour)
+            # The front as the boundary of what the tool reaches: a staircase through its non-dominated
+            # points, carried on to the slowest point of the plane (so that a front of one point shows).
             f = front(mine)
-            ax.step([p["seconds"] for p in f], [p["mean"] for p in f], where="post", color=colour, alpha=0.6,
-                    label=f"{tool} Pareto front")
+            xs = [p["seconds"] for p in f] + [max(p["seconds"] for p in points) * 1.15]
+            ys = [p["mean"] for p in f] + [f[-1]["mean"]]
+            ax.step(xs, ys, where="post", color=colour, alpha=0.6, label=f"{tool} Pareto front")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("whole process, seconds")

@@ -871,8 +871,7 @@ class Bench {
           row.compute_seconds = stage_seconds(report, "mesh_normal");
           row.mtexel_per_s = double(size) * size / row.seconds * 1e-6;
           row.error = measure(out, Bitangent::vertex);
-          row.note = "whole process, float uncompressed EXR in and out; cpu " + fixed(row.cpu_seconds, 2) +
-                     " s; mesh stage " + fixed(row.compute_seconds, 3) + " s";
+          row.note = "whole process, float uncompressed EXR in and out";
           add(row);
         }
       if (blender.empty()) continue;
@@ -900,7 +899,7 @@ class Bench {
         row.mtexel_per_s = double(size) * size / r.seconds * 1e-6;
         row.peak_rss_mib = r.peak_rss_mib;
         row.error = measure(out, Bitangent::pixel);
-        row.note = "Blender 3.4 Cycles Bump node, 1 run, whole process; cpu " + fixed(r.cpu_seconds, 2) + " s";
+        row.note = "Blender 3.4 Cycles Bump node, 1 run, whole process";
         add(row);
       }
     }
