@@ -61,8 +61,8 @@
 #define KILN_SOLID_ATTR_EDGE2 3
 #define KILN_SOLID_ATTRIBUTE_TEXELS 4
 
-// The volume shader: workgroups of 8 x 8 voxels of one slice chunk, seen as an image of Nx columns
-// and Ny * slices rows; output float[] of `channels` per voxel in the file's order.
+// The volume shader: workgroups of 8 x 8 voxels of one slice of the chunk, dispatched as
+// Nx x Ny x slices; output float[] of `channels` per voxel in the file's order.
 #define KILN_SOLID_VOLUME_GROUP 8
 
 #ifdef __cplusplus

@@ -328,10 +328,11 @@ namespace {
 std::vector<float> table_texels(const ResolvedSolid& s) {
   std::vector<float> t((KILN_NOISE_TABLE_TEXELS + std::max<std::size_t>(1, s.colors.size()) * KILN_SOLID_TABLE_TEXELS) * 4,
                        0.0f);
-  // common/noise.glsl: pairs (p[i], p[i + 1]), then quads of p[p[x] + y] and its neighbours.
+  // common/noise.glsl: pairs of gradient indices (p[i] & 15, p[i + 1] & 15), then quads of p[p[x] + y] and
+  // its neighbours.
   for (int i = 0; i < 512; ++i) {
-    t[4 * std::size_t(KILN_NOISE_PAIRS + i)] = float(kPerm[i & 255]);
-    t[4 * std::size_t(KILN_NOISE_PAIRS + i) + 1] = float(kPerm[(i + 1) & 255]);
+    t[4 * std::size_t(KILN_NOISE_PAIRS + i)] = float(kPerm[i & 255] & 15);
+    t[4 * std::size_t(KILN_NOISE_PAIRS + i) + 1] = float(kPerm[(i + 1) & 255] & 15);
   }
   auto p2 = [](int x, int y) { return kPerm[(kPerm[x & 255] + y) & 255]; };  // p[p[x] + y], p doubled
   for (int x = 0; x < 256; ++x)
@@ -373,8 +374,9 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
   std::size_t budget = job.max_chunk_bytes > 0 ? std::size_t(job.max_chunk_bytes) : std::size_t(64) << 20;
   budget = std::min<std::size_t>(budget, device.max_storage_buffer_range);
   int slices_per_chunk = int(std::clamp<std::size_t>(budget / slice_bytes, 1, std::size_t(nz)));
+  // The dispatch grid: Nx x Ny x slices (common/solid_volume_main.glsl).
   const int max_rows = int(std::min<std::uint32_t>(device.max_workgroup_count[1], 65535u)) * KILN_SOLID_VOLUME_GROUP;
-  slices_per_chunk = std::max(1, std::min(slices_per_chunk, max_rows / ny));
+  slices_per_chunk = std::max(1, std::min(slices_per_chunk, int(std::min<std::uint32_t>(device.max_workgroup_count[2], 65535u))));
   if (ny > max_rows) fail(ErrorCode::usage, "", "--volume-res: Ny is larger than the device's dispatch grid allows");
   const int chunks = (nz + slices_per_chunk - 1) / slices_per_chunk;
 
@@ -470,8 +472,8 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
     push.slices = s.slices;
     vkCmdPushConstants(s.cb, pipeline.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof push, &push);
     const std::uint32_t groups_x = std::uint32_t((nx + KILN_SOLID_VOLUME_GROUP - 1) / KILN_SOLID_VOLUME_GROUP);
-    const std::uint32_t groups_y = std::uint32_t((ny * s.slices + KILN_SOLID_VOLUME_GROUP - 1) / KILN_SOLID_VOLUME_GROUP);
-    vkCmdDispatch(s.cb, groups_x, groups_y, 1);
+    const std::uint32_t groups_y = std::uint32_t((ny + KILN_SOLID_VOLUME_GROUP - 1) / KILN_SOLID_VOLUME_GROUP);
+    vkCmdDispatch(s.cb, groups_x, groups_y, std::uint32_t(s.slices));
     if (s.queries) vkCmdWriteTimestamp(s.cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, s.queries, 1);
     record_to_host(s.cb, s.out, slice_bytes * std::size_t(s.slices));
     VulkanContext::check(vkEndCommandBuffer(s.cb), "vkEndCommandBuffer");

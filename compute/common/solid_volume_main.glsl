@@ -1,5 +1,5 @@
 // solid_volume_main: the volume shader's bindings and main() (docs/conventions.md, "Solid textures":
-// voxel centres, slices stacked top to bottom), with the noise (its table at the start of binding 1, then
+// voxel centres, slices stacked top to bottom; dispatched as Nx x Ny x slices), with the noise (its table at the start of binding 1, then
 // the colour table). Include after solid_params.glsl; the including file defines
 // `vec4 kiln_pattern_value(dvec3 p)` (the built-in pattern, or the user's), before or after.
 #ifndef KILN_SOLID_VOLUME_MAIN_GLSL
@@ -52,9 +52,10 @@ dvec3 kiln_dvec3(uint a, uint b, uint c, uint d, uint e, uint f) {
 }
 
 void main() {
-  int i = int(gl_GlobalInvocationID.x), row = int(gl_GlobalInvocationID.y);
-  if (i >= v.nx || row >= v.ny * v.slices) return;
-  int j = row % v.ny, k = v.z0 + row / v.ny;
+  // One slice of the chunk per workgroup layer: no division per voxel.
+  int i = int(gl_GlobalInvocationID.x), j = int(gl_GlobalInvocationID.y), slice = int(gl_GlobalInvocationID.z);
+  if (i >= v.nx || j >= v.ny) return;
+  int row = slice * v.ny + j, k = v.z0 + slice;
   dvec3 p = kiln_dvec3(kiln_o0, kiln_o1, kiln_o2, kiln_o3, kiln_o4, kiln_o5) +
             (double(i) + 0.5LF) * kiln_dvec3(kiln_x0, kiln_x1, kiln_x2, kiln_x3, kiln_x4, kiln_x5) +
             (double(j) + 0.5LF) * kiln_dvec3(kiln_y0, kiln_y1, kiln_y2, kiln_y3, kiln_y4, kiln_y5) +
