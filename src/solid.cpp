@@ -25,6 +25,7 @@
 #include "shaders.h"
 #include "solid_layout.h"
 
+
 namespace kiln {
 namespace {
 
@@ -356,6 +357,12 @@ std::vector<float> table_texels(const ResolvedSolid& s) {
 // ---------------------------------------------------------------------------------------------
 // Volumes
 
+namespace {
+// The default chunk: small enough that the host checks and writes chunk c while the device computes
+// chunk c + 1 (a 256^3 float volume is 4 chunks) and that the two slots' buffers stay small.
+constexpr std::size_t kDefaultChunkBytes = std::size_t(16) << 20;
+}  // namespace
+
 SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob& job, const VolumeSink& sink) {
   const ResolvedSolid& solid = *job.solid;
   const DeviceInfo& device = context.device_info();
@@ -371,7 +378,7 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
          "--volume-res: one slice (" + std::to_string(nx) + "x" + std::to_string(ny) + ", " + std::to_string(channels) +
              " floats a voxel) exceeds the device's storage buffer range of " +
              std::to_string(device.max_storage_buffer_range >> 20) + " MiB; use fewer voxels per slice");
-  std::size_t budget = job.max_chunk_bytes > 0 ? std::size_t(job.max_chunk_bytes) : std::size_t(64) << 20;
+  std::size_t budget = job.max_chunk_bytes > 0 ? std::size_t(job.max_chunk_bytes) : kDefaultChunkBytes;
   budget = std::min<std::size_t>(budget, device.max_storage_buffer_range);
   int slices_per_chunk = int(std::clamp<std::size_t>(budget / slice_bytes, 1, std::size_t(nz)));
   // The dispatch grid: Nx x Ny x slices (common/solid_volume_main.glsl).

@@ -84,7 +84,7 @@ struct SolidVolumeJob {
   const ResolvedSolid* solid = nullptr;
   std::array<int, 3> resolution = {64, 64, 64};
   std::array<double, 6> bounds = {0, 0, 0, 1, 1, 1};
-  std::int64_t max_chunk_bytes = 0;  // 0: min(64 MiB, the device's storage buffer range)
+  std::int64_t max_chunk_bytes = 0;  // 0: min(16 MiB, the device's storage buffer range)
   int check_voxels = 4096;           // about this many voxels are checked against the CPU evaluation
 };
 
