@@ -4,6 +4,7 @@
 #include <Imath/half.h>
 #include <fcntl.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 
 #include <algorithm>
@@ -134,6 +135,7 @@ struct ProcessResult {
   int status = -1;
   double seconds = 0;
   double peak_rss_mib = 0;
+  double cpu_seconds = 0;  // user + system of the child
 };
 
 // The peak resident memory of a running process: VmHWM of its address space. (wait4's ru_maxrss would
@@ -162,13 +164,16 @@ ProcessResult run_process(const std::vector<std::string>& args) {
   posix_spawn_file_actions_destroy(&actions);
   if (spawned != 0) return r;
   int status = 0;
+  rusage usage{};
   for (;;) {
     r.peak_rss_mib = std::max(r.peak_rss_mib, peak_resident_mib(pid));
-    pid_t done = waitpid(pid, &status, WNOHANG);
+    pid_t done = wait4(pid, &status, WNOHANG, &usage);
     if (done == pid || done < 0) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   r.seconds = seconds_since(start);
+  r.cpu_seconds = double(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+                  1e-6 * double(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
   r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
 }
@@ -709,6 +714,56 @@ class Bench {
     add(row);
   }
 
+  // Solid textures (docs/benchmarks.md, "Solid textures"): a res^3 volume of 6-octave marble (frequency 4,
+  // amplitude 3, over a box of side 4) at offsets 0 and 1e6 on every axis, each a whole `kiln bake --volume`
+  // process writing float uncompressed EXR, run twice (the first fills Mesa's shader cache: the pipeline's
+  // constants differ per offset); the second is reported. Samples/s from the volume stage's device
+  // timestamps; the error is the report's, the device against kiln's double CPU evaluation on its checked
+  // voxels (tests/gpu_solid.cpp holds the targets against an independent reference).
+  void solid_volume(int res) {
+    for (double offset : {0.0, 1e6}) {
+      const fs::path out = options_.work_dir / "marble.exr", report = options_.work_dir / "marble.json";
+      std::string bounds;
+      for (int i = 0; i < 6; ++i) bounds += (i ? "," : "") + std::to_string(offset + (i < 3 ? 0.0 : 4.0));
+      std::vector<std::string> args = {options_.kiln_exe.string(), "bake", "--volume", out.string(), "--volume-res",
+                                       std::to_string(res), "--bounds", bounds, "--pattern", "marble", "--frequency",
+                                       "4", "--amplitude", "3", "--octaves", "6", "--format", "float", "--compression",
+                                       "none", "--report", report.string(), "--quiet"};
+      if (!options_.device.empty()) args.insert(args.end(), {"--device", options_.device});
+      ProcessResult r;
+      for (int run = 0; run < 2; ++run) {
+        r = run_process(args);
+        if (r.status != 0) fail(ErrorCode::internal, out.string(), "the benchmark volume bake failed");
+      }
+      std::ifstream in(report);
+      const nlohmann::json j = nlohmann::json::parse(in);
+      double device = -1;
+      for (const auto& st : j["stages"])
+        if (st["name"] == "volume" && st.contains("device_seconds")) device = st["device_seconds"];
+      const nlohmann::json& e = j["outputs"][0]["error"];
+      const double samples = double(res) * res * res;
+      // The load average says how far the wall and device times are to be trusted on shared cores.
+      std::string load = "?";
+      std::ifstream("/proc/loadavg") >> load;
+      char note[420];
+      std::snprintf(note, sizeof note,
+                    "device %.3f s (target <= 1 s at 256^3); whole process %.2f s wall, %.2f s CPU; |device - double CPU| "
+                    "max %.2e mean %.2e over %llu voxels (targets %s); M samples/s from device timestamps (target >= 50); "
+                    "load average %s",
+                    device, r.seconds, r.cpu_seconds, e["max_abs"].get<double>(), e["mean_abs"].get<double>(),
+                    static_cast<unsigned long long>(e["values"].get<std::uint64_t>()),
+                    offset == 0.0 ? "2e-4 at 0" : "2e-3 far from the origin", load.c_str());
+      BenchRow row;
+      row.name = "solid: marble volume, 6 octaves";
+      row.config = std::to_string(res) + "^3 float, offset " + (offset == 0.0 ? std::string("0") : std::string("1e6"));
+      row.seconds = r.seconds;
+      row.mtexel_per_s = device > 0 ? samples / device * 1e-6 : 0.0;
+      row.peak_rss_mib = r.peak_rss_mib;
+      row.note = note;
+      add(row);
+    }
+  }
+
   BenchResult finish() {
     nlohmann::json rows = nlohmann::json::array();
     std::ofstream csv(options_.work_dir / "bench.csv");
@@ -752,6 +807,7 @@ std::expected<BenchResult, Error> run_bench(const BenchOptions& options,
     bench.frames(options.quick ? 1024 : 4096, 100'000);
     bench.frames_process(options.quick ? 1024 : 4096, 100'000);
     bench.mesh_normals(options.quick);
+    bench.solid_volume(options.quick ? 64 : 256);
     bench.png_write(4096, !options.quick);
     if (!options.quick) bench.png_to_exr(4096, true);
     if (options.full) bench.png_to_exr(16384, false);
