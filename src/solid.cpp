@@ -329,11 +329,15 @@ namespace {
 std::vector<float> table_texels(const ResolvedSolid& s) {
   std::vector<float> t((KILN_NOISE_TABLE_TEXELS + std::max<std::size_t>(1, s.colors.size()) * KILN_SOLID_TABLE_TEXELS) * 4,
                        0.0f);
-  // common/noise.glsl: pairs of gradient indices (p[i] & 15, p[i + 1] & 15), then quads of p[p[x] + y] and
-  // its neighbours.
+  // common/noise.glsl: pairs of gradient indices (G(p[i]), G(p[i + 1])), then quads of p[p[x] + y] and its
+  // neighbours. G: the hash's low 4 bits, with the repeated 12..15 renamed to the same sums below 12.
+  auto gradient = [](int hash) {
+    constexpr int renamed[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 0, 9, 1, 11};
+    return renamed[hash & 15];
+  };
   for (int i = 0; i < 512; ++i) {
-    t[4 * std::size_t(KILN_NOISE_PAIRS + i)] = float(kPerm[i & 255] & 15);
-    t[4 * std::size_t(KILN_NOISE_PAIRS + i) + 1] = float(kPerm[(i + 1) & 255] & 15);
+    t[4 * std::size_t(KILN_NOISE_PAIRS + i)] = float(gradient(kPerm[i & 255]));
+    t[4 * std::size_t(KILN_NOISE_PAIRS + i) + 1] = float(gradient(kPerm[(i + 1) & 255]));
   }
   auto p2 = [](int x, int y) { return kPerm[(kPerm[x & 255] + y) & 255]; };  // p[p[x] + y], p doubled
   for (int x = 0; x < 256; ++x)

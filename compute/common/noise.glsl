@@ -15,17 +15,20 @@
 // select ladder that LLVM took minutes to compile):
 //   texel KILN_NOISE_QUADS + 256 x + y = (AA, AB, BA, BB) - z of cell (x, y, z), i.e. p[p[x] + y],
 //     p[p[x] + y + 1], p[p[x + 1] + y], p[p[x + 1] + y + 1] with p doubled to 512 entries as in Perlin's code;
-//   texel KILN_NOISE_PAIRS + i = (p[i] & 15, p[i + 1] & 15) for i < 512: the gradient indices (the hash's
-//     low 4 bits, all that Perlin's grad() reads) of z and z + 1.
+//   texel KILN_NOISE_PAIRS + i = (G(p[i]), G(p[i + 1])) for i < 512: the gradient indices of z and z + 1.
+//     G(h) is the hash's low 4 bits (all that Perlin's grad() reads) with 12..15, which repeat gradients,
+//     renamed to the indices below 12 that give the same sum: 12 (y + x) -> 0 (x + y), 13 (-y + z) -> 9,
+//     14 (y - x) -> 1 (-x + y), 15 (-y - z) -> 11. Float addition is commutative, so the value is exactly
+//     Perlin's, and grad() needs no test for 12 and 14.
 vec2 kiln_pair(int i) { return imageLoad(KILN_NOISE_TABLE, KILN_NOISE_PAIRS + i).xy; }
 
 float kiln_fade(float t) { return t * t * t * (t * (t * 6.0 - 15.0) + 10.0); }
 
-// The gradient index h (the hash's low 4 bits, 0..15) picks one of 12 gradient directions (16 with 4
-// repeated), as in Perlin's grad().
+// The gradient index h (0..11, the table's G(hash)) picks one of Perlin's 12 gradient directions, as his
+// grad() does.
 float kiln_grad(int h, float x, float y, float z) {
   float u = h < 8 ? x : y;
-  float v = h < 4 ? y : ((h & 13) == 12 ? x : z);  // (h & 13) == 12: h is 12 or 14
+  float v = h < 4 ? y : z;
   // The signs by flipping the sign bit (exactly the negation, without a compare and select).
   return uintBitsToFloat(floatBitsToUint(u) ^ (uint(h & 1) << 31)) + uintBitsToFloat(floatBitsToUint(v) ^ (uint(h & 2) << 30));
 }
