@@ -25,7 +25,6 @@
 #include "shaders.h"
 #include "solid_layout.h"
 
-
 namespace kiln {
 namespace {
 

@@ -1,6 +1,6 @@
 // solid_volume_main: the volume shader's bindings and main() (docs/conventions.md, "Solid textures":
-// voxel centres, slices stacked top to bottom; dispatched as Nx x Ny x slices), with the noise (its table at the start of binding 1, then
-// the colour table). Include after solid_params.glsl; the including file defines
+// voxel centres, slices stacked top to bottom; dispatched as Nx x Ny x slices), with the noise (its table
+// at the start of binding 1, then the colour table). Include after solid_params.glsl; the including file defines
 // `vec4 kiln_pattern_value(dvec3 p)` (the built-in pattern, or the user's), before or after.
 #ifndef KILN_SOLID_VOLUME_MAIN_GLSL
 #define KILN_SOLID_VOLUME_MAIN_GLSL
