@@ -985,6 +985,58 @@ class Bench {
                       std::to_string(std::thread::hardware_concurrency()) + " CPU threads";
   }
 
+  // Solid textures (docs/benchmarks.md, "Solid textures"): a res^3 volume of 6-octave marble (frequency 4,
+  // amplitude 3, over a box of side 4) at offsets 0 and 1e6 on every axis, each a whole `kiln bake --volume`
+  // process writing float uncompressed EXR, run twice (the first fills Mesa's shader cache: the pipeline's
+  // constants differ per offset); the second is reported. Samples/s from the volume stage's device
+  // timestamps; the error is the report's, the device against kiln's double CPU evaluation on its checked
+  // voxels (tests/gpu_solid.cpp holds the targets against an independent reference).
+  void solid_volume(int res) {
+    for (double offset : {0.0, 1e6}) {
+      const fs::path out = options_.work_dir / "marble.exr", report = options_.work_dir / "marble.json";
+      std::string bounds;
+      for (int i = 0; i < 6; ++i) bounds += (i ? "," : "") + std::to_string(offset + (i < 3 ? 0.0 : 4.0));
+      std::vector<std::string> args = {options_.kiln_exe.string(), "bake", "--force", "--volume", out.string(), "--volume-res",
+                                       std::to_string(res), "--bounds", bounds, "--pattern", "marble", "--frequency",
+                                       "4", "--amplitude", "3", "--octaves", "6", "--format", "float", "--compression",
+                                       "none", "--report", report.string(), "--quiet"};
+      if (!options_.device.empty()) args.insert(args.end(), {"--device", options_.device});
+      ProcessResult r;
+      for (int run = 0; run < 2; ++run) {
+        r = run_process(args);
+        if (r.status != 0) fail(ErrorCode::internal, out.string(), "the benchmark volume bake failed");
+      }
+      std::ifstream in(report);
+      const nlohmann::json j = nlohmann::json::parse(in);
+      double device = -1;
+      for (const auto& st : j["stages"])
+        if (st["name"] == "volume" && st.contains("device_seconds")) device = st["device_seconds"];
+      const nlohmann::json& e = j["outputs"][0]["error"];
+      const double samples = double(res) * res * res;
+      // The load average says how far the wall and device times are to be trusted on shared cores.
+      std::string load = "?";
+      std::ifstream("/proc/loadavg") >> load;
+      char note[420];
+      std::snprintf(note, sizeof note,
+                    "device %.3f s (target <= 1 s at 256^3); whole process %.2f s wall, %.2f s CPU; |device - double CPU| "
+                    "max %.2e mean %.2e over %llu voxels (targets %s); M samples/s from device timestamps (target >= 50); "
+                    "load average %s",
+                    device, r.seconds, r.cpu_seconds, e["max_abs"].get<double>(), e["mean_abs"].get<double>(),
+                    static_cast<unsigned long long>(e["values"].get<std::uint64_t>()),
+                    offset == 0.0 ? "2e-4 at 0" : "2e-3 far from the origin", load.c_str());
+      BenchRow row;
+      row.name = "solid: marble volume, 6 octaves";
+      row.config = std::to_string(res) + "^3 float, offset " + (offset == 0.0 ? std::string("0") : std::string("1e6"));
+      row.seconds = r.seconds;
+      row.mtexel_per_s = device > 0 ? samples / device * 1e-6 : 0.0;
+      row.peak_rss_mib = r.peak_rss_mib;
+      row.cpu_seconds = r.cpu_seconds;
+      row.compute_seconds = device;
+      row.note = note;
+      add(row);
+    }
+  }
+
   BenchResult finish() {
     if (result_.machine.empty()) describe_machine(*VulkanContext::create({options_.device, options_.validate}));
     for (const ParetoVerdict& v : pareto_verdicts(result_.rows))
@@ -1109,6 +1161,7 @@ std::expected<BenchResult, Error> run_bench(const BenchOptions& options,
       bench.frames_process(options.quick ? 1024 : 4096, 100'000);
     }
     if (want("normals")) bench.mesh_normals(options.quick);
+    if (want("solid")) bench.solid_volume(options.quick ? 64 : 256);
     if (want("pareto")) bench.pareto(options.quick ? 512 : 2048, options.quick);
     if (want("skips")) bench.skips(options.quick ? 256 : 1024);
     if (want("png")) {
