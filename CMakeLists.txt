@@ -51,6 +51,9 @@ kiln_add_shader(uv_raster_frames compute/uv_raster_frames.comp)
 kiln_add_shader(uv_raster_owners compute/uv_raster_owners.comp)
 kiln_add_shader(uv_raster_jfa compute/uv_raster_jfa.comp)
 kiln_add_shader(mesh_normal compute/mesh_normal.comp)
+# The raster preview's graphics pipeline (src/preview.cpp).
+kiln_add_shader(preview_vert shaders/preview.vert)
+kiln_add_shader(preview_frag shaders/preview.frag)
 
 # Solid textures (src/solid.cpp): built-in patterns compiled here; the GLSL around a user pattern is
 # embedded as text for glslang at run time (src/solid_user.cpp).
@@ -93,6 +96,8 @@ add_library(kiln_core STATIC
   src/normal_eval.cpp
   src/output_file.cpp
   src/plan.cpp
+  src/preview.cpp
+  src/check.cpp
   src/png_reader.cpp
   src/png_writer.cpp
   src/report.cpp
@@ -126,7 +131,7 @@ target_link_libraries(kiln_oiio PRIVATE kiln_warnings OpenImageIO::OpenImageIO)
 # preset) finds no typeinfo for its classes: the one file that uses them is compiled without it.
 set_source_files_properties(src/solid_user.cpp PROPERTIES COMPILE_OPTIONS "-fno-sanitize=vptr")
 
-add_executable(kiln cli/main.cpp)
+add_executable(kiln cli/main.cpp cli/preview_cli.cpp)
 target_link_libraries(kiln PRIVATE kiln_core kiln_warnings CLI11::CLI11)
 add_dependencies(kiln kiln_oiio)
 

@@ -18,6 +18,7 @@
 
 #include "kiln/kiln.h"
 #include "normal_eval.h"
+#include "preview_cli.h"
 
 namespace {
 
@@ -537,6 +538,7 @@ int main(int argc, char** argv) {
   add_eval_command(app, eval_command);
   AnalyticCommand analytic_command;
   add_analytic_command(app, analytic_command);
+  const auto preview_commands = add_preview_commands(app);
 
   try {
     app.parse(argc, argv);
@@ -562,6 +564,7 @@ int main(int argc, char** argv) {
 
   if (*eval_command.app) return run_eval_command(eval_command);
   if (*analytic_command.app) return run_analytic_command(analytic_command);
+  if (const int code = run_preview_commands(*preview_commands); code >= 0) return code;
 
   if (*devices) {
     auto list = kiln::list_devices(devices_validate || env_flag("KILN_VALIDATE"));

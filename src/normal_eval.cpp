@@ -258,6 +258,7 @@ NormalEvalStats evaluate_normal_image(const Scene& scene, const std::vector<Prim
   const int threads = thread_count(options.threads);
   std::vector<ThreadTally> tallies(std::size_t(std::min(threads, image.height)));
   const int W = image.width, H = image.height;
+  if (options.texel_angles) options.texel_angles->assign(std::size_t(W) * std::size_t(H), -1.0f);
 
   parallel_rows(H, threads, [&](int thread, int j) {
     ThreadTally& tally = tallies[std::size_t(thread)];
@@ -277,7 +278,7 @@ NormalEvalStats evaluate_normal_image(const Scene& scene, const std::vector<Prim
       }
       // The truth: n' = normalize(n - g), g = (h_u R1 + h_v R2) / det.
       const double u = (i + 0.5) / W, v = (j + 0.5) / H;
-      const HeightSample h = evaluate_analytic(options.field, u, v);
+      const HeightSample h = options.height ? options.height(u, v) : evaluate_analytic(options.field, u, v);
       const dvec3 n_sum = b[0] * t.normal[0] + b[1] * t.normal[1] + b[2] * t.normal[2];
       const double n_length = glm::length(n_sum);
       const dvec3 n = n_sum / n_length;
@@ -316,6 +317,7 @@ NormalEvalStats evaluate_normal_image(const Scene& scene, const std::vector<Prim
         continue;
       }
       const double a = angle_deg(decoded, truth);
+      if (options.texel_angles) (*options.texel_angles)[std::size_t(j) * W + i] = float(a);
       tally.angles.push_back(a);
       tally.sum += a;
       tally.max = std::max(tally.max, a);
@@ -353,6 +355,8 @@ std::string lower(std::string s) {
   for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
   return s;
 }
+
+}  // namespace
 
 // The map's three channels (R G B by name, else the first three), integers scaled exactly.
 NormalImage read_normal_image(const fs::path& path, ImageHeader& header_out) {
@@ -399,6 +403,8 @@ NormalImage read_normal_image(const fs::path& path, ImageHeader& header_out) {
   }
   return image;
 }
+
+namespace {
 
 std::string attribute_text(const ImageHeader& spec, const char* name) {
   const ImageAttribute* p = spec.find(name, ImageAttribute::Kind::string);

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <expected>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -49,6 +50,10 @@ struct NormalEvalOptions {
   bool invert_height = false;  // the truth uses 1 - h
   NormalDecode decode;
   int threads = 0;             // 0: std::thread::hardware_concurrency()
+  // When set, replaces `field`: h_u, h_v (per unit of u and v, before height_scale) at (u, v) (`kiln check`).
+  std::function<HeightSample(double u, double v)> height;
+  // When set: per texel (row-major) the angle in degrees, -1 where none was measured.
+  std::vector<float>* texel_angles = nullptr;
 };
 
 struct NormalEvalStats {
@@ -75,6 +80,11 @@ struct TexelOwner {
   double b[3] = {0, 0, 0};
 };
 std::vector<TexelOwner> texel_owners(const Scene& scene, int width, int height);
+
+struct ImageHeader;  // src/image_read.h
+// A normal map's three channels (R G B by name, else the first three), integers scaled exactly (v / 255,
+// v / 65535), and its header. Throws Failure(ErrorCode::input).
+NormalImage read_normal_image(const std::filesystem::path& path, ImageHeader& header_out);
 
 // ---------------------------------------------------------------------------------------------
 // Files (`kiln eval`)

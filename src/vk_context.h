@@ -80,6 +80,12 @@ class VulkanContext {
   const std::vector<DeviceInfo>& devices_considered() const { return considered_; }
   VkDevice device() const { return device_; }
   VkQueue queue() const { return queue_; }
+  VkPhysicalDevice physical_device() const { return physical_; }
+  // A memory type for an image or buffer of `type_bits` (src/preview.cpp allocates images with it).
+  std::uint32_t find_memory_type(std::uint32_t type_bits, VkMemoryPropertyFlags required,
+                                 VkMemoryPropertyFlags preferred) const {
+    return memory_type(type_bits, required, preferred);
+  }
 
   // Validation messages recorded so far (WARNING and ERROR severities), and clears them.
   std::vector<std::string> take_validation_messages();

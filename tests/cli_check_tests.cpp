@@ -1,0 +1,200 @@
+// cli: `kiln check` passes kiln's own bake of a height map on a mesh and fails each common mistake (green
+// flipped, X/Y swapped, unorm read as signed, the wrong bitangent, the wrong height scale, the height
+// inverted) with exit code 6; its report and heatmap; and `kiln preview` writes its pictures.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "gltf_builder.h"
+#include "mesh_shapes.h"
+#include "test_support.h"
+
+using namespace kiln::test;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr int kOk = 0, kUsage = 2, kCheckFailed = 6;
+
+// A scene's first primitive as a .glb (positions, normals, UVs, indices).
+void write_glb(const kiln::Scene& scene, const fs::path& path) {
+  const kiln::ScenePrimitive& p = scene.primitives[0];
+  std::vector<float> pos, nrm, uv;
+  for (std::size_t i = 0; i < p.positions.size(); ++i) {
+    for (int c = 0; c < 3; ++c) pos.push_back(float(p.positions[i][c])), nrm.push_back(float(p.normals[i][c]));
+    uv.push_back(float(p.uvs[i].x)), uv.push_back(float(p.uvs[i].y));
+  }
+  GltfBuilder b;
+  const std::size_t n = p.positions.size();
+  nlohmann::json attributes = {{"POSITION", b.add_accessor(b.add_view(pos), 5126, n, "VEC3")},
+                               {"NORMAL", b.add_accessor(b.add_view(nrm), 5126, n, "VEC3")},
+                               {"TEXCOORD_0", b.add_accessor(b.add_view(uv), 5126, n, "VEC2")}};
+  // glTF positions need min/max.
+  float lo[3] = {1e30f, 1e30f, 1e30f}, hi[3] = {-1e30f, -1e30f, -1e30f};
+  for (std::size_t i = 0; i < n; ++i)
+    for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], pos[i * 3 + c]), hi[c] = std::max(hi[c], pos[i * 3 + c]);
+  b.json["accessors"][0]["min"] = {lo[0], lo[1], lo[2]};
+  b.json["accessors"][0]["max"] = {hi[0], hi[1], hi[2]};
+  const int indices = b.add_accessor(b.add_view(p.indices), 5125, p.indices.size(), "SCALAR");
+  b.json["meshes"] = {{{"primitives", {{{"attributes", attributes}, {"indices", indices}}}}}};
+  b.json["nodes"] = {{{"mesh", 0}, {"name", "shape"}}};
+  b.json["scenes"] = {{{"nodes", {0}}}};
+  b.json["scene"] = 0;
+  b.write_glb(path);
+}
+
+// The bakes shared by the tests: the analytic `sines` height sampled at 128^2 (float EXR) on a
+// 528-triangle UV sphere, height scale 0.1 (slopes up to ~12 degrees; the displacement 10 % of the radius,
+// small enough for the rendered views to agree), and on a 30-triangle sphere at scale 0.3 with the pixel
+// bitangent, where the two bitangents differ by degrees (on the fine sphere by 0.002 degrees).
+class Check : public testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir;
+    write_glb(uv_sphere(24, 12), mesh());
+    write_glb(uv_sphere(6, 3), coarse());
+    ASSERT_EQ(run_kiln({"analytic", "sines", "--size", "128", "-o", height().string()}).exit_code, kOk);
+    CommandResult r = run_kiln({"bake", "--mesh", mesh().string(), "--height", height().string(), "--height-scale", "0.1",
+                                "--normal-ts", map().string()});
+    ASSERT_EQ(r.exit_code, kOk) << r.err;
+    r = run_kiln({"bake", "--mesh", coarse().string(), "--height", height().string(), "--height-scale", "0.3",
+                  "--bitangent", "pixel", "--normal-ts", coarse_map().string()});
+    ASSERT_EQ(r.exit_code, kOk) << r.err;
+  }
+  static void TearDownTestSuite() { delete dir_; }
+
+  static fs::path mesh() { return *dir_ / "sphere.glb"; }
+  static fs::path height() { return *dir_ / "h.exr"; }
+  static fs::path map() { return *dir_ / "n.exr"; }
+  static fs::path coarse() { return *dir_ / "coarse.glb"; }
+  static fs::path coarse_map() { return *dir_ / "coarse_pixel.exr"; }
+
+  // kiln check on `normal` with extra options; views off unless asked (the per-texel measure decides).
+  static CommandResult check(const fs::path& normal, std::vector<std::string> extra = {}, bool views = false,
+                             const fs::path& on = mesh()) {
+    std::vector<std::string> args = {"check", "--mesh", on.string(), "--normal-ts", normal.string(), "--height",
+                                     height().string()};
+    if (!views) args.insert(args.end(), {"--views", "0"});
+    args.insert(args.end(), extra.begin(), extra.end());
+    return run_kiln(args);
+  }
+
+  // The bake's map with `edit` applied to each texel's (r, g, b), written without kiln's attributes.
+  template <class F>
+  static fs::path corrupted(const std::string& name, F edit) {
+    Image image = read_image(map());
+    for (std::size_t t = 0; t < image.texels.size(); t += std::size_t(image.channels)) edit(&image.texels[t]);
+    const fs::path out = *dir_ / name;
+    write_exr(out, image);
+    return out;
+  }
+
+  static TempDir* dir_;
+};
+TempDir* Check::dir_ = nullptr;
+
+void expect_fails(const CommandResult& r) {
+  EXPECT_EQ(r.exit_code, kCheckFailed) << r.out << r.err;
+  EXPECT_NE(r.out.find("FAIL"), std::string::npos) << r.out;
+}
+
+TEST_F(Check, PassesKilnsOwnBakesWithTheirRecordedSettings) {
+  const fs::path report = *dir_ / "check.json";
+  const CommandResult r = check(map(), {"--report", report.string()}, true);
+  ASSERT_EQ(r.exit_code, kOk) << r.out << r.err;
+  const nlohmann::json j = nlohmann::json::parse(read_file(report));
+  EXPECT_EQ(j["pass"], true);
+  EXPECT_NEAR(j["height_scale"].get<double>(), 0.1, 1e-7);  // from kiln:heightScale (a float)
+  EXPECT_GT(j["texels"]["count"].get<int>(), 128 * 128 * 9 / 10);
+  EXPECT_LT(j["texels"]["mean_deg"].get<double>(), 0.5);
+  ASSERT_EQ(j["views"].size(), 4u);
+  EXPECT_GT(j["views"][0]["pixels"].get<int>(), 1000);
+  EXPECT_LT(j["views_mean_abs"].get<double>(), j["thresholds"]["max_view_diff"].get<double>());
+  EXPECT_TRUE(j["validation_messages"].empty());
+  const CommandResult pixel = check(coarse_map(), {}, false, coarse());  // kiln:bitangent pixel
+  EXPECT_EQ(pixel.exit_code, kOk) << pixel.out << pixel.err;
+}
+
+TEST_F(Check, FailsAFlippedGreenChannel) {
+  expect_fails(check(corrupted("green.exr", [](float* t) { t[1] = 1.0f - t[1]; }), {"--height-scale", "0.1"}));
+}
+
+TEST_F(Check, FailsSwappedXAndY) {
+  expect_fails(check(corrupted("swap.exr", [](float* t) { std::swap(t[0], t[1]); }), {"--height-scale", "0.1"}));
+}
+
+TEST_F(Check, FailsAUnormMapReadAsSigned) {
+  expect_fails(check(map(), {"--encoding", "signed"}));
+}
+
+TEST_F(Check, FailsTheWrongBitangent) {
+  expect_fails(check(coarse_map(), {"--bitangent", "vertex"}, false, coarse()));
+}
+
+TEST_F(Check, FailsTheWrongHeightScale) {
+  expect_fails(check(map(), {"--height-scale", "0.05"}));
+  expect_fails(check(map(), {"--height-scale", "0.2"}));
+}
+
+TEST_F(Check, FailsAnInvertedHeight) {
+  expect_fails(check(map(), {"--invert-height"}));
+}
+
+TEST_F(Check, ViewsAloneCatchAFlippedGreenChannel) {
+  // With the per-texel thresholds out of the way, the rendered views decide.
+  const fs::path green = corrupted("green_views.exr", [](float* t) { t[1] = 1.0f - t[1]; });
+  const CommandResult r = check(green, {"--height-scale", "0.1", "--max-mean-deg", "180", "--max-p99-deg", "180"}, true);
+  EXPECT_EQ(r.exit_code, kCheckFailed) << r.out << r.err;
+  EXPECT_NE(r.out.find("--max-view-diff"), std::string::npos) << r.out;
+}
+
+TEST_F(Check, HeatmapShowsTheAngle) {
+  const fs::path heat = *dir_ / "heat.png";
+  const fs::path green = corrupted("green_heat.exr", [](float* t) { t[1] = 1.0f - t[1]; });
+  ASSERT_EQ(check(green, {"--height-scale", "0.1", "--heatmap", heat.string()}).exit_code, kCheckFailed);
+  const Image bad = read_image(heat);
+  const fs::path heat_ok = *dir_ / "heat_ok.png";
+  ASSERT_EQ(check(map(), {"--heatmap", heat_ok.string()}).exit_code, kOk);
+  const Image good = read_image(heat_ok);
+  ASSERT_EQ(bad.width, 128);
+  ASSERT_EQ(good.width, 128);
+  double sum_bad = 0, sum_good = 0;
+  for (int j = 0; j < 128; ++j)
+    for (int i = 0; i < 128; ++i) sum_bad += bad.at(i, j, 0), sum_good += good.at(i, j, 0);
+  EXPECT_GT(sum_bad, 4 * sum_good);
+}
+
+TEST_F(Check, RefusesAMissingHeight) {
+  const CommandResult r = run_kiln({"check", "--mesh", mesh().string(), "--normal-ts", map().string()});
+  EXPECT_EQ(r.exit_code, kUsage) << r.err;
+}
+
+TEST_F(Check, PreviewWritesEachMode) {
+  for (const char* mode : {"lit", "normals", "displaced"}) {
+    const fs::path out = *dir_ / (std::string(mode) + ".png");
+    const CommandResult r = run_kiln({"preview", "--mesh", mesh().string(), "--normal-ts", map().string(), "--height",
+                                      height().string(), "--mode", mode, "--size", "96x64", "-o", out.string()});
+    ASSERT_EQ(r.exit_code, kOk) << r.err;
+    const Image image = read_image(out);
+    EXPECT_EQ(image.width, 96);
+    EXPECT_EQ(image.height, 64);
+    EXPECT_EQ(image.channels, 4);
+    EXPECT_EQ(image.at(0, 0, 3), 0.0f) << "background";
+    EXPECT_EQ(image.at(48, 32, 3), 1.0f) << "the sphere fills the centre";
+  }
+  const fs::path exr = *dir_ / "lit.exr";
+  ASSERT_EQ(run_kiln({"preview", "--mesh", mesh().string(), "--normal-ts", map().string(), "--size", "32x32", "-o",
+                      exr.string()})
+                .exit_code,
+            kOk);
+  EXPECT_EQ(read_image(exr).channels, 4);
+  const CommandResult bad = run_kiln({"preview", "--mesh", mesh().string(), "--mode", "displaced", "-o", exr.string()});
+  EXPECT_EQ(bad.exit_code, kUsage) << bad.err;
+}
+
+}  // namespace
