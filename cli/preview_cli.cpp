@@ -236,12 +236,13 @@ int run_check(PreviewCommands& c) {
                 e.height_scale, e.invert_height ? " (inverted)" : "", std::string(kiln::to_string(e.decode.normal_y)).c_str(),
                 std::string(kiln::to_string(e.decode.encoding)).c_str(),
                 std::string(kiln::to_string(e.decode.bitangent)).c_str());
-    std::printf("texels: mean %.4f deg, p99 %.4f deg, max %.4f deg over %llu texels (limits %g, %g)\n", a.mean_deg,
-                a.p99_deg, a.max_deg, static_cast<unsigned long long>(a.count), e.max_mean_deg, e.max_p99_deg);
+    std::printf("texels: mean %.4f deg, p99 %.4f deg, max %.4f deg over %llu texels (limits %g, %g) in %.2f s\n",
+                a.mean_deg, a.p99_deg, a.max_deg, static_cast<unsigned long long>(a.count), e.max_mean_deg,
+                e.max_p99_deg, e.texels.seconds);
     if (!e.views.empty()) {
       std::printf("views:");
       for (const kiln::CheckView& v : e.views) std::printf(" %.4f", v.mean_abs);
-      std::printf(" (mean %.4f, limit %g)\n", e.views_mean_abs, e.max_view_diff);
+      std::printf(" (mean %.4f, limit %g) in %.2f s\n", e.views_mean_abs, e.max_view_diff, e.views_seconds);
     }
     std::printf("%s in %.2f s\n", e.pass ? "pass" : "FAIL", e.seconds);
     for (const std::string& f : e.failures) std::printf("  %s\n", f.c_str());

@@ -24,6 +24,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// The displaced mesh of the views is subdivided within this budget (each view is small).
+constexpr std::uint64_t kCheckViewTriangles = 300'000;
+
 int wrap_index(int i, int n, Wrap wrap) {
   switch (wrap) {
     case Wrap::repeat: return ((i % n) + n) % n;
@@ -186,6 +189,7 @@ CheckResult run(const CheckRequest& r) {
   result.max_p99_deg = r.max_p99_deg;
   result.max_view_diff = r.max_view_diff;
   if (r.views > 0) {
+    const auto views_start = std::chrono::steady_clock::now();
     const std::unique_ptr<VulkanContext> context = VulkanContext::create({r.device, r.validate});
     result.device_name = context->device_info().name;
     PreviewInput input;
@@ -196,15 +200,24 @@ CheckResult run(const CheckRequest& r) {
     input.height = &height;
     input.height_scale = result.height_scale;
     input.wrap = wrap;
+    // Displaced about the mean height: a constant offset along the normal moves the silhouette and the
+    // parallax, which no normal map can show, and barely changes the normals.
+    double mean = 0;
+    for (float h : height.texels) mean += h;
+    input.height_offset = height.texels.empty() ? 0.0 : mean / double(height.texels.size());
     double sum = 0;
+    PreviewView base_view;
+    base_view.width = base_view.height = r.view_size;
+    base_view.max_triangles = kCheckViewTriangles;
+    const PreviewGeometry lit_geometry = preview_geometry(input, PreviewMode::lit, base_view);
+    const PreviewGeometry truth_geometry = preview_geometry(input, PreviewMode::displaced, base_view);
     for (int k = 0; k < r.views; ++k) {
-      PreviewView view;
-      view.width = view.height = r.view_size;
+      PreviewView view = base_view;
       view.yaw_deg = 360.0 * k / r.views + 30.0;
       view.pitch_deg = k % 2 ? -25.0 : 25.0;
-      // Both renders framed alike: the base mesh's bounding sphere, a light fixed to the eye.
-      const PreviewImage lit = render_preview(*context, input, PreviewMode::lit, view);
-      const PreviewImage truth = render_preview(*context, input, PreviewMode::displaced, view);
+      // Both renders framed alike (the base mesh's bounding sphere), the light fixed to the eye.
+      const PreviewImage lit = render_preview(*context, input, PreviewMode::lit, view, &lit_geometry);
+      const PreviewImage truth = render_preview(*context, input, PreviewMode::displaced, view, &truth_geometry);
       CheckView v;
       v.yaw_deg = view.yaw_deg;
       v.pitch_deg = view.pitch_deg;
@@ -219,6 +232,7 @@ CheckResult run(const CheckRequest& r) {
       result.views.push_back(v);
     }
     result.views_mean_abs = sum / r.views;
+    result.views_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - views_start).count();
     result.validation_messages = context->take_validation_messages();
   }
 
@@ -278,9 +292,11 @@ std::string check_json(const CheckResult& r) {
         {"p99_deg", e.p99_deg},
         {"max_deg", e.max_deg},
         {"uncovered", r.texels.uncovered},
-        {"degenerate", r.texels.degenerate}}},
+        {"degenerate", r.texels.degenerate},
+        {"seconds", r.texels.seconds}}},
       {"views", views},
       {"views_mean_abs", r.views_mean_abs},
+      {"views_seconds", r.views_seconds},
       {"thresholds", {{"max_mean_deg", r.max_mean_deg}, {"max_p99_deg", r.max_p99_deg}, {"max_view_diff", r.max_view_diff}}},
       {"pass", r.pass},
       {"failures", r.failures},

@@ -65,6 +65,7 @@ struct CheckResult {
   NormalEvalStats texels;    // the per-texel angles
   std::vector<CheckView> views;
   double views_mean_abs = 0;
+  double views_seconds = 0;  // wall time of the views (geometry, renders, comparison)
   double max_mean_deg = 0, max_p99_deg = 0, max_view_diff = 0;
   bool pass = false;
   std::vector<std::string> failures;  // which figure is over which threshold

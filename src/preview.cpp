@@ -41,9 +41,8 @@ double seconds_since(std::chrono::steady_clock::time_point t) {
 // ---------------------------------------------------------------------------------------------
 // Vertices
 
-struct Vertex {
-  float v[KILN_PREVIEW_VERTEX_FLOATS];
-};
+using Vertex = PreviewVertex;
+static_assert(sizeof(Vertex) == KILN_PREVIEW_VERTEX_FLOATS * sizeof(float));
 
 void put(Vertex& out, const dvec3& p, const dvec3& n, const dvec3& t, double w, const dvec3& b, double u, double v) {
   const double values[KILN_PREVIEW_VERTEX_FLOATS] = {p.x, p.y, p.z, n.x, n.y, n.z, t.x, t.y, t.z, w, b.x, b.y, b.z, u, v};
@@ -142,7 +141,7 @@ dvec3 rotate_between(const dvec3& from, const dvec3& to, const dvec3& v) {
 // the smooth normal there: the tilt the displacement gives, on the smooth surface the normal map (and
 // the bump formula) is relative to, so the base mesh's own facets do not show.
 std::vector<Vertex> displaced_vertices(const Scene& scene, const std::vector<PrimitiveFrames>& frames,
-                                       const HeightField& height, double scale, Wrap wrap, int subdivision,
+                                       const HeightField& height, double scale, double offset, Wrap wrap, int subdivision,
                                        std::uint64_t max_triangles, int& level_out) {
   int level = subdivision;
   if (level <= 0) {
@@ -174,7 +173,7 @@ std::vector<Vertex> displaced_vertices(const Scene& scene, const std::vector<Pri
         const dvec3 smooth = glm::length(nn) > 0 ? glm::normalize(nn) : c[0].n;
         const double u = b0 * c[0].u + b1 * c[1].u + b2 * c[2].u, v = b0 * c[0].v + b1 * c[1].v + b2 * c[2].v;
         const dvec3 p = b0 * c[0].p + b1 * c[1].p + b2 * c[2].p;
-        grid_p.push_back(p + scale * sample_height(height, wrap, u, v) * smooth);
+        grid_p.push_back(p + scale * (sample_height(height, wrap, u, v) - offset) * smooth);
         grid_n.push_back(smooth);
         grid_u.push_back(u);
         grid_v.push_back(v);
@@ -438,16 +437,9 @@ struct Camera {
   dvec3 eye{0.0}, light{0.0};
 };
 
-Camera make_camera(const std::vector<Vertex>& vertices, const PreviewView& view) {
-  dvec3 lo(1e300), hi(-1e300);
-  for (const Vertex& v : vertices) {
-    const dvec3 p(v.v[0], v.v[1], v.v[2]);
-    lo = glm::min(lo, p), hi = glm::max(hi, p);
-  }
-  const dvec3 centre = vertices.empty() ? dvec3(0.0) : 0.5 * (lo + hi);
-  double radius = 0;
-  for (const Vertex& v : vertices) radius = std::max(radius, glm::length(dvec3(v.v[0], v.v[1], v.v[2]) - centre));
-  if (!(radius > 0)) radius = 1;
+Camera make_camera(const PreviewGeometry& g, const PreviewView& view) {
+  const dvec3 centre = g.centre;
+  const double radius = g.radius;
   const double aspect = double(view.width) / double(view.height);
   const double fov_y = view.fov_y_deg * std::numbers::pi / 180.0;
   const double fov_x = 2 * std::atan(std::tan(fov_y / 2) * aspect);
@@ -458,8 +450,8 @@ Camera make_camera(const std::vector<Vertex>& vertices, const PreviewView& view)
   Camera c;
   c.eye = centre + distance * back;
   const glm::dmat4 look = glm::lookAtRH(c.eye, centre, dvec3(0, 1, 0));
-  const double near_plane = std::max(distance - 1.5 * radius, 1e-3 * distance);
-  const double far_plane = distance + 1.5 * radius;
+  const double near_plane = std::max(distance - 1.5 * g.depth_radius, 1e-3 * distance);
+  const double far_plane = distance + 1.5 * g.depth_radius;
   glm::dmat4 proj = glm::perspectiveRH_ZO(fov_y, aspect, near_plane, far_plane);
   proj[1][1] = -proj[1][1];  // Vulkan's clip space has y down
   c.view_proj = proj * look;
@@ -484,8 +476,37 @@ std::string_view to_string(PreviewMode m) {
   return "";
 }
 
+PreviewGeometry preview_geometry(const PreviewInput& input, PreviewMode mode, const PreviewView& view) {
+  if (!input.scene || !input.frames || input.frames->size() != input.scene->primitives.size())
+    fail(ErrorCode::internal, "", "preview_geometry: a scene with one PrimitiveFrames per primitive expected");
+  PreviewGeometry g;
+  // The base mesh's bounding sphere: the centre of its box, the farthest corner from it.
+  dvec3 lo(1e300), hi(-1e300);
+  for_each_triangle(*input.scene, *input.frames, [&](const WorldCorner* c) {
+    for (int k = 0; k < 3; ++k) lo = glm::min(lo, c[k].p), hi = glm::max(hi, c[k].p);
+  });
+  g.centre = input.scene->triangles ? 0.5 * (lo + hi) : dvec3(0.0);
+  g.radius = 0;
+  for_each_triangle(*input.scene, *input.frames, [&](const WorldCorner* c) {
+    for (int k = 0; k < 3; ++k) g.radius = std::max(g.radius, glm::length(c[k].p - g.centre));
+  });
+  if (!(g.radius > 0)) g.radius = 1;
+  g.depth_radius = g.radius;
+  if (mode == PreviewMode::displaced) {
+    if (!input.height) fail(ErrorCode::usage, "", "--mode displaced needs a height map; pass --height FILE");
+    double h_max = 0;
+    for (float h : input.height->texels) h_max = std::max(h_max, std::fabs(double(h) - input.height_offset));
+    g.depth_radius += std::fabs(input.height_scale) * h_max;
+    g.vertices = displaced_vertices(*input.scene, *input.frames, *input.height, input.height_scale,
+                                    input.height_offset, input.wrap, view.subdivision, view.max_triangles, g.subdivision);
+  } else {
+    g.vertices = base_vertices(*input.scene, *input.frames);
+  }
+  return g;
+}
+
 PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, PreviewMode mode,
-                            const PreviewView& view) {
+                            const PreviewView& view, const PreviewGeometry* geometry) {
   const auto start = std::chrono::steady_clock::now();
   if (!input.scene || !input.frames || input.frames->size() != input.scene->primitives.size())
     fail(ErrorCode::internal, "", "render_preview: a scene with one PrimitiveFrames per primitive expected");
@@ -499,12 +520,15 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
   PreviewImage out;
   out.width = view.width;
   out.height = view.height;
-  const std::vector<Vertex> vertices =
-      displaced ? displaced_vertices(*input.scene, *input.frames, *input.height, input.height_scale, input.wrap,
-                                     view.subdivision, view.max_triangles, out.subdivision)
-                : base_vertices(*input.scene, *input.frames);
+  PreviewGeometry own;
+  if (!geometry) {
+    own = preview_geometry(input, mode, view);
+    geometry = &own;
+  }
+  const std::vector<Vertex>& vertices = geometry->vertices;
+  out.subdivision = geometry->subdivision;
   out.triangles = vertices.size() / 3;
-  const Camera camera = make_camera(vertices, view);
+  const Camera camera = make_camera(*geometry, view);
   out.setup_seconds = seconds_since(start);
 
   VkDevice device = context.device();

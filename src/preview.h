@@ -36,6 +36,7 @@ struct PreviewInput {
   NormalDecode decode;                                   // tangent space only
   const HeightField* height = nullptr;                   // displaced
   double height_scale = 0.05;                            // world units per unit of h (negative: inverted)
+  double height_offset = 0.0;                            // displaced: by height_scale * (h - height_offset)
   Wrap wrap = Wrap::repeat;                              // how the height extends beyond the map
 };
 
@@ -57,6 +58,20 @@ struct PreviewView {
   std::uint64_t max_triangles = 1'000'000;
 };
 
+// What is drawn, computed on the CPU: per corner of every triangle the world position, normal, tangent
+// (w), vertex bitangent and UV; and the sphere the camera frames.
+struct PreviewVertex {
+  float v[15];
+};
+struct PreviewGeometry {
+  std::vector<PreviewVertex> vertices;
+  int subdivision = 1;               // displaced: sub-triangles per edge
+  glm::dvec3 centre{0.0};            // the base mesh's bounding sphere (both modes frame the same)
+  double radius = 1.0;
+  double depth_radius = 1.0;         // the sphere the depth range must hold (displaced: grown by |s| max |h|)
+};
+PreviewGeometry preview_geometry(const PreviewInput& input, PreviewMode mode, const PreviewView& view);
+
 // Linear RGBA, row 0 at the top; alpha 1 where the mesh covers the pixel, 0 on the background.
 struct PreviewImage {
   int width = 0, height = 0;
@@ -68,8 +83,9 @@ struct PreviewImage {
 };
 
 // Renders one view. Throws Failure (input: a mode without its map; device).
+// `geometry`: preview_geometry(input, mode, view) computed beforehand (several views of one mesh), or null.
 PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, PreviewMode mode,
-                            const PreviewView& view);
+                            const PreviewView& view, const PreviewGeometry* geometry = nullptr);
 
 // Writes `image` atomically: .png as 8-bit RGBA, sRGB-encoded (`srgb`; else the values as they are,
 // e.g. for normals as colour), or .exr as linear float RGBA. Throws Failure(ErrorCode::output / usage).
