@@ -121,7 +121,7 @@ std::shared_ptr<PreviewCommands> add_preview_commands(CLI::App& app) {
   c->preview->add_option("-o,--output", p.output, "Output: .png (8-bit sRGB; normals: the values as stored) or .exr "
                                                   "(linear float RGBA)")
       ->required();
-  c->preview->add_option("--size", c->size, "WxH pixels, each side 1..16384")->capture_default_str();
+  c->preview->add_option("--size", c->size, "WxH pixels, each side 1..8192")->capture_default_str();
   c->preview->add_option("--camera", c->camera,
                          "yaw,pitch,distance: orbit angles in degrees about the mesh's bounding-sphere centre (yaw 0: "
                          "the eye on +z; pitch up) and distance in world units (0: fit the sphere); default 30,20,0");
@@ -132,7 +132,7 @@ std::shared_ptr<PreviewCommands> add_preview_commands(CLI::App& app) {
       ->check(CLI::Range(0, 256))
       ->capture_default_str();
   c->preview->add_option("--max-triangles", p.view.max_triangles, "displaced: the subdivided mesh's triangle budget")
-      ->check(CLI::Range(std::uint64_t(1), std::uint64_t(20'000'000)))
+      ->check(CLI::Range(std::uint64_t(1), std::uint64_t(8'000'000)))
       ->capture_default_str();
 
   c->check = app.add_subcommand("check", "Verdict on a tangent-space normal map against the displaced surface of its "

@@ -510,8 +510,8 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
   const auto start = std::chrono::steady_clock::now();
   if (!input.scene || !input.frames || input.frames->size() != input.scene->primitives.size())
     fail(ErrorCode::internal, "", "render_preview: a scene with one PrimitiveFrames per primitive expected");
-  if (view.width < 1 || view.height < 1 || view.width > 16384 || view.height > 16384)
-    fail(ErrorCode::usage, "", "--size must be WxH with each side within [1, 16384]");
+  if (view.width < 1 || view.height < 1 || view.width > 8192 || view.height > 8192)
+    fail(ErrorCode::usage, "", "--size must be WxH with each side within [1, 8192]");
   const bool displaced = mode == PreviewMode::displaced;
   if (displaced && !input.height) fail(ErrorCode::usage, "", "--mode displaced needs a height map; pass --height FILE");
   if (!displaced && !input.normal_map)
@@ -526,6 +526,11 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
     geometry = &own;
   }
   const std::vector<Vertex>& vertices = geometry->vertices;
+  // One allocation holds the vertices: stay well inside maxMemoryAllocationSize (2 GiB on lavapipe).
+  if (vertices.size() * sizeof(Vertex) > (std::size_t(3) << 29))
+    fail(ErrorCode::input, input.scene->file,
+         std::to_string(vertices.size() / 3) + " triangles are more than the preview draws (about 8.9 million); "
+         "pass --max-triangles or a smaller --node");
   out.subdivision = geometry->subdivision;
   out.triangles = vertices.size() / 3;
   const Camera camera = make_camera(*geometry, view);

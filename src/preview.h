@@ -41,7 +41,7 @@ struct PreviewInput {
 };
 
 struct PreviewView {
-  int width = 1280, height = 720;  // pixels, 1..16384
+  int width = 1280, height = 720;  // pixels, 1..8192
   // Orbit camera around the centre of the mesh's bounding sphere: yaw about +y (0: the eye on +z),
   // pitch up from the xz plane, in degrees; distance in world units (unset: the sphere fills the view).
   double yaw_deg = 30.0, pitch_deg = 20.0;
