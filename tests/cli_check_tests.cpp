@@ -50,8 +50,8 @@ void write_glb(const kiln::Scene& scene, const fs::path& path) {
 
 // The bakes shared by the tests: the analytic `sines` height sampled at 128^2 (float EXR) on a
 // 528-triangle UV sphere, height scale 0.1 (slopes up to ~12 degrees; the displacement 10 % of the radius,
-// small enough for the rendered views to agree), and on a 30-triangle sphere at scale 0.3 with the pixel
-// bitangent, where the two bitangents differ by degrees (on the fine sphere by 0.002 degrees).
+// small enough for the rendered views to agree), and on a 24-triangle sphere (uv_sphere(6, 3)) at scale
+// 0.3 with the pixel bitangent, where the two bitangents differ by degrees (on the fine one by 0.002).
 class Check : public testing::Test {
  protected:
   static void SetUpTestSuite() {
