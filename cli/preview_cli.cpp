@@ -111,12 +111,12 @@ std::shared_ptr<PreviewCommands> add_preview_commands(CLI::App& app) {
   add_inputs(c->preview, p, c->preview_tangents, c->preview_scale, c->preview_invert);
   c->preview->add_option("--normal-ts", p.normal_path, "Tangent-space normal map (EXR, PNG, ...); lit and normals")
       ->group("Inputs");
-  c->preview->add_option("--height", p.height_path, "Height map (EXR, PNG, ...); displaced")->group("Inputs");
+  c->preview->add_option("--height", p.height_path, "Height map (EXR, PNG, ...); displaced, parallax")->group("Inputs");
   c->preview->add_option("--mode", c->mode,
                          "lit: Blinn-Phong with the decoded map; normals: the decoded world-space normal as 0.5 n + "
                          "0.5; displaced: the mesh subdivided and displaced by height-scale x h, lit with its "
-                         "geometric normals")
-      ->check(CLI::IsMember({"lit", "normals", "displaced"}))
+                         "geometric normals; parallax: parallax occlusion mapping of the height map, lit with the map")
+      ->check(CLI::IsMember({"lit", "normals", "displaced", "parallax"}))
       ->capture_default_str();
   c->preview->add_option("-o,--output", p.output, "Output: .png (8-bit sRGB; normals: the values as stored) or .exr "
                                                   "(linear float RGBA)")
@@ -177,6 +177,7 @@ int run_preview(PreviewCommands& c) {
   r.recompute_tangents = c.preview_tangents == "recompute";
   r.mode = c.mode == "normals" ? kiln::PreviewMode::normals
            : c.mode == "displaced" ? kiln::PreviewMode::displaced
+           : c.mode == "parallax"  ? kiln::PreviewMode::parallax
                                    : kiln::PreviewMode::lit;
   if (c.preview_scale) r.height_scale = c.preview_scale;
   if (c.preview_invert) r.invert_height = true;

@@ -351,11 +351,13 @@ void create_render_pass(Objects& o) {
 void create_pipeline(Objects& o, int width, int height) {
   o.vert = shader_module(o.device, kiln_spirv_preview_vert);
   o.frag = shader_module(o.device, kiln_spirv_preview_frag);
-  VkDescriptorSetLayoutBinding binding{0, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, VK_SHADER_STAGE_FRAGMENT_BIT,
-                                       nullptr};
+  // Binding 0: the normal map; 1: the height map (parallax).
+  const VkDescriptorSetLayoutBinding bindings[2] = {
+      {0, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, VK_SHADER_STAGE_FRAGMENT_BIT, nullptr},
+      {1, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, VK_SHADER_STAGE_FRAGMENT_BIT, nullptr}};
   VkDescriptorSetLayoutCreateInfo set{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
-  set.bindingCount = 1;
-  set.pBindings = &binding;
+  set.bindingCount = 2;
+  set.pBindings = bindings;
   VulkanContext::check(vkCreateDescriptorSetLayout(o.device, &set, nullptr, &o.set_layout), "vkCreateDescriptorSetLayout");
   const VkPushConstantRange push{VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, sizeof(gpu::PreviewPush)};
   VkPipelineLayoutCreateInfo layout{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
@@ -472,6 +474,7 @@ std::string_view to_string(PreviewMode m) {
     case PreviewMode::lit: return "lit";
     case PreviewMode::normals: return "normals";
     case PreviewMode::displaced: return "displaced";
+    case PreviewMode::parallax: return "parallax";
   }
   return "";
 }
@@ -515,7 +518,9 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
   const bool displaced = mode == PreviewMode::displaced;
   if (displaced && !input.height) fail(ErrorCode::usage, "", "--mode displaced needs a height map; pass --height FILE");
   if (!displaced && !input.normal_map)
-    fail(ErrorCode::usage, "", "--mode lit and normals need a normal map; pass --normal-ts FILE");
+    fail(ErrorCode::usage, "", "--mode lit, normals and parallax need a normal map; pass --normal-ts FILE");
+  const bool parallax = mode == PreviewMode::parallax;
+  if (parallax && !input.height) fail(ErrorCode::usage, "", "--mode parallax needs a height map; pass --height FILE");
 
   PreviewImage out;
   out.width = view.width;
@@ -539,7 +544,7 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
   VkDevice device = context.device();
   Objects o;
   o.device = device;
-  Image color, depth, map;
+  Image color, depth, map, height_map;
   create_image(context, color, view.width, view.height, kColorFormat,
                VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, VK_IMAGE_ASPECT_COLOR_BIT);
   create_image(context, depth, view.width, view.height, kDepthFormat, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT,
@@ -558,6 +563,22 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
       dst[t * 4 + 3] = 1.0f;
     }
     context.flush(staging);
+  }
+  // The height map (parallax) in the red channel; 1x1 otherwise.
+  const int height_w = parallax ? input.height->width : 1, height_h = parallax ? input.height->height : 1;
+  create_image(context, height_map, height_w, height_h, kMapFormat,
+               VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT, VK_IMAGE_ASPECT_COLOR_BIT);
+  Buffer height_staging = context.create_buffer(VkDeviceSize(height_w) * VkDeviceSize(height_h) * 16,
+                                                VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true, false);
+  {
+    float* dst = static_cast<float*>(height_staging.mapped);
+    const std::size_t texels = std::size_t(height_w) * std::size_t(height_h);
+    for (std::size_t t = 0; t < texels; ++t) {
+      dst[t * 4] = parallax ? input.height->texels[t] - float(input.height_offset) : 0.0f;
+      dst[t * 4 + 1] = dst[t * 4 + 2] = 0.0f;
+      dst[t * 4 + 3] = 1.0f;
+    }
+    context.flush(height_staging);
   }
   Buffer vertex_buffer = context.create_buffer(std::max<VkDeviceSize>(16, vertices.size() * sizeof(Vertex)),
                                                VK_BUFFER_USAGE_VERTEX_BUFFER_BIT, true, false);
@@ -588,7 +609,7 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
   sampler.addressModeU = sampler.addressModeV = sampler.addressModeW = VK_SAMPLER_ADDRESS_MODE_REPEAT;
   sampler.maxLod = 0.0f;
   VulkanContext::check(vkCreateSampler(device, &sampler, nullptr, &o.sampler), "vkCreateSampler");
-  const VkDescriptorPoolSize pool_size{VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1};
+  const VkDescriptorPoolSize pool_size{VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 2};
   VkDescriptorPoolCreateInfo pool{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
   pool.maxSets = 1;
   pool.poolSizeCount = 1;
@@ -600,14 +621,17 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
   alloc.pSetLayouts = &o.set_layout;
   VkDescriptorSet set = VK_NULL_HANDLE;
   VulkanContext::check(vkAllocateDescriptorSets(device, &alloc, &set), "vkAllocateDescriptorSets (preview)");
-  const VkDescriptorImageInfo image_info{o.sampler, map.view, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL};
-  VkWriteDescriptorSet write{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
-  write.dstSet = set;
-  write.dstBinding = 0;
-  write.descriptorCount = 1;
-  write.descriptorType = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
-  write.pImageInfo = &image_info;
-  vkUpdateDescriptorSets(device, 1, &write, 0, nullptr);
+  const VkDescriptorImageInfo image_info[2] = {{o.sampler, map.view, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL},
+                                               {o.sampler, height_map.view, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL}};
+  VkWriteDescriptorSet writes[2] = {{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET}, {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET}};
+  for (std::uint32_t b = 0; b < 2; ++b) {
+    writes[b].dstSet = set;
+    writes[b].dstBinding = b;
+    writes[b].descriptorCount = 1;
+    writes[b].descriptorType = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
+    writes[b].pImageInfo = &image_info[b];
+  }
+  vkUpdateDescriptorSets(device, 2, writes, 0, nullptr);
 
   gpu::PreviewPush push{};
   for (int c = 0; c < 4; ++c)
@@ -616,7 +640,12 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
   push.light[0] = float(camera.light.x), push.light[1] = float(camera.light.y), push.light[2] = float(camera.light.z);
   push.material[0] = float(view.albedo), push.material[1] = float(view.ambient);
   push.material[2] = float(view.specular), push.material[3] = float(view.shininess);
-  push.flags[0] = displaced ? KILN_PREVIEW_GEOMETRIC : mode == PreviewMode::normals ? KILN_PREVIEW_NORMALS : KILN_PREVIEW_LIT;
+  push.flags[0] = displaced                      ? KILN_PREVIEW_GEOMETRIC
+                  : mode == PreviewMode::normals ? KILN_PREVIEW_NORMALS
+                  : parallax                     ? KILN_PREVIEW_PARALLAX
+                                                 : KILN_PREVIEW_LIT;
+  push.camera[3] = float(input.height_scale);
+  push.light[3] = float(view.parallax_steps);
   push.flags[1] = input.decode.encoding == Encoding::unorm ? 0 : 1;
   push.flags[2] = input.decode.normal_y == NormalY::down ? 1 : 0;
   push.flags[3] = input.decode.bitangent == Bitangent::vertex ? 0 : 1;
@@ -628,15 +657,19 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
     vkCmdResetQueryPool(cb, timestamps, 0, 2);
     vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, timestamps, 0);
   }
-  image_barrier(cb, map.image, VK_IMAGE_ASPECT_COLOR_BIT, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
-                VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, 0, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT);
-  VkBufferImageCopy region{};
-  region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-  region.imageExtent = {std::uint32_t(map_w), std::uint32_t(map_h), 1};
-  vkCmdCopyBufferToImage(cb, staging.handle, map.image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
-  image_barrier(cb, map.image, VK_IMAGE_ASPECT_COLOR_BIT, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
-                VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
-                VK_PIPELINE_STAGE_FRAGMENT_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
+  auto upload = [&](const Buffer& from, const Image& to, int w, int h) {
+    image_barrier(cb, to.image, VK_IMAGE_ASPECT_COLOR_BIT, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
+                  VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, 0, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT);
+    VkBufferImageCopy region{};
+    region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+    region.imageExtent = {std::uint32_t(w), std::uint32_t(h), 1};
+    vkCmdCopyBufferToImage(cb, from.handle, to.image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
+    image_barrier(cb, to.image, VK_IMAGE_ASPECT_COLOR_BIT, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
+                  VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                  VK_PIPELINE_STAGE_FRAGMENT_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
+  };
+  upload(staging, map, map_w, map_h);
+  upload(height_staging, height_map, height_w, height_h);
   VkClearValue clears[2] = {};
   clears[0].color = {{0.0f, 0.0f, 0.0f, 0.0f}};
   clears[1].depthStencil = {1.0f, 0};
@@ -861,11 +894,11 @@ PreviewResult run(const PreviewRequest& r) {
     if (w == "mirror") input.wrap = Wrap::mirror;
   }
   HeightField height;
-  if (displaced) {
-    if (r.height_path.empty()) fail(ErrorCode::usage, "", "--mode displaced needs a height map; pass --height FILE");
+  if (displaced || r.mode == PreviewMode::parallax) {
+    if (r.height_path.empty())
+      fail(ErrorCode::usage, "", "--mode " + std::string(to_string(r.mode)) + " needs a height map; pass --height FILE");
     height = read_height_map(r.height_path);
     input.height = &height;
-    // 1 - h: the same displacement as h with the scale negated, plus a constant scale along n.
     if (invert)
       for (float& v : height.texels) v = 1.0f - v;
     input.height_scale = scale;

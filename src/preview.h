@@ -3,7 +3,8 @@
 // system and no swapchain, read back to the host. `lit` shades the normal map decoded as an engine does
 // (docs/conventions.md, "Tangent-space normal maps"), `normals` shows the decoded world-space normal,
 // `displaced` renders the true geometry: the mesh subdivided on the CPU and displaced along its smooth
-// normal by height-scale x h, lit with its geometric (face) normals.
+// normal by height-scale x h, lit with its geometric (face) normals; `parallax` is parallax occlusion
+// mapping of the height map (the relief carved below the surface), lit with the normal map.
 #pragma once
 
 #include <glm/vec3.hpp>
@@ -24,7 +25,7 @@
 
 namespace kiln {
 
-enum class PreviewMode { lit, normals, displaced };
+enum class PreviewMode { lit, normals, displaced, parallax };
 
 std::string_view to_string(PreviewMode m);
 
@@ -34,7 +35,7 @@ struct PreviewInput {
   const std::vector<PrimitiveFrames>* frames = nullptr;  // corner_frames(scene, ...)
   const NormalImage* normal_map = nullptr;               // lit, normals
   NormalDecode decode;                                   // tangent space only
-  const HeightField* height = nullptr;                   // displaced
+  const HeightField* height = nullptr;                   // displaced, parallax
   double height_scale = 0.05;                            // world units per unit of h (negative: inverted)
   double height_offset = 0.0;                            // displaced: by height_scale * (h - height_offset)
   Wrap wrap = Wrap::repeat;                              // how the height extends beyond the map
@@ -56,6 +57,8 @@ struct PreviewView {
   // displaced: sub-triangles per triangle edge (0: about one per height texel, within max_triangles).
   int subdivision = 0;
   std::uint64_t max_triangles = 1'000'000;
+  // parallax: height layers the ray steps through head-on (twice as many at grazing angles).
+  int parallax_steps = 32;
 };
 
 // What is drawn, computed on the CPU: per corner of every triangle the world position, normal, tangent

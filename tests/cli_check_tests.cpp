@@ -175,7 +175,7 @@ TEST_F(Check, RefusesAMissingHeight) {
 }
 
 TEST_F(Check, PreviewWritesEachMode) {
-  for (const char* mode : {"lit", "normals", "displaced"}) {
+  for (const char* mode : {"lit", "normals", "displaced", "parallax"}) {
     const fs::path out = *dir_ / (std::string(mode) + ".png");
     const CommandResult r = run_kiln({"preview", "--mesh", mesh().string(), "--normal-ts", map().string(), "--height",
                                       height().string(), "--mode", mode, "--size", "96x64", "-o", out.string()});

@@ -1,6 +1,7 @@
 // gpu: the raster preview (src/preview.h) renders what it should: a flat quad seen head-on has the analytic
 // Blinn-Phong colour at the centre pixel, the normal map is decoded as docs/conventions.md says, the depth
-// test keeps the nearer surface, and the displaced mesh of a ramp shades like the ramp's normal map.
+// test keeps the nearer surface, the displaced mesh of a ramp shades like the ramp's normal map, and
+// parallax occlusion mapping moves the lookup only where the eye ray is slanted and the relief deep.
 #include <glm/geometric.hpp>
 
 #include <cmath>
@@ -164,6 +165,50 @@ TEST_F(Preview, DisplacedRampShadesLikeItsNormalMap) {
   const double expected = blinn_phong(view, {-s, 0, 1}, light, {0, 0, 1});
   EXPECT_NEAR(centre(displaced)[0], expected, 2e-3);
   EXPECT_NEAR(srgb(centre(displaced)[0]), srgb(centre(lit)[0]), 1.0 / 255);
+}
+
+TEST_F(Preview, ParallaxShiftsTheLookupAlongTheEyeRay) {
+  // A map whose normal turns along u. With h = 1 everywhere there is no relief (depth |s| (1 - h) = 0): the
+  // parallax picture is the lit one. With h = 0 the ray goes down s before it meets the relief: straight
+  // down at the centre (no shift), sideways elsewhere.
+  const Scene scene = scene_of({quad(0, 0, 0, 1, {0, 0, 1})});
+  const std::vector<PrimitiveFrames> frames = corner_frames(scene, true);
+  NormalImage map;
+  map.width = 64, map.height = 1;
+  for (int i = 0; i < 64; ++i) {
+    const dvec3 n = glm::normalize(dvec3(std::sin(6.28 * (i + 0.5) / 64), 0, 1));
+    for (int c = 0; c < 3; ++c) map.rgb.push_back(float(0.5 * n[c] + 0.5));
+  }
+  HeightField flat;
+  flat.width = flat.height = 8;
+  flat.texels.assign(64, 1.0f);
+  PreviewInput input;
+  input.scene = &scene, input.frames = &frames, input.normal_map = &map, input.height = &flat;
+  input.height_scale = 0.2;
+  const PreviewView view = head_on({0.3, 0.2, 1});
+  const PreviewImage lit = render_preview(*context_, input, PreviewMode::lit, view);
+  const PreviewImage same = render_preview(*context_, input, PreviewMode::parallax, view);
+  double most = 0;
+  for (std::size_t k = 0; k < lit.rgba.size(); ++k) most = std::max(most, double(std::fabs(lit.rgba[k] - same.rgba[k])));
+  EXPECT_LT(most, 1e-5);
+  flat.texels.assign(64, 0.0f);
+  const PreviewImage deep = render_preview(*context_, input, PreviewMode::parallax, view);
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(centre(deep)[c], centre(lit)[c], 1e-4);
+  // Pixel (22, 31) sees the quad at x = 0.5 + x_ndc tan(20 deg) 3 (the eye 3 above its centre); the ray
+  // (x - 0.5, 0, -3) moves s (x - 0.5) / 3 along u (P_u = +x) on its way down to the relief.
+  const double offset = ((22.5 / 63) * 2 - 1) * std::tan(20.0 * std::numbers::pi / 180) * 3;
+  const double u = 0.5 + offset, shifted = u + 0.2 * offset / 3;
+  auto lit_at = [&](double at) {  // the map sampled bilinearly at `at`, lit at the fragment (u, 0.5, 0)
+    const double x = at * 64 - 0.5, f = x - std::floor(x);
+    const int i = int(std::floor(x));
+    dvec3 n(0.0);
+    for (int c = 0; c < 3; ++c) n[c] = (1 - f) * map.rgb[std::size_t(i) * 3 + c] + f * map.rgb[std::size_t(i + 1) * 3 + c];
+    return blinn_phong(view, 2.0 * n - 1.0, {0.3, 0.2, 1}, dvec3(0.5, 0.5, 3) - dvec3(u, 0.5, 0));
+  };
+  const std::size_t side = (std::size_t(31) * 63 + 22) * 4;
+  EXPECT_NEAR(lit.rgba[side], lit_at(u), 2e-3);
+  EXPECT_NEAR(deep.rgba[side], lit_at(shifted), 2e-3);
+  EXPECT_GT(std::fabs(lit_at(shifted) - lit_at(u)), 4e-3);
 }
 
 }  // namespace
