@@ -40,11 +40,12 @@ int wrap_index(int i, int n, Wrap wrap) {
   return 0;
 }
 
-// h_u, h_v per unit of u and v at every height texel, by the 8th-order central difference.
+// h_u, h_v per unit of u and v at every height texel, by the 8th-order central difference (16 bytes a
+// texel: 270 MB for a 4096^2 height map).
 struct Derivatives {
   int width = 0, height = 0;
   Wrap wrap = Wrap::repeat;
-  std::vector<double> h, du, dv;
+  std::vector<double> du, dv;
 };
 
 Derivatives derivatives(const HeightField& f, Wrap wrap) {
@@ -52,7 +53,7 @@ Derivatives derivatives(const HeightField& f, Wrap wrap) {
   Derivatives d;
   d.width = f.width, d.height = f.height, d.wrap = wrap;
   const std::size_t n = std::size_t(f.width) * std::size_t(f.height);
-  d.h.resize(n), d.du.resize(n), d.dv.resize(n);
+  d.du.resize(n), d.dv.resize(n);
   auto at = [&](int i, int j) {
     return double(f.texels[std::size_t(wrap_index(j, f.height, wrap)) * std::size_t(f.width) +
                            std::size_t(wrap_index(i, f.width, wrap))]);
@@ -65,7 +66,6 @@ Derivatives derivatives(const HeightField& f, Wrap wrap) {
         sv += c[k - 1] * (at(i, j + k) - at(i, j - k));
       }
       const std::size_t t = std::size_t(j) * std::size_t(f.width) + std::size_t(i);
-      d.h[t] = at(i, j);
       d.du[t] = su / 840.0 * f.width;
       d.dv[t] = sv / 840.0 * f.height;
     }
@@ -82,7 +82,6 @@ HeightSample sample(const Derivatives& d, double u, double v) {
   for (int k = 0; k < 4; ++k) {
     const std::size_t t = std::size_t(wrap_index(ys[k], d.height, d.wrap)) * std::size_t(d.width) +
                           std::size_t(wrap_index(xs[k], d.width, d.wrap));
-    s.h += w[k] * d.h[t];
     s.h_u += w[k] * d.du[t];
     s.h_v += w[k] * d.dv[t];
   }
@@ -108,7 +107,7 @@ PreviewImage heatmap_image(const std::vector<float>& angles, int width, int heig
       p[0] = 0.0f, p[1] = 0.0f, p[2] = 0.25f;
       continue;
     }
-    const double s = std::clamp(double(angles[t]) / full, 0.0, 1.0) * 3.0;
+    const double s = (angles[t] >= full ? 1.0 : double(angles[t]) / full) * 3.0;
     p[0] = float(std::clamp(s, 0.0, 1.0));
     p[1] = float(std::clamp(s - 1.0, 0.0, 1.0));
     p[2] = float(std::clamp(s - 2.0, 0.0, 1.0));
