@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "compare_command.h"
 #include "kiln/kiln.h"
 #include "normal_eval.h"
 #include "preview_cli.h"
@@ -538,6 +539,7 @@ int main(int argc, char** argv) {
   add_eval_command(app, eval_command);
   AnalyticCommand analytic_command;
   add_analytic_command(app, analytic_command);
+  kiln::cli::CompareCommand compare_command(app);
   const auto preview_commands = add_preview_commands(app);
 
   try {
@@ -564,6 +566,7 @@ int main(int argc, char** argv) {
 
   if (*eval_command.app) return run_eval_command(eval_command);
   if (*analytic_command.app) return run_analytic_command(analytic_command);
+  if (compare_command.selected()) return compare_command.run();
   if (const int code = run_preview_commands(*preview_commands); code >= 0) return code;
 
   if (*devices) {
