@@ -13,12 +13,14 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
 #include "compare_command.h"
 #include "kiln/kiln.h"
 #include "normal_eval.h"
+#include "recipe_command.h"
 #include "preview_cli.h"
 
 namespace {
@@ -30,6 +32,7 @@ constexpr int kExitUsage = 2;
 constexpr int kExitInput = 3;
 constexpr int kExitDevice = 4;
 constexpr int kExitOutput = 5;
+constexpr int kExitRegression = 6;  // kiln bench --compare: a configuration got slower or less accurate
 constexpr int kExitCancelled = 130;
 
 int exit_code(kiln::ErrorCode code) {
@@ -372,14 +375,14 @@ bool apply_solid_texts(const SolidTexts& texts, kiln::BakeRequest& request) {
   }
   if (!texts.bounds.empty()) {
     if (!parse_numbers(texts.bounds, 6, v)) {
-      std::fprintf(stderr, "error: --bounds %s: expected six numbers x0,y0,z0,x1,y1,z1\n", texts.bounds.c_str());
+      std::fprintf(stderr, "error: --bounds %s: expected six finite numbers x0,y0,z0,x1,y1,z1\n", texts.bounds.c_str());
       return false;
     }
     std::copy(v.begin(), v.end(), request.volume_bounds.begin());
   }
   if (!texts.phase.empty()) {
     if (!parse_numbers(texts.phase, 3, v)) {
-      std::fprintf(stderr, "error: --phase %s: expected three numbers x,y,z\n", texts.phase.c_str());
+      std::fprintf(stderr, "error: --phase %s: expected three finite numbers x,y,z\n", texts.phase.c_str());
       return false;
     }
     std::copy(v.begin(), v.end(), request.solid.phase.begin());
@@ -387,7 +390,7 @@ bool apply_solid_texts(const SolidTexts& texts, kiln::BakeRequest& request) {
   std::string bad;
   if (!parse_transforms(texts.transforms, request.solid.transform, bad)) {
     std::fprintf(stderr,
-                 "error: --transform %s: expected 16 numbers (row-major 4x4), translate:X,Y,Z, scale:S or scale:X,Y,Z\n",
+                 "error: --transform %s: expected 16 finite numbers (row-major 4x4), translate:X,Y,Z, scale:S or scale:X,Y,Z\n",
                  bad.c_str());
     return false;
   }
@@ -504,6 +507,20 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(std::int64_t(1), std::int64_t(1) << 30))
       ->group("Advanced");
   bake->add_flag("--quiet", quiet, "Print nothing but errors");
+  // Build pipelines (docs/pipeline.md).
+  RecipeCommand recipe_command;
+  bool force = false;
+  bake->add_option("--recipe", recipe_command.recipe, "Bake every [[bake]] of a TOML recipe in one process on one device")
+      ->group("Pipeline");
+  bake->add_option("--jobs", recipe_command.jobs, "Recipe bakes in flight (loading and writing overlap device work)")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str()
+      ->group("Pipeline");
+  bake->add_flag("--keep-going", recipe_command.keep_going, "Recipe: after a failed bake, bake the rest")->group("Pipeline");
+  bake->add_flag("--force", force, "Bake even when every output's kiln:record matches its inputs and options")
+      ->group("Pipeline");
+  bake->add_option("--depfile", request.depfile_path, "Write a Make-style depfile of every file the bake read")
+      ->group("Pipeline");
   SolidTexts solid_texts;
   add_solid_options(bake, request, solid_texts);
 
@@ -534,6 +551,15 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   bench->add_option("--device", bench_options.device, "Vulkan device: index or part of its name");
   bench->add_flag("--validate", bench_options.validate, "Enable the Vulkan validation layer");
+  bench->add_flag("!--no-blender", bench_options.blender,
+                  "Leave Blender out of the Pareto planes even when `blender` is on PATH");
+  bench->add_option("--compare", bench_options.compare,
+                    "A former run's bench.json: mark every configuration slower (beyond the noise measured) or "
+                    "less accurate; exit 6 when any is")
+      ->check(CLI::ExistingFile);
+  bench->add_option("--only", bench_options.only,
+                    "Run only these sections (comma-separated): compute, filters, tangents, frames, normals, "
+                    "pareto, skips, png");
 
   EvalCommand eval_command;
   add_eval_command(app, eval_command);
@@ -610,15 +636,34 @@ int main(int argc, char** argv) {
       std::fflush(stdout);
     });
     if (!result) return report_error(result.error());
+    for (const std::string& line : result->summary) std::printf("%s\n", line.c_str());
     std::printf("machine: %s\nresults: %s/bench.json, %s/bench.csv\n", result->machine.c_str(), bench_out.c_str(),
                 bench_out.c_str());
-    return kExitOk;
+    return result->regressions > 0 ? kExitRegression : kExitOk;
   }
 
   if (!*bake) {
     std::printf("%s", app.help().c_str());
     return kExitUsage;
   }
+  if (!recipe_command.recipe.empty()) {
+    for (const CLI::Option* o : bake->get_options()) {
+      static const std::set<std::string> process = {"--recipe", "--jobs", "--keep-going", "--force", "--depfile",
+                                                    "--report", "--device", "--validate", "--quiet", "--help"};
+      if (o->count() && !process.count(o->get_name()))
+        return std::fprintf(stderr, "error: %s: with --recipe, bake options go into the recipe (docs/pipeline.md)\n",
+                            o->get_name().c_str()),
+               kExitUsage;
+    }
+    recipe_command.force = force;
+    recipe_command.quiet = quiet;
+    recipe_command.validate = request.validate || env_flag("KILN_VALIDATE");
+    recipe_command.device = request.device;
+    recipe_command.report_path = report_path;
+    recipe_command.depfile = request.depfile_path;
+    return run_recipe_command(recipe_command, exit_code);
+  }
+  request.incremental = !force;
 
   if (!size_text.empty()) {
     int w = 0, h = 0;
@@ -683,6 +728,14 @@ int main(int argc, char** argv) {
   } else if (!report_path.empty()) {
     auto written = kiln::write_file_atomically(report_path, json);
     if (!written) return report_error(written.error());
+  }
+  if (!quiet && report_path != "-" && result->up_to_date) {
+    std::string names;
+    for (const std::filesystem::path& p : {request.normal_ts_path, request.normal_os_path, request.frames_path,
+                                           request.solid_path, request.volume_path, request.mesh_out_path})
+      if (!p.empty()) names += (names.empty() ? "" : ", ") + p.string();
+    std::printf("kiln: nothing to do: %s up to date (%s; --force bakes anyway)\n", names.c_str(),
+                result->incremental_reason.c_str());
   }
   if (!quiet && report_path != "-") {
     for (const kiln::OutputReport& o : result->outputs) {

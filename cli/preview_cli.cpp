@@ -15,9 +15,9 @@
 
 namespace {
 
-// docs/cli.md, "Exit codes": the library's error codes, and 6 for a check that fails its thresholds.
+// docs/cli.md, "Exit codes": the library's error codes, and 7 for a check that fails its thresholds.
 constexpr int kExitOk = 0, kExitInternal = 1, kExitUsage = 2, kExitInput = 3, kExitDevice = 4, kExitOutput = 5,
-              kExitCheckFailed = 6;
+              kExitCheckFailed = 7;
 
 int report_error(const kiln::Error& e) {
   std::fprintf(stderr, "error: %s\n", e.describe().c_str());
@@ -136,7 +136,7 @@ std::shared_ptr<PreviewCommands> add_preview_commands(CLI::App& app) {
       ->capture_default_str();
 
   c->check = app.add_subcommand("check", "Verdict on a tangent-space normal map against the displaced surface of its "
-                                         "height map: per texel and in rendered views (exit 6 when it fails)");
+                                         "height map: per texel and in rendered views (exit 7 when it fails)");
   kiln::CheckRequest& k = c->check_request;
   add_inputs(c->check, k, c->check_tangents, c->check_scale, c->check_invert);
   c->check->add_option("--normal-ts", k.normal_path, "Tangent-space normal map (EXR, PNG, ...)")->required()->group("Inputs");

@@ -1,6 +1,6 @@
 // cli: `kiln check` passes kiln's own bake of a height map on a mesh and fails each common mistake (green
 // flipped, X/Y swapped, unorm read as signed, the wrong bitangent, the wrong height scale, the height
-// inverted) with exit code 6; its report and heatmap; and `kiln preview` writes its pictures.
+// inverted) with exit code 7; its report and heatmap; and `kiln preview` writes its pictures.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -19,7 +19,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr int kOk = 0, kUsage = 2, kCheckFailed = 6;
+constexpr int kOk = 0, kUsage = 2, kCheckFailed = 7;
 
 // A scene's first primitive as a .glb (positions, normals, UVs, indices).
 void write_glb(const kiln::Scene& scene, const fs::path& path) {
