@@ -21,6 +21,7 @@
 #include "kiln/kiln.h"
 #include "normal_eval.h"
 #include "recipe_command.h"
+#include "preview_cli.h"
 
 namespace {
 
@@ -565,6 +566,7 @@ int main(int argc, char** argv) {
   AnalyticCommand analytic_command;
   add_analytic_command(app, analytic_command);
   kiln::cli::CompareCommand compare_command(app);
+  const auto preview_commands = add_preview_commands(app);
 
   try {
     app.parse(argc, argv);
@@ -591,6 +593,7 @@ int main(int argc, char** argv) {
   if (*eval_command.app) return run_eval_command(eval_command);
   if (*analytic_command.app) return run_analytic_command(analytic_command);
   if (compare_command.selected()) return compare_command.run();
+  if (const int code = run_preview_commands(*preview_commands); code >= 0) return code;
 
   if (*devices) {
     auto list = kiln::list_devices(devices_validate || env_flag("KILN_VALIDATE"));

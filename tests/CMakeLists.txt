@@ -60,3 +60,6 @@ add_test(NAME kiln_pipeline_sample COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/pipe
          ${CMAKE_SOURCE_DIR})
 set_tests_properties(kiln_pipeline_sample PROPERTIES LABELS cli
                      ENVIRONMENT "MESA_SHADER_CACHE_DIR=${CMAKE_BINARY_DIR}/mesa-shader-cache")
+kiln_test(kiln_preview_gpu_tests gpu gpu_preview.cpp)
+kiln_test(kiln_cli_check_tests cli cli_check_tests.cpp)
+add_dependencies(kiln_cli_check_tests kiln)
