@@ -43,6 +43,8 @@ kiln_test(kiln_cli_eval_tests cli cli_eval_tests.cpp)
 add_dependencies(kiln_cli_eval_tests kiln)
 kiln_test(kiln_cli_solid_tests cli cli_solid_tests.cpp)
 add_dependencies(kiln_cli_solid_tests kiln)
+kiln_test(kiln_cli_bench_tests cli cli_bench_tests.cpp)
+add_dependencies(kiln_cli_bench_tests kiln)
 kiln_test(kiln_cli_compare_tests cli cli_compare_tests.cpp)
 add_dependencies(kiln_cli_compare_tests kiln)
 # Golden references (tests/golden/, docs/ci.md): rebaked and compared with `kiln compare`.

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The golden test's own test (ctest kiln_golden_selftest): on a copy of two references, tests/golden/run.sh
 # must fail a changed reference (with a difference picture) and a missing one, and its update mode must
-# restore both so that the next run passes.
+# restore both (texel for texel) so that the next run passes.
 #   tests/golden/selftest.sh KILN OUT_DIR
 set -u -o pipefail
 kiln=$1
@@ -25,7 +25,11 @@ grep -q "golden rock_nos.png: FAILED: no reference" <<<"$log" || fail "the missi
 [ -s "$out/run1/quad_sines_n.exr.diff.png" ] || fail "no difference picture"
 
 KILN_UPDATE_GOLDENS=1 "$here/run.sh" "$kiln" "$out/update" || fail "the update failed"
-cmp -s "$out/refs/quad_sines_n.exr" "$here/quad_sines_n.exr" || fail "the update did not restore quad_sines_n.exr"
-cmp -s "$out/refs/rock_nos.png" "$here/rock_nos.png" || fail "the update did not restore rock_nos.png"
+# Restored texel for texel (kiln compare's default: any difference fails). Not byte for byte: each file's
+# kiln:record names its inputs relative to the file's own folder (docs/pipeline.md), and these copies
+# live in another folder than tests/golden/.
+"$kiln" compare "$out/refs/quad_sines_n.exr" "$here/quad_sines_n.exr" >/dev/null ||
+  fail "the update did not restore quad_sines_n.exr"
+"$kiln" compare "$out/refs/rock_nos.png" "$here/rock_nos.png" >/dev/null || fail "the update did not restore rock_nos.png"
 "$here/run.sh" "$kiln" "$out/run2" || fail "run.sh fails after the update"
 echo "selftest: passed"
