@@ -687,6 +687,7 @@ class Bench {
       const nlohmann::json& e = j["outputs"][0]["error"];
       BenchRow row;
       row.name = std::string("normal-ts: ") + c.mesh + " " + c.height;
+      row.plane = row.name + " " + size_name(c.size, c.size);  // one time-vs-error picture per case
       row.config = size_name(c.size, c.size) + " " + std::string(to_string(c.filter)) + " s" + std::to_string(c.samples) +
                    " " + c.format + (std::string(c.compression) == "none" ? "" : " zip");
       row.seconds = r.seconds;
