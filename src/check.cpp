@@ -210,13 +210,14 @@ CheckResult run(const CheckRequest& r) {
     base_view.max_triangles = kCheckViewTriangles;
     const PreviewGeometry lit_geometry = preview_geometry(input, PreviewMode::lit, base_view);
     const PreviewGeometry truth_geometry = preview_geometry(input, PreviewMode::displaced, base_view);
+    PreviewCache cache;  // the normal map uploaded once for every view (destroyed before the context)
     for (int k = 0; k < r.views; ++k) {
       PreviewView view = base_view;
       view.yaw_deg = 360.0 * k / r.views + 30.0;
       view.pitch_deg = k % 2 ? -25.0 : 25.0;
       // Both renders framed alike (the base mesh's bounding sphere), the light fixed to the eye.
-      const PreviewImage lit = render_preview(*context, input, PreviewMode::lit, view, &lit_geometry);
-      const PreviewImage truth = render_preview(*context, input, PreviewMode::displaced, view, &truth_geometry);
+      const PreviewImage lit = render_preview(*context, input, PreviewMode::lit, view, &lit_geometry, &cache);
+      const PreviewImage truth = render_preview(*context, input, PreviewMode::displaced, view, &truth_geometry, &cache);
       CheckView v;
       v.yaw_deg = view.yaw_deg;
       v.pitch_deg = view.pitch_deg;

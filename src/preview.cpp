@@ -508,8 +508,32 @@ PreviewGeometry preview_geometry(const PreviewInput& input, PreviewMode mode, co
   return g;
 }
 
+// The normal map's and the height map's images of one kind of render, kept by a PreviewCache.
+struct PreviewCache::Maps {
+  VkDevice device = VK_NULL_HANDLE;
+  const void* normal_map = nullptr;  // the input's maps they were made from
+  const void* height = nullptr;
+  bool displaced = false, parallax = false;
+  VkImage image[2] = {VK_NULL_HANDLE, VK_NULL_HANDLE};
+  VkImageView view[2] = {VK_NULL_HANDLE, VK_NULL_HANDLE};
+  VkDeviceMemory memory[2] = {VK_NULL_HANDLE, VK_NULL_HANDLE};
+  ~Maps() {
+    for (int k = 0; k < 2; ++k) {
+      if (view[k]) vkDestroyImageView(device, view[k], nullptr);
+      if (image[k]) vkDestroyImage(device, image[k], nullptr);
+      if (memory[k]) vkFreeMemory(device, memory[k], nullptr);
+    }
+  }
+};
+struct PreviewCache::Mesh {
+  const PreviewGeometry* geometry = nullptr;
+  Buffer vertices;
+};
+PreviewCache::PreviewCache() = default;
+PreviewCache::~PreviewCache() = default;
+
 PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, PreviewMode mode,
-                            const PreviewView& view, const PreviewGeometry* geometry) {
+                            const PreviewView& view, const PreviewGeometry* geometry, PreviewCache* cache) {
   const auto start = std::chrono::steady_clock::now();
   if (!input.scene || !input.frames || input.frames->size() != input.scene->primitives.size())
     fail(ErrorCode::internal, "", "render_preview: a scene with one PrimitiveFrames per primitive expected");
@@ -549,41 +573,72 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
                VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, VK_IMAGE_ASPECT_COLOR_BIT);
   create_image(context, depth, view.width, view.height, kDepthFormat, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT,
                VK_IMAGE_ASPECT_DEPTH_BIT);
-  // The normal map as RGBA float (a 1x1 flat texel when the mode reads none, so the set is always valid).
-  const int map_w = displaced ? 1 : input.normal_map->width, map_h = displaced ? 1 : input.normal_map->height;
-  create_image(context, map, map_w, map_h, kMapFormat, VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT,
-               VK_IMAGE_ASPECT_COLOR_BIT);
-  Buffer staging = context.create_buffer(VkDeviceSize(map_w) * VkDeviceSize(map_h) * 16, VK_BUFFER_USAGE_TRANSFER_SRC_BIT,
-                                         true, false);
-  {
-    float* dst = static_cast<float*>(staging.mapped);
-    const std::size_t texels = std::size_t(map_w) * std::size_t(map_h);
-    for (std::size_t t = 0; t < texels; ++t) {
-      for (int k = 0; k < 3; ++k) dst[t * 4 + std::size_t(k)] = displaced ? (k == 2 ? 1.0f : 0.5f) : input.normal_map->rgb[t * 3 + std::size_t(k)];
-      dst[t * 4 + 3] = 1.0f;
+  PreviewCache::Maps* cached = nullptr;
+  if (cache)
+    for (const std::unique_ptr<PreviewCache::Maps>& m : cache->maps)
+      if (m->normal_map == input.normal_map && m->height == input.height && m->displaced == displaced &&
+          m->parallax == parallax)
+        cached = m.get();
+  Buffer staging, height_staging;
+  int map_w = 1, map_h = 1, height_w = 1, height_h = 1;
+  if (!cached) {
+    // The normal map as RGBA float (a 1x1 flat texel when the mode reads none, so the set is always valid).
+    map_w = displaced ? 1 : input.normal_map->width;
+    map_h = displaced ? 1 : input.normal_map->height;
+    create_image(context, map, map_w, map_h, kMapFormat, VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT,
+                 VK_IMAGE_ASPECT_COLOR_BIT);
+    staging = context.create_buffer(VkDeviceSize(map_w) * VkDeviceSize(map_h) * 16, VK_BUFFER_USAGE_TRANSFER_SRC_BIT,
+                                    true, false);
+    {
+      float* dst = static_cast<float*>(staging.mapped);
+      const std::size_t texels = std::size_t(map_w) * std::size_t(map_h);
+      for (std::size_t t = 0; t < texels; ++t) {
+        for (int k = 0; k < 3; ++k) dst[t * 4 + std::size_t(k)] = displaced ? (k == 2 ? 1.0f : 0.5f) : input.normal_map->rgb[t * 3 + std::size_t(k)];
+        dst[t * 4 + 3] = 1.0f;
+      }
+      context.flush(staging);
     }
-    context.flush(staging);
-  }
-  // The height map (parallax) in the red channel; 1x1 otherwise.
-  const int height_w = parallax ? input.height->width : 1, height_h = parallax ? input.height->height : 1;
-  create_image(context, height_map, height_w, height_h, kMapFormat,
-               VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT, VK_IMAGE_ASPECT_COLOR_BIT);
-  Buffer height_staging = context.create_buffer(VkDeviceSize(height_w) * VkDeviceSize(height_h) * 16,
-                                                VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true, false);
-  {
-    float* dst = static_cast<float*>(height_staging.mapped);
-    const std::size_t texels = std::size_t(height_w) * std::size_t(height_h);
-    for (std::size_t t = 0; t < texels; ++t) {
-      dst[t * 4] = parallax ? input.height->texels[t] - float(input.height_offset) : 0.0f;
-      dst[t * 4 + 1] = dst[t * 4 + 2] = 0.0f;
-      dst[t * 4 + 3] = 1.0f;
+    // The height map (parallax) in the red channel; 1x1 otherwise.
+    height_w = parallax ? input.height->width : 1;
+    height_h = parallax ? input.height->height : 1;
+    create_image(context, height_map, height_w, height_h, kMapFormat,
+                 VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT, VK_IMAGE_ASPECT_COLOR_BIT);
+    height_staging = context.create_buffer(VkDeviceSize(height_w) * VkDeviceSize(height_h) * 16,
+                                           VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true, false);
+    {
+      float* dst = static_cast<float*>(height_staging.mapped);
+      const std::size_t texels = std::size_t(height_w) * std::size_t(height_h);
+      for (std::size_t t = 0; t < texels; ++t) {
+        dst[t * 4] = parallax ? input.height->texels[t] - float(input.height_offset) : 0.0f;
+        dst[t * 4 + 1] = dst[t * 4 + 2] = 0.0f;
+        dst[t * 4 + 3] = 1.0f;
+      }
+      context.flush(height_staging);
     }
-    context.flush(height_staging);
   }
-  Buffer vertex_buffer = context.create_buffer(std::max<VkDeviceSize>(16, vertices.size() * sizeof(Vertex)),
-                                               VK_BUFFER_USAGE_VERTEX_BUFFER_BIT, true, false);
-  if (!vertices.empty()) std::memcpy(vertex_buffer.mapped, vertices.data(), vertices.size() * sizeof(Vertex));
-  context.flush(vertex_buffer);
+  const VkImageView map_view = cached ? cached->view[0] : map.view;
+  const VkImageView height_view = cached ? cached->view[1] : height_map.view;
+  // The vertices: the cache's buffer of this geometry when it has one, else uploaded now (and kept there
+  // when the caller passed its geometry and a cache).
+  PreviewCache::Mesh* mesh = nullptr;
+  if (cache && geometry != &own)
+    for (const std::unique_ptr<PreviewCache::Mesh>& m : cache->meshes)
+      if (m->geometry == geometry) mesh = m.get();
+  Buffer own_vertices;
+  if (!mesh) {
+    own_vertices = context.create_buffer(std::max<VkDeviceSize>(16, vertices.size() * sizeof(Vertex)),
+                                         VK_BUFFER_USAGE_VERTEX_BUFFER_BIT, true, false);
+    if (!vertices.empty()) std::memcpy(own_vertices.mapped, vertices.data(), vertices.size() * sizeof(Vertex));
+    context.flush(own_vertices);
+    if (cache && geometry != &own) {
+      auto m = std::make_unique<PreviewCache::Mesh>();
+      m->geometry = geometry;
+      m->vertices = std::move(own_vertices);
+      mesh = m.get();
+      cache->meshes.push_back(std::move(m));
+    }
+  }
+  const Buffer& vertex_buffer = mesh ? mesh->vertices : own_vertices;
   const VkDeviceSize readback_bytes = VkDeviceSize(view.width) * VkDeviceSize(view.height) * 16;
   Buffer readback = context.create_buffer(readback_bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true, true);
 
@@ -621,8 +676,8 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
   alloc.pSetLayouts = &o.set_layout;
   VkDescriptorSet set = VK_NULL_HANDLE;
   VulkanContext::check(vkAllocateDescriptorSets(device, &alloc, &set), "vkAllocateDescriptorSets (preview)");
-  const VkDescriptorImageInfo image_info[2] = {{o.sampler, map.view, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL},
-                                               {o.sampler, height_map.view, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL}};
+  const VkDescriptorImageInfo image_info[2] = {{o.sampler, map_view, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL},
+                                               {o.sampler, height_view, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL}};
   VkWriteDescriptorSet writes[2] = {{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET}, {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET}};
   for (std::uint32_t b = 0; b < 2; ++b) {
     writes[b].dstSet = set;
@@ -668,8 +723,10 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
                   VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
                   VK_PIPELINE_STAGE_FRAGMENT_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
   };
-  upload(staging, map, map_w, map_h);
-  upload(height_staging, height_map, height_w, height_h);
+  if (!cached) {
+    upload(staging, map, map_w, map_h);
+    upload(height_staging, height_map, height_w, height_h);
+  }
   VkClearValue clears[2] = {};
   clears[0].color = {{0.0f, 0.0f, 0.0f, 0.0f}};
   clears[1].depthStencil = {1.0f, 0};
@@ -700,6 +757,21 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
   context.wait(fence);
   context.destroy_fence(fence);
   context.free(cb);
+  if (cache && !cached) {  // the uploaded images pass to the cache (in shader-read layout from now on)
+    auto m = std::make_unique<PreviewCache::Maps>();
+    m->device = device;
+    m->normal_map = input.normal_map;
+    m->height = input.height;
+    m->displaced = displaced;
+    m->parallax = parallax;
+    Image* images[2] = {&map, &height_map};
+    for (int k = 0; k < 2; ++k) {
+      std::swap(m->image[k], images[k]->image);
+      std::swap(m->view[k], images[k]->view);
+      std::swap(m->memory[k], images[k]->memory);
+    }
+    cache->maps.push_back(std::move(m));
+  }
   if (timestamps) out.device_seconds = context.timestamp_seconds(timestamps, 0, 1);
   context.invalidate(readback);
   out.rgba.resize(std::size_t(view.width) * std::size_t(view.height) * 4);

@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <memory>
 #include <vector>
 
 #include "gltf_scene.h"
@@ -85,10 +86,26 @@ struct PreviewImage {
   double setup_seconds = 0;     // CPU: vertices, subdivision
 };
 
+// The device images of the maps, and the vertex buffers of the geometries, that several renders of one
+// input share (kiln check's views): each is uploaded once, on the first render that needs it. Destroy it before the VulkanContext it was used with.
+class PreviewCache {
+ public:
+  PreviewCache();
+  ~PreviewCache();
+  PreviewCache(const PreviewCache&) = delete;
+  PreviewCache& operator=(const PreviewCache&) = delete;
+  struct Maps;  // src/preview.cpp
+  struct Mesh;  //   (a geometry's vertex buffer, when the render was given one)
+  std::vector<std::unique_ptr<Maps>> maps;
+  std::vector<std::unique_ptr<Mesh>> meshes;
+};
+
 // Renders one view. Throws Failure (input: a mode without its map; device).
 // `geometry`: preview_geometry(input, mode, view) computed beforehand (several views of one mesh), or null.
+// `cache`: where the uploaded maps are kept between renders of the same input (its maps unchanged), or null.
 PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, PreviewMode mode,
-                            const PreviewView& view, const PreviewGeometry* geometry = nullptr);
+                            const PreviewView& view, const PreviewGeometry* geometry = nullptr,
+                            PreviewCache* cache = nullptr);
 
 // Writes `image` atomically: .png as 8-bit RGBA, sRGB-encoded (`srgb`; else the values as they are,
 // e.g. for normals as colour), or .exr as linear float RGBA. Throws Failure(ErrorCode::output / usage).
