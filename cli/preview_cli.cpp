@@ -124,7 +124,8 @@ std::shared_ptr<PreviewCommands> add_preview_commands(CLI::App& app) {
   c->preview->add_option("--size", c->size, "WxH pixels, each side 1..8192")->capture_default_str();
   c->preview->add_option("--camera", c->camera,
                          "yaw,pitch,distance: orbit angles in degrees about the mesh's bounding-sphere centre (yaw 0: "
-                         "the eye on +z; pitch up) and distance in world units (0: fit the sphere); default 30,20,0");
+                         "the eye on +z; pitch up) and distance in world units (0: fit the sphere); default 30,20,0. "
+                         "Or gltf[:N]: the mesh file's Nth perspective camera (default 0)");
   c->preview->add_option("--light", c->light, "x,y,z: direction towards the light in world space; default: from the "
                                               "upper left behind the eye");
   c->preview->add_option("--subdivide", p.view.subdivision,
@@ -187,7 +188,15 @@ int run_preview(PreviewCommands& c) {
     return kExitUsage;
   }
   double v[3];
-  if (!c.camera.empty()) {
+  if (c.camera == "gltf" || c.camera.rfind("gltf:", 0) == 0) {
+    int n = 0;
+    char trailing = 0;
+    if (c.camera.size() > 4 && (std::sscanf(c.camera.c_str() + 5, "%d%c", &n, &trailing) != 1 || n < 0)) {
+      std::fprintf(stderr, "error: --camera %s: expected gltf or gltf:N with N >= 0, e.g. gltf:0\n", c.camera.c_str());
+      return kExitUsage;
+    }
+    r.gltf_camera = n;
+  } else if (!c.camera.empty()) {
     if (!parse_triple(c.camera, v) || !(v[2] >= 0)) {
       std::fprintf(stderr, "error: --camera %s: expected yaw,pitch,distance with distance >= 0, e.g. 30,20,0\n",
                    c.camera.c_str());

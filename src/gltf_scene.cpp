@@ -476,6 +476,31 @@ Scene load_scene(const fs::path& path, const SceneOptions& options) {
       wanted = true;
       found_node = true;
     }
+    if (node.camera >= 0) {  // the preview's --camera gltf[:N]
+      if (node.camera >= int(model.cameras.size()))
+        fail(ErrorCode::input, name, "node " + std::to_string(index) + " names camera " + std::to_string(node.camera) +
+                                         ", which does not exist");
+      const tinygltf::Camera& cam = model.cameras[std::size_t(node.camera)];
+      if (cam.type == "perspective") {
+        SceneCamera c;
+        c.name = cam.name.empty() ? node.name : cam.name;
+        c.node = index;
+        c.eye = glm::dvec3(world[3]);
+        const glm::dvec3 forward = -glm::dvec3(world[2]), up = glm::dvec3(world[1]);
+        c.yfov = cam.perspective.yfov;
+        c.znear = cam.perspective.znear;
+        c.zfar = cam.perspective.zfar;
+        const bool finite = std::isfinite(c.eye.x) && std::isfinite(c.eye.y) && std::isfinite(c.eye.z) &&
+                            std::isfinite(c.yfov) && std::isfinite(c.znear) && std::isfinite(c.zfar);
+        if (!finite || !(c.yfov > 0.0 && c.yfov < 3.1) || !(c.znear > 0.0) || (c.zfar != 0.0 && !(c.zfar > c.znear)) ||
+            !(glm::length(forward) > 0.0) || !(glm::length(glm::cross(forward, up)) > 0.0))
+          fail(ErrorCode::input, name, "camera " + std::to_string(node.camera) + " (node " + std::to_string(index) +
+                                           ") has a degenerate placement or projection");
+        c.forward = glm::normalize(forward);
+        c.up = glm::normalize(up);
+        scene.cameras.push_back(std::move(c));
+      }
+    }
     if (wanted && node.mesh >= 0) {
       if (node.mesh >= int(model.meshes.size()))
         fail(ErrorCode::input, name, "node " + std::to_string(index) + " names mesh " + std::to_string(node.mesh) +

@@ -44,9 +44,21 @@ struct ScenePrimitive {
 
 struct GltfAsset;  // src/gltf_asset.h
 
+// A perspective camera of the default scene (glTF 2.0 §3.10): placed by its node's world transform, it
+// looks down its local -z with +y up.
+struct SceneCamera {
+  std::string name;          // the camera's name, else its node's
+  int node = -1;
+  glm::dvec3 eye{0.0}, forward{0.0, 0.0, -1.0}, up{0.0, 1.0, 0.0};  // world space; forward and up unit
+  double yfov = 0.7;         // radians
+  double znear = 0.01;
+  double zfar = 0.0;         // 0: infinite (the preview then fits the far plane to the mesh)
+};
+
 struct Scene {
   std::string file;
   std::shared_ptr<const GltfAsset> asset;  // the parsed document, for writing it back
+  std::vector<SceneCamera> cameras;        // perspective cameras on nodes of the default scene, in node order
   std::vector<ScenePrimitive> primitives;
   std::uint64_t triangles = 0;
   std::vector<std::string> notes;  // what was skipped and why (non-triangle primitives, meshless nodes)

@@ -446,6 +446,20 @@ Camera make_camera(const PreviewGeometry& g, const PreviewView& view) {
   const double fov_y = view.fov_y_deg * std::numbers::pi / 180.0;
   const double fov_x = 2 * std::atan(std::tan(fov_y / 2) * aspect);
   const double distance = view.distance ? *view.distance : 1.05 * radius / std::sin(std::min(fov_x, fov_y) / 2);
+  if (view.camera) {  // a camera of the file
+    const SceneCamera& k = *view.camera;
+    Camera c;
+    c.eye = k.eye;
+    const glm::dmat4 look = glm::lookAtRH(k.eye, k.eye + k.forward, k.up);
+    const double far_plane = k.zfar > 0.0 ? k.zfar : std::max(2.0 * k.znear, glm::length(centre - k.eye) + 1.5 * g.depth_radius);
+    glm::dmat4 proj = glm::perspectiveRH_ZO(k.yfov, aspect, k.znear, far_plane);
+    proj[1][1] = -proj[1][1];
+    c.view_proj = proj * look;
+    const dvec3 back = -k.forward, right = glm::normalize(glm::cross(k.up, back)), up = glm::cross(back, right);
+    c.light = view.light ? (glm::length(*view.light) > 0 ? glm::normalize(*view.light) : back)
+                         : glm::normalize(-0.3 * right + 0.5 * up + 0.8 * back);
+    return c;
+  }
   const double yaw = view.yaw_deg * std::numbers::pi / 180.0;
   const double pitch = std::clamp(view.pitch_deg, -89.0, 89.0) * std::numbers::pi / 180.0;
   const dvec3 back(std::cos(pitch) * std::sin(yaw), std::sin(pitch), std::cos(pitch) * std::cos(yaw));
@@ -987,7 +1001,18 @@ PreviewResult run(const PreviewRequest& r) {
 
   const std::unique_ptr<VulkanContext> context = VulkanContext::create({r.device, r.validate});
   result.device_name = context->device_info().name;
-  result.image = render_preview(*context, input, r.mode, r.view);
+  PreviewView view = r.view;
+  if (r.gltf_camera) {
+    if (scene.cameras.empty())
+      fail(ErrorCode::input, r.mesh_path.string(),
+           "has no perspective camera in its default scene; give --camera yaw,pitch,distance instead");
+    if (*r.gltf_camera < 0 || *r.gltf_camera >= int(scene.cameras.size()))
+      fail(ErrorCode::usage, r.mesh_path.string(),
+           "has " + std::to_string(scene.cameras.size()) + " perspective camera(s); --camera gltf:" +
+               std::to_string(*r.gltf_camera) + " names none of them (they count from 0)");
+    view.camera = scene.cameras[std::size_t(*r.gltf_camera)];
+  }
+  result.image = render_preview(*context, input, r.mode, view);
   write_preview_image(r.output, result.image, r.mode != PreviewMode::normals);
   result.image.rgba.clear();
   result.image.rgba.shrink_to_fit();

@@ -49,6 +49,10 @@ struct PreviewView {
   double yaw_deg = 30.0, pitch_deg = 20.0;
   std::optional<double> distance;
   double fov_y_deg = 40.0;
+  // A camera of the file (--camera gltf[:N]): its eye, direction, up and vertical field of view replace
+  // the orbit and fov_y_deg; its near plane is kept, and its far plane (or, when infinite, one fitted to
+  // the mesh) too.
+  std::optional<SceneCamera> camera;
   // Unit direction towards the light in world space; unset: from the upper left behind the eye,
   // normalize(-0.3 right + 0.5 up + 0.8 back) of the camera's frame.
   std::optional<glm::dvec3> light;
@@ -129,6 +133,7 @@ struct PreviewRequest {
   std::optional<Wrap> wrap;                    // unset: the map's kiln:wrap, else repeat
   PreviewMode mode = PreviewMode::lit;
   PreviewView view;
+  std::optional<int> gltf_camera;              // --camera gltf[:N]: the mesh file's Nth perspective camera
   std::filesystem::path output;                // .png or .exr
   std::string device;
   bool validate = false;

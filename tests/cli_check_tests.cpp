@@ -19,7 +19,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr int kOk = 0, kUsage = 2, kCheckFailed = 7;
+constexpr int kOk = 0, kUsage = 2, kInput = 3, kCheckFailed = 7;
 
 // A scene's first primitive as a .glb (positions, normals, UVs, indices).
 void write_glb(const kiln::Scene& scene, const fs::path& path) {
@@ -195,6 +195,61 @@ TEST_F(Check, PreviewWritesEachMode) {
   EXPECT_EQ(read_image(exr).channels, 4);
   const CommandResult bad = run_kiln({"preview", "--mesh", mesh().string(), "--mode", "displaced", "-o", exr.string()});
   EXPECT_EQ(bad.exit_code, kUsage) << bad.err;
+}
+
+// --camera gltf[:N]: the file's perspective cameras. Camera 0 sits where the orbit camera 0,0,3 does
+// (on the quad's axis, 3 units out, 40 degrees vertical field of view), so the two pictures agree;
+// camera 1 is the same node turned to look away (nothing drawn); a third does not exist.
+TEST_F(Check, PreviewFromACameraOfTheFile) {
+  kiln::test::GltfBuilder b = kiln::test::GltfBuilder::quad();
+  const double fov = 40.0 * 3.14159265358979323846 / 180.0;
+  b.json["cameras"] = {{{"type", "perspective"}, {"name", "front"}, {"perspective", {{"yfov", fov}, {"znear", 0.1}}}},
+                       {{"type", "perspective"}, {"perspective", {{"yfov", fov}, {"znear", 0.1}, {"zfar", 100.0}}}}};
+  b.json["nodes"].push_back({{"camera", 0}, {"translation", {0.5, 0.5, 3.0}}});
+  b.json["nodes"].push_back({{"camera", 1}, {"translation", {0.5, 0.5, 3.0}}, {"rotation", {0.0, 1.0, 0.0, 0.0}}});
+  b.json["scenes"][0]["nodes"] = {0, 1, 2};
+  const fs::path quad = *dir_ / "quad_camera.gltf", plain = *dir_ / "quad_plain.gltf", map = *dir_ / "quad_n.exr";
+  b.write_gltf(quad);
+  kiln::test::GltfBuilder::quad().write_gltf(plain);
+  ASSERT_EQ(run_kiln({"bake", "--mesh", quad.string(), "--height", "analytic:sines", "--size", "32", "--normal-ts",
+                      map.string()})
+                .exit_code,
+            kOk);
+  auto preview = [&](const fs::path& mesh, const std::string& camera, const fs::path& out) {
+    return run_kiln({"preview", "--mesh", mesh.string(), "--normal-ts", map.string(), "--camera", camera, "--light",
+                     "0.3,0.5,1", "--size", "63x63", "-o", out.string()});
+  };
+  const fs::path from_file = *dir_ / "camera_gltf.exr", orbit = *dir_ / "camera_orbit.exr", away = *dir_ / "away.exr";
+  CommandResult r = preview(quad, "gltf", from_file);
+  ASSERT_EQ(r.exit_code, kOk) << r.err;
+  ASSERT_EQ(preview(quad, "0,0,3", orbit).exit_code, kOk);
+  const Image a = read_image(from_file), o = read_image(orbit);
+  ASSERT_EQ(a.texels.size(), o.texels.size());
+  double worst = 0;
+  int covered = 0;
+  for (std::size_t k = 0; k < a.texels.size(); ++k) worst = std::max(worst, double(std::fabs(a.texels[k] - o.texels[k])));
+  for (int j = 0; j < 63; ++j)
+    for (int i = 0; i < 63; ++i) covered += a.at(i, j, 3) > 0.5f;
+  EXPECT_LT(worst, 1e-3) << "the file's camera 0 is the orbit camera 0,0,3";
+  // The quad (side 1, 3 units away, 40 degrees) spans 1 / (6 tan 20 deg) = 0.458 of the side: ~29^2 pixels.
+  EXPECT_NEAR(covered, 835, 80) << "the quad fills the middle of the picture";
+  EXPECT_EQ(a.at(31, 31, 3), 1.0f);
+  // gltf:1 looks away from the quad: nothing is drawn.
+  ASSERT_EQ(preview(quad, "gltf:1", away).exit_code, kOk);
+  const Image none = read_image(away);
+  float alpha = 0;
+  for (int j = 0; j < 63; ++j)
+    for (int i = 0; i < 63; ++i) alpha = std::max(alpha, none.at(i, j, 3));
+  EXPECT_EQ(alpha, 0.0f);
+  r = preview(quad, "gltf:2", *dir_ / "x.exr");
+  EXPECT_EQ(r.exit_code, kUsage) << r.err;
+  EXPECT_NE(r.err.find("2 perspective camera(s)"), std::string::npos) << r.err;
+  r = preview(plain, "gltf", *dir_ / "y.exr");
+  EXPECT_EQ(r.exit_code, kInput) << r.err;
+  EXPECT_NE(r.err.find("has no perspective camera"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(*dir_ / "x.exr") || fs::exists(*dir_ / "y.exr"));
+  r = preview(quad, "gltf:x", *dir_ / "z.exr");
+  EXPECT_EQ(r.exit_code, kUsage) << r.err;
 }
 
 }  // namespace
