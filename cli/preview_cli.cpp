@@ -112,6 +112,10 @@ std::shared_ptr<PreviewCommands> add_preview_commands(CLI::App& app) {
   c->preview->add_option("--normal-ts", p.normal_path, "Tangent-space normal map (EXR, PNG, ...); lit and normals")
       ->group("Inputs");
   c->preview->add_option("--height", p.height_path, "Height map (EXR, PNG, ...); displaced, parallax")->group("Inputs");
+  c->preview->add_option("--base-color", p.base_color_path,
+                         "Colour texture multiplied into the diffuse term at each UV, e.g. a --solid bake: R G B "
+                         "(or one grey channel); 8/16-bit files are sRGB, float files linear. Default: white")
+      ->group("Inputs");
   c->preview->add_option("--mode", c->mode,
                          "lit: Blinn-Phong with the decoded map; normals: the decoded world-space normal as 0.5 n + "
                          "0.5; displaced: the mesh subdivided and displaced by height-scale x h, lit with its "

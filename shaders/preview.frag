@@ -3,7 +3,8 @@
 // decoded as an engine does (docs/conventions.md, "Tangent-space normal maps"): t = 2 rgb - 1 (unorm) or
 // rgb (signed), t.y negated for --normal-y down, n = normalize(t.x T + t.y B + t.z N) with the
 // interpolated, unnormalized T and N (MikkTSpace's pixel-shader rule) and B the interpolated vertex
-// bitangent or w cross(N, T). One directional light plus ambient, Blinn-Phong. Parallax occlusion mapping
+// bitangent or w cross(N, T). One directional light plus ambient, Blinn-Phong, the diffuse term times the
+// base colour texture (--base-color; white without one) at the fragment's own UV. Parallax occlusion mapping
 // (docs/conventions.md, "Raster preview"): the relief carved below the surface, depth |s| (1 - h); the eye
 // ray walks through it in texture space by layers, then a secant step between the last two.
 #extension GL_GOOGLE_include_directive : require
@@ -12,6 +13,7 @@
 
 layout(set = 0, binding = 0) uniform sampler2D normal_map;
 layout(set = 0, binding = 1) uniform sampler2D height_map;
+layout(set = 0, binding = 2) uniform sampler2D base_color;  // linear RGB; a white texel when none is given
 
 layout(location = 0) in vec3 v_position;
 layout(location = 1) in vec3 v_normal;
@@ -85,5 +87,6 @@ void main() {
   const float ndl = max(dot(n, L), 0.0);
   const float spec = ndl > 0.0 ? pow(max(dot(n, H), 0.0), pc.material.w) : 0.0;
   const float albedo = pc.material.x, ambient = pc.material.y, specular = pc.material.z;
-  out_color = vec4(vec3(albedo * (ambient + ndl) + specular * spec), 1.0);
+  const vec3 colour = textureLod(base_color, v_uv, 0.0).rgb;
+  out_color = vec4(albedo * colour * (ambient + ndl) + specular * spec, 1.0);
 }

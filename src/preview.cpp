@@ -351,12 +351,13 @@ void create_render_pass(Objects& o) {
 void create_pipeline(Objects& o, int width, int height) {
   o.vert = shader_module(o.device, kiln_spirv_preview_vert);
   o.frag = shader_module(o.device, kiln_spirv_preview_frag);
-  // Binding 0: the normal map; 1: the height map (parallax).
-  const VkDescriptorSetLayoutBinding bindings[2] = {
+  // Binding 0: the normal map; 1: the height map (parallax); 2: the base colour.
+  const VkDescriptorSetLayoutBinding bindings[3] = {
       {0, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, VK_SHADER_STAGE_FRAGMENT_BIT, nullptr},
-      {1, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, VK_SHADER_STAGE_FRAGMENT_BIT, nullptr}};
+      {1, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, VK_SHADER_STAGE_FRAGMENT_BIT, nullptr},
+      {2, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, VK_SHADER_STAGE_FRAGMENT_BIT, nullptr}};
   VkDescriptorSetLayoutCreateInfo set{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
-  set.bindingCount = 2;
+  set.bindingCount = 3;
   set.pBindings = bindings;
   VulkanContext::check(vkCreateDescriptorSetLayout(o.device, &set, nullptr, &o.set_layout), "vkCreateDescriptorSetLayout");
   const VkPushConstantRange push{VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, sizeof(gpu::PreviewPush)};
@@ -527,12 +528,13 @@ struct PreviewCache::Maps {
   VkDevice device = VK_NULL_HANDLE;
   const void* normal_map = nullptr;  // the input's maps they were made from
   const void* height = nullptr;
+  const void* base_color = nullptr;
   bool displaced = false, parallax = false;
-  VkImage image[2] = {VK_NULL_HANDLE, VK_NULL_HANDLE};
-  VkImageView view[2] = {VK_NULL_HANDLE, VK_NULL_HANDLE};
-  VkDeviceMemory memory[2] = {VK_NULL_HANDLE, VK_NULL_HANDLE};
+  VkImage image[3] = {VK_NULL_HANDLE, VK_NULL_HANDLE, VK_NULL_HANDLE};
+  VkImageView view[3] = {VK_NULL_HANDLE, VK_NULL_HANDLE, VK_NULL_HANDLE};
+  VkDeviceMemory memory[3] = {VK_NULL_HANDLE, VK_NULL_HANDLE, VK_NULL_HANDLE};
   ~Maps() {
-    for (int k = 0; k < 2; ++k) {
+    for (int k = 0; k < 3; ++k) {
       if (view[k]) vkDestroyImageView(device, view[k], nullptr);
       if (image[k]) vkDestroyImage(device, image[k], nullptr);
       if (memory[k]) vkFreeMemory(device, memory[k], nullptr);
@@ -582,7 +584,7 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
   VkDevice device = context.device();
   Objects o;
   o.device = device;
-  Image color, depth, map, height_map;
+  Image color, depth, map, height_map, colour_map;
   create_image(context, color, view.width, view.height, kColorFormat,
                VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, VK_IMAGE_ASPECT_COLOR_BIT);
   create_image(context, depth, view.width, view.height, kDepthFormat, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT,
@@ -590,11 +592,11 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
   PreviewCache::Maps* cached = nullptr;
   if (cache)
     for (const std::unique_ptr<PreviewCache::Maps>& m : cache->maps)
-      if (m->normal_map == input.normal_map && m->height == input.height && m->displaced == displaced &&
-          m->parallax == parallax)
+      if (m->normal_map == input.normal_map && m->height == input.height && m->base_color == input.base_color &&
+          m->displaced == displaced && m->parallax == parallax)
         cached = m.get();
-  Buffer staging, height_staging;
-  int map_w = 1, map_h = 1, height_w = 1, height_h = 1;
+  Buffer staging, height_staging, colour_staging;
+  int map_w = 1, map_h = 1, height_w = 1, height_h = 1, colour_w = 1, colour_h = 1;
   if (!cached) {
     // The normal map as RGBA float (a 1x1 flat texel when the mode reads none, so the set is always valid).
     map_w = displaced ? 1 : input.normal_map->width;
@@ -629,9 +631,27 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
       }
       context.flush(height_staging);
     }
+    // The base colour, linear RGB; one white texel without one.
+    colour_w = input.base_color ? input.base_color->width : 1;
+    colour_h = input.base_color ? input.base_color->height : 1;
+    create_image(context, colour_map, colour_w, colour_h, kMapFormat,
+                 VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT, VK_IMAGE_ASPECT_COLOR_BIT);
+    colour_staging = context.create_buffer(VkDeviceSize(colour_w) * VkDeviceSize(colour_h) * 16,
+                                           VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true, false);
+    {
+      float* dst = static_cast<float*>(colour_staging.mapped);
+      const std::size_t texels = std::size_t(colour_w) * std::size_t(colour_h);
+      for (std::size_t t = 0; t < texels; ++t) {
+        for (int k = 0; k < 3; ++k)
+          dst[t * 4 + std::size_t(k)] = input.base_color ? input.base_color->rgb[t * 3 + std::size_t(k)] : 1.0f;
+        dst[t * 4 + 3] = 1.0f;
+      }
+      context.flush(colour_staging);
+    }
   }
   const VkImageView map_view = cached ? cached->view[0] : map.view;
   const VkImageView height_view = cached ? cached->view[1] : height_map.view;
+  const VkImageView colour_view = cached ? cached->view[2] : colour_map.view;
   // The vertices: the cache's buffer of this geometry when it has one, else uploaded now (and kept there
   // when the caller passed its geometry and a cache).
   PreviewCache::Mesh* mesh = nullptr;
@@ -678,7 +698,7 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
   sampler.addressModeU = sampler.addressModeV = sampler.addressModeW = VK_SAMPLER_ADDRESS_MODE_REPEAT;
   sampler.maxLod = 0.0f;
   VulkanContext::check(vkCreateSampler(device, &sampler, nullptr, &o.sampler), "vkCreateSampler");
-  const VkDescriptorPoolSize pool_size{VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 2};
+  const VkDescriptorPoolSize pool_size{VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 3};
   VkDescriptorPoolCreateInfo pool{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
   pool.maxSets = 1;
   pool.poolSizeCount = 1;
@@ -690,17 +710,19 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
   alloc.pSetLayouts = &o.set_layout;
   VkDescriptorSet set = VK_NULL_HANDLE;
   VulkanContext::check(vkAllocateDescriptorSets(device, &alloc, &set), "vkAllocateDescriptorSets (preview)");
-  const VkDescriptorImageInfo image_info[2] = {{o.sampler, map_view, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL},
-                                               {o.sampler, height_view, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL}};
-  VkWriteDescriptorSet writes[2] = {{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET}, {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET}};
-  for (std::uint32_t b = 0; b < 2; ++b) {
+  const VkDescriptorImageInfo image_info[3] = {{o.sampler, map_view, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL},
+                                               {o.sampler, height_view, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL},
+                                               {o.sampler, colour_view, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL}};
+  VkWriteDescriptorSet writes[3] = {{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET}, {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET},
+                                    {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET}};
+  for (std::uint32_t b = 0; b < 3; ++b) {
     writes[b].dstSet = set;
     writes[b].dstBinding = b;
     writes[b].descriptorCount = 1;
     writes[b].descriptorType = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
     writes[b].pImageInfo = &image_info[b];
   }
-  vkUpdateDescriptorSets(device, 2, writes, 0, nullptr);
+  vkUpdateDescriptorSets(device, 3, writes, 0, nullptr);
 
   gpu::PreviewPush push{};
   for (int c = 0; c < 4; ++c)
@@ -740,6 +762,7 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
   if (!cached) {
     upload(staging, map, map_w, map_h);
     upload(height_staging, height_map, height_w, height_h);
+    upload(colour_staging, colour_map, colour_w, colour_h);
   }
   VkClearValue clears[2] = {};
   clears[0].color = {{0.0f, 0.0f, 0.0f, 0.0f}};
@@ -776,10 +799,11 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
     m->device = device;
     m->normal_map = input.normal_map;
     m->height = input.height;
+    m->base_color = input.base_color;
     m->displaced = displaced;
     m->parallax = parallax;
-    Image* images[2] = {&map, &height_map};
-    for (int k = 0; k < 2; ++k) {
+    Image* images[3] = {&map, &height_map, &colour_map};
+    for (int k = 0; k < 3; ++k) {
       std::swap(m->image[k], images[k]->image);
       std::swap(m->view[k], images[k]->view);
       std::swap(m->memory[k], images[k]->memory);
@@ -935,6 +959,50 @@ HeightField read_height_map(const fs::path& path) {
 
 namespace {
 
+// A colour texture for --base-color as linear RGB: R G B by name (else the first three channels), or one
+// grey channel (Y, a --solid output without a colour table) repeated; 8- and 16-bit files are sRGB-encoded
+// (as glTF's baseColorTexture), float files linear. Throws Failure(ErrorCode::input).
+NormalImage read_base_color(const fs::path& path) {
+  const std::string name = path.string();
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) fail(ErrorCode::input, name, "does not exist or is not a file; check the path");
+  const std::unique_ptr<ImageReader> in = open_image(path, "base colour texture");
+  const ImageHeader& spec = in->header();
+  const int nchannels = int(spec.channels.size());
+  if (spec.width <= 0 || spec.height <= 0 || spec.depth > 1 || nchannels <= 0)
+    fail(ErrorCode::input, name, "has zero size; give a colour texture of at least 1x1 texels");
+  if (spec.width > 16384 || spec.height > 16384)
+    fail(ErrorCode::input, name, "is larger than 16384 texels on a side (the preview's image limit)");
+  int channel[3] = {0, 0, 0};
+  if (nchannels >= 3) {
+    channel[1] = 1, channel[2] = 2;
+    const char* names[3] = {"R", "G", "B"};
+    int found[3] = {-1, -1, -1};
+    for (int c = 0; c < nchannels; ++c)
+      for (int k = 0; k < 3; ++k)
+        if (spec.channels[std::size_t(c)] == names[k]) found[k] = c;
+    if (found[0] >= 0 && found[1] >= 0 && found[2] >= 0) std::copy(found, found + 3, channel);
+  }
+  const int first = *std::min_element(channel, channel + 3), last = *std::max_element(channel, channel + 3) + 1;
+  const std::size_t n = std::size_t(last - first), texels = std::size_t(spec.width) * std::size_t(spec.height);
+  std::vector<float> rows(texels * n);
+  in->read_rows(0, spec.height, first, last, rows.data());
+  const bool encoded = spec.pixel_type != "half" && spec.pixel_type != "float";
+  NormalImage image;
+  image.width = spec.width;
+  image.height = spec.height;
+  image.name = name;
+  image.rgb.resize(texels * 3);
+  for (std::size_t t = 0; t < texels; ++t)
+    for (int k = 0; k < 3; ++k) {
+      double v = rows[t * n + std::size_t(channel[k] - first)];
+      if (!std::isfinite(v)) fail(ErrorCode::input, name, "has a NaN or infinite texel; give finite colours");
+      if (encoded) v = v <= 0.04045 ? v / 12.92 : std::pow((v + 0.055) / 1.055, 2.4);
+      image.rgb[t * 3 + std::size_t(k)] = float(v);
+    }
+  return image;
+}
+
 PreviewResult run(const PreviewRequest& r) {
   const auto start = std::chrono::steady_clock::now();
   if (r.mesh_path.empty()) fail(ErrorCode::usage, "", "no mesh given; pass --mesh FILE");
@@ -978,6 +1046,11 @@ PreviewResult run(const PreviewRequest& r) {
     const std::string w = attribute_text(header, "kiln:wrap");
     if (w == "clamp") input.wrap = Wrap::clamp;
     if (w == "mirror") input.wrap = Wrap::mirror;
+  }
+  NormalImage base_color;
+  if (!r.base_color_path.empty()) {
+    base_color = read_base_color(r.base_color_path);
+    input.base_color = &base_color;
   }
   HeightField height;
   if (displaced || r.mode == PreviewMode::parallax) {

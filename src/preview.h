@@ -37,6 +37,7 @@ struct PreviewInput {
   const NormalImage* normal_map = nullptr;               // lit, normals
   NormalDecode decode;                                   // tangent space only
   const HeightField* height = nullptr;                   // displaced, parallax
+  const NormalImage* base_color = nullptr;               // linear RGB (NormalImage's layout); null: white
   double height_scale = 0.05;                            // world units per unit of h (negative: inverted)
   double height_offset = 0.0;                            // displaced: by height_scale * (h - height_offset)
   Wrap wrap = Wrap::repeat;                              // how the height extends beyond the map
@@ -125,6 +126,7 @@ struct PreviewRequest {
   bool recompute_tangents = false;
   std::filesystem::path normal_path;           // lit, normals
   std::filesystem::path height_path;           // displaced
+  std::filesystem::path base_color_path;       // --base-color: a colour texture (8/16-bit PNG: sRGB; EXR: linear)
   std::optional<double> height_scale;          // unset: the normal map's kiln:heightScale, else 0.05
   std::optional<bool> invert_height;           // unset: the normal map's kiln:invertHeight, else off
   std::optional<NormalY> normal_y;             // unset: the map's kiln:normalY, else up

@@ -197,6 +197,51 @@ TEST_F(Check, PreviewWritesEachMode) {
   EXPECT_EQ(bad.exit_code, kUsage) << bad.err;
 }
 
+// --base-color: an 8-bit PNG is decoded from sRGB, a float EXR read as linear, so the same colour either
+// way gives the same picture; a --solid bake (one Y channel) previews as grey; a missing file is refused.
+TEST_F(Check, PreviewWithABaseColour) {
+  const fs::path png = *dir_ / "colour.png", exr = *dir_ / "colour.exr", solid = *dir_ / "marble.exr";
+  Image c8;
+  c8.width = c8.height = 4, c8.channels = 3;
+  for (int t = 0; t < 16; ++t) c8.texels.insert(c8.texels.end(), {128.0f / 255, 64.0f / 255, 1.0f});
+  write_png(png, c8, 8);
+  Image linear = c8;
+  for (float& v : linear.texels) {
+    const double e = v;
+    v = float(e <= 0.04045 ? e / 12.92 : std::pow((e + 0.055) / 1.055, 2.4));
+  }
+  write_exr(exr, linear);
+  ASSERT_EQ(run_kiln({"bake", "--mesh", mesh().string(), "--solid", solid.string(), "--pattern", "marble", "--size", "64"})
+                .exit_code,
+            kOk);
+  auto preview = [&](const std::vector<std::string>& extra, const fs::path& out) {
+    std::vector<std::string> args = {"preview", "--mesh", mesh().string(), "--normal-ts", map().string(), "--size",
+                                     "48x48", "-o", out.string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return run_kiln(args);
+  };
+  const fs::path a = *dir_ / "base_png.exr", b = *dir_ / "base_exr.exr", plain = *dir_ / "base_none.exr",
+                 grey = *dir_ / "base_solid.exr";
+  ASSERT_EQ(preview({"--base-color", png.string()}, a).exit_code, kOk);
+  ASSERT_EQ(preview({"--base-color", exr.string()}, b).exit_code, kOk);
+  ASSERT_EQ(preview({}, plain).exit_code, kOk);
+  CommandResult r = preview({"--base-color", solid.string()}, grey);
+  ASSERT_EQ(r.exit_code, kOk) << r.err;
+  const Image ia = read_image(a), ib = read_image(b), in = read_image(plain), ig = read_image(grey);
+  double worst = 0;
+  for (std::size_t k = 0; k < ia.texels.size(); ++k) worst = std::max(worst, double(std::fabs(ia.texels[k] - ib.texels[k])));
+  EXPECT_LT(worst, 1e-4) << "sRGB PNG and linear EXR of the same colour";
+  // The centre pixel: blue channel (colour 1) as without a colour, red and green darker.
+  EXPECT_NEAR(ia.at(24, 24, 2), in.at(24, 24, 2), 1e-4);
+  EXPECT_LT(ia.at(24, 24, 0), in.at(24, 24, 0) - 0.05f);
+  EXPECT_LT(ia.at(24, 24, 1), ia.at(24, 24, 0));
+  EXPECT_EQ(ig.at(24, 24, 0), ig.at(24, 24, 1)) << "one grey channel";
+  EXPECT_EQ(ig.at(24, 24, 1), ig.at(24, 24, 2));
+  r = preview({"--base-color", (*dir_ / "missing.png").string()}, *dir_ / "m.exr");
+  EXPECT_EQ(r.exit_code, kInput) << r.err;
+  EXPECT_NE(r.err.find("missing.png"), std::string::npos) << r.err;
+}
+
 // --camera gltf[:N]: the file's perspective cameras. Camera 0 sits where the orbit camera 0,0,3 does
 // (on the quad's axis, 3 units out, 40 degrees vertical field of view), so the two pictures agree;
 // camera 1 is the same node turned to look away (nothing drawn); a third does not exist.

@@ -97,6 +97,26 @@ TEST_F(Preview, FlatQuadHeadOnHasTheBlinnPhongColour) {
   EXPECT_EQ(image.rgba[3], 0.0f) << "the corner pixel is background";
 }
 
+// --base-color: the diffuse term is multiplied by the texture's linear colour, the specular term is not.
+TEST_F(Preview, BaseColourScalesTheDiffuseTerm) {
+  const Scene scene = scene_of({quad(0, 0, 0, 1, {0, 0, 1})});
+  const std::vector<PrimitiveFrames> frames = corner_frames(scene, true);
+  const NormalImage map = constant_map({0, 0, 1});
+  NormalImage colour;
+  colour.width = colour.height = 2;
+  for (int t = 0; t < 4; ++t) colour.rgb.insert(colour.rgb.end(), {0.5f, 0.25f, 1.0f});
+  PreviewInput input;
+  input.scene = &scene, input.frames = &frames, input.normal_map = &map, input.base_color = &colour;
+  const dvec3 light(0.6, 0, 0.8);
+  const PreviewView view = head_on(light);
+  const PreviewImage image = render_preview(*context_, input, PreviewMode::lit, view);
+  const dvec3 n(0, 0, 1), l = glm::normalize(light), h = glm::normalize(l + dvec3(0, 0, 1));
+  const double diffuse = view.albedo * (view.ambient + glm::dot(n, l));
+  const double specular = view.specular * std::pow(glm::dot(n, h), view.shininess);
+  const double c[3] = {0.5, 0.25, 1.0};
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(centre(image)[k], c[k] * diffuse + specular, 1e-4) << "channel " << k;
+}
+
 TEST_F(Preview, TiltedMapIsDecodedInTheTangentFrame) {
   // Unit quad: T = +x, B = +y, N = +z, so the world normal is the map's t; with --normal-y down the file
   // stores -t.y.
