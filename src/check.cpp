@@ -18,6 +18,7 @@
 #include "output_file.h"
 #include "preview.h"
 #include "vk_context.h"
+#include "tiling.h"  // wrap_index
 
 namespace kiln {
 namespace {
@@ -26,19 +27,6 @@ namespace fs = std::filesystem;
 
 // The displaced mesh of the views is subdivided within this budget (each view is small).
 constexpr std::uint64_t kCheckViewTriangles = 300'000;
-
-int wrap_index(int i, int n, Wrap wrap) {
-  switch (wrap) {
-    case Wrap::repeat: return ((i % n) + n) % n;
-    case Wrap::clamp: return std::clamp(i, 0, n - 1);
-    case Wrap::mirror: {
-      const int period = 2 * n;
-      const int m = ((i % period) + period) % period;
-      return m < n ? m : period - 1 - m;
-    }
-  }
-  return 0;
-}
 
 // h_u, h_v per unit of u and v at every height texel, by the 8th-order central difference (16 bytes a
 // texel: 270 MB for a 4096^2 height map).

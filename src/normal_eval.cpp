@@ -359,6 +359,16 @@ std::string lower(std::string s) {
 }  // namespace
 
 // The map's three channels (R G B by name, else the first three), integers scaled exactly.
+std::array<int, 3> rgb_channels(const ImageHeader& spec) {
+  std::array<int, 3> channel = {0, 1, 2}, found = {-1, -1, -1};
+  const char* names[3] = {"R", "G", "B"};
+  for (int c = 0; c < int(spec.channels.size()); ++c)
+    for (int k = 0; k < 3; ++k)
+      if (spec.channels[std::size_t(c)] == names[k]) found[std::size_t(k)] = c;
+  if (found[0] >= 0 && found[1] >= 0 && found[2] >= 0) channel = found;
+  return channel;
+}
+
 NormalImage read_normal_image(const fs::path& path, ImageHeader& header_out) {
   const std::string name = path.string();
   std::error_code ec;
@@ -375,13 +385,8 @@ NormalImage read_normal_image(const fs::path& path, ImageHeader& header_out) {
   if (nchannels < 3)
     fail(ErrorCode::input, name,
          "has " + std::to_string(nchannels) + " channel(s); a normal map needs three (R G B)");
-  int channel[3] = {0, 1, 2};
-  const char* names[3] = {"R", "G", "B"};
-  int found[3] = {-1, -1, -1};
-  for (int c = 0; c < nchannels; ++c)
-    for (int k = 0; k < 3; ++k)
-      if (spec.channels[std::size_t(c)] == names[k]) found[k] = c;
-  if (found[0] >= 0 && found[1] >= 0 && found[2] >= 0) std::copy(found, found + 3, channel);
+  const std::array<int, 3> rgb = rgb_channels(spec);
+  const int* channel = rgb.data();
 
   const int first = *std::min_element(channel, channel + 3), last = *std::max_element(channel, channel + 3) + 1;
   const std::size_t n = std::size_t(last - first);

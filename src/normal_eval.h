@@ -6,6 +6,7 @@
 // implemented again here, so a disagreement between the two shows up as error.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <expected>
 #include <filesystem>
@@ -82,6 +83,8 @@ struct TexelOwner {
 std::vector<TexelOwner> texel_owners(const Scene& scene, int width, int height);
 
 struct ImageHeader;  // src/image_read.h
+// The channels of `spec` that hold R, G and B: those named so, else the first three (which must exist).
+std::array<int, 3> rgb_channels(const ImageHeader& spec);
 // A normal map's three channels (R G B by name, else the first three), integers scaled exactly (v / 255,
 // v / 65535), and its header. Throws Failure(ErrorCode::input).
 NormalImage read_normal_image(const std::filesystem::path& path, ImageHeader& header_out);

@@ -23,6 +23,7 @@
 #include "preview_layout.h"
 #include "preview_frag.spv.h"
 #include "preview_vert.spv.h"
+#include "tiling.h"  // wrap_index
 
 namespace kiln {
 namespace {
@@ -89,19 +90,6 @@ void for_each_triangle(const Scene& scene, const std::vector<PrimitiveFrames>& f
 
 // The height field extended by the wrap mode (docs/conventions.md, "Texture space"), sampled bilinearly
 // at (u, v): x = u W - 0.5, y = v H - 0.5.
-int wrap_index(int i, int n, Wrap wrap) {
-  switch (wrap) {
-    case Wrap::repeat: return ((i % n) + n) % n;
-    case Wrap::clamp: return std::clamp(i, 0, n - 1);
-    case Wrap::mirror: {
-      const int period = 2 * n;
-      int m = ((i % period) + period) % period;
-      return m < n ? m : period - 1 - m;
-    }
-  }
-  return 0;
-}
-
 double sample_height(const HeightField& h, Wrap wrap, double u, double v) {
   const double x = u * h.width - 0.5, y = v * h.height - 0.5;
   const double fx = std::floor(x), fy = std::floor(y);
@@ -973,17 +961,9 @@ NormalImage read_base_color(const fs::path& path) {
     fail(ErrorCode::input, name, "has zero size; give a colour texture of at least 1x1 texels");
   if (spec.width > 16384 || spec.height > 16384)
     fail(ErrorCode::input, name, "is larger than 16384 texels on a side (the preview's image limit)");
-  int channel[3] = {0, 0, 0};
-  if (nchannels >= 3) {
-    channel[1] = 1, channel[2] = 2;
-    const char* names[3] = {"R", "G", "B"};
-    int found[3] = {-1, -1, -1};
-    for (int c = 0; c < nchannels; ++c)
-      for (int k = 0; k < 3; ++k)
-        if (spec.channels[std::size_t(c)] == names[k]) found[k] = c;
-    if (found[0] >= 0 && found[1] >= 0 && found[2] >= 0) std::copy(found, found + 3, channel);
-  }
-  const int first = *std::min_element(channel, channel + 3), last = *std::max_element(channel, channel + 3) + 1;
+  const std::array<int, 3> channel = nchannels >= 3 ? rgb_channels(spec) : std::array<int, 3>{0, 0, 0};
+  const int first = *std::min_element(channel.begin(), channel.end());
+  const int last = *std::max_element(channel.begin(), channel.end()) + 1;
   const std::size_t n = std::size_t(last - first), texels = std::size_t(spec.width) * std::size_t(spec.height);
   std::vector<float> rows(texels * n);
   in->read_rows(0, spec.height, first, last, rows.data());
@@ -995,7 +975,7 @@ NormalImage read_base_color(const fs::path& path) {
   image.rgb.resize(texels * 3);
   for (std::size_t t = 0; t < texels; ++t)
     for (int k = 0; k < 3; ++k) {
-      double v = rows[t * n + std::size_t(channel[k] - first)];
+      double v = rows[t * n + std::size_t(channel[std::size_t(k)] - first)];
       if (!std::isfinite(v)) fail(ErrorCode::input, name, "has a NaN or infinite texel; give finite colours");
       if (encoded) v = v <= 0.04045 ? v / 12.92 : std::pow((v + 0.055) / 1.055, 2.4);
       image.rgb[t * 3 + std::size_t(k)] = float(v);
