@@ -176,7 +176,10 @@ ExrAttribute integer(std::string name, int value) {
 }
 
 BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, SharedDevice* shared) {
-  std::unique_lock<std::mutex> turn;  // of the shared device; released after every device object is gone
+  // The shared device's turn: taken by the first stage that needs the device, given back (release_device)
+  // as soon as that stage's device work is over and before its file is written, taken again by a later
+  // stage that needs the device. Released at the end in any case, after every device object is gone.
+  std::unique_lock<std::mutex> turn;
   const Clock::time_point start = Clock::now();
   validate_request(request);
   if (!request.normal_ts_path.empty()) check_output_location(request.normal_ts_path);
@@ -231,6 +234,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
   std::unique_ptr<VulkanContext> context;
   VulkanContext* active = nullptr;  // `context`, or the shared device's
   auto device = [&]() -> VulkanContext& {
+    if (shared && active && !turn.owns_lock()) turn = std::unique_lock<std::mutex>(shared->turn);
     if (!active) {
       Clock::time_point t = Clock::now();
       report_progress("device", 0.0);
@@ -247,6 +251,9 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
       result.devices_considered = active->devices_considered();
     }
     return *active;
+  };
+  const std::function<void()> release_device = [&] {
+    if (turn.owns_lock()) turn.unlock();
   };
   // A mesh given with nothing but a --volume is not read: no output would use it (plan.cpp says so).
   const bool mesh_used = !request.normal_ts_path.empty() || !request.normal_os_path.empty() ||
@@ -292,7 +299,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
       VulkanContext& vk = device();
       t = Clock::now();
       report_progress("uv_raster", 0.0);
-      FramesOutcome frames_out = write_frames(vk, *scene, frames, request, w, h);
+      FramesOutcome frames_out = write_frames(vk, *scene, frames, request, w, h, release_device);
       StageReport& raster = stage("uv_raster");
       raster.seconds = seconds_since(t);
       raster.device_seconds = frames_out.stats.device_seconds;
@@ -304,7 +311,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     if (!request.solid_path.empty()) {  // --solid: the pattern on the mesh's atlas (src/solid.cpp)
       VulkanContext& vk = device();
       report_progress("solid", 0.0);
-      SolidOutcome out = write_solid_atlas(vk, request, *solid, *scene, result.inputs.front().hash);
+      SolidOutcome out = write_solid_atlas(vk, request, *solid, *scene, result.inputs.front().hash, release_device);
       StageReport& st = stage("solid");
       st.seconds = out.bake_seconds + out.write_seconds;
       st.device_seconds = out.device_seconds;
@@ -383,6 +390,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     job.options_hash = hash_bytes(result.options_json.data(), result.options_json.size());
 
     VulkanContext& vk = device();
+    job.device_done = release_device;
     report_progress("mesh_normal", 0.0);
     NormalOutcome outcome = write_mesh_normal_maps(vk, request, job);
     StageReport& bake_stage = stage("mesh_normal");

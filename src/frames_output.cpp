@@ -50,7 +50,8 @@ std::vector<RasterTriangle> world_triangles(const Scene& scene, const std::vecto
 }
 
 FramesOutcome write_frames(VulkanContext& context, const Scene& scene, const std::vector<PrimitiveFrames>& frames,
-                           const BakeRequest& request, int width, int height) {
+                           const BakeRequest& request, int width, int height,
+                           const std::function<void()>& device_done) {
   const std::vector<RasterTriangle> triangles = world_triangles(scene, frames);
   FrameOptions options;
   options.width = width;
@@ -58,6 +59,7 @@ FramesOutcome write_frames(VulkanContext& context, const Scene& scene, const std
   options.samples = request.samples;
   options.padding = request.padding;
   const FrameMap map = bake_frames(context, triangles, options);
+  if (device_done) device_done();
 
   ExrLayout layout;
   layout.width = width;

@@ -2,6 +2,7 @@
 // device (uv_raster), written as a float EXR of P N T mask per texel (docs/conventions.md).
 #pragma once
 
+#include <functional>
 #include <vector>
 
 #include "gltf_scene.h"
@@ -22,7 +23,10 @@ struct FramesOutcome {
   FrameStats stats;
 };
 
+// `device_done`, when set, is called once the device work is over and before the file is written (a
+// recipe's shared device then serves the next bake while this one writes).
 FramesOutcome write_frames(VulkanContext& context, const Scene& scene, const std::vector<PrimitiveFrames>& frames,
-                           const BakeRequest& request, int width, int height);
+                           const BakeRequest& request, int width, int height,
+                           const std::function<void()>& device_done = {});
 
 }  // namespace kiln

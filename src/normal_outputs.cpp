@@ -105,6 +105,7 @@ NormalOutcome write_mesh_normal_maps(VulkanContext& context, const BakeRequest& 
   bake.max_band_texels = request.max_band_texels;
   Clock::time_point t = Clock::now();
   MeshNormalMap result = bake_mesh_normals(context, bake);
+  if (job.device_done) job.device_done();
   outcome.bake_seconds = seconds_since(t);
   outcome.stats = result.stats;
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "gltf_scene.h"
@@ -24,6 +25,9 @@ struct NormalOutputsJob {
   std::string inputs;    // kiln:inputs
   std::string input_hash;
   std::string options_hash;
+  // Called, when set, once the device work is over and before the files are written (a recipe's
+  // shared device then serves the next bake while this one writes).
+  std::function<void()> device_done;
 };
 
 struct NormalOutcome {

@@ -770,7 +770,8 @@ SolidOutcome write_solid_volume(VulkanContext& context, const BakeRequest& reque
 }
 
 SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& request, const ResolvedSolid& solid,
-                               const Scene& scene, const std::string& mesh_hash) {
+                               const Scene& scene, const std::string& mesh_hash,
+                               const std::function<void()>& device_done) {
   SolidOutcome outcome;
   SolidAtlasJob job;
   job.scene = &scene;
@@ -782,6 +783,7 @@ SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& reques
   job.max_band_texels = request.max_band_texels;
   Clock::time_point t = Clock::now();
   const SolidAtlasResult result = bake_solid_atlas(context, job);
+  if (device_done) device_done();
   outcome.bake_seconds = seconds_since(t);
   outcome.device_seconds = result.map.stats.device_seconds;
   t = Clock::now();

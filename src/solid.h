@@ -135,8 +135,10 @@ struct SolidOutcome {
 };
 
 SolidOutcome write_solid_volume(VulkanContext& context, const BakeRequest& request, const ResolvedSolid& solid);
+// `device_done`, when set, is called once the device work is over and before the file is written.
 SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& request, const ResolvedSolid& solid,
-                               const Scene& scene, const std::string& mesh_hash);
+                               const Scene& scene, const std::string& mesh_hash,
+                               const std::function<void()>& device_done = {});
 
 // A user pattern: checks its text (no #version, #extension, layout, buffers, ...) and compiles it with
 // glslang for `target`. Throws Failure(ErrorCode::input) with "FILE:LINE: message".
