@@ -97,6 +97,9 @@ KILN_STRUCT HeightNormalPush {
 // Specialization constant of the coverage pass and of every shading pass: sqrt(samples), so that sample
 // loops unroll. A shading pass's own constants use ids >= 1.
 #define KILN_SPEC_SAMPLES_PER_AXIS 0
+// Specialization constant of every shading pass: 1 when the pass finds its owners itself (a bake with a
+// single pass: no coverage pass, no owner map), 0 when it reads the coverage pass's owner map.
+#define KILN_SPEC_FUSED_COVERAGE 100
 // The largest dispatch-grid z: a band with more non-empty tiles is dispatched in several pieces.
 #define KILN_RASTER_MAX_ENTRIES_PER_DISPATCH 65535
 // The owner map (binding 2, an r32i texel buffer): per band, element ((y - band_y0) * width + x) * S^2 + q

@@ -12,10 +12,13 @@
 // the lowest index wins.
 //
 // Tiles are small (8 x 8 texels by default: one workgroup), so a tile's list holds only the few
-// triangles whose box meets it, and each invocation simply walks it in order, each item holding the
-// triangle's oriented corners and tie bits (two loads), until all its samples have owners. On lavapipe (a subgroup of 8 runs in
-// lockstep; cost is per executed instruction and access, NOTES.md) this measured ~4x faster at 4096^2
-// than 64-texel tiles whose longer lists each subgroup culled with ballots and shuffles (docs/benchmarks.md).
+// triangles whose box meets it, and each invocation simply walks it (common/coverage.glsl). On lavapipe
+// (a subgroup of 8 runs in lockstep; cost is per executed instruction and access, NOTES.md) this
+// measured ~4x faster at 4096^2 than 64-texel tiles whose longer lists each subgroup culled with ballots
+// and shuffles (docs/benchmarks.md).
+//
+// A bake with a single shading pass skips this pass: the shading pass finds its owners itself
+// (KILN_SPEC_FUSED_COVERAGE), and the owner map is neither written nor read.
 #extension GL_GOOGLE_include_directive : require
 
 #include "layouts.h"
@@ -29,39 +32,16 @@ layout(set = 0, binding = 1, r32i) uniform writeonly iimageBuffer owners;
 
 layout(push_constant) uniform Push { UvRasterPush p; };
 
+#include "common/coverage.glsl"
+
 void main() {
   int entry = p.first_entry + int(gl_WorkGroupID.z);
   ivec4 rect = imageLoad(records, p.entry_offset + KILN_RASTER_ENTRY_TEXELS * entry);  // x0 y0 w h
-  ivec4 list = imageLoad(records, p.entry_offset + KILN_RASTER_ENTRY_TEXELS * entry + 1);  // first count
   ivec2 local_texel = ivec2(gl_GlobalInvocationID.xy);
   bool in_tile = local_texel.x < rect.z && local_texel.y < rect.w;
   ivec2 texel = rect.xy + local_texel;
-
-  // The list in order: the first triangle that covers a sample is its owner (the lowest index wins).
-  const uint all_samples = (1u << SAMPLES) - 1u;
-  uint remaining = in_tile ? all_samples : 0u;
   int owner[SAMPLES];
-  for (int q = 0; q < SAMPLES; ++q) owner[q] = KILN_RASTER_NO_OWNER;
-  for (int k = 0; k < list.y && remaining != 0u; ++k) {
-    int item = p.list_offset + KILN_RASTER_LIST_TEXELS * (list.x + k);
-    ivec4 c01 = imageLoad(records, item);
-    ivec4 c2f = imageLoad(records, item + 1);
-    InsideTest t;
-    t.c0 = c01.xy;
-    t.c1 = c01.zw;
-    t.c2 = c2f.xy;
-    t.small = (c2f.z & KILN_RASTER_SMALL) != 0;
-    t.tie0 = (c2f.z & 1) != 0;
-    t.tie1 = (c2f.z & 2) != 0;
-    t.tie2 = (c2f.z & 4) != 0;
-    for (int q = 0; q < SAMPLES; ++q) {
-      if ((remaining & (1u << q)) == 0u) continue;
-      if (covers(t, sample_point(texel, q))) {
-        owner[q] = c2f.w;
-        remaining &= ~(1u << q);
-      }
-    }
-  }
+  tile_owners(entry, texel, in_tile, owner);
   if (!in_tile) return;
   int index = SAMPLES * ((texel.y - p.band_y0) * p.width + texel.x);
   for (int q = 0; q < SAMPLES; ++q) imageStore(owners, index + q, ivec4(owner[q]));

@@ -398,9 +398,14 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     bake_stage.device_seconds = outcome.stats.raster.device_seconds;
     if (outcome.stats.raster.coverage_seconds >= 0) {
       char split[160];
-      std::snprintf(split, sizeof split, "; device: coverage %.3f s, shading %.3f s; %d of %d tiles",
-                    outcome.stats.raster.coverage_seconds, outcome.stats.raster.shading_seconds,
-                    outcome.stats.raster.tiles_dispatched, outcome.stats.raster.tiles_total);
+      if (outcome.stats.raster.fused_coverage)
+        std::snprintf(split, sizeof split, "; device: coverage and shading (one pass) %.3f s; %d of %d tiles",
+                      outcome.stats.raster.shading_seconds, outcome.stats.raster.tiles_dispatched,
+                      outcome.stats.raster.tiles_total);
+      else
+        std::snprintf(split, sizeof split, "; device: coverage %.3f s, shading %.3f s; %d of %d tiles",
+                      outcome.stats.raster.coverage_seconds, outcome.stats.raster.shading_seconds,
+                      outcome.stats.raster.tiles_dispatched, outcome.stats.raster.tiles_total);
       bake_stage.reason += split;
     }
     stage("write_normals").seconds = outcome.write_seconds;

@@ -271,6 +271,7 @@ class Rasterizer {
   std::uint64_t texel_limit_ = 0;
   ComputePipeline coverage_{}, jfa_{};
   std::vector<ComputePipeline> shading_;
+  bool fused_ = false;  // one shading pass that finds its owners itself: no coverage pass
 
   std::vector<TriangleSetup> setups_;   // per triangle (valid or not)
   std::vector<TexelBox> boxes_;
@@ -430,8 +431,10 @@ void Rasterizer::free_sets(RasterSlot& s) {
 
 void Rasterizer::write_sets(RasterSlot& s) {
   free_sets(s);
-  const DescriptorResource coverage[] = {{s.input.gpu().view, VK_NULL_HANDLE}, {s.owners.view, VK_NULL_HANDLE}};
-  s.coverage_set = context_.allocate_descriptor_set(coverage_, coverage);
+  if (!fused_) {
+    const DescriptorResource coverage[] = {{s.input.gpu().view, VK_NULL_HANDLE}, {s.owners.view, VK_NULL_HANDLE}};
+    s.coverage_set = context_.allocate_descriptor_set(coverage_, coverage);
+  }
   for (std::size_t k = 0; k < passes_.size(); ++k) {
     PassSlot& ps = s.passes[k];
     const DescriptorResource resources[] = {{s.input.gpu().view, VK_NULL_HANDLE},
@@ -478,11 +481,13 @@ void Rasterizer::record(RasterSlot& s, int band_rows) {
     }
   };
   if (s.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, s.queries, 0);
-  dispatch_tiles(coverage_, s.coverage_set);
-  // The owner map is complete before any shading pass reads it (and, in the next band, the previous
-  // band's shading has read it before coverage overwrites it: each band is its own submission).
-  record_memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
-                        VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
+  if (!fused_) {
+    dispatch_tiles(coverage_, s.coverage_set);
+    // The owner map is complete before any shading pass reads it (and, in the next band, the previous
+    // band's shading has read it before coverage overwrites it: each band is its own submission).
+    record_memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+                          VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
+  }
   if (s.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, s.queries, 1);
   for (std::size_t k = 0; k < passes_.size(); ++k) dispatch_tiles(shading_[k], s.passes[k].set);
   if (s.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, s.queries, 2);
@@ -561,11 +566,14 @@ std::vector<FrameMap> Rasterizer::run() {
         VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
         VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER};
     const SpecializationConstant samples{KILN_SPEC_SAMPLES_PER_AXIS, std::uint32_t(samples_per_axis)};
-    coverage_ = context_.create_compute_pipeline(shader_code(ShaderId::uv_raster), coverage_bindings,
-                                                 sizeof(gpu::UvRasterPush), {&samples, 1});
+    fused_ = o_.fuse_coverage && passes_.size() == 1;
+    if (!fused_)
+      coverage_ = context_.create_compute_pipeline(shader_code(ShaderId::uv_raster), coverage_bindings,
+                                                   sizeof(gpu::UvRasterPush), {&samples, 1});
     for (const ShadingPass& pass : passes_) {
       std::vector<SpecializationConstant> constants = pass.constants;
       constants.push_back(samples);
+      constants.push_back({KILN_SPEC_FUSED_COVERAGE, fused_ ? 1u : 0u});
       const std::span<const std::uint32_t> code = pass.spirv.empty() ? shader_code(pass.shader) : pass.spirv;
       shading_.push_back(context_.create_compute_pipeline(code, shading_bindings,
                                                           sizeof(gpu::UvRasterPush), constants));
@@ -574,7 +582,9 @@ std::vector<FrameMap> Rasterizer::run() {
     const std::size_t band_texels = std::size_t(band_rows_) * std::size_t(W);
     for (std::size_t i = 0; i < slots_used; ++i) {
       RasterSlot& s = slots_[i];
-      s.owners = context_.create_buffer(band_texels * std::size_t(o_.samples) * sizeof(std::int32_t),
+      // Fused: the shading pass never reads the owner map; a one-texel buffer fills its binding.
+      s.owners = context_.create_buffer(fused_ ? sizeof(std::int32_t)
+                                               : band_texels * std::size_t(o_.samples) * sizeof(std::int32_t),
                                         VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT, false, false);
       context_.create_texel_view(s.owners, VK_FORMAT_R32_SINT);
       s.passes.resize(passes_.size());
@@ -609,6 +619,7 @@ std::vector<FrameMap> Rasterizer::run() {
   stats.device_seconds = timed ? device_seconds_ : -1.0;
   stats.coverage_seconds = timed ? coverage_seconds_ : -1.0;
   stats.shading_seconds = timed ? shading_seconds_ : -1.0;
+  stats.fused_coverage = fused_;
   for (FrameMap& map : maps) map.stats = stats;
   return maps;
 }

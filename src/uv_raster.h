@@ -39,6 +39,10 @@ struct FrameOptions {
                                     //   8 (one workgroup) measured fastest (docs/benchmarks.md)
   std::int64_t max_band_texels = 0;  // texels per device band; 0: the default (512 Ki), capped by the
                                      //   device's limits. Small values exercise band seams in tests.
+  // With a single shading pass, that pass finds its texels' owners itself: no coverage pass, no owner
+  // map written and read back (on lavapipe 0.1 s of 0.6 at 4096^2, docs/benchmarks.md). The owners are
+  // the same either way (one walk, common/coverage.glsl); false forces the separate pass (tests).
+  bool fuse_coverage = true;
 };
 
 struct FrameStats {
@@ -46,8 +50,9 @@ struct FrameStats {
   int tiles_total = 0;               // tiles of the image
   int tiles_dispatched = 0;          // tiles at least one triangle's UV bounding box touches
   double device_seconds = -1;        // sum of the stage's dispatch times (device timestamps); -1 unsupported
-  double coverage_seconds = -1;      //   of which the coverage pass
+  double coverage_seconds = -1;      //   of which the coverage pass (0 when fused)
   double shading_seconds = -1;       //   and the shading passes (the rest is padding)
+  bool fused_coverage = false;       // the single shading pass found its owners itself
   double host_seconds = 0;           // wall time of the call
 };
 

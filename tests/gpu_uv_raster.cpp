@@ -677,6 +677,49 @@ TEST_F(UvRaster, ShadingPassesShareOneCoverage) {
   }
 }
 
+// A single pass finds its owners itself (no coverage pass, no owner map): the same owners, the same
+// bits, as with the coverage pass, for every sample count, tiling and band split.
+TEST_F(UvRaster, FusedCoverageMatchesTheCoveragePass) {
+  auto scene = padding_islands();
+  const auto soup = random_soup(40, 11);
+  scene.insert(scene.end(), soup.begin(), soup.end());
+  struct Case {
+    int width, height, samples, tile;
+    std::int64_t band;
+  };
+  for (Case c : {Case{64, 48, 1, 8, 0}, Case{45, 38, 4, 8, 300}, Case{33, 29, 16, 5, 200}, Case{40, 36, 9, 16, 0}}) {
+    FrameOptions o;
+    o.width = c.width;
+    o.height = c.height;
+    o.samples = c.samples;
+    o.max_tile = c.tile;
+    o.max_band_texels = c.band;
+    o.padding = 0;
+    const std::string what = std::to_string(c.width) + "x" + std::to_string(c.height) + " samples " +
+                             std::to_string(c.samples) + " tile " + std::to_string(c.tile);
+    std::vector<int> extra_calls;
+    const ShadingPass owners[] = {owners_pass(extra_calls)};
+    const std::vector<FrameMap> fused = rasterize_and_shade(*context_, scene, o, owners);
+    o.fuse_coverage = false;
+    const std::vector<FrameMap> separate = rasterize_and_shade(*context_, scene, o, owners);
+    EXPECT_TRUE(fused[0].stats.fused_coverage) << what;
+    EXPECT_FALSE(separate[0].stats.fused_coverage) << what;
+    EXPECT_TRUE(fused[0].texels == separate[0].texels) << what << ": owners differ";
+    const ref::Frames want = ref::rasterize(scene, c.width, c.height, c.samples);
+    int wrong = 0;
+    for (int j = 0; j < c.height; ++j)
+      for (int i = 0; i < c.width; ++i)
+        for (int q = 0; q < c.samples; ++q) {
+          const float got = fused[0].texels[(std::size_t(j) * c.width + i) * 18 + std::size_t(q)];
+          wrong += got != float(want.owner[(std::size_t(j) * c.width + i) * c.samples + q]);
+        }
+    EXPECT_EQ(wrong, 0) << what;
+    const FrameMap frames_separate = bake(scene, o);  // o.fuse_coverage is false here
+    o.fuse_coverage = true;
+    EXPECT_TRUE(frames_separate.texels == bake(scene, o).texels) << what << ": frames differ";
+  }
+}
+
 TEST_F(UvRaster, ShadingPassesAreValidated) {
   const auto quad = unit_quad();
   FrameOptions o;

@@ -25,6 +25,13 @@ layout(set = 0, binding = KILN_SHADING_BINDING_EXTRA, rgba32f) uniform readonly 
 
 layout(push_constant) uniform Push { UvRasterPush p; };
 
+#include "common/coverage.glsl"
+
+// 1: no coverage pass ran; this pass finds each texel's owners itself (common/coverage.glsl, the same
+// walk, so the same owners) and never reads the owner map.
+layout(constant_id = KILN_SPEC_FUSED_COVERAGE) const int FUSED_COVERAGE = 0;
+int g_owners[SAMPLES];
+
 // This invocation's texel (image coordinates) and its index in the band's outputs, (y - band_y0) *
 // width + x; false for invocations outside their tile.
 bool shading_texel(out ivec2 texel, out int index) {
@@ -33,11 +40,15 @@ bool shading_texel(out ivec2 texel, out int index) {
   ivec2 local_texel = ivec2(gl_GlobalInvocationID.xy);
   texel = rect.xy + local_texel;
   index = (texel.y - p.band_y0) * p.width + texel.x;
-  return local_texel.x < rect.z && local_texel.y < rect.w;
+  bool inside = local_texel.x < rect.z && local_texel.y < rect.w;
+  if (FUSED_COVERAGE != 0 && inside) tile_owners(entry, texel, true, g_owners);
+  return inside;
 }
 
 // The band-local triangle owning sample q of the texel at `index`, -1 when none covers it.
-int sample_owner(int index, int q) { return imageLoad(owners, index * SAMPLES + q).r; }
+int sample_owner(int index, int q) {
+  return FUSED_COVERAGE != 0 ? g_owners[q] : imageLoad(owners, index * SAMPLES + q).r;
+}
 
 RasterSetup triangle_setup(int tri) {
   int setup = p.setup_offset + KILN_RASTER_SETUP_TEXELS * tri;
