@@ -25,6 +25,7 @@ layout(constant_id = KILN_MN_SPEC_HEIGHT_HEIGHT) const int HEIGHT_HEIGHT = 1;
 layout(constant_id = KILN_MN_SPEC_TO_HEIGHT_X) const float TO_HEIGHT_X = 1.0;
 layout(constant_id = KILN_MN_SPEC_TO_HEIGHT_Y) const float TO_HEIGHT_Y = 1.0;
 layout(constant_id = KILN_MN_SPEC_ANALYTIC_SCALE) const float ANALYTIC_SCALE = 1.0;
+layout(constant_id = KILN_MN_SPEC_ALIGNED) const int ALIGNED = 0;
 const int WINDOW_COLS = HEIGHT_WIDTH + 2 * KILN_MN_WINDOW_MARGIN;
 
 layout(set = 0, binding = KILN_SHADING_BINDING_OUTPUT, std430) writeonly buffer Normals { vec4 normals[]; };
@@ -90,6 +91,10 @@ void main() {
   RasterSetup s;
   vec3 N0, N1, N2, T0, T1, T2, pu, pv, o0, o1, o2;
   vec3 w3;  // the corners' tangent signs
+  // ALIGNED with S > 1: the 3 x 3 window texels around the texel, loaded at its first covered sample
+  // (9 loads where the samples' bilinear lookups would make 4 S^2).
+  vec4 around[9];
+  bool loaded_around = false;
   for (int q = 0; q < SAMPLES; ++q) {
     int tri = sample_owner(index, q);
     if (tri < 0) continue;
@@ -129,14 +134,30 @@ void main() {
     // The sample's (u, v) = (nu / du, nv / dv), exactly; its place among the height texels.
     int nu = 2 * (texel.x * S + q % S) + 1, du = 2 * S * p.width;
     int nv = 2 * (texel.y * S + q / S) + 1, dv = 2 * S * p.height;
-    vec2 h = vec2(float(nu), float(nv)) * to_height - 0.5;
-    vec2 h0 = floor(h);
-    vec2 f = h - h0;
-    ivec2 i0 = ivec2(h0);
-    vec4 d = window_texel(i0.x, i0.y);
-    if (f.x != 0.0 || f.y != 0.0) {
-      vec4 d10 = window_texel(i0.x + 1, i0.y), d01 = window_texel(i0.x, i0.y + 1), d11 = window_texel(i0.x + 1, i0.y + 1);
-      d = mix(mix(d, d10, f.x), mix(d01, d11, f.x), f.y);
+    vec4 d;
+    if (ALIGNED != 0 && S > 1) {
+      // h = texel + c with c = (2 a + 1) / (2 S) - 0.5 exactly (S a power of two): the same floor and
+      // fraction as below, from constants, and the same four texels, from `around`.
+      if (!loaded_around) {
+        for (int dy = 0; dy < 3; ++dy)
+          for (int dx = 0; dx < 3; ++dx) around[3 * dy + dx] = window_texel(texel.x - 1 + dx, texel.y - 1 + dy);
+        loaded_around = true;
+      }
+      vec2 c = vec2(float(2 * (q % S) + 1), float(2 * (q / S) + 1)) / float(2 * S) - 0.5;
+      ivec2 o = ivec2(c.x < 0.0 ? 0 : 1, c.y < 0.0 ? 0 : 1);  // floor(c) + 1: i0's place in `around`
+      vec2 f = vec2(c.x < 0.0 ? c.x + 1.0 : c.x, c.y < 0.0 ? c.y + 1.0 : c.y);
+      d = mix(mix(around[3 * o.y + o.x], around[3 * o.y + o.x + 1], f.x),
+              mix(around[3 * o.y + o.x + 3], around[3 * o.y + o.x + 4], f.x), f.y);
+    } else {
+      vec2 h = vec2(float(nu), float(nv)) * to_height - 0.5;
+      vec2 h0 = floor(h);
+      vec2 f = h - h0;
+      ivec2 i0 = ivec2(h0);
+      d = window_texel(i0.x, i0.y);
+      if (f.x != 0.0 || f.y != 0.0) {
+        vec4 d10 = window_texel(i0.x + 1, i0.y), d01 = window_texel(i0.x, i0.y + 1), d11 = window_texel(i0.x + 1, i0.y + 1);
+        d = mix(mix(d, d10, f.x), mix(d01, d11, f.x), f.y);
+      }
     }
 
     vec3 bumped;

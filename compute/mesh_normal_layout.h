@@ -42,6 +42,8 @@
 #define KILN_MN_SPEC_TO_HEIGHT_X 10    // float: height-map texels per unit of a sample's nu (W_h / (2 S W))
 #define KILN_MN_SPEC_TO_HEIGHT_Y 11    // float: the same along y (H_h / (2 S H))
 #define KILN_MN_SPEC_ANALYTIC_SCALE 12 // float: the analytic field's height scale
+#define KILN_MN_SPEC_ALIGNED 13        // 1: the height map has the output's size and S is 1, 2 or 4, so
+                                       //   a texel's samples read only the 3 x 3 window texels around it
 
 // The output: 12 floats a texel (three vec4) with an object-space output:
 //   0-2 tangent-space stored values, 3 mask + 2 * flags (KILN_MN_FLAG_*),
