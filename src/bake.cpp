@@ -24,6 +24,7 @@
 #include "hash.h"
 #include "height_map.h"
 #include "height_normal.h"
+#include "image_read.h"
 #include "kiln/kiln.h"
 #include "kiln_version.h"
 #include "output_file.h"
@@ -345,6 +346,27 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     job.frames = &frames;
     Clock::time_point t = Clock::now();
     report_progress("read_height", 0.0);
+    // The normal map's memory is allocated and first touched on another core while this one reads the
+    // height map (its size: --size, else the height map's header, read here twice: it is small).
+    std::future<TexelVector> prepared;
+    {
+      int w = request.output_width, h = request.output_height;
+      if ((w == 0 || h == 0) && request.analytic_height.empty() && !request.height_field) {
+        try {
+          const ImageHeader header = open_image(request.height_path, "height map")->header();
+          w = w ? w : header.width;
+          h = h ? h : header.height;
+        } catch (const Failure&) {  // load_height reports it
+          w = h = 0;
+        }
+      } else if (w == 0 || h == 0) {
+        w = w ? w : request.height_field ? request.height_field->width : 1024;
+        h = h ? h : request.height_field ? request.height_field->height : 1024;
+      }
+      const bool want_os = !request.normal_os_path.empty();
+      if (w > 0 && h > 0 && w <= request.max_size && h <= request.max_size)
+        prepared = std::async(std::launch::async, [w, h, want_os] { return prepare_normal_map(w, h, want_os); });
+    }
     std::optional<LoadedHeight> loaded;
     InputReport height_in;
     if (!request.analytic_height.empty()) {
@@ -391,6 +413,11 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
 
     VulkanContext& vk = device();
     job.device_done = release_device;
+    TexelVector prepared_map;
+    if (prepared.valid()) {
+      prepared_map = prepared.get();
+      job.prepared_map = &prepared_map;  // used when its size is the bake's
+    }
     report_progress("mesh_normal", 0.0);
     NormalOutcome outcome = write_mesh_normal_maps(vk, request, job);
     StageReport& bake_stage = stage("mesh_normal");

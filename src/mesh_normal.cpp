@@ -220,6 +220,7 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
   options.samples = job.samples;
   options.padding = job.padding;
   options.max_band_texels = job.max_band_texels;
+  options.prepared_map = job.prepared_map;
   std::vector<FrameMap> maps = rasterize_and_shade(context, triangles, options, {&pass, 1});
   result.map = std::move(maps.front());
   stats.raster = result.map.stats;
@@ -231,6 +232,13 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
     if (job.want_os) stats.os_truth = os_truth.stats();
   }
   return result;
+}
+
+TexelVector prepare_normal_map(int width, int height, bool want_os) {
+  TexelVector map(std::size_t(width) * std::size_t(height) *
+                  std::size_t(want_os ? KILN_MN_MAP_FLOATS_OS : KILN_MN_MAP_FLOATS_TS));
+  std::memset(map.data(), 0, map.size() * sizeof(float));  // the first touch, here
+  return map;
 }
 
 void extract_rgb(const FrameMap& map, int first, StoredFormat format, int y0, int rows, std::vector<std::uint8_t>& out) {

@@ -33,7 +33,12 @@ struct MeshNormalJob {
   Bitangent bitangent = Bitangent::vertex;
   bool want_os = true;               // false: the object-space values are not computed (map: 4 floats)
   std::int64_t max_band_texels = 0;  // 0: the raster's default
+  TexelVector* prepared_map = nullptr;  // FrameOptions::prepared_map (prepare_normal_map)
 };
+
+// Zeroed, touched memory for the map of a width x height bake (FrameOptions::prepared_map), for a thread
+// to prepare while the caller reads its inputs.
+TexelVector prepare_normal_map(int width, int height, bool want_os);
 
 struct MeshNormalStats {
   AngleStats ts_loss, os_loss;         // what each file loses (docs/conventions.md, "Error figures")

@@ -103,6 +103,7 @@ NormalOutcome write_mesh_normal_maps(VulkanContext& context, const BakeRequest& 
   bake.bitangent = request.bitangent;
   bake.want_os = os;
   bake.max_band_texels = request.max_band_texels;
+  bake.prepared_map = job.prepared_map;
   Clock::time_point t = Clock::now();
   MeshNormalMap result = bake_mesh_normals(context, bake);
   if (job.device_done) job.device_done();

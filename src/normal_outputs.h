@@ -28,6 +28,7 @@ struct NormalOutputsJob {
   // Called, when set, once the device work is over and before the files are written (a recipe's
   // shared device then serves the next bake while this one writes).
   std::function<void()> device_done;
+  TexelVector* prepared_map = nullptr;  // MeshNormalJob::prepared_map
 };
 
 struct NormalOutcome {

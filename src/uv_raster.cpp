@@ -540,7 +540,11 @@ std::vector<FrameMap> Rasterizer::run() {
     maps[k].height = H;
     maps[k].floats_per_texel = passes_[k].map_floats > 0 ? passes_[k].map_floats : passes_[k].output_floats;
     // Zero without a store (ZeroedAllocator): dispatched tiles are copied in, the rest stays zero.
-    maps[k].texels.resize(std::size_t(W) * std::size_t(H) * std::size_t(maps[k].floats_per_texel));
+    const std::size_t floats = std::size_t(W) * std::size_t(H) * std::size_t(maps[k].floats_per_texel);
+    if (k == 0 && o_.prepared_map && o_.prepared_map->size() == floats)
+      maps[k].texels = std::move(*o_.prepared_map);
+    else
+      maps[k].texels.resize(floats);
     widest = std::max(widest, passes_[k].output_floats);
   }
 

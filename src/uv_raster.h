@@ -31,31 +31,6 @@ struct RasterTriangle {
   float tangent[3][4];   // world space xyz, w = +-1 (per corner, MikkTSpace)
 };
 
-struct FrameOptions {
-  int width = 1024, height = 1024;  // texels, 1..32768 each
-  int samples = 1;                  // 1, 4, 9, 16: a sqrt(N) x sqrt(N) grid of sub-texel points
-  int padding = 16;                 // texels (Euclidean, between texel centres); -1 = "all"; 0 = none
-  int max_tile = 8;                 // texels per side of a raster tile (binning granularity), 1..4096;
-                                    //   8 (one workgroup) measured fastest (docs/benchmarks.md)
-  std::int64_t max_band_texels = 0;  // texels per device band; 0: the default (512 Ki), capped by the
-                                     //   device's limits. Small values exercise band seams in tests.
-  // With a single shading pass, that pass finds its texels' owners itself: no coverage pass, no owner
-  // map written and read back (on lavapipe 0.1 s of 0.6 at 4096^2, docs/benchmarks.md). The owners are
-  // the same either way (one walk, common/coverage.glsl); false forces the separate pass (tests).
-  bool fuse_coverage = true;
-};
-
-struct FrameStats {
-  std::uint64_t covered_texels = 0;  // texels with mask > 0
-  int tiles_total = 0;               // tiles of the image
-  int tiles_dispatched = 0;          // tiles at least one triangle's UV bounding box touches
-  double device_seconds = -1;        // sum of the stage's dispatch times (device timestamps); -1 unsupported
-  double coverage_seconds = -1;      //   of which the coverage pass (0 when fused)
-  double shading_seconds = -1;       //   and the shading passes (the rest is padding)
-  bool fused_coverage = false;       // the single shading pass found its owners itself
-  double host_seconds = 0;           // wall time of the call
-};
-
 // Zeroed memory that is never written to zero it: fresh pages from the kernel are zero (calloc below
 // 1 MiB; above, an anonymous mapping with transparent huge pages requested, so that first touch costs a
 // fault per 2 MiB instead of per 4 KiB), and elements are default-initialized, not value-initialized.
@@ -84,6 +59,36 @@ struct ZeroedAllocator {
 };
 
 using TexelVector = std::vector<float, ZeroedAllocator<float>>;
+
+struct FrameOptions {
+  int width = 1024, height = 1024;  // texels, 1..32768 each
+  int samples = 1;                  // 1, 4, 9, 16: a sqrt(N) x sqrt(N) grid of sub-texel points
+  int padding = 16;                 // texels (Euclidean, between texel centres); -1 = "all"; 0 = none
+  int max_tile = 8;                 // texels per side of a raster tile (binning granularity), 1..4096;
+                                    //   8 (one workgroup) measured fastest (docs/benchmarks.md)
+  std::int64_t max_band_texels = 0;  // texels per device band; 0: the default (512 Ki), capped by the
+                                     //   device's limits. Small values exercise band seams in tests.
+  // With a single shading pass, that pass finds its texels' owners itself: no coverage pass, no owner
+  // map written and read back (on lavapipe 0.1 s of 0.6 at 4096^2, docs/benchmarks.md). The owners are
+  // the same either way (one walk, common/coverage.glsl); false forces the separate pass (tests).
+  bool fuse_coverage = true;
+  // When set and of the first pass's map size (width x height x its map floats), zeroed, that memory
+  // becomes the first pass's map: a caller can allocate and touch it on another core while it reads its
+  // inputs (fresh pages cost their first touch: 0.1 s for a 2048^2 normal map on the 2-core VMs).
+  TexelVector* prepared_map = nullptr;
+};
+
+struct FrameStats {
+  std::uint64_t covered_texels = 0;  // texels with mask > 0
+  int tiles_total = 0;               // tiles of the image
+  int tiles_dispatched = 0;          // tiles at least one triangle's UV bounding box touches
+  double device_seconds = -1;        // sum of the stage's dispatch times (device timestamps); -1 unsupported
+  double coverage_seconds = -1;      //   of which the coverage pass (0 when fused)
+  double shading_seconds = -1;       //   and the shading passes (the rest is padding)
+  bool fused_coverage = false;       // the single shading pass found its owners itself
+  double host_seconds = 0;           // wall time of the call
+};
+
 
 // One shading pass's result, row-major, `floats_per_texel` floats per texel. Texels no sample hits, and
 // that padding does not fill, are all zero. For the frames pass: 12 floats, P.xyz N.xyz T.xyzw mask and
