@@ -11,10 +11,13 @@
 #include <ImfOutputFile.h>
 #include <ImfStringAttribute.h>
 #include <ImfThreading.h>
+#include <Imath/half.h>
 
+#include <algorithm>
 #include <mutex>
 #include <optional>
 #include <thread>
+#include <vector>
 
 #include "failure.h"
 #include "output_file.h"
@@ -115,10 +118,38 @@ ExrWriter::ExrWriter(const std::filesystem::path& destination, const ExrLayout& 
 ExrWriter::~ExrWriter() = default;
 
 void ExrWriter::write_rows(int y0, int rows, const void* data, std::size_t texel_stride, std::size_t row_stride) {
+  write_slices(y0, rows, data, stores_half(), texel_stride, row_stride);
+}
+
+void ExrWriter::write_float_rows(int y0, int rows, const float* data, std::size_t texel_stride, std::size_t row_stride) {
+  if (!stores_half()) {
+    write_slices(y0, rows, data, false, texel_stride, row_stride);
+    return;
+  }
+  const std::size_t channels = state_->layout.channels.size(), width = std::size_t(state_->layout.width);
+  constexpr int kRows = 64;
+  std::vector<std::uint16_t> halves(std::size_t(std::min(rows, kRows)) * width * channels);
+  for (int y = 0; y < rows; y += kRows) {
+    const int n = std::min(kRows, rows - y);
+    std::uint16_t* out = halves.data();
+    for (int r = 0; r < n; ++r) {
+      const char* row = reinterpret_cast<const char*>(data) + std::size_t(y + r) * row_stride;
+      for (std::size_t i = 0; i < width; ++i) {
+        const float* texel = reinterpret_cast<const float*>(row + i * texel_stride);
+        for (std::size_t c = 0; c < channels; ++c) *out++ = Imath::half(texel[c]).bits();
+      }
+    }
+    write_slices(y0 + y, n, halves.data(), true, channels * 2, width * channels * 2);
+  }
+}
+
+bool ExrWriter::stores_half() const { return state_->layout.format == PixelFormat::half; }
+
+void ExrWriter::write_slices(int y0, int rows, const void* data, bool half, std::size_t texel_stride,
+                             std::size_t row_stride) {
   State& s = *state_;
   if (y0 != s.next_row || rows <= 0 || y0 + rows > s.layout.height)
     fail(ErrorCode::internal, s.file.destination().string(), "EXR rows written out of order");
-  const bool half = s.layout.format == PixelFormat::half;
   const std::size_t channel_bytes = half ? 2 : 4;
   // OpenEXR addresses a slice as base + x * xStride + y * yStride with absolute y: offset the base.
   const char* origin = static_cast<const char*>(data) - std::ptrdiff_t(y0) * std::ptrdiff_t(row_stride);

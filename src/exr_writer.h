@@ -40,12 +40,18 @@ class ExrWriter {
   // data + (y - y0) * row_stride + i * texel_stride + c * channel_bytes, where channel_bytes is 2
   // (half) or 4 (float). Rows must arrive in increasing order.
   void write_rows(int y0, int rows, const void* data, std::size_t texel_stride, std::size_t row_stride);
+  // The same from float texels (channel c at + c * 4): for a float file, no copy here (OpenEXR copies in
+  // its threads); a half file's rows are converted here first (OpenEXR's output does not convert),
+  // rounding to nearest even, exact for values that are halves already.
+  void write_float_rows(int y0, int rows, const float* data, std::size_t texel_stride, std::size_t row_stride);
 
   // Closes the file and makes it visible; returns its size in bytes.
   std::uint64_t finish();
 
  private:
   struct State;
+  bool stores_half() const;
+  void write_slices(int y0, int rows, const void* data, bool half, std::size_t texel_stride, std::size_t row_stride);
   std::unique_ptr<State> state_;
 };
 

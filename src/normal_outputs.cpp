@@ -68,13 +68,11 @@ std::uint64_t write_map(const FrameMap& map, int first, const std::filesystem::p
     }
     layout.attributes.push_back(e);
   }
+  // Straight from the map (its floats are the stored values, halves already for a half file): OpenEXR
+  // converts and copies in its threads.
   ExrWriter writer(path, layout);
-  const std::size_t bytes = format == StoredFormat::half ? 2 : 4;
-  for (int y = 0; y < H; y += kWriteRows) {
-    const int n = std::min(kWriteRows, H - y);
-    extract_rgb(map, first, format, y, n, rows);
-    writer.write_rows(y, n, rows.data(), 3 * bytes, std::size_t(W) * 3 * bytes);
-  }
+  const std::size_t texel = std::size_t(map.floats_per_texel) * sizeof(float);
+  writer.write_float_rows(0, H, map.texels.data() + first, texel, texel * std::size_t(W));
   return writer.finish();
 }
 

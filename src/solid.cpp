@@ -800,18 +800,10 @@ SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& reques
   layout.attributes.push_back({ExrAttribute::Kind::int32, "kiln:padding", {}, 0.0f, request.padding});
   layout.attributes.push_back({ExrAttribute::Kind::int32, "kiln:uvSet", {}, 0.0f, request.uv_set});
   layout.attributes.push_back({ExrAttribute::Kind::string, "kiln:inputHash", mesh_hash, 0.0f, 0});
+  // Straight from the map: OpenEXR converts to half (if asked) and copies in its threads.
   ExrWriter writer(request.solid_path, layout);
-  const std::size_t channels = std::size_t(solid.channels);
-  const std::size_t bytes = request.format == PixelFormat::half ? 2 : 4;
-  std::vector<std::uint8_t> rows;
-  constexpr int kRows = 256;
-  const std::size_t stride = std::size_t(result.map.floats_per_texel);
-  for (int y = 0; y < job.height; y += kRows) {
-    const int n = std::min(kRows, job.height - y);
-    const float* in = result.map.texels.data() + std::size_t(y) * std::size_t(job.width) * stride;
-    convert(in, std::size_t(job.width) * std::size_t(n), stride, channels, request.format, rows);
-    writer.write_rows(y, n, rows.data(), channels * bytes, std::size_t(job.width) * channels * bytes);
-  }
+  const std::size_t texel = std::size_t(result.map.floats_per_texel) * sizeof(float);
+  writer.write_float_rows(0, job.height, result.map.texels.data(), texel, texel * std::size_t(job.width));
   const std::uint64_t file_bytes = writer.finish();
   outcome.write_seconds = seconds_since(t);
   outcome.output = solid_report("solid", request.solid_path, job.width, job.height, solid, request, file_bytes);
