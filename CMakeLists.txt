@@ -97,6 +97,7 @@ add_library(kiln_core STATIC
   src/compare.cpp
   src/exr_reader.cpp
   src/exr_writer.cpp
+  src/half_bits.cpp
   src/frames_output.cpp
   src/gltf_scene.cpp
   src/gltf_writer.cpp

@@ -11,7 +11,6 @@
 #include <ImfOutputFile.h>
 #include <ImfStringAttribute.h>
 #include <ImfThreading.h>
-#include <Imath/half.h>
 
 #include <algorithm>
 #include <mutex>
@@ -20,6 +19,7 @@
 #include <vector>
 
 #include "failure.h"
+#include "half_bits.h"
 #include "output_file.h"
 
 namespace kiln {
@@ -132,12 +132,9 @@ void ExrWriter::write_float_rows(int y0, int rows, const float* data, std::size_
   for (int y = 0; y < rows; y += kRows) {
     const int n = std::min(kRows, rows - y);
     std::uint16_t* out = halves.data();
-    for (int r = 0; r < n; ++r) {
+    for (int r = 0; r < n; ++r, out += width * channels) {
       const char* row = reinterpret_cast<const char*>(data) + std::size_t(y + r) * row_stride;
-      for (std::size_t i = 0; i < width; ++i) {
-        const float* texel = reinterpret_cast<const float*>(row + i * texel_stride);
-        for (std::size_t c = 0; c < channels; ++c) *out++ = Imath::half(texel[c]).bits();
-      }
+      half_bits(reinterpret_cast<const float*>(row), texel_stride / sizeof(float), channels, width, out);
     }
     write_slices(y0 + y, n, halves.data(), true, channels * 2, width * channels * 2);
   }

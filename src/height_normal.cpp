@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "failure.h"
+#include "half_bits.h"
 #include "layouts.h"
 #include "shaders.h"
 #include "tiling.h"
@@ -199,7 +200,7 @@ void AngleHistogram::add_half_bits(std::uint16_t bits) {
 }
 
 void AngleHistogram::add(float degrees) {
-  const std::uint16_t bits = Imath::half(std::max(degrees, 0.0f)).bits() & 0x7fff;
+  const std::uint16_t bits = half_bits(std::max(degrees, 0.0f)) & 0x7fff;
   ++bins_[std::min<std::uint16_t>(bits, 0x7c00)];
   sum_ += degrees;
   max_ = std::max(max_, degrees);

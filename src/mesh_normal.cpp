@@ -16,6 +16,7 @@
 
 #include "analytic_fields.h"
 #include "failure.h"
+#include "half_bits.h"
 #include "frames_output.h"
 #include "layouts.h"
 #include "mesh_normal_layout.h"
@@ -103,7 +104,7 @@ class AngleHistogram {
     ++count_;
     sum_ += degrees;
     max_ = std::max(max_, degrees);
-    ++bins_[Imath::half(std::min(degrees, 65504.0f)).bits() & 0x7fff];
+    ++bins_[half_bits(std::min(degrees, 65504.0f)) & 0x7fff];
   }
   AngleStats stats() const {
     AngleStats s;
@@ -249,8 +250,7 @@ void extract_rgb(const FrameMap& map, int first, StoredFormat format, int y0, in
     case StoredFormat::half: {
       out.resize(count * 3 * sizeof(std::uint16_t));
       auto* o = reinterpret_cast<std::uint16_t*>(out.data());
-      for (std::size_t i = 0; i < count; ++i, in += stride)
-        for (int c = 0; c < 3; ++c) *o++ = Imath::half(in[c]).bits();  // exact: the device rounded already
+      half_bits(in, stride, 3, count, o);  // exact: the device rounded already
       break;
     }
     case StoredFormat::float32: {

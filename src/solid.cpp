@@ -20,6 +20,7 @@
 
 #include "exr_writer.h"
 #include "failure.h"
+#include "half_bits.h"
 #include "hash.h"
 #include "kiln_version.h"
 #include "layouts.h"
@@ -668,8 +669,7 @@ void convert(const float* in, std::size_t count, std::size_t stride, std::size_t
   if (format == PixelFormat::half) {
     out.resize(count * channels * 2);
     auto* o = reinterpret_cast<std::uint16_t*>(out.data());
-    for (std::size_t i = 0; i < count; ++i, in += stride)
-      for (std::size_t c = 0; c < channels; ++c) *o++ = Imath::half(in[c]).bits();
+    half_bits(in, stride, channels, count, o);
   } else {
     out.resize(count * channels * 4);
     auto* o = reinterpret_cast<float*>(out.data());

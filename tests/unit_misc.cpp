@@ -1,7 +1,14 @@
-// Unit tests of the small parts: histogram statistics, hashes, errors, output files, the plan.
+// Unit tests of the small parts: histogram statistics, half conversion, hashes, errors, output files,
+// the plan.
+#include <Imath/half.h>
 #include <gtest/gtest.h>
 
+#include <bit>
+#include <cstring>
+#include <vector>
+
 #include "failure.h"
+#include "half_bits.h"
 #include "hash.h"
 #include "height_normal.h"
 #include "output_file.h"
@@ -37,6 +44,42 @@ TEST(AngleHistogram, HalfBitsAndMerge) {
   EXPECT_DOUBLE_EQ(s.max_deg, 2.0);
   EXPECT_DOUBLE_EQ(s.mean_deg, 1.0);
   EXPECT_DOUBLE_EQ(s.p99_deg, 2.0);
+}
+
+// half_bits (F16C where the CPU has it) gives Imath::half's bits for every finite float in range: normal
+// and subnormal halves, exact ties (round to even), overflow to infinity, signed zeros; one float in
+// 2^12 of the whole 32-bit range, plus every float within 2 ulps of each half and of each midpoint.
+TEST(HalfBits, MatchImathOnEveryKindOfValue) {
+  std::vector<float> values = {0.0f, -0.0f, 65504.0f, 65519.99f, 65520.0f, 1e30f, -1e30f, 5.96e-8f, 2.98e-8f, 6.1e-5f};
+  for (std::uint64_t bits = 0; bits < (std::uint64_t(1) << 32); bits += 4096) {
+    const float f = std::bit_cast<float>(std::uint32_t(bits));
+    if (std::isfinite(f)) values.push_back(f);
+  }
+  for (std::uint32_t h = 0; h < 0x7c00; ++h) {
+    Imath::half a;
+    a.setBits(std::uint16_t(h));
+    Imath::half b;
+    b.setBits(std::uint16_t(h + 1));
+    const float mid = 0.5f * (float(a) + float(b));  // exact: a tie between two halves
+    for (float v : {float(a), mid})
+      for (int d = -2; d <= 2; ++d) {
+        const float f = std::bit_cast<float>(std::uint32_t(std::int64_t(std::bit_cast<std::uint32_t>(v)) + d));
+        if (!std::isfinite(f)) continue;  // past the largest half's midpoint with infinity
+        values.push_back(f);
+        values.push_back(-f);
+      }
+  }
+  int wrong = 0;
+  for (float f : values)
+    if (half_bits(f) != Imath::half(f).bits() && ++wrong <= 5)
+      ADD_FAILURE() << "half_bits(" << f << ") = " << half_bits(f) << ", Imath " << Imath::half(f).bits();
+  EXPECT_EQ(wrong, 0);
+  // The strided form: channels of texels.
+  const float texels[] = {1.0f, 0.5f, 0.333333f, 9.0f, -2.0f, 1e-6f, 65504.0f, 9.0f};
+  std::uint16_t out[6];
+  half_bits(texels, 4, 3, 2, out);
+  for (int i = 0; i < 2; ++i)
+    for (int c = 0; c < 3; ++c) EXPECT_EQ(out[3 * i + c], Imath::half(texels[4 * i + c]).bits()) << i << " " << c;
 }
 
 TEST(Hash, FileAndBytesAgreeAndDiffer) {
