@@ -270,7 +270,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     InputReport in;
     in.role = "mesh";
     in.path = request.mesh_path.string();
-    in.hash = hash_file(request.mesh_path);
+    in.hash = input_file_hash(request.mesh_path);
     result.inputs.push_back(in);
     t = Clock::now();
     report_progress("tangents", 0.0);

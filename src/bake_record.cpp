@@ -138,6 +138,13 @@ void note_input_file(const fs::path& path) {
   r->files_.push_back(path);
 }
 
+std::string input_file_hash(const fs::path& path) {
+  if (const ScopedBakeRecord* r = active_record)
+    for (std::size_t i = 0; i < r->files_.size(); ++i)
+      if (r->files_[i] == path) return r->hashes_[i];
+  return hash_file(path);
+}
+
 ScopedBakeRecord::ScopedBakeRecord(const BakeRequest& request) : request_(request), previous_(active_record) {
   active_record = this;
 }

@@ -21,6 +21,10 @@ inline constexpr const char* kRecordAttribute = "kiln:record";
 // Notes a file the running bake read (a no-op on a thread with no ScopedBakeRecord). Hashes it.
 void note_input_file(const std::filesystem::path& path);
 
+// hash_file(path), from the running bake's record when the file was noted (each input is read for its
+// hash once).
+std::string input_file_hash(const std::filesystem::path& path);
+
 // The record of the bake that runs on this thread, from construction to destruction.
 class ScopedBakeRecord {
  public:
@@ -36,6 +40,7 @@ class ScopedBakeRecord {
 
  private:
   friend void note_input_file(const std::filesystem::path& path);
+  friend std::string input_file_hash(const std::filesystem::path& path);
   friend std::string bake_record_for(const std::filesystem::path& output);
   const BakeRequest& request_;
   std::vector<std::filesystem::path> files_;

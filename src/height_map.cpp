@@ -123,7 +123,7 @@ LoadedHeight load_height(const BakeRequest& request) {
            "needs channels R, G and B for --height-channel luma (its channels: " + channel_list(spec) + ")");
   }
   report.channel_used = luma ? "luma" : spec.channels[std::size_t(channel)];
-  report.hash = hash_file(path);
+  report.hash = input_file_hash(path);
 
   const int width = spec.width, height = spec.height;
   const int first = luma ? *std::min_element(rgb, rgb + 3) : channel;
