@@ -31,7 +31,7 @@
 
 // The pattern's table input (atlas: the extra input, binding KILN_SHADING_BINDING_EXTRA; volume:
 // binding 1), rgba32f texels: Perlin's permutation precomposed (common/noise.glsl: 512 pair texels, then
-// 256 x 256 quad texels), then the colour table: up to KILN_SOLID_MAX_COLORS entries, each two texels
+// 256 x 256 quad texels, integers packed into their first channels), then the colour table: up to KILN_SOLID_MAX_COLORS entries, each two texels
 // (position, 0, 0, 0), (r, g, b, a).
 #define KILN_NOISE_PAIRS 0
 #define KILN_NOISE_QUADS 512

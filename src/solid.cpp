@@ -331,24 +331,23 @@ namespace {
 std::vector<float> table_texels(const ResolvedSolid& s) {
   std::vector<float> t((KILN_NOISE_TABLE_TEXELS + std::max<std::size_t>(1, s.colors.size()) * KILN_SOLID_TABLE_TEXELS) * 4,
                        0.0f);
-  // common/noise.glsl: pairs of gradient indices (G(p[i]), G(p[i + 1])), then quads of p[p[x] + y] and its
-  // neighbours. G: the hash's low 4 bits, with the repeated 12..15 renamed to the same sums below 12.
+  // common/noise.glsl: pairs of gradient indices G(p[i]) + 16 G(p[i + 1]) (channel x), then quads of
+  // p[p[x] + y] and its neighbours packed two to a channel (x: AA + 256 AB, y: BA + 256 BB): exact
+  // integers in float, and the shader gathers 6 channels an octave instead of 12 (24 % of a 6-octave
+  // marble volume on lavapipe). G: the hash's low 4 bits, with the repeated 12..15 renamed to the same
+  // sums below 12.
   auto gradient = [](int hash) {
     constexpr int renamed[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 0, 9, 1, 11};
     return renamed[hash & 15];
   };
-  for (int i = 0; i < 512; ++i) {
-    t[4 * std::size_t(KILN_NOISE_PAIRS + i)] = float(gradient(kPerm[i & 255]));
-    t[4 * std::size_t(KILN_NOISE_PAIRS + i) + 1] = float(gradient(kPerm[(i + 1) & 255]));
-  }
+  for (int i = 0; i < 512; ++i)
+    t[4 * std::size_t(KILN_NOISE_PAIRS + i)] = float(gradient(kPerm[i & 255]) + 16 * gradient(kPerm[(i + 1) & 255]));
   auto p2 = [](int x, int y) { return kPerm[(kPerm[x & 255] + y) & 255]; };  // p[p[x] + y], p doubled
   for (int x = 0; x < 256; ++x)
     for (int y = 0; y < 256; ++y) {
       float* q = t.data() + 4 * std::size_t(KILN_NOISE_QUADS + 256 * x + y);
-      q[0] = float(p2(x, y));
-      q[1] = float(p2(x, y + 1));
-      q[2] = float(p2(x + 1, y));
-      q[3] = float(p2(x + 1, y + 1));
+      q[0] = float(p2(x, y) + 256 * p2(x, y + 1));
+      q[1] = float(p2(x + 1, y) + 256 * p2(x + 1, y + 1));
     }
   float* colors = t.data() + 4 * KILN_NOISE_TABLE_TEXELS;
   for (std::size_t k = 0; k < s.colors.size(); ++k) {

@@ -13,14 +13,19 @@
 // (compute/solid_layout.h, "table input"), precomposed so that one cell costs 5 loads instead of
 // Perlin's 14 (loads dominate on lavapipe; a constant array indexed at run time became a compare-and-
 // select ladder that LLVM took minutes to compile):
-//   texel KILN_NOISE_QUADS + 256 x + y = (AA, AB, BA, BB) - z of cell (x, y, z), i.e. p[p[x] + y],
-//     p[p[x] + y + 1], p[p[x + 1] + y], p[p[x + 1] + y + 1] with p doubled to 512 entries as in Perlin's code;
-//   texel KILN_NOISE_PAIRS + i = (G(p[i]), G(p[i + 1])) for i < 512: the gradient indices of z and z + 1.
+//   texel KILN_NOISE_QUADS + 256 x + y = (AA + 256 AB, BA + 256 BB) - z of cell (x, y, z), i.e. p[p[x] + y],
+//     p[p[x] + y + 1], p[p[x + 1] + y], p[p[x + 1] + y + 1] with p doubled to 512 entries as in Perlin's code,
+//     each in 0..255, two to a channel (exact integers in float);
+//   texel KILN_NOISE_PAIRS + i = G(p[i]) + 16 G(p[i + 1]) for i < 512: the gradient indices of z and z + 1.
+// Channels are what a load costs on lavapipe, so the table is packed: 6 channels a cell instead of 12.
 //     G(h) is the hash's low 4 bits (all that Perlin's grad() reads) with 12..15, which repeat gradients,
 //     renamed to the indices below 12 that give the same sum: 12 (y + x) -> 0 (x + y), 13 (-y + z) -> 9,
 //     14 (y - x) -> 1 (-x + y), 15 (-y - z) -> 11. Float addition is commutative, so the value is exactly
 //     Perlin's, and grad() needs no test for 12 and 14.
-vec2 kiln_pair(int i) { return imageLoad(KILN_NOISE_TABLE, KILN_NOISE_PAIRS + i).xy; }
+ivec2 kiln_pair(int i) {
+  int packed = int(imageLoad(KILN_NOISE_TABLE, KILN_NOISE_PAIRS + i).x);
+  return ivec2(packed & 15, packed >> 4);
+}
 
 float kiln_fade(float t) { return t * t * t * (t * (t * 6.0 - 15.0) + 10.0); }
 
@@ -36,8 +41,9 @@ float kiln_grad(int h, float x, float y, float z) {
 // Noise of the lattice cell c (each in 0..255) at fraction f (each in [0, 1)).
 float kiln_noise_cell(ivec3 c, vec3 f) {
   vec3 w = vec3(kiln_fade(f.x), kiln_fade(f.y), kiln_fade(f.z));
-  ivec4 h = ivec4(imageLoad(KILN_NOISE_TABLE, KILN_NOISE_QUADS + 256 * c.x + c.y)) + c.z;  // AA AB BA BB
-  vec2 aa = kiln_pair(h.x), ab = kiln_pair(h.y), ba = kiln_pair(h.z), bb = kiln_pair(h.w);
+  ivec2 quad = ivec2(imageLoad(KILN_NOISE_TABLE, KILN_NOISE_QUADS + 256 * c.x + c.y).xy);
+  ivec4 h = ivec4(quad.x & 255, quad.x >> 8, quad.y & 255, quad.y >> 8) + c.z;  // AA AB BA BB
+  ivec2 aa = kiln_pair(h.x), ab = kiln_pair(h.y), ba = kiln_pair(h.z), bb = kiln_pair(h.w);
   float x = f.x, y = f.y, z = f.z;
   return mix(mix(mix(kiln_grad(int(aa.x), x, y, z), kiln_grad(int(ba.x), x - 1.0, y, z), w.x),
                  mix(kiln_grad(int(ab.x), x, y - 1.0, z), kiln_grad(int(bb.x), x - 1.0, y - 1.0, z), w.x), w.y),
