@@ -469,6 +469,12 @@ int main(int argc, char** argv) {
                  kiln::Compression::piz, kiln::Compression::pxr24, kiln::Compression::b44, kiln::Compression::b44a,
                  kiln::Compression::dwaa, kiln::Compression::dwab}, "EXR compression")
       ->group("Outputs");
+  bake->add_option("--zip-level", request.zip_level,
+                   "zlib level of zip and zips EXR compression: 1 fastest (a 4096^2 half map: 0.6 s against "
+                   "0.9 s, 20 % larger) .. 9 smallest (12 s, 14 % smaller); docs/cli.md")
+      ->check(CLI::Range(1, 9))
+      ->capture_default_str()
+      ->group("Outputs");
   bake->add_option("--report", report_path, "Write a JSON report of the bake (inputs, options, device, stages, "
                                             "files, error figures) to FILE, or - for stdout")
       ->group("Outputs");

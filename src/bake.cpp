@@ -156,6 +156,7 @@ nlohmann::json options_json(const BakeRequest& r, int out_w, int out_h, std::str
       {"size", {out_w, out_h}},
       {"format", to_string(r.format)},
       {"compression", to_string(r.compression)},
+      {"zip_level", r.zip_level},
       {"max_size", r.max_size},
       {"samples", r.samples},
       {"padding", r.padding},
@@ -540,6 +541,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     layout.channels = {"R", "G", "B"};
     layout.format = request.format;
     layout.compression = request.compression;
+    layout.zip_level = request.zip_level;
     const std::string input_name = request.height_field ? request.height_field->name
                                                         : request.height_path.filename().string();
     layout.attributes = {

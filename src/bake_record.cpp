@@ -82,6 +82,7 @@ std::string request_hash(const BakeRequest& r, const fs::path& folder) {
       {"size", {r.output_width, r.output_height}},
       {"format", to_string(r.format)},
       {"compression", to_string(r.compression)},
+      {"zip_level", r.zip_level},
       {"height_scale", r.height_scale},
       {"filter", to_string(r.filter)},
       {"wrap", to_string(r.wrap)},

@@ -94,6 +94,7 @@ ExrWriter::ExrWriter(const std::filesystem::path& destination, const ExrLayout& 
   state_ = std::make_unique<State>(destination, layout);
   Imf::Header header(layout.width, layout.height);
   header.compression() = to_imf(layout.compression);
+  header.zipCompressionLevel() = std::clamp(layout.zip_level, 1, 9);
   header.lineOrder() = Imf::INCREASING_Y;
   const Imf::PixelType type = layout.format == PixelFormat::half ? Imf::HALF : Imf::FLOAT;
   for (const std::string& c : layout.channels) header.channels().insert(c, Imf::Channel(type));

@@ -27,6 +27,7 @@ struct ExrLayout {
   std::vector<std::string> channels;  // e.g. {"R", "G", "B"}
   PixelFormat format = PixelFormat::half;
   Compression compression = Compression::zip;
+  int zip_level = 4;  // zlib level for zip and zips, 1..9 (OpenEXR's default 4)
   std::vector<ExrAttribute> attributes;  // kiln:* header attributes (docs/conventions.md)
 };
 

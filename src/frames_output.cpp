@@ -67,6 +67,7 @@ FramesOutcome write_frames(VulkanContext& context, const Scene& scene, const std
   layout.channels = {"P.x", "P.y", "P.z", "N.x", "N.y", "N.z", "T.x", "T.y", "T.z", "T.w", "mask"};
   layout.format = PixelFormat::float32;  // positions and frames are float (docs/conventions.md)
   layout.compression = request.compression;
+  layout.zip_level = request.zip_level;
   bool generated = false;
   for (const PrimitiveFrames& f : frames) generated = generated || f.generated;
   layout.attributes = {

@@ -54,6 +54,7 @@ std::uint64_t write_map(const FrameMap& map, int first, const std::filesystem::p
   layout.channels = {"R", "G", "B"};
   layout.format = format == StoredFormat::half ? PixelFormat::half : PixelFormat::float32;
   layout.compression = compression;
+  layout.zip_level = request.zip_level;
   for (const Attribute& a : attributes) {
     ExrAttribute e;
     e.name = a.name;

@@ -259,6 +259,7 @@ const std::map<std::string, Setter>& setters() {
                                     Compression::piz, Compression::pxr24, Compression::b44, Compression::b44a,
                                     Compression::dwaa, Compression::dwab});
        }},
+      {"zip-level", [](const toml::node& v, BakeRequest& r, const Context&) { r.zip_level = int(integer(v, 1, 9)); }},
       {"height-scale", [](const toml::node& v, BakeRequest& r, const Context&) { r.height_scale = float(number(v, -1e6, 1e6)); }},
       {"filter", [](const toml::node& v, BakeRequest& r, const Context&) {
          r.filter = choice(v, {Filter::central, Filter::sobel, Filter::scharr, Filter::prewitt, Filter::central4,

@@ -723,6 +723,7 @@ SolidOutcome write_solid_volume(VulkanContext& context, const BakeRequest& reque
   layout.channels = channel_names(solid.channels);
   layout.format = request.format;
   layout.compression = request.compression;
+  layout.zip_level = request.zip_level;
   layout.attributes = solid_attributes(request, solid, "volume");
   const auto& b = request.volume_bounds;
   layout.attributes.push_back({ExrAttribute::Kind::string, "kiln:resolution",
@@ -793,6 +794,7 @@ SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& reques
   layout.channels = channel_names(solid.channels);
   layout.format = request.format;
   layout.compression = request.compression;
+  layout.zip_level = request.zip_level;
   layout.attributes = solid_attributes(request, solid, "solid");
   layout.attributes.push_back({ExrAttribute::Kind::string, "kiln:space", std::string(to_string(solid.options.space)), 0.0f, 0});
   layout.attributes.push_back({ExrAttribute::Kind::int32, "kiln:samples", {}, 0.0f, request.samples});

@@ -255,6 +255,28 @@ TEST(Cli, TiffHeightMapGoesThroughTheOpenImageIOModule) {
       << v.out;
 }
 
+// --zip-level: the same pixels at every level, smaller files at higher levels, 1..9 only.
+TEST(Cli, ZipLevelChangesSizeNotPixels) {
+  TempDir tmp;
+  write_png(tmp / "h.png", to_image(random_heights(8, 8, 64)), 16);
+  std::uintmax_t bytes[2] = {};
+  for (int k = 0; k < 2; ++k) {  // smooth normals: compressible
+    const std::string level = k == 0 ? "1" : "9";
+    CommandResult r = run_kiln({"bake", "--height", "analytic:sines", "--size", "256", "--height-scale", "0.1",
+                                "--normal-ts", (tmp / ("z" + level + ".exr")).string(), "--zip-level", level, "--quiet"});
+    ASSERT_EQ(r.exit_code, kOk) << r.err;
+    bytes[k] = fs::file_size(tmp / ("z" + level + ".exr"));
+  }
+  EXPECT_EQ(read_image(tmp / "z1.exr").texels, read_image(tmp / "z9.exr").texels);
+  EXPECT_LT(bytes[1], bytes[0]);
+  for (const char* bad : {"0", "10"}) {
+    CommandResult r = run_kiln(bake_args(tmp / "h.png", tmp / "bad.exr", {"--zip-level", bad}));
+    EXPECT_EQ(r.exit_code, kUsage) << bad;
+    EXPECT_TRUE(contains(r.err, "--zip-level")) << r.err;
+    EXPECT_FALSE(fs::exists(tmp / "bad.exr"));
+  }
+}
+
 // The point of the module: the kiln executable itself does not link OpenImageIO (docs/benchmarks.md
 // "Process start"): its dynamic section names no libOpenImageIO.
 TEST(Cli, ExecutableDoesNotLinkOpenImageIO) {
