@@ -10,7 +10,7 @@
 // A storage buffer: at 4096^2 on lavapipe its vec4 stores took 0.45 s less than rgba32f texel-buffer
 // stores (the frames are 48 bytes a texel). The inputs stay in texel buffers, whose loads measured
 // faster than storage-buffer loads (NOTES.md too).
-layout(set = 0, binding = KILN_SHADING_BINDING_OUTPUT, std430) writeonly buffer Frames { uvec4 frames[]; };
+layout(set = 0, binding = KILN_SHADING_BINDING_OUTPUT, std430) writeonly buffer Frames { vec4 frames[]; };
 
 // normalize(v), or `fallback` when v has (almost) no length: NaN never reaches the output.
 vec3 normalize_or(vec3 v, vec3 fallback) {
@@ -64,9 +64,9 @@ void main() {
     ++covered;
   }
   if (covered == 0) {
-    frames[out_index] = uvec4(0u);
-    frames[out_index + 1] = uvec4(0u);
-    frames[out_index + 2] = uvec4(0u);
+    frames[out_index] = vec4(0.0);
+    frames[out_index + 1] = vec4(0.0);
+    frames[out_index + 2] = vec4(0.0);
     return;
   }
 
@@ -75,7 +75,7 @@ void main() {
   vec3 tangent = normalize_or(tangent_sum, first_tangent);
   float w = 2 * negative_w > covered ? -1.0 : 1.0;  // the majority of the samples; +1 on a tie
   float mask = float(covered) / float(SAMPLES);
-  frames[out_index] = floatBitsToUint(vec4(position, normal.x));
-  frames[out_index + 1] = floatBitsToUint(vec4(normal.yz, tangent.xy));
-  frames[out_index + 2] = floatBitsToUint(vec4(tangent.z, w, mask, 0.0));
+  frames[out_index] = vec4(position, normal.x);
+  frames[out_index + 1] = vec4(normal.yz, tangent.xy);
+  frames[out_index + 2] = vec4(tangent.z, w, mask, 0.0);
 }
