@@ -3,8 +3,6 @@
 #include "solid.h"
 #include "bake_record.h"
 
-#include <Imath/half.h>
-
 #include <glm/mat3x3.hpp>
 #include <glm/mat4x4.hpp>
 
@@ -333,9 +331,9 @@ std::vector<float> table_texels(const ResolvedSolid& s) {
                        0.0f);
   // common/noise.glsl: pairs of gradient indices G(p[i]) + 16 G(p[i + 1]) (channel x), then quads of
   // p[p[x] + y] and its neighbours packed two to a channel (x: AA + 256 AB, y: BA + 256 BB): exact
-  // integers in float, and the shader gathers 6 channels an octave instead of 12 (24 % of a 6-octave
-  // marble volume on lavapipe). G: the hash's low 4 bits, with the repeated 12..15 renamed to the same
-  // sums below 12.
+  // integers in float, and the shader gathers 6 channels an octave instead of 12 (a 6-octave marble
+  // volume's device time -10 % on lavapipe). G: the hash's low 4 bits, with the repeated 12..15 renamed
+  // to the same sums below 12.
   auto gradient = [](int hash) {
     constexpr int renamed[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 0, 9, 1, 11};
     return renamed[hash & 15];

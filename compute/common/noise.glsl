@@ -17,7 +17,7 @@
 //     p[p[x] + y + 1], p[p[x + 1] + y], p[p[x + 1] + y + 1] with p doubled to 512 entries as in Perlin's code,
 //     each in 0..255, two to a channel (exact integers in float);
 //   texel KILN_NOISE_PAIRS + i = G(p[i]) + 16 G(p[i + 1]) for i < 512: the gradient indices of z and z + 1.
-// Channels are what a load costs on lavapipe, so the table is packed: 6 channels a cell instead of 12.
+// A load costs on lavapipe by the channels it gathers, so the table is packed: 6 channels a cell, not 12.
 //     G(h) is the hash's low 4 bits (all that Perlin's grad() reads) with 12..15, which repeat gradients,
 //     renamed to the indices below 12 that give the same sum: 12 (y + x) -> 0 (x + y), 13 (-y + z) -> 9,
 //     14 (y - x) -> 1 (-x + y), 15 (-y - z) -> 11. Float addition is commutative, so the value is exactly
