@@ -16,8 +16,8 @@
 
 #include "analytic_fields.h"
 #include "failure.h"
-#include "half_bits.h"
 #include "frames_output.h"
+#include "half_bits.h"
 #include "layouts.h"
 #include "mesh_normal_layout.h"
 
