@@ -89,6 +89,8 @@ void validate_size_and_samples(const BakeRequest& r) {
 }
 
 void validate_request(const BakeRequest& r) {
+  if (r.zip_level < 1 || r.zip_level > 9)
+    fail(ErrorCode::usage, "", "--zip-level must be within [1, 9], not " + std::to_string(r.zip_level));
   const bool ts = !r.normal_ts_path.empty(), os = !r.normal_os_path.empty();
   const bool normals = ts || os;
   const bool mesh_out = !r.mesh_out_path.empty();
@@ -254,8 +256,12 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     }
     return *active;
   };
+  // The messages validation gave while this bake held the device are collected before it gives the
+  // device back (another bake's would follow them otherwise).
   const std::function<void()> release_device = [&] {
-    if (turn.owns_lock()) turn.unlock();
+    if (!turn.owns_lock()) return;
+    for (std::string& m : active->take_validation_messages()) result.validation_messages.push_back(std::move(m));
+    turn.unlock();
   };
   // A mesh given with nothing but a --volume is not read: no output would use it (plan.cpp says so).
   const bool mesh_used = !request.normal_ts_path.empty() || !request.normal_os_path.empty() ||
@@ -353,12 +359,16 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     {
       int w = request.output_width, h = request.output_height;
       if ((w == 0 || h == 0) && request.analytic_height.empty() && !request.height_field) {
-        try {
-          const ImageHeader header = open_image(request.height_path, "height map")->header();
-          w = w ? w : header.width;
-          h = h ? h : header.height;
-        } catch (const Failure&) {  // load_height reports it
-          w = h = 0;
+        std::error_code ec;
+        w = h = 0;
+        if (fs::is_regular_file(request.height_path, ec)) {
+          try {
+            const ImageHeader header = open_image(request.height_path, "height map")->header();
+            w = request.output_width ? request.output_width : header.width;
+            h = request.output_height ? request.output_height : header.height;
+          } catch (const std::exception&) {  // load_height reports it
+            w = h = 0;
+          }
         }
       } else if (w == 0 || h == 0) {
         w = w ? w : request.height_field ? request.height_field->width : 1024;
@@ -475,7 +485,8 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     out.bytes = std::filesystem::file_size(request.mesh_out_path, ec);
     result.outputs.push_back(out);
   }
-  if (active) result.validation_messages = active->take_validation_messages();
+  if (active && (!shared || turn.owns_lock()))
+    for (std::string& m : active->take_validation_messages()) result.validation_messages.push_back(std::move(m));
 
   if (normals && uses_unit_quad_stage(request)) {
     // The device is set up, and the bake's pipeline compiled, on another thread while the height map is
@@ -614,7 +625,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     }
     result.outputs.push_back(out);
 
-    result.validation_messages = quad_context.take_validation_messages();
+    for (std::string& m : quad_context.take_validation_messages()) result.validation_messages.push_back(std::move(m));
   }
   for (OutputReport& o : result.outputs) o.record = record.written_record(o.path);
   for (const fs::path& f : record.files()) result.files_read.push_back(f.string());

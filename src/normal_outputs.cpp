@@ -69,8 +69,9 @@ std::uint64_t write_map(const FrameMap& map, int first, const std::filesystem::p
     }
     layout.attributes.push_back(e);
   }
-  // Straight from the map (its floats are the stored values, halves already for a half file): OpenEXR
-  // converts and copies in its threads.
+  // Straight from the map (its floats are the stored values, halves already for a half file): a float
+  // file's rows are copied out by OpenEXR in its threads, a half file's converted here first
+  // (ExrWriter::write_float_rows).
   ExrWriter writer(path, layout);
   const std::size_t texel = std::size_t(map.floats_per_texel) * sizeof(float);
   writer.write_float_rows(0, H, map.texels.data() + first, texel, texel * std::size_t(W));

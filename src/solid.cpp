@@ -799,7 +799,8 @@ SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& reques
   layout.attributes.push_back({ExrAttribute::Kind::int32, "kiln:padding", {}, 0.0f, request.padding});
   layout.attributes.push_back({ExrAttribute::Kind::int32, "kiln:uvSet", {}, 0.0f, request.uv_set});
   layout.attributes.push_back({ExrAttribute::Kind::string, "kiln:inputHash", mesh_hash, 0.0f, 0});
-  // Straight from the map: OpenEXR converts to half (if asked) and copies in its threads.
+  // Straight from the map (ExrWriter::write_float_rows: float rows copied by OpenEXR in its threads, half
+  // rows converted first).
   ExrWriter writer(request.solid_path, layout);
   const std::size_t texel = std::size_t(result.map.floats_per_texel) * sizeof(float);
   writer.write_float_rows(0, job.height, result.map.texels.data(), texel, texel * std::size_t(job.width));

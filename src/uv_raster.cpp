@@ -8,8 +8,9 @@
 // (two slots, so that the host gathers band k + 1 and copies band k - 1 out while the device computes
 // band k); each band is one command buffer: the coverage dispatches over the band's non-empty tiles,
 // each workgroup reading its tile's list and writing the owners of its texels' samples, a barrier, then
-// each shading pass's dispatches over the same tiles. Tiles nobody touches are never dispatched: their
-// owners are never written nor read, and their texels stay zero, as the result vectors start.
+// each shading pass's dispatches over the same tiles. With a single shading pass there is no coverage
+// dispatch and no owner map: the pass finds its owners itself (FrameOptions::fuse_coverage). Tiles
+// nobody touches are never dispatched, and their texels stay zero, as the result vectors start.
 #include "uv_raster.h"
 
 #include <algorithm>
@@ -541,10 +542,12 @@ std::vector<FrameMap> Rasterizer::run() {
     maps[k].floats_per_texel = passes_[k].map_floats > 0 ? passes_[k].map_floats : passes_[k].output_floats;
     // Zero without a store (ZeroedAllocator): dispatched tiles are copied in, the rest stays zero.
     const std::size_t floats = std::size_t(W) * std::size_t(H) * std::size_t(maps[k].floats_per_texel);
-    if (k == 0 && o_.prepared_map && o_.prepared_map->size() == floats)
+    if (k == 0 && o_.prepared_map && o_.prepared_map->size() == floats) {
       maps[k].texels = std::move(*o_.prepared_map);
-    else
+    } else {
+      if (k == 0 && o_.prepared_map) TexelVector().swap(*o_.prepared_map);  // not this size: freed now
       maps[k].texels.resize(floats);
+    }
     widest = std::max(widest, passes_[k].output_floats);
   }
 
