@@ -177,7 +177,8 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
       {KILN_MN_SPEC_TO_HEIGHT_X, std::bit_cast<std::uint32_t>(float(double(height.width) / (2.0 * S * W)))},
       {KILN_MN_SPEC_TO_HEIGHT_Y, std::bit_cast<std::uint32_t>(float(double(height.height) / (2.0 * S * H)))},
       {KILN_MN_SPEC_ANALYTIC_SCALE, std::bit_cast<std::uint32_t>(float(height.scale))},
-      {KILN_MN_SPEC_ALIGNED, height.width == W && height.height == H && (S == 1 || S == 2 || S == 4) ? 1u : 0u},
+      {KILN_MN_SPEC_ALIGNED,
+       job.aligned_window && height.width == W && height.height == H && (S == 1 || S == 2 || S == 4) ? 1u : 0u},
   };
   pass.output_floats = job.want_os ? KILN_MN_OUTPUT_FLOATS : KILN_MN_OUTPUT_FLOATS_TS;
   pass.attribute_texels = KILN_MN_ATTRIBUTE_TEXELS;

@@ -34,6 +34,9 @@ struct MeshNormalJob {
   bool want_os = true;               // false: the object-space values are not computed (map: 4 floats)
   std::int64_t max_band_texels = 0;  // 0: the raster's default
   TexelVector* prepared_map = nullptr;  // FrameOptions::prepared_map (prepare_normal_map)
+  // At the height map's own size and 4 or 16 samples, a texel's samples read the 3 x 3 derivative window
+  // around it once (KILN_MN_SPEC_ALIGNED); false takes the general per-sample path (tests: same bits).
+  bool aligned_window = true;
 };
 
 // Zeroed, touched memory for the map of a width x height bake (FrameOptions::prepared_map), for a thread

@@ -59,7 +59,7 @@ class MeshNormalTest : public test::DeviceTest {
 
   MeshNormalMap run(const Scene& scene, const std::vector<PrimitiveFrames>& frames, const HeightField* field,
                     std::optional<AnalyticField> analytic, const nref::Options& o, StoredFormat format,
-                    std::int64_t band_texels = 0) {
+                    std::int64_t band_texels = 0, bool aligned_window = true) {
     MeshNormalJob job;
     job.scene = &scene;
     job.frames = &frames;
@@ -80,6 +80,7 @@ class MeshNormalTest : public test::DeviceTest {
     job.encoding = o.encoding;
     job.bitangent = o.bitangent;
     job.max_band_texels = band_texels;
+    job.aligned_window = aligned_window;
     return bake_mesh_normals(*context_, job);
   }
 
@@ -160,6 +161,28 @@ INSTANTIATE_TEST_SUITE_P(
                     Case{"sobel_resampled_analytic", Filter::sobel, 4, Bitangent::pixel, NormalY::up, Encoding::signed_values,
                          true, false}),
     [](const testing::TestParamInfo<Case>& p) { return std::string(p.param.name); });
+
+// At the height map's own size, 4 and 16 samples read the 3 x 3 window around each texel once; the
+// general per-sample path must give the same bits (and the figures the same values).
+TEST_F(MeshNormalTest, AlignedWindowGivesTheSameBits) {
+  const Scene scene = test::uv_sphere(12, 7, glm::dmat4(1.0));
+  const std::vector<PrimitiveFrames> frames = corner_frames(scene, true);
+  const HeightField heights = test::random_heights(53, 41, 11);
+  for (auto [samples, filter] : {std::pair{4, Filter::central}, std::pair{16, Filter::central6}}) {
+    nref::Options o;
+    o.width = 53;
+    o.height = 41;
+    o.samples = samples;
+    o.filter = filter;
+    o.height_scale = 0.02;
+    const MeshNormalMap aligned = run(scene, frames, &heights, std::nullopt, o, StoredFormat::float32, 53 * 8, true);
+    const MeshNormalMap general = run(scene, frames, &heights, std::nullopt, o, StoredFormat::float32, 53 * 8, false);
+    EXPECT_TRUE(aligned.map.texels == general.map.texels) << "samples " << samples << " filter " << int(filter);
+    EXPECT_EQ(aligned.stats.ts_loss.mean_deg, general.stats.ts_loss.mean_deg);
+    EXPECT_EQ(aligned.stats.discretization.mean_deg, general.stats.discretization.mean_deg);
+    EXPECT_GT(aligned.stats.covered_texels, 1000u);
+  }
+}
 
 // Round trip against analytic truth (issue 4): decode kiln's map the engine way with the reference's
 // MikkTSpace frames (kiln's MikkTSpace agrees with the reference C implementation within 5e-5 degrees,
