@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# ab.sh: two (or more) kiln executables run alternately, back to back, so that they see the same machine
+# (these VMs drift by tens of percent within minutes: docs/benchmarks.md, "One pass instead of two").
+# Prints, per executable, the minimum and median of the device seconds and the whole-process wall time.
+#
+#   bench/ab.sh N frames KILN_A KILN_B ...          `kiln bench --only frames`: the 4096², 100k-triangle
+#                                                   grid's device time (the first "uv raster" row)
+#   bench/ab.sh N bake "BAKE ARGS" KILN_A KILN_B ...  `kiln bake --force BAKE ARGS --report`: the device
+#                                                   seconds of the stage that ran on the device
+#                                                   (mesh_normal, uv_raster, solid or volume)
+# Keep a copy of the older executable (e.g. cp build/release/kiln /some/dir/kiln-old) before rebuilding.
+set -euo pipefail
+[[ $# -ge 3 ]] || { sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 2; }
+n="$1"; mode="$2"; shift 2
+args=""
+if [[ "$mode" == bake ]]; then args="$1"; shift; fi
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+for _ in $(seq "$n"); do
+  for k in "$@"; do
+    start=$(date +%s.%N)
+    if [[ "$mode" == frames ]]; then
+      device=$("$k" bench --only frames --out "$work/bench" 2>&1 | grep -E "uv raster.*tris 100% covered" |
+               sed -E 's/.*device timestamps ([0-9.]+) s.*/\1/')
+    else
+      # shellcheck disable=SC2086
+      "$k" bake --force $args --report "$work/report.json" --quiet
+      device=$(python3 -c 'import json, sys
+j = json.load(open(sys.argv[1]))
+print(next(s["device_seconds"] for s in j["stages"] if s["ran"] and s["name"] in ("mesh_normal", "uv_raster", "solid", "volume")))' "$work/report.json")
+    fi
+    end=$(date +%s.%N)
+    echo "$k $device $(echo "$end - $start" | bc -l)" >> "$work/runs.txt"
+  done
+done
+python3 - "$work/runs.txt" <<'PY'
+import collections, sys
+runs = collections.defaultdict(list)
+for line in open(sys.argv[1]):
+    k, device, wall = line.split()
+    runs[k].append((float(device), float(wall)))
+med = lambda v: sorted(v)[len(v) // 2]
+for k, v in runs.items():
+    d, w = [r[0] for r in v], [r[1] for r in v]
+    print(f"{k}: device min {min(d):.3f} median {med(d):.3f} s; wall min {min(w):.3f} median {med(w):.3f} s ({len(v)} runs)")
+PY
