@@ -287,6 +287,7 @@ class Rasterizer {
   std::vector<ListItem> lists_;
   double device_seconds_ = 0.0, coverage_seconds_ = 0.0, shading_seconds_ = 0.0;
   std::uint64_t covered_ = 0;
+  std::vector<char> partial_tiles_;  // dispatched tiles with a background texel (finish), for padding
 
   std::array<VkDescriptorSet, 2> jfa_sets_{};
   VkCommandBuffer jfa_commands_ = VK_NULL_HANDLE;
@@ -524,8 +525,13 @@ void Rasterizer::finish(RasterSlot& s, std::vector<FrameMap>& maps) {
           for (int x = 0; x < e.width; ++x) std::memcpy(to + std::size_t(x) * kept, from + std::size_t(x) * floats, kept * sizeof(float));
         }
         if (passes_[k].on_texels) passes_[k].on_texels(y, e.x0, e.width, from);
-        if (k == 0)
-          for (int x = 0; x < e.width; ++x) covered_ += to[std::size_t(x) * kept + mask] > 0.0f;
+        if (k == 0) {
+          int row_covered = 0;
+          for (int x = 0; x < e.width; ++x) row_covered += to[std::size_t(x) * kept + mask] > 0.0f;
+          covered_ += std::uint64_t(row_covered);
+          if (row_covered < e.width)
+            partial_tiles_[std::size_t(y / o_.max_tile) * std::size_t(bins_x_) + std::size_t(e.x0 / o_.max_tile)] = 1;
+        }
       }
   }
   s.band = -1;
@@ -552,6 +558,7 @@ std::vector<FrameMap> Rasterizer::run() {
   }
 
   bin();
+  partial_tiles_.assign(std::size_t(bins_x_) * std::size_t(bins_y_), 0);
   FrameStats stats;
   stats.tiles_total = bins_x_ * bins_y_;
   for (std::size_t k = 0; k + 1 < bin_first_.size(); ++k) stats.tiles_dispatched += bin_first_[k + 1] > bin_first_[k];
@@ -634,25 +641,12 @@ std::vector<FrameMap> Rasterizer::run() {
 // Padding (docs/conventions.md): jump flooding over windows of whole rows, each a band of rows plus
 // `padding` rows above and below (the nearest covered texel within `padding` of a band texel lies in its
 // window, and so does every texel on the way between them); padding = all is one window, the image.
+// With a finite padding, the windows cover only the tile rows that hold a tile near background.
 void Rasterizer::pad(std::vector<FrameMap>& maps) {
-  const int W = o_.width, H = o_.height;
+  const int W = o_.width, H = o_.height, T = o_.max_tile;
   const bool all = o_.padding < 0;
   const std::int64_t reach = all ? std::max(W, H) - 1 : o_.padding;  // the largest offset along an axis
   const std::int64_t budget = o_.max_band_texels > 0 ? o_.max_band_texels : kDefaultPaddingTexels;
-  int band_rows = H, halo = 0;
-  if (!all) {
-    halo = int(std::min<std::int64_t>(reach, H));
-    band_rows = int(std::clamp<std::int64_t>(budget / W - 2 * std::int64_t(halo), 1, H));
-  }
-  if (band_rows + 2 * std::int64_t(halo) >= H) band_rows = H;  // one window: the whole image
-  const std::int64_t max_window_rows = std::min<std::int64_t>(H, band_rows + 2 * std::int64_t(halo));
-  const std::uint64_t window_texels = std::uint64_t(W) * std::uint64_t(max_window_rows);
-  if (window_texels > texel_limit_)
-    fail(ErrorCode::device, "",
-         "padding " + (all ? std::string("all") : std::to_string(o_.padding)) + " at " + std::to_string(W) + "x" +
-             std::to_string(H) + " needs " + std::to_string(window_texels) +
-             " texels of seeds at once, more than the device's texel-buffer limit (" + std::to_string(texel_limit_) +
-             "); use a smaller padding");
 
   // Steps 2^k .. 1 with 2^(k + 1) - 1 >= reach, then a second round of steps min(2^k, 16) .. 1. Plain JFA
   // leaves a few texels with a seed that is not the nearest (near Voronoi edges, where a nearer seed's
@@ -665,41 +659,49 @@ void Rasterizer::pad(std::vector<FrameMap>& maps) {
   for (int step = largest; step >= 1; step /= 2) steps.push_back(step);
   for (int step = std::min(largest, 16); step >= 1; step /= 2) steps.push_back(step);
 
-  // The rectangles of each window to compute. With a finite padding, only background texels change,
-  // and the seed a background texel takes lies within `padding` of it, as does every texel on a
-  // jump-flooding path between them (it lies between the two along each axis): so only tiles within
-  // ceil(padding / tile) tiles of a tile that holds a background texel run. A well-packed atlas has few
-  // such tiles. Runs of them in a tile row are merged up to a few workgroups wide.
-  const int T = o_.max_tile;
+  // The tiles to compute. With a finite padding, only background texels change, and the seed a
+  // background texel takes lies within `padding` of it, as does every texel on a jump-flooding path
+  // between them (it lies between the two along each axis): so only tiles within ceil(padding / tile)
+  // tiles of a tile that holds a background texel (a tile no triangle touches, or one finish() saw a
+  // background texel in) run, and no path leaves them. A well-packed atlas has few such tiles.
   std::vector<char> near_tiles;
-  if (!all) {
+  std::vector<std::array<int, 2>> spans;  // row ranges [r0, r1) that hold the tiles to compute
+  if (all) {
+    spans.push_back({0, H});
+  } else {
     const int spread = int((reach + T - 1) / T);
-    std::vector<char> background(std::size_t(bins_x_) * bins_y_, 0);
-    {
-      const FrameMap& first = maps.front();
-      const std::size_t stride = std::size_t(first.floats_per_texel), mask = std::size_t(passes_.front().mask_channel);
-      for (int y = 0; y < H; ++y) {
-        const float* row = first.texels.data() + std::size_t(y) * std::size_t(W) * stride + mask;
-        char* bins = background.data() + std::size_t(y / T) * bins_x_;
-        for (int x = 0; x < W; ++x)
-          if (!(row[std::size_t(x) * stride] > 0.0f)) bins[x / T] = 1;
-      }
-    }
     std::vector<char> rows_near(std::size_t(bins_x_) * bins_y_, 0);
     for (int by = 0; by < bins_y_; ++by)
       for (int bx = 0; bx < bins_x_; ++bx) {
         const std::size_t bin = std::size_t(by) * bins_x_ + bx;
-        if (!background[bin]) continue;
+        if (bin_first_[bin] != bin_first_[bin + 1] && !partial_tiles_[bin]) continue;  // all covered
         for (int x = std::max(0, bx - spread); x <= std::min(bins_x_ - 1, bx + spread); ++x)
           rows_near[std::size_t(by) * bins_x_ + x] = 1;
       }
     near_tiles.assign(rows_near.size(), 0);
+    std::vector<char> tile_row_near(std::size_t(bins_y_), 0);
     for (int by = 0; by < bins_y_; ++by)
       for (int bx = 0; bx < bins_x_; ++bx)
         if (rows_near[std::size_t(by) * bins_x_ + bx])
-          for (int y = std::max(0, by - spread); y <= std::min(bins_y_ - 1, by + spread); ++y)
+          for (int y = std::max(0, by - spread); y <= std::min(bins_y_ - 1, by + spread); ++y) {
             near_tiles[std::size_t(y) * bins_x_ + bx] = 1;
+            tile_row_near[std::size_t(y)] = 1;
+          }
+    for (int by = 0; by < bins_y_;) {
+      if (!tile_row_near[std::size_t(by)]) {
+        ++by;
+        continue;
+      }
+      const int first = by;
+      while (by < bins_y_ && tile_row_near[std::size_t(by)]) ++by;
+      spans.push_back({first * T, std::min(H, by * T)});
+    }
   }
+
+  // Windows: each span cut into bands of rows that fit the budget with their halo, the halo cut to the
+  // span (no path leaves it).
+  const int halo = all ? 0 : int(std::min<std::int64_t>(reach, H));
+  int band_rows = all ? H : int(std::clamp<std::int64_t>(budget / W - 2 * std::int64_t(halo), 1, H));
   const int max_run = std::max(KILN_JFA_GROUP_X, (T + KILN_JFA_GROUP_X - 1) / KILN_JFA_GROUP_X * KILN_JFA_GROUP_X);
   struct Window {
     int y0, y1, wy0, wy1;
@@ -708,33 +710,45 @@ void Rasterizer::pad(std::vector<FrameMap>& maps) {
   };
   std::vector<Window> windows;
   std::size_t max_rects = 1;
-  for (int y0 = 0; y0 < H; y0 += band_rows) {
-    Window w{y0, std::min(H, y0 + band_rows), std::max(0, y0 - halo), std::min(H, y0 + band_rows + halo), {}, 0, 0};
-    if (all) {
-      w.rects.push_back({0, 0, W, w.wy1 - w.wy0});
-    } else {
-      for (int by = w.wy0 / T; by <= (w.wy1 - 1) / T; ++by) {
-        const int r0 = std::max(w.wy0, by * T), r1 = std::min(w.wy1, by * T + T);
-        for (int bx = 0; bx < bins_x_;) {
-          if (!near_tiles[std::size_t(by) * bins_x_ + bx]) {
-            ++bx;
-            continue;
+  std::int64_t max_window_rows = 1;
+  for (const auto& [r0, r1] : spans) {
+    const int rows = band_rows + 2 * std::int64_t(halo) >= r1 - r0 ? r1 - r0 : band_rows;  // one window: the span
+    for (int y0 = r0; y0 < r1; y0 += rows) {
+      Window w{y0, std::min(r1, y0 + rows), std::max(r0, y0 - halo), std::min(r1, y0 + rows + halo), {}, 0, 0};
+      if (all) {
+        w.rects.push_back({0, 0, W, w.wy1 - w.wy0});
+      } else {
+        for (int by = w.wy0 / T; by <= (w.wy1 - 1) / T; ++by) {
+          const int t0 = std::max(w.wy0, by * T), t1 = std::min(w.wy1, by * T + T);
+          for (int bx = 0; bx < bins_x_;) {
+            if (!near_tiles[std::size_t(by) * bins_x_ + bx]) {
+              ++bx;
+              continue;
+            }
+            const int x0 = bx * T;
+            int x1 = std::min(W, x0 + T);
+            while (++bx < bins_x_ && near_tiles[std::size_t(by) * bins_x_ + bx] && std::min(W, (bx + 1) * T) - x0 <= max_run)
+              x1 = std::min(W, (bx + 1) * T);
+            w.rects.push_back({x0, t0 - w.wy0, x1 - x0, t1 - t0});
           }
-          const int x0 = bx * T;
-          int x1 = std::min(W, x0 + T);
-          while (++bx < bins_x_ && near_tiles[std::size_t(by) * bins_x_ + bx] && std::min(W, (bx + 1) * T) - x0 <= max_run)
-            x1 = std::min(W, (bx + 1) * T);
-          w.rects.push_back({x0, r0 - w.wy0, x1 - x0, r1 - r0});
         }
       }
+      for (const auto& r : w.rects) {
+        w.max_width = std::max(w.max_width, r[2]);
+        w.max_height = std::max(w.max_height, r[3]);
+      }
+      max_rects = std::max(max_rects, w.rects.size());
+      max_window_rows = std::max<std::int64_t>(max_window_rows, w.wy1 - w.wy0);
+      windows.push_back(std::move(w));
     }
-    for (const auto& r : w.rects) {
-      w.max_width = std::max(w.max_width, r[2]);
-      w.max_height = std::max(w.max_height, r[3]);
-    }
-    max_rects = std::max(max_rects, w.rects.size());
-    windows.push_back(std::move(w));
   }
+  const std::uint64_t window_texels = std::uint64_t(W) * std::uint64_t(max_window_rows);
+  if (window_texels > texel_limit_)
+    fail(ErrorCode::device, "",
+         "padding " + (all ? std::string("all") : std::to_string(o_.padding)) + " at " + std::to_string(W) + "x" +
+             std::to_string(H) + " needs " + std::to_string(window_texels) +
+             " texels of seeds at once, more than the device's texel-buffer limit (" + std::to_string(texel_limit_) +
+             "); use a smaller padding");
 
   const VkDescriptorType bindings[] = {VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER,
                                        VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER};
