@@ -701,7 +701,8 @@ void Rasterizer::pad(std::vector<FrameMap>& maps) {
   // Windows: each span cut into bands of rows that fit the budget with their halo, the halo cut to the
   // span (no path leaves it).
   const int halo = all ? 0 : int(std::min<std::int64_t>(reach, H));
-  int band_rows = all ? H : int(std::clamp<std::int64_t>(budget / W - 2 * std::int64_t(halo), 1, H));
+  // At least 2 * halo rows a band, so that a small --band-texels does not redo each row many times.
+  const int band_rows = all ? H : int(std::min<std::int64_t>(std::max<std::int64_t>(budget / W - 2 * std::int64_t(halo), std::max(1, 2 * halo)), H));
   const int max_run = std::max(KILN_JFA_GROUP_X, (T + KILN_JFA_GROUP_X - 1) / KILN_JFA_GROUP_X * KILN_JFA_GROUP_X);
   struct Window {
     int y0, y1, wy0, wy1;
