@@ -1,5 +1,6 @@
 // bake: the library's entry point. Validates the whole request before any work, runs the plan's
 // stages, and turns every internal failure into a returned Error.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <future>
@@ -237,6 +238,13 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
   std::vector<PrimitiveFrames> frames;
   std::unique_ptr<VulkanContext> context;
   VulkanContext* active = nullptr;  // `context`, or the shared device's
+  // The device is created on another core while the mesh and the height map are read (lavapipe's
+  // start-up loads and relocates LLVM: tens of ms). Its errors surface where a stage first needs it, so
+  // an input error still comes first. (The unit-quad stage sets up its own device the same way.)
+  std::future<std::unique_ptr<VulkanContext>> early_device;
+  const bool needs_device = std::any_of(plan.begin(), plan.end(), [](const PlannedStage& p) { return p.name == "device" && p.run; });
+  if (!shared && needs_device && !((!request.normal_ts_path.empty() || !request.normal_os_path.empty()) && uses_unit_quad_stage(request)))
+    early_device = std::async(std::launch::async, [&request] { return VulkanContext::create({request.device, request.validate}); });
   auto device = [&]() -> VulkanContext& {
     if (shared && active && !turn.owns_lock()) turn = std::unique_lock<std::mutex>(shared->turn);
     if (!active) {
@@ -247,8 +255,9 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
         active = &shared->get();
         stage("device").reason = "shared by every bake of this process (created once)";
       } else {
-        context = VulkanContext::create({request.device, request.validate});
+        context = early_device.valid() ? early_device.get() : VulkanContext::create({request.device, request.validate});
         active = context.get();
+        stage("device").reason += "; created on another core while the inputs were read (seconds: the wait for it)";
       }
       stage("device").seconds = seconds_since(t);
       result.device = active->device_info();
