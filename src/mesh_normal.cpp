@@ -191,6 +191,16 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
   };
   pass.mask_channel = KILN_MN_MASK_CHANNEL;
   pass.map_floats = job.want_os ? KILN_MN_MAP_FLOATS_OS : KILN_MN_MAP_FLOATS_TS;
+  // Background (docs/conventions.md): +z encoded and stored as the shader stores it, 0 in object space.
+  {
+    const bool unorm = job.encoding == Encoding::unorm;
+    const float half_way = job.ts_format == StoredFormat::unorm16 ? 32768.0f : 0.5f;  // roundEven(0.5 * 65535)
+    const float one = job.ts_format == StoredFormat::unorm16 ? 65535.0f : 1.0f;
+    pass.background.assign(std::size_t(pass.map_floats), 0.0f);
+    pass.background[0] = pass.background[1] = unorm ? half_way : 0.0f;
+    if (!unorm && job.normal_y == NormalY::down) pass.background[1] = -0.0f;  // the shader's -y of +0
+    pass.background[2] = one;
+  }
   // The figures, over covered texels, as the bands arrive.
   AngleHistogram ts_loss, os_loss, discretization, ts_truth, os_truth;
   MeshNormalStats& stats = result.stats;

@@ -627,6 +627,23 @@ std::vector<FrameMap> Rasterizer::run() {
     }
   }
   stats.covered_texels = covered_;
+  // Tiles no triangle touches were never dispatched: their texels take each pass's background value,
+  // the one the shader gives an uncovered texel of a dispatched tile.
+  for (std::size_t k = 0; k < passes_.size(); ++k) {
+    const std::vector<float>& value = passes_[k].background;
+    if (value.empty()) continue;
+    const std::size_t floats = std::size_t(maps[k].floats_per_texel);
+    for (int by = 0; by < bins_y_; ++by)
+      for (int bx = 0; bx < bins_x_; ++bx) {
+        const std::size_t bin = std::size_t(by) * bins_x_ + bx;
+        if (bin_first_[bin] != bin_first_[bin + 1]) continue;
+        const int x0 = bx * T, x1 = std::min(W, x0 + T);
+        for (int y = by * T; y < std::min(H, by * T + T); ++y) {
+          float* texel = maps[k].texels.data() + (std::size_t(y) * W + std::size_t(x0)) * floats;
+          for (int x = x0; x < x1; ++x, texel += floats) std::memcpy(texel, value.data(), floats * sizeof(float));
+        }
+      }
+  }
   if (o_.padding != 0 && covered_ > 0 && covered_ < std::uint64_t(W) * std::uint64_t(H)) pad(maps);
   device_seconds_ += coverage_seconds_ + shading_seconds_;
   const bool timed = context_.has_timestamps();
@@ -900,6 +917,8 @@ void validate(std::span<const ShadingPass> passes) {
     const int kept = p.map_floats > 0 ? p.map_floats : p.output_floats;
     if (p.mask_channel < 0 || p.mask_channel >= kept)
       bad("mask channel " + std::to_string(p.mask_channel) + " is not one of its kept floats");
+    if (!p.background.empty() && (int(p.background.size()) != kept || p.background[std::size_t(p.mask_channel)] != 0.0f))
+      bad("background needs its " + std::to_string(kept) + " kept floats, mask 0");
     for (const SpecializationConstant& c : p.constants)
       if (c.id == KILN_SPEC_SAMPLES_PER_AXIS) bad("specialization constant id 0 is the stage's (samples per axis)");
   }

@@ -126,6 +126,9 @@ struct ShadingPass {
   // The leading floats of each texel kept in the pass's FrameMap (and padded): 0 keeps all
   // output_floats. The rest (per-texel figures, say) reach only `on_texels`: a map holds less memory.
   int map_floats = 0;
+  // The map's value at texels of tiles no triangle touches (never dispatched): the leading map floats of
+  // what the shader writes for a texel with no covered sample (its mask 0). Empty: zeros.
+  std::vector<float> background;
   // Called, when set, with the full output of every dispatched texel span before padding (texels
   // [x0, x0 + count) of image row y, output_floats each), bands in increasing order, from the calling
   // thread: for statistics of covered texels without keeping them.

@@ -10,6 +10,7 @@
 #include <glm/mat3x3.hpp>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <numbers>
 #include <vector>
@@ -181,6 +182,57 @@ TEST_F(MeshNormalTest, AlignedWindowGivesTheSameBits) {
     EXPECT_EQ(aligned.stats.ts_loss.mean_deg, general.stats.ts_loss.mean_deg);
     EXPECT_EQ(aligned.stats.discretization.mean_deg, general.stats.discretization.mean_deg);
     EXPECT_GT(aligned.stats.covered_texels, 1000u);
+  }
+}
+
+// Background (docs/conventions.md): an uncovered texel holds +z encoded ((0.5, 0.5, 1) unorm, (0, 0, 1)
+// signed) and 0 in object space, whether its tile was dispatched (the shader writes it) or no triangle
+// touches its tile (the stage fills it), in every stored format.
+TEST_F(MeshNormalTest, BackgroundIsTheSameInEveryTile) {
+  Scene scene;
+  scene.file = "corner triangle";
+  ScenePrimitive p;
+  p.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  p.normals.assign(3, glm::dvec3(0, 0, 1));
+  p.uvs = {{0.0, 0.0}, {0.2, 0.0}, {0.0, 0.2}};
+  p.indices = {0, 1, 2};
+  p.mode = "triangles";
+  scene.primitives.push_back(std::move(p));
+  scene.triangles = 1;
+  const std::vector<PrimitiveFrames> frames = corner_frames(scene, true);
+  struct Variant {
+    StoredFormat format;
+    Encoding encoding;
+    NormalY y;
+    float ts[3];
+  };
+  for (const Variant& v : {Variant{StoredFormat::float32, Encoding::unorm, NormalY::up, {0.5f, 0.5f, 1.0f}},
+                           Variant{StoredFormat::half, Encoding::signed_values, NormalY::down, {0.0f, -0.0f, 1.0f}},
+                           Variant{StoredFormat::unorm16, Encoding::unorm, NormalY::down, {32768.0f, 32768.0f, 65535.0f}}}) {
+    nref::Options o;
+    o.width = 64;
+    o.height = 48;
+    o.encoding = v.encoding;
+    o.normal_y = v.y;
+    o.height_scale = 0.02;
+    const MeshNormalMap device = run(scene, frames, nullptr, AnalyticField::sines, o, v.format);
+    const FrameMap& map = device.map;
+    ASSERT_LT(device.stats.raster.tiles_dispatched, device.stats.raster.tiles_total);  // both kinds of tile
+    std::size_t background = 0, far = 0;
+    for (int y = 0; y < o.height; ++y)
+      for (int x = 0; x < o.width; ++x) {
+        const float* t = map.texels.data() + (std::size_t(y) * o.width + x) * std::size_t(map.floats_per_texel);
+        if (t[KILN_MN_MASK_CHANNEL] != 0.0f) continue;
+        ++background;
+        far += x >= 16 || y >= 16;  // beyond the triangle's tiles
+        for (int c = 0; c < 3; ++c) {
+          ASSERT_EQ(std::bit_cast<std::uint32_t>(t[c]), std::bit_cast<std::uint32_t>(v.ts[c]))
+              << "texel " << x << "," << y << " channel " << c << " format " << int(v.format);
+          ASSERT_EQ(t[KILN_MN_OS_CHANNEL + c], 0.0f) << "texel " << x << "," << y;
+        }
+      }
+    EXPECT_GT(far, 2000u);
+    EXPECT_GT(background - far, 50u);  // uncovered texels of dispatched tiles too
   }
 }
 
