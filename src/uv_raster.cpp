@@ -112,6 +112,23 @@ ListItem list_item(const TriangleSetup& setup, std::int32_t local) {
   return item;
 }
 
+// Whether the oriented triangle `item` may cover a sample point of the rectangle [x0, x1] x [y0, y1]
+// (sample coordinates, 1/768 texel): false when some edge function is negative at every point of it.
+// An edge function is linear, so its largest value on the rectangle is at a corner, picked by the signs
+// of the edge's direction; a sample is inside only where every edge function is >= 0 (docs/conventions.md),
+// so a tile that fails this for a triangle never has that triangle as an owner. Exact in int64: corners
+// lie within 2^30 (KILN_RASTER_COORD_LIMIT), so each product is below 2^62.
+bool may_cover(const ListItem& item, std::int64_t x0, std::int64_t x1, std::int64_t y0, std::int64_t y1) {
+  for (int k = 0; k < 3; ++k) {
+    const int from = (k + 1) % 3, to = (k + 2) % 3;
+    const std::int64_t fx = item.corners[2 * from], fy = item.corners[2 * from + 1];
+    const std::int64_t ex = item.corners[2 * to] - fx, ey = item.corners[2 * to + 1] - fy;
+    const std::int64_t largest = ex * ((ex > 0 ? y1 : y0) - fy) - ey * ((ey > 0 ? x0 : x1) - fx);
+    if (largest < 0) return false;
+  }
+  return true;
+}
+
 // One dispatched tile of a band: its rectangle (image texels) and its list in the band's list array.
 struct TileEntry {
   std::int32_t x0, y0, width, height;
@@ -302,25 +319,39 @@ void Rasterizer::bin() {
   boxes_.resize(triangles_.size());
   std::vector<char> valid(triangles_.size(), 0);
   bin_first_.assign(std::size_t(bins_x_) * bins_y_ + 1, 0);
+  // A tile's sample points span [first, last] along each axis (shading_pass.glsl's sample_point).
+  const int S = int(std::lround(std::sqrt(double(o_.samples))));
+  const std::int64_t step = KILN_RASTER_SUBPIXELS / S, first = step / 2;
+  auto samples_of = [&](int t0, int t1_exclusive) {
+    return std::pair{std::int64_t(t0) * KILN_RASTER_SUBPIXELS + first,
+                     std::int64_t(t1_exclusive - 1) * KILN_RASTER_SUBPIXELS + first + (S - 1) * step};
+  };
+  // A triangle goes to the tiles its box touches and it may cover (may_cover: a right triangle's box is
+  // half empty), so that the shading pass walks shorter lists; the owners do not change, since a
+  // triangle left out covers no sample of the tile.
+  auto for_each_tile = [&](std::size_t i, auto&& visit) {
+    const TexelBox& b = boxes_[i];
+    const ListItem item = list_item(setups_[i], 0);
+    for (int by = b[1] / T; by <= b[3] / T; ++by) {
+      const auto [y0, y1] = samples_of(by * T, std::min(H, by * T + T));
+      for (int bx = b[0] / T; bx <= b[2] / T; ++bx) {
+        const auto [x0, x1] = samples_of(bx * T, std::min(W, bx * T + T));
+        if (may_cover(item, x0, x1, y0, y1)) visit(std::size_t(by) * bins_x_ + bx);
+      }
+    }
+  };
   // Two passes (count, fill), triangles in increasing index, so that every list is sorted: the order in
   // which the shader tries them is the priority of docs/conventions.md (the lowest index wins).
   for (std::size_t i = 0; i < triangles_.size(); ++i) {
     if (!setup_triangle(triangles_[i], i, W, H, setups_[i], boxes_[i])) continue;
     valid[i] = 1;
-    const TexelBox& b = boxes_[i];
-    for (int by = b[1] / T; by <= b[3] / T; ++by)
-      for (int bx = b[0] / T; bx <= b[2] / T; ++bx) ++bin_first_[std::size_t(by) * bins_x_ + bx + 1];
+    for_each_tile(i, [&](std::size_t bin) { ++bin_first_[bin + 1]; });
   }
   for (std::size_t k = 1; k < bin_first_.size(); ++k) bin_first_[k] += bin_first_[k - 1];
   bin_triangles_.resize(bin_first_.back());
   std::vector<std::size_t> fill(bin_first_.begin(), bin_first_.end() - 1);
-  for (std::size_t i = 0; i < triangles_.size(); ++i) {
-    if (!valid[i]) continue;
-    const TexelBox& b = boxes_[i];
-    for (int by = b[1] / T; by <= b[3] / T; ++by)
-      for (int bx = b[0] / T; bx <= b[2] / T; ++bx)
-        bin_triangles_[fill[std::size_t(by) * bins_x_ + bx]++] = std::int32_t(i);
-  }
+  for (std::size_t i = 0; i < triangles_.size(); ++i)
+    if (valid[i]) for_each_tile(i, [&](std::size_t bin) { bin_triangles_[fill[bin]++] = std::int32_t(i); });
   local_of_.assign(triangles_.size(), -1);
   stamp_.assign(triangles_.size(), -1);
 }
