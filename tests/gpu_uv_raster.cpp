@@ -578,6 +578,9 @@ ShadingPass owners_pass(std::vector<int>& extra_calls) {
   pass.output_floats = 18;
   pass.attribute_texels = 1;
   pass.mask_channel = 16;
+  // Tiles no triangle may cover are not dispatched: their texels take this (no owner, mask 0, no extra).
+  pass.background.assign(18, 0.0f);
+  std::fill_n(pass.background.begin(), 16, -1.0f);
   pass.fill_attributes = [](std::size_t triangle, float (*texels)[4]) { texels[0][0] = float(triangle); };
   pass.extra_texels = [](int y0, int y1) { return std::size_t(y1 - y0); };
   pass.fill_extra = [&extra_calls](int y0, int y1, float* texels) {
@@ -632,8 +635,8 @@ TEST_F(UvRaster, ShadingPassesShareOneCoverage) {
         }
         if (got[16] != float(want.at(i, j, kFrameMask)) && ++wrong <= 5)
           ADD_FAILURE() << what << ": texel (" << i << ", " << j << ") mask " << got[16];
-        // Every texel the pass ran on has its extra input; texels of tiles nobody touches are zero.
-        if (got[17] != float(1000 * j + i) && !(got[17] == 0 && got[0] == 0) && ++wrong <= 5)
+        // Every texel the pass ran on has its extra input; texels of tiles not dispatched have none.
+        if (got[17] != float(1000 * j + i) && !(got[17] == 0 && got[0] == -1) && ++wrong <= 5)
           ADD_FAILURE() << what << ": texel (" << i << ", " << j << ") extra " << got[17];
       }
     EXPECT_EQ(wrong, 0) << what;
