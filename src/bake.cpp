@@ -180,6 +180,66 @@ ExrAttribute integer(std::string name, int value) {
   return {ExrAttribute::Kind::int32, std::move(name), {}, 0.0f, value};
 }
 
+// The sizes of a mesh normal bake, known before its inputs are read: the height map's (from its header,
+// which load_height reads again: it is small) and the output's (--size, else the height map's). Zero
+// where unknown (a file that cannot be opened: load_height reports it).
+struct EarlySizes {
+  int height_width = 0, height_height = 0, width = 0, height = 0;
+};
+EarlySizes early_sizes(const BakeRequest& request) {
+  EarlySizes s;
+  if (!request.analytic_height.empty()) {
+    s.width = s.height_width = request.output_width ? request.output_width : 1024;
+    s.height = s.height_height = request.output_height ? request.output_height : 1024;
+    return s;
+  }
+  if (request.height_field) {
+    s.height_width = request.height_field->width;
+    s.height_height = request.height_field->height;
+  } else {
+    std::error_code ec;
+    if (fs::is_regular_file(request.height_path, ec)) {  // not a FIFO: opening it would block
+      try {
+        const ImageHeader header = open_image(request.height_path, "height map")->header();
+        s.height_width = header.width;
+        s.height_height = header.height;
+      } catch (const std::exception&) {
+      }
+    }
+  }
+  s.width = request.output_width ? request.output_width : s.height_width;
+  s.height = request.output_height ? request.output_height : s.height_height;
+  return s;
+}
+
+// What a device thread compiles while the inputs are read: the pipelines this bake will most likely use
+// (a guess from the request and early_sizes; a bake that turns out otherwise compiles its own later).
+void prepare_pipelines(VulkanContext& context, const BakeRequest& request, const EarlySizes& sizes, bool mesh_normals) {
+  if (!request.frames_path.empty()) {
+    ShadingPass frames;
+    frames.shader = ShaderId::uv_raster_frames;
+    shading_pipeline(context, frames, request.samples);
+  }
+  if (mesh_normals && sizes.width > 0 && sizes.height > 0) {
+    MeshNormalJob guess;  // the fields the pipeline depends on, as write_mesh_normal_maps sets them
+    if (!request.analytic_height.empty()) guess.height.analytic = parse_analytic_field(request.analytic_height);
+    guess.height.width = sizes.height_width;
+    guess.height.height = sizes.height_height;
+    guess.height.scale = request.invert_height ? -double(request.height_scale) : double(request.height_scale);
+    guess.width = sizes.width;
+    guess.height_texels = sizes.height;
+    guess.samples = request.samples;
+    const bool ts = !request.normal_ts_path.empty(), os = !request.normal_os_path.empty();
+    guess.ts_format = ts ? stored_format(request.normal_ts_path, request.format) : StoredFormat::float32;
+    guess.os_format = os ? stored_format(request.normal_os_path, request.format) : StoredFormat::float32;
+    guess.normal_y = request.normal_y;
+    guess.encoding = request.encoding;
+    guess.bitangent = request.bitangent;
+    guess.want_os = os;
+    prepare_mesh_normal_pipeline(context, guess);
+  }
+}
+
 BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, SharedDevice* shared) {
   // The shared device's turn: taken by the first stage that needs the device, given back (release_device)
   // as soon as that stage's device work is over and before its file is written, taken again by a later
@@ -241,10 +301,21 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
   // The device is created on another core while the mesh and the height map are read (lavapipe's
   // start-up loads and relocates LLVM: tens of ms). Its errors surface where a stage first needs it, so
   // an input error still comes first. (The unit-quad stage sets up its own device the same way.)
+  // The pipelines it will most likely need are compiled there too (prepare_pipelines).
+  const bool normals_asked = !request.normal_ts_path.empty() || !request.normal_os_path.empty();
+  const bool mesh_normals = normals_asked && !uses_unit_quad_stage(request);
+  const EarlySizes sizes = mesh_normals ? early_sizes(request) : EarlySizes{};
   std::future<std::unique_ptr<VulkanContext>> early_device;
   const bool needs_device = std::any_of(plan.begin(), plan.end(), [](const PlannedStage& p) { return p.name == "device" && p.run; });
-  if (!shared && needs_device && !((!request.normal_ts_path.empty() || !request.normal_os_path.empty()) && uses_unit_quad_stage(request)))
-    early_device = std::async(std::launch::async, [&request] { return VulkanContext::create({request.device, request.validate}); });
+  if (!shared && needs_device && !(normals_asked && uses_unit_quad_stage(request)))
+    early_device = std::async(std::launch::async, [&request, sizes, mesh_normals] {
+      std::unique_ptr<VulkanContext> created = VulkanContext::create({request.device, request.validate});
+      try {
+        prepare_pipelines(*created, request, sizes, mesh_normals);
+      } catch (const std::exception&) {  // only a guess: the stage that needs the pipeline reports it
+      }
+      return created;
+    });
   auto device = [&]() -> VulkanContext& {
     if (shared && active && !turn.owns_lock()) turn = std::unique_lock<std::mutex>(shared->turn);
     if (!active) {
@@ -366,23 +437,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     // height map (its size: --size, else the height map's header, read here twice: it is small).
     std::future<TexelVector> prepared;
     {
-      int w = request.output_width, h = request.output_height;
-      if ((w == 0 || h == 0) && request.analytic_height.empty() && !request.height_field) {
-        std::error_code ec;
-        w = h = 0;
-        if (fs::is_regular_file(request.height_path, ec)) {
-          try {
-            const ImageHeader header = open_image(request.height_path, "height map")->header();
-            w = request.output_width ? request.output_width : header.width;
-            h = request.output_height ? request.output_height : header.height;
-          } catch (const std::exception&) {  // load_height reports it
-            w = h = 0;
-          }
-        }
-      } else if (w == 0 || h == 0) {
-        w = w ? w : request.height_field ? request.height_field->width : 1024;
-        h = h ? h : request.height_field ? request.height_field->height : 1024;
-      }
+      const int w = sizes.width, h = sizes.height;
       const bool want_os = !request.normal_os_path.empty();
       if (w > 0 && h > 0 && w <= request.max_size && h <= request.max_size)
         prepared = std::async(std::launch::async, [w, h, want_os] { return prepare_normal_map(w, h, want_os); });

@@ -133,7 +133,39 @@ class AngleHistogram {
   std::vector<std::uint64_t> bins_ = std::vector<std::uint64_t>(1 << 15, 0);
 };
 
+// The shading pass's specialization constants for `job` (the pipeline's key with the samples).
+std::vector<SpecializationConstant> mesh_normal_constants(const MeshNormalJob& job) {
+  const HeightSource& height = job.height;
+  const int W = job.width, H = job.height_texels;
+  const int S = int(std::lround(std::sqrt(double(job.samples))));
+  return {
+      {KILN_MN_SPEC_ANALYTIC, analytic_id(height)},
+      {KILN_MN_SPEC_BITANGENT, job.bitangent == Bitangent::pixel ? 1u : 0u},
+      {KILN_MN_SPEC_ENCODING, job.encoding == Encoding::unorm ? std::uint32_t(KILN_ENCODING_UNORM)
+                                                              : std::uint32_t(KILN_ENCODING_SIGNED)},
+      {KILN_MN_SPEC_Y_DOWN, job.normal_y == NormalY::down ? 1u : 0u},
+      {KILN_MN_SPEC_TS_FORMAT, format_id(job.ts_format)},
+      {KILN_MN_SPEC_OS_FORMAT, format_id(job.os_format)},
+      {KILN_MN_SPEC_WANT_OS, job.want_os ? 1u : 0u},
+      {KILN_MN_SPEC_HEIGHT_WIDTH, std::uint32_t(height.width)},
+      {KILN_MN_SPEC_HEIGHT_HEIGHT, std::uint32_t(height.height)},
+      // Sample coordinates are (2 (i S + a) + 1) / (2 S W): to height texels, times the map's width.
+      {KILN_MN_SPEC_TO_HEIGHT_X, std::bit_cast<std::uint32_t>(float(double(height.width) / (2.0 * S * W)))},
+      {KILN_MN_SPEC_TO_HEIGHT_Y, std::bit_cast<std::uint32_t>(float(double(height.height) / (2.0 * S * H)))},
+      {KILN_MN_SPEC_ANALYTIC_SCALE, std::bit_cast<std::uint32_t>(float(height.scale))},
+      {KILN_MN_SPEC_ALIGNED,
+       job.aligned_window && height.width == W && height.height == H && (S == 1 || S == 2 || S == 4) ? 1u : 0u},
+  };
+}
+
 }  // namespace
+
+void prepare_mesh_normal_pipeline(VulkanContext& context, const MeshNormalJob& job) {
+  ShadingPass pass;
+  pass.shader = ShaderId::mesh_normal;
+  pass.constants = mesh_normal_constants(job);
+  shading_pipeline(context, pass, job.samples);
+}
 
 Scene unit_quad_scene() {
   Scene scene;
@@ -158,28 +190,10 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
   const std::vector<Attributes> attributes = surface_attributes(*job.scene, triangles, result.stats.degenerate_triangles);
   const HeightSource& height = job.height;
   const int W = job.width, H = job.height_texels;
-  const int S = int(std::lround(std::sqrt(double(job.samples))));
 
   ShadingPass pass;
   pass.shader = ShaderId::mesh_normal;
-  pass.constants = {
-      {KILN_MN_SPEC_ANALYTIC, analytic_id(height)},
-      {KILN_MN_SPEC_BITANGENT, job.bitangent == Bitangent::pixel ? 1u : 0u},
-      {KILN_MN_SPEC_ENCODING, job.encoding == Encoding::unorm ? std::uint32_t(KILN_ENCODING_UNORM)
-                                                              : std::uint32_t(KILN_ENCODING_SIGNED)},
-      {KILN_MN_SPEC_Y_DOWN, job.normal_y == NormalY::down ? 1u : 0u},
-      {KILN_MN_SPEC_TS_FORMAT, format_id(job.ts_format)},
-      {KILN_MN_SPEC_OS_FORMAT, format_id(job.os_format)},
-      {KILN_MN_SPEC_WANT_OS, job.want_os ? 1u : 0u},
-      {KILN_MN_SPEC_HEIGHT_WIDTH, std::uint32_t(height.width)},
-      {KILN_MN_SPEC_HEIGHT_HEIGHT, std::uint32_t(height.height)},
-      // Sample coordinates are (2 (i S + a) + 1) / (2 S W): to height texels, times the map's width.
-      {KILN_MN_SPEC_TO_HEIGHT_X, std::bit_cast<std::uint32_t>(float(double(height.width) / (2.0 * S * W)))},
-      {KILN_MN_SPEC_TO_HEIGHT_Y, std::bit_cast<std::uint32_t>(float(double(height.height) / (2.0 * S * H)))},
-      {KILN_MN_SPEC_ANALYTIC_SCALE, std::bit_cast<std::uint32_t>(float(height.scale))},
-      {KILN_MN_SPEC_ALIGNED,
-       job.aligned_window && height.width == W && height.height == H && (S == 1 || S == 2 || S == 4) ? 1u : 0u},
-  };
+  pass.constants = mesh_normal_constants(job);
   pass.output_floats = job.want_os ? KILN_MN_OUTPUT_FLOATS : KILN_MN_OUTPUT_FLOATS_TS;
   pass.attribute_texels = KILN_MN_ATTRIBUTE_TEXELS;
   pass.fill_attributes = [&attributes](std::size_t triangle, float (*texels)[4]) {

@@ -606,23 +606,12 @@ std::vector<FrameMap> Rasterizer::run() {
   if (stats.tiles_dispatched > 0 && !passes_.empty()) {
     const VkDescriptorType coverage_bindings[] = {VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER,
                                                   VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER};
-    const VkDescriptorType shading_bindings[] = {
-        VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER,
-        VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
-        VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER};
     const SpecializationConstant samples{KILN_SPEC_SAMPLES_PER_AXIS, std::uint32_t(samples_per_axis)};
     fused_ = o_.fuse_coverage && passes_.size() == 1;
     if (!fused_)
       coverage_ = context_.create_compute_pipeline(shader_code(ShaderId::uv_raster), coverage_bindings,
                                                    sizeof(gpu::UvRasterPush), {&samples, 1});
-    for (const ShadingPass& pass : passes_) {
-      std::vector<SpecializationConstant> constants = pass.constants;
-      constants.push_back(samples);
-      constants.push_back({KILN_SPEC_FUSED_COVERAGE, fused_ ? 1u : 0u});
-      const std::span<const std::uint32_t> code = pass.spirv.empty() ? shader_code(pass.shader) : pass.spirv;
-      shading_.push_back(context_.create_compute_pipeline(code, shading_bindings,
-                                                          sizeof(gpu::UvRasterPush), constants));
-    }
+    for (const ShadingPass& pass : passes_) shading_.push_back(shading_pipeline(context_, pass, o_.samples, fused_));
     const std::size_t slots_used = std::min<std::size_t>(kSlots, std::size_t(bands_));
     const std::size_t band_texels = std::size_t(band_rows_) * std::size_t(W);
     for (std::size_t i = 0; i < slots_used; ++i) {
@@ -987,6 +976,18 @@ ShadingPass frames_pass(std::span<const RasterTriangle> triangles) {
     }
   };
   return pass;
+}
+
+ComputePipeline shading_pipeline(VulkanContext& context, const ShadingPass& pass, int samples, bool fused) {
+  static constexpr VkDescriptorType bindings[] = {
+      VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER,
+      VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
+      VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER};
+  std::vector<SpecializationConstant> constants = pass.constants;
+  constants.push_back({KILN_SPEC_SAMPLES_PER_AXIS, std::uint32_t(std::lround(std::sqrt(double(samples))))});
+  constants.push_back({KILN_SPEC_FUSED_COVERAGE, fused ? 1u : 0u});
+  const std::span<const std::uint32_t> code = pass.spirv.empty() ? shader_code(pass.shader) : pass.spirv;
+  return context.create_compute_pipeline(code, bindings, sizeof(gpu::UvRasterPush), constants);
 }
 
 FrameMap bake_frames(VulkanContext& context, std::span<const RasterTriangle> triangles, const FrameOptions& options) {

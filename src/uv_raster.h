@@ -154,6 +154,11 @@ std::vector<FrameMap> rasterize_and_shade(VulkanContext& context, std::span<cons
 // The frames pass (compute/uv_raster_frames.comp) of `triangles`, which must outlive its use.
 ShadingPass frames_pass(std::span<const RasterTriangle> triangles);
 
+// The compute pipeline rasterize_and_shade uses for `pass` at `samples` (fused: the pass finds its own
+// owners, as a single pass does by default), created now and kept by the context, so that a bake can
+// have it compiled on another thread while it reads its inputs.
+ComputePipeline shading_pipeline(VulkanContext& context, const ShadingPass& pass, int samples, bool fused = true);
+
 // rasterize_and_shade with the frames pass alone.
 FrameMap bake_frames(VulkanContext& context, std::span<const RasterTriangle> triangles, const FrameOptions& options);
 
