@@ -229,13 +229,13 @@ void prepare_pipelines(VulkanContext& context, const BakeRequest& request, const
     guess.width = sizes.width;
     guess.height_texels = sizes.height;
     guess.samples = request.samples;
-    const bool ts = !request.normal_ts_path.empty(), os = !request.normal_os_path.empty();
-    guess.ts_format = ts ? stored_format(request.normal_ts_path, request.format) : StoredFormat::float32;
-    guess.os_format = os ? stored_format(request.normal_os_path, request.format) : StoredFormat::float32;
+    const StoredFormats formats = stored_formats(request);
+    guess.ts_format = formats.ts;
+    guess.os_format = formats.os;
     guess.normal_y = request.normal_y;
     guess.encoding = request.encoding;
     guess.bitangent = request.bitangent;
-    guess.want_os = os;
+    guess.want_os = !request.normal_os_path.empty();
     prepare_mesh_normal_pipeline(context, guess);
   }
 }
@@ -438,9 +438,10 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     std::future<TexelVector> prepared;
     {
       const int w = sizes.width, h = sizes.height;
-      const bool want_os = !request.normal_os_path.empty();
+      const bool want_os = !request.normal_os_path.empty(), compact = compact_normal_map(request);
       if (w > 0 && h > 0 && w <= request.max_size && h <= request.max_size)
-        prepared = std::async(std::launch::async, [w, h, want_os] { return prepare_normal_map(w, h, want_os); });
+        prepared = std::async(std::launch::async,
+                              [w, h, want_os, compact] { return prepare_normal_map(w, h, want_os, compact); });
     }
     std::optional<LoadedHeight> loaded;
     InputReport height_in;

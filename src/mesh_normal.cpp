@@ -215,6 +215,14 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
     if (!unorm && job.normal_y == NormalY::down) pass.background[1] = -0.0f;  // the shader's -y of +0
     pass.background[2] = one;
   }
+  if (job.compact_map) {
+    if (job.ts_format == StoredFormat::float32 || (job.want_os && job.os_format == StoredFormat::float32))
+      fail(ErrorCode::usage, "", "a compact normal map holds half or unorm16 values only");
+    const MapCode ts = job.ts_format == StoredFormat::unorm16 ? MapCode::integer : MapCode::half;
+    const MapCode os = job.os_format == StoredFormat::unorm16 ? MapCode::integer : MapCode::half;
+    pass.map_codes = {ts, ts, ts, MapCode::half};  // the mask + 2 * flags: small multiples of 1/16, exact
+    if (job.want_os) pass.map_codes.insert(pass.map_codes.end(), {os, os, os});
+  }
   // The figures, over covered texels, as the bands arrive.
   AngleHistogram ts_loss, os_loss, discretization, ts_truth, os_truth;
   MeshNormalStats& stats = result.stats;
@@ -260,9 +268,9 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
   return result;
 }
 
-TexelVector prepare_normal_map(int width, int height, bool want_os) {
-  TexelVector map(std::size_t(width) * std::size_t(height) *
-                  std::size_t(want_os ? KILN_MN_MAP_FLOATS_OS : KILN_MN_MAP_FLOATS_TS));
+TexelVector prepare_normal_map(int width, int height, bool want_os, bool compact) {
+  const std::size_t floats = want_os ? KILN_MN_MAP_FLOATS_OS : KILN_MN_MAP_FLOATS_TS;
+  TexelVector map(std::size_t(width) * std::size_t(height) * (compact ? (floats + 1) / 2 : floats));
   std::memset(map.data(), 0, map.size() * sizeof(float));  // the first touch, here
   return map;
 }
@@ -270,6 +278,14 @@ TexelVector prepare_normal_map(int width, int height, bool want_os) {
 void extract_rgb(const FrameMap& map, int first, StoredFormat format, int y0, int rows, std::vector<std::uint8_t>& out) {
   const std::size_t count = std::size_t(map.width) * std::size_t(rows);
   const std::size_t stride = std::size_t(map.floats_per_texel);
+  if (map.codes) {  // the codes are what the file stores: half bits, or the unorm16 integers
+    out.resize(count * 3 * sizeof(std::uint16_t));
+    auto* o = reinterpret_cast<std::uint16_t*>(out.data());
+    const char* texel = reinterpret_cast<const char*>(map.texels.data() + std::size_t(y0) * std::size_t(map.width) * stride);
+    for (std::size_t i = 0; i < count; ++i, texel += stride * sizeof(float), o += 3)
+      std::memcpy(o, texel + 2 * std::size_t(first), 3 * sizeof(std::uint16_t));
+    return;
+  }
   const float* in = map.texels.data() + std::size_t(y0) * std::size_t(map.width) * stride + std::size_t(first);
   switch (format) {
     case StoredFormat::half: {

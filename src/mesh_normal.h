@@ -37,11 +37,14 @@ struct MeshNormalJob {
   // At the height map's own size and 4 or 16 samples, a texel's samples read the 3 x 3 derivative window
   // around it once (KILN_MN_SPEC_ALIGNED); false takes the general per-sample path (tests: same bits).
   bool aligned_window = true;
+  // The map in 16-bit codes (FrameMap::codes: half bits, or the integer of a unorm16 value), half the
+  // memory of floats: for outputs that are all half or unorm16 (the stored values are exact then).
+  bool compact_map = false;
 };
 
 // Zeroed, touched memory for the map of a width x height bake (FrameOptions::prepared_map), for a thread
 // to prepare while the caller reads its inputs.
-TexelVector prepare_normal_map(int width, int height, bool want_os);
+TexelVector prepare_normal_map(int width, int height, bool want_os, bool compact);
 
 struct MeshNormalStats {
   AngleStats ts_loss, os_loss;         // what each file loses (docs/conventions.md, "Error figures")
@@ -56,7 +59,8 @@ struct MeshNormalStats {
 };
 
 // The shading pass's result: KILN_MN_MAP_FLOATS_TS or _OS floats a texel (compute/mesh_normal_layout.h):
-// tangent-space stored values, mask + 2 * flags, then the object-space stored values.
+// tangent-space stored values, mask + 2 * flags, then the object-space stored values; with
+// MeshNormalJob::compact_map, the same values as 16-bit codes (FrameMap::codes).
 struct MeshNormalMap {
   FrameMap map;
   MeshNormalStats stats;

@@ -1,7 +1,10 @@
 // normal_outputs: the mesh normal bake -> EXR / PNG files, in bands of rows.
 #include "normal_outputs.h"
 
+#include <Imath/half.h>
+
 #include <chrono>
+#include <cstring>
 #include <cmath>
 #include <filesystem>
 
@@ -41,6 +44,14 @@ std::uint64_t write_map(const FrameMap& map, int first, const std::filesystem::p
     layout.channels = 3;
     for (const Attribute& a : attributes) layout.attributes.emplace_back(a.name, a.value);
     PngWriter writer(path, layout);
+    if (map.codes) {  // the unorm16 integers themselves
+      const std::size_t texel = std::size_t(map.floats_per_texel) * sizeof(float);
+      writer.write_rows(0, H,
+                        reinterpret_cast<const std::uint16_t*>(reinterpret_cast<const char*>(map.texels.data()) +
+                                                               2 * std::size_t(first)),
+                        texel, texel * std::size_t(W));
+      return writer.finish();
+    }
     for (int y = 0; y < H; y += kWriteRows) {
       const int n = std::min(kWriteRows, H - y);
       extract_rgb(map, first, format, y, n, rows);
@@ -69,12 +80,16 @@ std::uint64_t write_map(const FrameMap& map, int first, const std::filesystem::p
     }
     layout.attributes.push_back(e);
   }
-  // Straight from the map (its floats are the stored values, halves already for a half file): a float
-  // file's rows are copied out by OpenEXR in its threads, a half file's converted here first
-  // (ExrWriter::write_float_rows).
+  // Straight from the map (its values are the stored ones, halves already for a half file): a float
+  // file's rows are copied out by OpenEXR in its threads; a codes map holds the half bits themselves; a
+  // half file from floats is converted here first (ExrWriter::write_float_rows).
   ExrWriter writer(path, layout);
   const std::size_t texel = std::size_t(map.floats_per_texel) * sizeof(float);
-  writer.write_float_rows(0, H, map.texels.data() + first, texel, texel * std::size_t(W));
+  if (map.codes)
+    writer.write_rows(0, H, reinterpret_cast<const char*>(map.texels.data()) + 2 * std::size_t(first), texel,
+                      texel * std::size_t(W));
+  else
+    writer.write_float_rows(0, H, map.texels.data() + first, texel, texel * std::size_t(W));
   return writer.finish();
 }
 
@@ -83,6 +98,19 @@ std::uint64_t write_map(const FrameMap& map, int first, const std::filesystem::p
 StoredFormat stored_format(const std::filesystem::path& path, PixelFormat format) {
   if (is_png(path)) return StoredFormat::unorm16;
   return format == PixelFormat::half ? StoredFormat::half : StoredFormat::float32;
+}
+
+StoredFormats stored_formats(const BakeRequest& request) {
+  StoredFormats f;
+  if (!request.normal_os_path.empty()) f.os = stored_format(request.normal_os_path, request.format);
+  f.ts = !request.normal_ts_path.empty() ? stored_format(request.normal_ts_path, request.format) : f.os;
+  return f;
+}
+
+bool compact_normal_map(const BakeRequest& request) {
+  const StoredFormats f = stored_formats(request);
+  return (!request.normal_ts_path.empty() || !request.normal_os_path.empty()) && f.ts != StoredFormat::float32 &&
+         (request.normal_os_path.empty() || f.os != StoredFormat::float32);
 }
 
 NormalOutcome write_mesh_normal_maps(VulkanContext& context, const BakeRequest& request, const NormalOutputsJob& job) {
@@ -96,14 +124,16 @@ NormalOutcome write_mesh_normal_maps(VulkanContext& context, const BakeRequest& 
   bake.height_texels = job.height_texels;
   bake.samples = request.samples;
   bake.padding = request.padding;
-  bake.ts_format = ts ? stored_format(request.normal_ts_path, request.format) : StoredFormat::float32;
-  bake.os_format = os ? stored_format(request.normal_os_path, request.format) : StoredFormat::float32;
+  const StoredFormats formats = stored_formats(request);
+  bake.ts_format = formats.ts;
+  bake.os_format = formats.os;
   bake.normal_y = request.normal_y;
   bake.encoding = request.encoding;
   bake.bitangent = request.bitangent;
   bake.want_os = os;
   bake.max_band_texels = request.max_band_texels;
   bake.prepared_map = job.prepared_map;
+  bake.compact_map = compact_normal_map(request);
   Clock::time_point t = Clock::now();
   MeshNormalMap result = bake_mesh_normals(context, bake);
   if (job.device_done) job.device_done();
@@ -169,11 +199,20 @@ NormalOutcome write_mesh_normal_maps(VulkanContext& context, const BakeRequest& 
     outcome.gltf_normal_texels.resize(3 * n);
     const float* in = result.map.texels.data();
     for (std::size_t i = 0; i < n; ++i, in += result.map.floats_per_texel)
-      for (int c = 0; c < 3; ++c)
+      for (int c = 0; c < 3; ++c) {
+        float value = in[c];
+        if (result.map.codes) {
+          std::uint16_t code;
+          std::memcpy(&code, reinterpret_cast<const char*>(in) + 2 * c, sizeof code);
+          Imath::half h;
+          h.setBits(code);
+          value = bake.ts_format == StoredFormat::unorm16 ? float(code) : float(h);
+        }
         outcome.gltf_normal_texels[3 * i + std::size_t(c)] =
             bake.ts_format == StoredFormat::unorm16
-                ? std::uint16_t(in[c])
-                : std::uint16_t(std::lround(std::clamp(double(in[c]), 0.0, 1.0) * 65535.0));
+                ? std::uint16_t(value)
+                : std::uint16_t(std::lround(std::clamp(double(value), 0.0, 1.0) * 65535.0));
+      }
   }
   outcome.write_seconds = seconds_since(t);
   return outcome;

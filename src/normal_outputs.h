@@ -46,4 +46,15 @@ NormalOutcome write_mesh_normal_maps(VulkanContext& context, const BakeRequest& 
 // The stored format of an output file: PNG is 16-bit unorm, EXR as --format says.
 StoredFormat stored_format(const std::filesystem::path& path, PixelFormat format);
 
+// The stored formats of the bake's tangent-space and object-space values: each output's; without a
+// tangent-space output its (unwritten) values are stored as the object-space ones are, without an
+// object-space output as float.
+struct StoredFormats {
+  StoredFormat ts = StoredFormat::float32, os = StoredFormat::float32;
+};
+StoredFormats stored_formats(const BakeRequest& request);
+
+// Whether the bake's map is kept in 16-bit codes (MeshNormalJob::compact_map): no output stores floats.
+bool compact_normal_map(const BakeRequest& request);
+
 }  // namespace kiln

@@ -25,6 +25,7 @@
 #include <sys/mman.h>
 
 #include "failure.h"
+#include "half_bits.h"
 #include "layouts.h"
 #include "shaders.h"
 
@@ -127,6 +128,35 @@ bool may_cover(const ListItem& item, std::int64_t x0, std::int64_t x1, std::int6
     if (largest < 0) return false;
   }
   return true;
+}
+
+// Texels of device output (`floats` apart) to a codes map's texels (`kept` floats apart): one 16-bit code
+// per entry of `codes`, two to a float, the rest of the texel's last float zero.
+void pack_codes(const std::vector<MapCode>& codes, const float* from, std::size_t floats, std::size_t count, float* to,
+                std::size_t kept) {
+  for (std::size_t x = 0; x < count; ++x, from += floats, to += kept) {
+    std::uint16_t packed[2 * kMaxPassFloats] = {};
+    for (std::size_t c = 0; c < codes.size(); ++c)
+      packed[c] = codes[c] == MapCode::half ? half_bits(from[c]) : std::uint16_t(std::clamp(from[c], 0.0f, 65535.0f));
+    std::memcpy(to, packed, kept * sizeof(float));
+  }
+}
+
+// Whether a map texel (its first float at `texel`) is covered: its mask channel > 0.
+bool texel_covered(const FrameMap& map, const float* texel, std::size_t mask) {
+  if (!map.codes) return texel[mask] > 0.0f;
+  std::uint16_t code;
+  std::memcpy(&code, reinterpret_cast<const char*>(texel) + 2 * mask, sizeof code);
+  return code != 0 && (code & 0x8000) == 0;  // a positive half (the mask is never NaN)
+}
+
+void clear_mask(const FrameMap& map, float* texel, std::size_t mask) {
+  if (!map.codes) {
+    texel[mask] = 0.0f;
+    return;
+  }
+  const std::uint16_t zero = 0;
+  std::memcpy(reinterpret_cast<char*>(texel) + 2 * mask, &zero, sizeof zero);
 }
 
 // One dispatched tile of a band: its rectangle (image texels) and its list in the band's list array.
@@ -548,7 +578,9 @@ void Rasterizer::finish(RasterSlot& s, std::vector<FrameMap>& maps) {
       for (int y = e.y0; y < e.y0 + e.height; ++y) {
         const float* from = band + (std::size_t(y - s.y0) * W + std::size_t(e.x0)) * floats;
         float* to = maps[k].texels.data() + (std::size_t(y) * W + std::size_t(e.x0)) * kept;
-        if (kept == floats) {
+        if (!passes_[k].map_codes.empty()) {
+          pack_codes(passes_[k].map_codes, from, floats, std::size_t(e.width), to, kept);
+        } else if (kept == floats) {
           std::memcpy(to, from, std::size_t(e.width) * floats * sizeof(float));
         } else if (kept == 4) {  // a mesh normal map's: a fixed-size copy, not a memmove call per texel
           for (int x = 0; x < e.width; ++x) std::memcpy(to + std::size_t(x) * 4, from + std::size_t(x) * floats, 4 * sizeof(float));
@@ -558,7 +590,7 @@ void Rasterizer::finish(RasterSlot& s, std::vector<FrameMap>& maps) {
         if (passes_[k].on_texels) passes_[k].on_texels(y, e.x0, e.width, from);
         if (k == 0) {
           int row_covered = 0;
-          for (int x = 0; x < e.width; ++x) row_covered += to[std::size_t(x) * kept + mask] > 0.0f;
+          for (int x = 0; x < e.width; ++x) row_covered += from[std::size_t(x) * floats + mask] > 0.0f;
           covered_ += std::uint64_t(row_covered);
           if (row_covered < e.width)
             partial_tiles_[std::size_t(y / o_.max_tile) * std::size_t(bins_x_) + std::size_t(e.x0 / o_.max_tile)] = 1;
@@ -576,7 +608,9 @@ std::vector<FrameMap> Rasterizer::run() {
   for (std::size_t k = 0; k < passes_.size(); ++k) {
     maps[k].width = W;
     maps[k].height = H;
-    maps[k].floats_per_texel = passes_[k].map_floats > 0 ? passes_[k].map_floats : passes_[k].output_floats;
+    const int kept = passes_[k].map_floats > 0 ? passes_[k].map_floats : passes_[k].output_floats;
+    maps[k].codes = !passes_[k].map_codes.empty();
+    maps[k].floats_per_texel = maps[k].codes ? (kept + 1) / 2 : kept;
     // Zero without a store (ZeroedAllocator): dispatched tiles are copied in, the rest stays zero.
     const std::size_t floats = std::size_t(W) * std::size_t(H) * std::size_t(maps[k].floats_per_texel);
     if (k == 0 && o_.prepared_map && o_.prepared_map->size() == floats) {
@@ -650,9 +684,14 @@ std::vector<FrameMap> Rasterizer::run() {
   // Tiles no triangle touches were never dispatched: their texels take each pass's background value,
   // the one the shader gives an uncovered texel of a dispatched tile.
   for (std::size_t k = 0; k < passes_.size(); ++k) {
-    const std::vector<float>& value = passes_[k].background;
-    if (value.empty()) continue;
+    if (passes_[k].background.empty()) continue;
     const std::size_t floats = std::size_t(maps[k].floats_per_texel);
+    std::vector<float> value = passes_[k].background;
+    if (maps[k].codes) {
+      std::vector<float> packed(floats);
+      pack_codes(passes_[k].map_codes, value.data(), value.size(), 1, packed.data(), floats);
+      value = std::move(packed);
+    }
     for (int by = 0; by < bins_y_; ++by)
       for (int bx = 0; bx < bins_x_; ++bx) {
         const std::size_t bin = std::size_t(by) * bins_x_ + bx;
@@ -834,7 +873,7 @@ void Rasterizer::pad(std::vector<FrameMap>& maps) {
     std::int32_t* seeds = static_cast<std::int32_t*>(fill.mapped);
     for (int y = wy0; y < wy1; ++y)
       for (int x = 0; x < W; ++x) {
-        const bool covered = seed_texels[(std::size_t(y) * W + x) * seed_floats + seed_mask] > 0.0f;
+        const bool covered = texel_covered(maps[0], seed_texels + (std::size_t(y) * W + x) * seed_floats, seed_mask);
         *seeds++ = covered ? (y << 16) | x : -1;
       }
     context_.flush(fill);
@@ -894,7 +933,7 @@ void Rasterizer::pad(std::vector<FrameMap>& maps) {
     for (int y = y0; y < y1; ++y)
       for (int x = 0; x < W; ++x, ++nearest) {
         const std::int32_t seed = *nearest;
-        if (seed < 0 || seed_texels[(std::size_t(y) * W + x) * seed_floats + seed_mask] > 0.0f) continue;
+        if (seed < 0 || texel_covered(maps[0], seed_texels + (std::size_t(y) * W + x) * seed_floats, seed_mask)) continue;
         const int sx = seed & 0xffff, sy = seed >> 16;
         const std::int64_t d2 = std::int64_t(sx - x) * (sx - x) + std::int64_t(sy - y) * (sy - y);
         if (d2 > limit2) continue;
@@ -903,7 +942,7 @@ void Rasterizer::pad(std::vector<FrameMap>& maps) {
           float* texels = maps[k].texels.data();
           float* texel = texels + (std::size_t(y) * W + x) * floats;
           std::memcpy(texel, texels + (std::size_t(sy) * W + sx) * floats, floats * sizeof(float));
-          texel[passes_[k].mask_channel] = 0.0f;
+          clear_mask(maps[k], texel, std::size_t(passes_[k].mask_channel));
         }
       }
   }
@@ -937,6 +976,8 @@ void validate(std::span<const ShadingPass> passes) {
     const int kept = p.map_floats > 0 ? p.map_floats : p.output_floats;
     if (p.mask_channel < 0 || p.mask_channel >= kept)
       bad("mask channel " + std::to_string(p.mask_channel) + " is not one of its kept floats");
+    if (!p.map_codes.empty() && (int(p.map_codes.size()) != kept || p.map_codes[std::size_t(p.mask_channel)] != MapCode::half))
+      bad("map codes need one per kept float (" + std::to_string(kept) + "), the mask's half");
     if (!p.background.empty() && (int(p.background.size()) != kept || p.background[std::size_t(p.mask_channel)] != 0.0f))
       bad("background needs its " + std::to_string(kept) + " kept floats, mask 0");
     for (const SpecializationConstant& c : p.constants)

@@ -96,9 +96,15 @@ struct FrameStats {
 struct FrameMap {
   int width = 0, height = 0;
   int floats_per_texel = 12;
+  // 16-bit codes instead of floats (ShadingPass::map_codes): code c of texel t is the std::uint16_t at
+  // byte 4 * floats_per_texel * t + 2 * c of `texels`.
+  bool codes = false;
   TexelVector texels;
   FrameStats stats;  // the same for every pass of one rasterize_and_shade
 };
+
+// How a map keeps one output float in 16 bits (ShadingPass::map_codes).
+enum class MapCode : std::uint8_t { half, integer };
 
 // A shading pass: a compute shader run once per texel of the dispatched tiles after the coverage pass,
 // reading each sample's owner triangle and writing `output_floats` floats per texel. The shader's
@@ -126,6 +132,10 @@ struct ShadingPass {
   // The leading floats of each texel kept in the pass's FrameMap (and padded): 0 keeps all
   // output_floats. The rest (per-texel figures, say) reach only `on_texels`: a map holds less memory.
   int map_floats = 0;
+  // When non-empty, one entry per kept float: the map holds 16-bit codes, two to a float (half the
+  // memory): MapCode::half keeps the value's half bits (exact when the shader rounded it to a half
+  // already), MapCode::integer the value as an integer 0..65535. The mask channel's code must be half.
+  std::vector<MapCode> map_codes;
   // The map's value at texels of tiles no triangle touches (never dispatched): the leading map floats of
   // what the shader writes for a texel with no covered sample (its mask 0). Empty: zeros.
   std::vector<float> background;

@@ -5,6 +5,8 @@
 // validation on and a test fails on any validation message.
 #include <gtest/gtest.h>
 
+#include <Imath/half.h>
+
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/mat3x3.hpp>
@@ -60,7 +62,7 @@ class MeshNormalTest : public test::DeviceTest {
 
   MeshNormalMap run(const Scene& scene, const std::vector<PrimitiveFrames>& frames, const HeightField* field,
                     std::optional<AnalyticField> analytic, const nref::Options& o, StoredFormat format,
-                    std::int64_t band_texels = 0, bool aligned_window = true) {
+                    std::int64_t band_texels = 0, bool aligned_window = true, bool compact_map = false, int padding = 0) {
     MeshNormalJob job;
     job.scene = &scene;
     job.frames = &frames;
@@ -74,7 +76,8 @@ class MeshNormalTest : public test::DeviceTest {
     job.width = o.width;
     job.height_texels = o.height;
     job.samples = o.samples;
-    job.padding = 0;
+    job.padding = padding;
+    job.compact_map = compact_map;
     job.ts_format = format;
     job.os_format = format;
     job.normal_y = o.normal_y;
@@ -233,6 +236,45 @@ TEST_F(MeshNormalTest, BackgroundIsTheSameInEveryTile) {
       }
     EXPECT_GT(far, 2000u);
     EXPECT_GT(background - far, 50u);  // uncovered texels of dispatched tiles too
+  }
+}
+
+// A map of 16-bit codes (MeshNormalJob::compact_map: half bits, or the unorm16 integers) holds exactly
+// the values of the float map, padded the same, with the same figures.
+TEST_F(MeshNormalTest, CompactMapHoldsTheSameValues) {
+  const Scene scene = test::uv_sphere(12, 7, glm::dmat4(1.0));
+  const std::vector<PrimitiveFrames> frames = corner_frames(scene, true);
+  const HeightField heights = test::random_heights(53, 41, 5);
+  for (StoredFormat format : {StoredFormat::half, StoredFormat::unorm16}) {
+    nref::Options o;
+    o.width = 53;
+    o.height = 41;
+    o.samples = 4;
+    o.height_scale = 0.02;
+    for (int padding : {0, 3}) {
+      const MeshNormalMap floats = run(scene, frames, &heights, std::nullopt, o, format, 53 * 8, true, false, padding);
+      const MeshNormalMap codes = run(scene, frames, &heights, std::nullopt, o, format, 53 * 8, true, true, padding);
+      ASSERT_TRUE(codes.map.codes);
+      ASSERT_FALSE(floats.map.codes);
+      ASSERT_EQ(codes.map.floats_per_texel, (floats.map.floats_per_texel + 1) / 2);
+      int differ = 0;
+      for (std::size_t t = 0; t < std::size_t(o.width) * o.height; ++t) {
+        const float* f = floats.map.texels.data() + t * std::size_t(floats.map.floats_per_texel);
+        const auto* c = reinterpret_cast<const std::uint16_t*>(codes.map.texels.data() + t * std::size_t(codes.map.floats_per_texel));
+        for (int k = 0; k < floats.map.floats_per_texel; ++k) {
+          Imath::half h;
+          h.setBits(c[k]);
+          const bool integer = format == StoredFormat::unorm16 && k != KILN_MN_MASK_CHANNEL;
+          const float value = integer ? float(c[k]) : float(h);
+          if (std::bit_cast<std::uint32_t>(value) != std::bit_cast<std::uint32_t>(f[k]) && ++differ <= 5)
+            ADD_FAILURE() << "texel " << t << " channel " << k << ": " << value << " against " << f[k];
+        }
+      }
+      EXPECT_EQ(differ, 0) << "format " << int(format) << " padding " << padding;
+      EXPECT_EQ(codes.stats.covered_texels, floats.stats.covered_texels);
+      EXPECT_EQ(codes.stats.ts_loss.mean_deg, floats.stats.ts_loss.mean_deg);
+      EXPECT_EQ(codes.stats.os_loss.max_deg, floats.stats.os_loss.max_deg);
+    }
   }
 }
 
