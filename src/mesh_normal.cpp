@@ -100,13 +100,26 @@ std::uint32_t analytic_id(const HeightSource& h) {
 // unit-quad stage's rule; half keeps 11 significant bits, so p99 is exact to 0.05 %).
 class AngleHistogram {
  public:
+  // Values are taken in batches (the half conversion of a batch is one call).
   void add(float degrees) {
-    ++count_;
-    sum_ += degrees;
-    max_ = std::max(max_, degrees);
-    ++bins_[half_bits(std::min(degrees, 65504.0f)) & 0x7fff];
+    pending_[pending_count_++] = degrees;
+    if (pending_count_ == pending_.size()) flush();
   }
-  AngleStats stats() const {
+  void flush() {
+    std::array<std::uint16_t, kBatch> bits;
+    for (std::size_t i = 0; i < pending_count_; ++i) {
+      const float d = pending_[i];
+      ++count_;
+      sum_ += d;
+      max_ = std::max(max_, d);
+      pending_[i] = std::min(d, 65504.0f);
+    }
+    half_bits(pending_.data(), 1, 1, pending_count_, bits.data());
+    for (std::size_t i = 0; i < pending_count_; ++i) ++bins_[bits[i] & 0x7fff];
+    pending_count_ = 0;
+  }
+  AngleStats stats() {
+    flush();
     AngleStats s;
     s.count = count_;
     if (count_ == 0) return s;
@@ -131,6 +144,9 @@ class AngleHistogram {
   double sum_ = 0;
   float max_ = 0;
   std::vector<std::uint64_t> bins_ = std::vector<std::uint64_t>(1 << 15, 0);
+  static constexpr std::size_t kBatch = 256;
+  std::array<float, kBatch> pending_;
+  std::size_t pending_count_ = 0;
 };
 
 // The shading pass's specialization constants for `job` (the pipeline's key with the samples).

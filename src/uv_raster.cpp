@@ -347,7 +347,6 @@ void Rasterizer::bin() {
   bins_y_ = (H + T - 1) / T;
   setups_.resize(triangles_.size());
   boxes_.resize(triangles_.size());
-  std::vector<char> valid(triangles_.size(), 0);
   bin_first_.assign(std::size_t(bins_x_) * bins_y_ + 1, 0);
   // A tile's sample points span [first, last] along each axis (shading_pass.glsl's sample_point).
   const int S = int(std::lround(std::sqrt(double(o_.samples))));
@@ -370,18 +369,22 @@ void Rasterizer::bin() {
       }
     }
   };
-  // Two passes (count, fill), triangles in increasing index, so that every list is sorted: the order in
-  // which the shader tries them is the priority of docs/conventions.md (the lowest index wins).
+  // The (triangle, tile) pairs in increasing triangle index, then counted into per-tile lists, so that
+  // every list is sorted: the order in which the shader tries them is the priority of
+  // docs/conventions.md (the lowest index wins).
+  std::vector<std::pair<std::int32_t, std::uint32_t>> pairs;
+  pairs.reserve(triangles_.size() * 4);
   for (std::size_t i = 0; i < triangles_.size(); ++i) {
     if (!setup_triangle(triangles_[i], i, W, H, setups_[i], boxes_[i])) continue;
-    valid[i] = 1;
-    for_each_tile(i, [&](std::size_t bin) { ++bin_first_[bin + 1]; });
+    for_each_tile(i, [&](std::size_t bin) {
+      ++bin_first_[bin + 1];
+      pairs.emplace_back(std::int32_t(i), std::uint32_t(bin));
+    });
   }
   for (std::size_t k = 1; k < bin_first_.size(); ++k) bin_first_[k] += bin_first_[k - 1];
   bin_triangles_.resize(bin_first_.back());
   std::vector<std::size_t> fill(bin_first_.begin(), bin_first_.end() - 1);
-  for (std::size_t i = 0; i < triangles_.size(); ++i)
-    if (valid[i]) for_each_tile(i, [&](std::size_t bin) { bin_triangles_[fill[bin]++] = std::int32_t(i); });
+  for (const auto& [tri, bin] : pairs) bin_triangles_[fill[bin]++] = tri;
   local_of_.assign(triangles_.size(), -1);
   stamp_.assign(triangles_.size(), -1);
 }
