@@ -38,9 +38,11 @@ constexpr std::array<double, 4> kCentral4{2.0 / 3.0, -1.0 / 12.0, 0, 0};
 constexpr std::array<double, 4> kCentral6{3.0 / 4.0, -3.0 / 20.0, 1.0 / 60.0, 0};
 constexpr std::array<double, 4> kCentral8{4.0 / 5.0, -1.0 / 5.0, 4.0 / 105.0, -1.0 / 280.0};
 
-double central(const double* row, std::ptrdiff_t stride, const std::array<double, 4>& w, int reach) {
+// sum_k w_k (row[k stride] - row[-k stride]) for k = 1..Reach (a constant: the loop unrolls).
+template <int Reach>
+double central(const double* row, std::ptrdiff_t stride, const std::array<double, 4>& w) {
   double s = 0;
-  for (int k = 1; k <= reach; ++k) s += w[std::size_t(k - 1)] * (row[k * stride] - row[-k * stride]);
+  for (int k = 1; k <= Reach; ++k) s += w[std::size_t(k - 1)] * (row[k * stride] - row[-k * stride]);
   return s;
 }
 
@@ -121,13 +123,12 @@ void fill_derivatives(const HeightSource& source, const DerivativeWindow& window
         for (int c = 0; c < ext_cols; ++c) row[c] = texels[wrapped_cols[std::size_t(c)]];
       }
     }
-    for (int r = first; r < last; ++r) {
-      const double* centre_row = h.data() + std::size_t(r - first + reach) * ext_cols + reach;
-      float* o = out + std::size_t(r) * window.cols * 4;
+    // One row's texels, the filter's reach a constant (0: the 3 x 3 cross filters).
+    auto row_texels = [&]<int Reach>(const double* centre_row, float* o) {
       for (int c = 0; c < window.cols; ++c, o += 4) {
         const double* p = centre_row + c;
         double du, dv;
-        if (filter_width == 1 && side != 0) {
+        if constexpr (Reach == 0) {
           du = (side * (p[-ext_cols + 1] - p[-ext_cols - 1]) + middle * (p[1] - p[-1]) +
                 side * (p[ext_cols + 1] - p[ext_cols - 1])) /
                (2 * cross_sum);
@@ -135,14 +136,22 @@ void fill_derivatives(const HeightSource& source, const DerivativeWindow& window
                 side * (p[ext_cols + 1] - p[-ext_cols + 1])) /
                (2 * cross_sum);
         } else {
-          du = central(p, 1, filter_weights, filter_width);
-          dv = central(p, ext_cols, filter_weights, filter_width);
+          du = central<Reach>(p, 1, filter_weights);
+          dv = central<Reach>(p, ext_cols, filter_weights);
         }
         o[0] = float(du * su);
         o[1] = float(dv * sv);
-        o[2] = float(central(p, 1, kCentral8, 4) * su);
-        o[3] = float(central(p, ext_cols, kCentral8, 4) * sv);
+        o[2] = float(central<4>(p, 1, kCentral8) * su);
+        o[3] = float(central<4>(p, ext_cols, kCentral8) * sv);
       }
+    };
+    for (int r = first; r < last; ++r) {
+      const double* centre_row = h.data() + std::size_t(r - first + reach) * ext_cols + reach;
+      float* o = out + std::size_t(r) * window.cols * 4;
+      if (filter_width == 1 && side != 0) row_texels.template operator()<0>(centre_row, o);
+      else if (filter_width == 1) row_texels.template operator()<1>(centre_row, o);
+      else if (filter_width == 2) row_texels.template operator()<2>(centre_row, o);
+      else row_texels.template operator()<3>(centre_row, o);
     }
   };
   const unsigned cores = std::max(1u, std::min(8u, std::thread::hardware_concurrency()));
