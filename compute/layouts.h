@@ -77,7 +77,8 @@ KILN_STRUCT HeightNormalPush {
 // coverage pass and in every shading pass.
 #define KILN_RASTER_GROUP 8
 // Records in the band's input buffer (binding 0 of every raster shader, an rgba32i texel buffer), in
-// 16-byte texels: a dispatch entry is 2 (tile rectangle x0 y0 w h; list first item and count), a
+// 16-byte texels: a dispatch entry is 2 (tile rectangle x0 y0 w h; list first item and count, 1 when the
+// list's first triangle covers every sample of the rectangle, so that it owns them all, 0), a
 // triangle's setup 2 (snapped corners c0.xy c1.xy; c2.xy, flags, floatBitsToInt(1 / 2A)), a list item 2
 // (for the coverage pass alone: the corners ordered so that the inside is on the positive side of every
 // edge, c0.xy c1.xy; c2.xy, those edges' tie bits 0..2 | KILN_RASTER_SMALL, band-local triangle).

@@ -159,10 +159,25 @@ void clear_mask(const FrameMap& map, float* texel, std::size_t mask) {
   std::memcpy(reinterpret_cast<char*>(texel) + 2 * mask, &zero, sizeof zero);
 }
 
+// Whether the oriented triangle `item` covers every sample point of the rectangle: every edge function
+// is > 0 at the corner where it is smallest (so ties do not matter). Exact as may_cover.
+bool covers_all(const ListItem& item, std::int64_t x0, std::int64_t x1, std::int64_t y0, std::int64_t y1) {
+  for (int k = 0; k < 3; ++k) {
+    const int from = (k + 1) % 3, to = (k + 2) % 3;
+    const std::int64_t fx = item.corners[2 * from], fy = item.corners[2 * from + 1];
+    const std::int64_t ex = item.corners[2 * to] - fx, ey = item.corners[2 * to + 1] - fy;
+    const std::int64_t smallest = ex * ((ex > 0 ? y0 : y1) - fy) - ey * ((ey > 0 ? x1 : x0) - fx);
+    if (smallest <= 0) return false;
+  }
+  return true;
+}
+
 // One dispatched tile of a band: its rectangle (image texels) and its list in the band's list array.
 struct TileEntry {
   std::int32_t x0, y0, width, height;
-  std::int32_t list_first, list_count, unused0, unused1;
+  std::int32_t list_first, list_count;
+  std::int32_t full;  // 1: the list's first triangle covers every sample of the rectangle (covers_all)
+  std::int32_t unused;
 };
 static_assert(sizeof(TileEntry) == KILN_RASTER_ENTRY_TEXELS * kTexelBytes);
 
@@ -310,6 +325,13 @@ class Rasterizer {
   void record(RasterSlot& s, int band_rows);
   void finish(RasterSlot& s, std::vector<FrameMap>& maps);
   void pad(std::vector<FrameMap>& maps);
+  // The first and last sample coordinate (1/768 texel) of texels [t0, t1) along an axis
+  // (shading_pass.glsl's sample_point).
+  std::pair<std::int64_t, std::int64_t> sample_span(int t0, int t1) const {
+    const std::int64_t step = KILN_RASTER_SUBPIXELS / samples_per_axis_, first = step / 2;
+    return {std::int64_t(t0) * KILN_RASTER_SUBPIXELS + first,
+            std::int64_t(t1 - 1) * KILN_RASTER_SUBPIXELS + first + (samples_per_axis_ - 1) * step};
+  }
 
   VulkanContext& context_;
   std::span<const RasterTriangle> triangles_;
@@ -327,6 +349,7 @@ class Rasterizer {
   std::vector<std::int32_t> bin_triangles_;
   int bins_x_ = 0, bins_y_ = 0;
   int band_rows_ = 0, bands_ = 0;
+  int samples_per_axis_ = 1;
 
   std::array<RasterSlot, kSlots> slots_;
   std::vector<std::int32_t> local_of_, stamp_;  // band-local triangle numbers (gather)
@@ -348,13 +371,6 @@ void Rasterizer::bin() {
   setups_.resize(triangles_.size());
   boxes_.resize(triangles_.size());
   bin_first_.assign(std::size_t(bins_x_) * bins_y_ + 1, 0);
-  // A tile's sample points span [first, last] along each axis (shading_pass.glsl's sample_point).
-  const int S = int(std::lround(std::sqrt(double(o_.samples))));
-  const std::int64_t step = KILN_RASTER_SUBPIXELS / S, first = step / 2;
-  auto samples_of = [&](int t0, int t1_exclusive) {
-    return std::pair{std::int64_t(t0) * KILN_RASTER_SUBPIXELS + first,
-                     std::int64_t(t1_exclusive - 1) * KILN_RASTER_SUBPIXELS + first + (S - 1) * step};
-  };
   // A triangle goes to the tiles its box touches and it may cover (may_cover: a right triangle's box is
   // half empty), so that the shading pass walks shorter lists; the owners do not change, since a
   // triangle left out covers no sample of the tile.
@@ -362,9 +378,9 @@ void Rasterizer::bin() {
     const TexelBox& b = boxes_[i];
     const ListItem item = list_item(setups_[i], 0);
     for (int by = b[1] / T; by <= b[3] / T; ++by) {
-      const auto [y0, y1] = samples_of(by * T, std::min(H, by * T + T));
+      const auto [y0, y1] = sample_span(by * T, std::min(H, by * T + T));
       for (int bx = b[0] / T; bx <= b[2] / T; ++bx) {
-        const auto [x0, x1] = samples_of(bx * T, std::min(W, bx * T + T));
+        const auto [x0, x1] = sample_span(bx * T, std::min(W, bx * T + T));
         if (may_cover(item, x0, x1, y0, y1)) visit(std::size_t(by) * bins_x_ + bx);
       }
     }
@@ -420,6 +436,9 @@ void Rasterizer::gather(RasterSlot& s, int band) {
       e.height = std::min({y1, by * T + T, H}) - e.y0;
       e.list_first = std::int32_t(lists_.size());
       e.list_count = std::int32_t(last - first);
+      const auto [sx0, sx1] = sample_span(e.x0, e.x0 + e.width);
+      const auto [sy0, sy1] = sample_span(e.y0, e.y0 + e.height);
+      e.full = covers_all(list_item(setups_[bin_triangles_[first]], 0), sx0, sx1, sy0, sy1) ? 1 : 0;
       for (std::size_t k = first; k < last; ++k) {
         const std::int32_t tri = bin_triangles_[k];
         if (stamp_[tri] != band) {
@@ -606,6 +625,7 @@ void Rasterizer::finish(RasterSlot& s, std::vector<FrameMap>& maps) {
 std::vector<FrameMap> Rasterizer::run() {
   const int W = o_.width, H = o_.height, T = o_.max_tile;
   const int samples_per_axis = int(std::lround(std::sqrt(double(o_.samples))));
+  samples_per_axis_ = samples_per_axis;
   std::vector<FrameMap> maps(passes_.size());
   int widest = 1;
   for (std::size_t k = 0; k < passes_.size(); ++k) {

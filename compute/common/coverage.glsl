@@ -15,6 +15,11 @@ void tile_owners(int entry, ivec2 texel, bool inside, out int owner[SAMPLES]) {
   const uint all_samples = (1u << SAMPLES) - 1u;
   uint remaining = inside ? all_samples : 0u;
   for (int q = 0; q < SAMPLES; ++q) owner[q] = KILN_RASTER_NO_OWNER;
+  if (list.z != 0 && inside) {  // the first triangle covers the whole tile (src/uv_raster.cpp, gather)
+    int first = imageLoad(records, p.list_offset + KILN_RASTER_LIST_TEXELS * list.x + 1).w;
+    for (int q = 0; q < SAMPLES; ++q) owner[q] = first;
+    return;
+  }
   for (int k = 0; k < list.y && remaining != 0u; ++k) {
     int item = p.list_offset + KILN_RASTER_LIST_TEXELS * (list.x + k);
     ivec4 c01 = imageLoad(records, item);
