@@ -32,6 +32,7 @@
 #include "png_writer.h"
 #include "plan.h"
 #include "solid.h"
+#include "solid_layout.h"
 #include "vk_context.h"
 
 namespace kiln {
@@ -214,7 +215,15 @@ EarlySizes early_sizes(const BakeRequest& request) {
 
 // What a device thread compiles while the inputs are read: the pipelines this bake will most likely use
 // (a guess from the request and early_sizes; a bake that turns out otherwise compiles its own later).
-void prepare_pipelines(VulkanContext& context, const BakeRequest& request, const EarlySizes& sizes, bool mesh_normals) {
+void prepare_pipelines(VulkanContext& context, const BakeRequest& request, const EarlySizes& sizes, bool mesh_normals,
+                       const ResolvedSolid* solid) {
+  if (solid && !request.solid_path.empty()) {  // the atlas pass, as bake_solid_atlas makes it
+    ShadingPass atlas;
+    atlas.shader = ShaderId::solid;
+    if (solid->pattern_id == KILN_PATTERN_USER) atlas.spirv = solid->user.atlas;
+    atlas.constants = solid_constants(*solid);
+    shading_pipeline(context, atlas, request.samples);
+  }
   if (!request.frames_path.empty()) {
     ShadingPass frames;
     frames.shader = ShaderId::uv_raster_frames;
@@ -308,10 +317,10 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
   std::future<std::unique_ptr<VulkanContext>> early_device;
   const bool needs_device = std::any_of(plan.begin(), plan.end(), [](const PlannedStage& p) { return p.name == "device" && p.run; });
   if (!shared && needs_device && !(normals_asked && uses_unit_quad_stage(request)))
-    early_device = std::async(std::launch::async, [&request, sizes, mesh_normals] {
+    early_device = std::async(std::launch::async, [&request, sizes, mesh_normals, solid = solid ? &*solid : nullptr] {
       std::unique_ptr<VulkanContext> created = VulkanContext::create({request.device, request.validate});
       try {
-        prepare_pipelines(*created, request, sizes, mesh_normals);
+        prepare_pipelines(*created, request, sizes, mesh_normals, solid);
       } catch (const std::exception&) {  // only a guess: the stage that needs the pipeline reports it
       }
       return created;
