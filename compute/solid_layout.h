@@ -40,17 +40,18 @@
 #define KILN_SOLID_TABLE_TEXELS 2
 
 // The atlas pass's output, 16 floats a texel (four vec4):
-//   0-3 the mean over covered samples of the pattern's RGBA (a scalar pattern without a table: the
-//       value in 0 and zeros), 4 the mask (covered fraction),
+//   0 the mask (covered fraction), 1-4 the mean over covered samples of the pattern's RGBA (a scalar
+//       pattern without a table: the value in 1 and zeros),
 //   5-7 and 8-10: the first covered sample's point (the pattern's coordinates) as float hi + lo parts,
 //   11 1 when the texel has a covered sample, 12-15 that sample's RGBA: the host checks it against
 //   its double-precision reference on a lattice of texels.
-// The maps keep floats 0-4. Floats 8-15 are written only on texels whose x and y are multiples of
+// The maps keep floats 0 .. channels (the mask, then the output's channels: 2 floats a texel for a
+// scalar). Floats 8-15 are written only on texels whose x and y are multiples of
 // KILN_SOLID_CHECK_EVERY (the lattice the host checks); elsewhere they hold whatever the buffer held.
 #define KILN_SOLID_CHECK_EVERY 7
 #define KILN_SOLID_OUTPUT_FLOATS 16
-#define KILN_SOLID_MASK_CHANNEL 4
-#define KILN_SOLID_MAP_FLOATS 5
+#define KILN_SOLID_MASK_CHANNEL 0
+#define KILN_SOLID_VALUE_CHANNEL 1
 
 // Triangle attributes of the atlas pass (rgba32f texels): the pattern-space point of corner 0 as float
 // hi and lo parts (hi + lo = the double value to 2^-48 relative), then the edges from corner 0 to

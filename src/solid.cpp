@@ -568,7 +568,7 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
   pass.extra_texels = [&table](int, int) { return table.size() / 4; };
   pass.fill_extra = [&table](int, int, float* texels) { std::memcpy(texels, table.data(), table.size() * sizeof(float)); };
   pass.mask_channel = KILN_SOLID_MASK_CHANNEL;
-  pass.map_floats = KILN_SOLID_MAP_FLOATS;
+  pass.map_floats = 1 + solid.channels;  // the mask and the output's channels
   ValueErrorAccumulator error;
   const bool check = solid.pattern_id != KILN_PATTERN_USER && job.check;
   const std::size_t channels = std::size_t(solid.channels);
@@ -803,7 +803,8 @@ SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& reques
   // rows converted first).
   ExrWriter writer(request.solid_path, layout);
   const std::size_t texel = std::size_t(result.map.floats_per_texel) * sizeof(float);
-  writer.write_float_rows(0, job.height, result.map.texels.data(), texel, texel * std::size_t(job.width));
+  writer.write_float_rows(0, job.height, result.map.texels.data() + KILN_SOLID_VALUE_CHANNEL, texel,
+                          texel * std::size_t(job.width));
   const std::uint64_t file_bytes = writer.finish();
   outcome.write_seconds = seconds_since(t);
   outcome.output = solid_report("solid", request.solid_path, job.width, job.height, solid, request, file_bytes);

@@ -116,7 +116,7 @@ struct SolidAtlasJob {
 };
 
 struct SolidAtlasResult {
-  FrameMap map;  // KILN_SOLID_MAP_FLOATS a texel: RGBA (or the value in R), mask
+  FrameMap map;  // 1 + channels floats a texel: the mask, then the output's channels (compute/solid_layout.h)
   std::optional<OutputReport::ValueError> error;  // absent for user patterns
 };
 

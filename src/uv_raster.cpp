@@ -604,10 +604,22 @@ void Rasterizer::finish(RasterSlot& s, std::vector<FrameMap>& maps) {
           pack_codes(passes_[k].map_codes, from, floats, std::size_t(e.width), to, kept);
         } else if (kept == floats) {
           std::memcpy(to, from, std::size_t(e.width) * floats * sizeof(float));
-        } else if (kept == 4) {  // a mesh normal map's: a fixed-size copy, not a memmove call per texel
-          for (int x = 0; x < e.width; ++x) std::memcpy(to + std::size_t(x) * 4, from + std::size_t(x) * floats, 4 * sizeof(float));
         } else {
-          for (int x = 0; x < e.width; ++x) std::memcpy(to + std::size_t(x) * kept, from + std::size_t(x) * floats, kept * sizeof(float));
+          // Fixed-size copies for the usual sizes (a mesh normal map's 4 or 7, a solid map's 2, 4 or 5),
+          // not a memmove call per texel.
+          auto copy = [&]<std::size_t N>() {
+            for (int x = 0; x < e.width; ++x)
+              std::memcpy(to + std::size_t(x) * N, from + std::size_t(x) * floats, N * sizeof(float));
+          };
+          switch (kept) {
+            case 2: copy.template operator()<2>(); break;
+            case 4: copy.template operator()<4>(); break;
+            case 5: copy.template operator()<5>(); break;
+            case 7: copy.template operator()<7>(); break;
+            default:
+              for (int x = 0; x < e.width; ++x)
+                std::memcpy(to + std::size_t(x) * kept, from + std::size_t(x) * floats, kept * sizeof(float));
+          }
         }
         if (passes_[k].on_texels) passes_[k].on_texels(y, e.x0, e.width, from);
         if (k == 0) {

@@ -279,9 +279,9 @@ TEST_F(SolidTest, AtlasOfAMeshFarFromTheOrigin) {
       for (int j = 0; j < W; ++j)
         for (int i = 0; i < W; ++i) {
           const float* t = r.map.texels.data() + (std::size_t(j) * W + i) * std::size_t(r.map.floats_per_texel);
-          ASSERT_EQ(t[4], 1.0f) << "every texel of the quad is covered";
+          ASSERT_EQ(t[KILN_SOLID_MASK_CHANNEL], 1.0f) << "every texel of the quad is covered";
           const double u = (i + 0.5) / W, v = (j + 0.5) / W;
-          e.add(std::fabs(t[0] - test::ref_pattern(name, k, offset + u, offset + 1 - v, offset)));
+          e.add(std::fabs(t[KILN_SOLID_VALUE_CHANNEL] - test::ref_pattern(name, k, offset + u, offset + 1 - v, offset)));
         }
       const double tolerance = marble ? (offset == 0.0 ? 2e-4 : 2e-3) : (offset == 0.0 ? 1e-5 : 1e-4);
       EXPECT_LT(e.max, tolerance) << name << " offset " << offset;
@@ -313,7 +313,7 @@ TEST_F(SolidTest, AtlasSamplesAverageThePattern) {
           const double u = (i + (a + 0.5) / 2) / 32, v = (j + (b + 0.5) / 2) / 32;
           mean += 0.25 * test::ref_pattern("turbulence", k, 1e5 + u, 1e5 + 1 - v, 1e5);
         }
-      worst = std::max(worst, std::fabs(r.map.texels[(std::size_t(j) * 32 + i) * KILN_SOLID_MAP_FLOATS] - mean));
+      worst = std::max(worst, std::fabs(r.map.texels[(std::size_t(j) * 32 + i) * std::size_t(r.map.floats_per_texel) + KILN_SOLID_VALUE_CHANNEL] - mean));
     }
   EXPECT_LT(worst, 1e-4);
 }
@@ -340,7 +340,7 @@ TEST_F(SolidTest, ObjectSpaceAndTransformPinThePattern) {
     for (int i = 0; i < 16; ++i) {
       const double u = (i + 0.5) / 16, v = (j + 0.5) / 16;
       const double want = test::ref_pattern("noise", k, 2 * u + 10, 2 * (1 - v) + 20, 30);
-      worst = std::max(worst, std::fabs(r.map.texels[(std::size_t(j) * 16 + i) * KILN_SOLID_MAP_FLOATS] - want));
+      worst = std::max(worst, std::fabs(r.map.texels[(std::size_t(j) * 16 + i) * std::size_t(r.map.floats_per_texel) + KILN_SOLID_VALUE_CHANNEL] - want));
     }
   EXPECT_LT(worst, 1e-5);
 }

@@ -54,8 +54,9 @@ void main() {
     ++covered;
   }
   float mask = float(covered) / float(SAMPLES);
-  solid[out_index] = covered > 0 ? sum / float(covered) : vec4(0.0);
-  solid[out_index + 1] = vec4(mask, first_hi);
+  vec4 value = covered > 0 ? sum / float(covered) : vec4(0.0);
+  solid[out_index] = vec4(mask, value.rgb);
+  solid[out_index + 1] = vec4(value.a, first_hi);
   // The check data only where the host reads it (stores cost per access on lavapipe).
   if (texel.x % KILN_SOLID_CHECK_EVERY == 0 && texel.y % KILN_SOLID_CHECK_EVERY == 0) {
     solid[out_index + 2] = vec4(first_lo, covered > 0 ? 1.0 : 0.0);
