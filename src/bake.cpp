@@ -335,9 +335,13 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
         active = &shared->get();
         stage("device").reason = "shared by every bake of this process (created once)";
       } else {
-        context = early_device.valid() ? early_device.get() : VulkanContext::create({request.device, request.validate});
+        if (early_device.valid()) {
+          context = early_device.get();
+          stage("device").reason += "; created on another core while the inputs were read (seconds: the wait for it)";
+        } else {
+          context = VulkanContext::create({request.device, request.validate});
+        }
         active = context.get();
-        stage("device").reason += "; created on another core while the inputs were read (seconds: the wait for it)";
       }
       stage("device").seconds = seconds_since(t);
       result.device = active->device_info();

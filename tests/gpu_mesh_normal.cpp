@@ -242,18 +242,30 @@ TEST_F(MeshNormalTest, BackgroundIsTheSameInEveryTile) {
 // A map of 16-bit codes (MeshNormalJob::compact_map: half bits, or the unorm16 integers) holds exactly
 // the values of the float map, padded the same, with the same figures.
 TEST_F(MeshNormalTest, CompactMapHoldsTheSameValues) {
-  const Scene scene = test::uv_sphere(12, 7, glm::dmat4(1.0));
-  const std::vector<PrimitiveFrames> frames = corner_frames(scene, true);
-  const HeightField heights = test::random_heights(53, 41, 5);
-  for (StoredFormat format : {StoredFormat::half, StoredFormat::unorm16}) {
+  // A sphere, and a triangle in one corner (most tiles not dispatched: their background is packed too).
+  Scene corner;
+  corner.file = "corner triangle";
+  ScenePrimitive p;
+  p.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  p.normals.assign(3, glm::dvec3(0, 0, 1));
+  p.uvs = {{0.0, 0.0}, {0.3, 0.0}, {0.0, 0.3}};
+  p.indices = {0, 1, 2};
+  p.mode = "triangles";
+  corner.primitives.push_back(std::move(p));
+  corner.triangles = 1;
+  const Scene scenes[] = {test::uv_sphere(12, 7, glm::dmat4(1.0)), corner};
+  for (const auto& [scene, format] : {std::pair{&scenes[0], StoredFormat::half}, std::pair{&scenes[0], StoredFormat::unorm16},
+                                      std::pair{&scenes[1], StoredFormat::half}, std::pair{&scenes[1], StoredFormat::unorm16}}) {
+    const std::vector<PrimitiveFrames> frames = corner_frames(*scene, true);
+    const HeightField heights = test::random_heights(53, 41, 5);
     nref::Options o;
     o.width = 53;
     o.height = 41;
     o.samples = 4;
     o.height_scale = 0.02;
     for (int padding : {0, 3}) {
-      const MeshNormalMap floats = run(scene, frames, &heights, std::nullopt, o, format, 53 * 8, true, false, padding);
-      const MeshNormalMap codes = run(scene, frames, &heights, std::nullopt, o, format, 53 * 8, true, true, padding);
+      const MeshNormalMap floats = run(*scene, frames, &heights, std::nullopt, o, format, 53 * 8, true, false, padding);
+      const MeshNormalMap codes = run(*scene, frames, &heights, std::nullopt, o, format, 53 * 8, true, true, padding);
       ASSERT_TRUE(codes.map.codes);
       ASSERT_FALSE(floats.map.codes);
       ASSERT_EQ(codes.map.floats_per_texel, (floats.map.floats_per_texel + 1) / 2);
@@ -270,7 +282,7 @@ TEST_F(MeshNormalTest, CompactMapHoldsTheSameValues) {
             ADD_FAILURE() << "texel " << t << " channel " << k << ": " << value << " against " << f[k];
         }
       }
-      EXPECT_EQ(differ, 0) << "format " << int(format) << " padding " << padding;
+      EXPECT_EQ(differ, 0) << scene->file << " format " << int(format) << " padding " << padding;
       EXPECT_EQ(codes.stats.covered_texels, floats.stats.covered_texels);
       EXPECT_EQ(codes.stats.ts_loss.mean_deg, floats.stats.ts_loss.mean_deg);
       EXPECT_EQ(codes.stats.os_loss.max_deg, floats.stats.os_loss.max_deg);
