@@ -136,8 +136,10 @@ void pack_codes(const std::vector<MapCode>& codes, const float* from, std::size_
                 std::size_t kept) {
   for (std::size_t x = 0; x < count; ++x, from += floats, to += kept) {
     std::uint16_t packed[2 * kMaxPassFloats] = {};
-    for (std::size_t c = 0; c < codes.size(); ++c)
-      packed[c] = codes[c] == MapCode::half ? half_bits(from[c]) : std::uint16_t(std::clamp(from[c], 0.0f, 65535.0f));
+    for (std::size_t c = 0; c < codes.size(); ++c) {
+      const float v = from[c];
+      packed[c] = codes[c] == MapCode::half ? half_bits(v) : v > 0.0f ? std::uint16_t(std::min(v, 65535.0f)) : 0;
+    }
     std::memcpy(to, packed, kept * sizeof(float));
   }
 }
