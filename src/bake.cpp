@@ -230,21 +230,13 @@ void prepare_pipelines(VulkanContext& context, const BakeRequest& request, const
     shading_pipeline(context, frames, request.samples);
   }
   if (mesh_normals && sizes.width > 0 && sizes.height > 0) {
-    MeshNormalJob guess;  // the fields the pipeline depends on, as write_mesh_normal_maps sets them
+    MeshNormalJob guess = mesh_normal_options(request);  // as write_mesh_normal_maps bakes, with the sizes
     if (!request.analytic_height.empty()) guess.height.analytic = parse_analytic_field(request.analytic_height);
     guess.height.width = sizes.height_width;
     guess.height.height = sizes.height_height;
     guess.height.scale = request.invert_height ? -double(request.height_scale) : double(request.height_scale);
     guess.width = sizes.width;
     guess.height_texels = sizes.height;
-    guess.samples = request.samples;
-    const StoredFormats formats = stored_formats(request);
-    guess.ts_format = formats.ts;
-    guess.os_format = formats.os;
-    guess.normal_y = request.normal_y;
-    guess.encoding = request.encoding;
-    guess.bitangent = request.bitangent;
-    guess.want_os = !request.normal_os_path.empty();
     prepare_mesh_normal_pipeline(context, guess);
   }
 }

@@ -107,6 +107,22 @@ StoredFormats stored_formats(const BakeRequest& request) {
   return f;
 }
 
+MeshNormalJob mesh_normal_options(const BakeRequest& request) {
+  MeshNormalJob job;
+  job.samples = request.samples;
+  job.padding = request.padding;
+  const StoredFormats formats = stored_formats(request);
+  job.ts_format = formats.ts;
+  job.os_format = formats.os;
+  job.normal_y = request.normal_y;
+  job.encoding = request.encoding;
+  job.bitangent = request.bitangent;
+  job.want_os = !request.normal_os_path.empty();
+  job.max_band_texels = request.max_band_texels;
+  job.compact_map = compact_normal_map(request);
+  return job;
+}
+
 bool compact_normal_map(const BakeRequest& request) {
   const StoredFormats f = stored_formats(request);
   return (!request.normal_ts_path.empty() || !request.normal_os_path.empty()) && f.ts != StoredFormat::float32 &&
@@ -116,24 +132,13 @@ bool compact_normal_map(const BakeRequest& request) {
 NormalOutcome write_mesh_normal_maps(VulkanContext& context, const BakeRequest& request, const NormalOutputsJob& job) {
   NormalOutcome outcome;
   const bool ts = !request.normal_ts_path.empty(), os = !request.normal_os_path.empty();
-  MeshNormalJob bake;
+  MeshNormalJob bake = mesh_normal_options(request);
   bake.scene = job.scene;
   bake.frames = job.frames;
   bake.height = job.height;
   bake.width = job.width;
   bake.height_texels = job.height_texels;
-  bake.samples = request.samples;
-  bake.padding = request.padding;
-  const StoredFormats formats = stored_formats(request);
-  bake.ts_format = formats.ts;
-  bake.os_format = formats.os;
-  bake.normal_y = request.normal_y;
-  bake.encoding = request.encoding;
-  bake.bitangent = request.bitangent;
-  bake.want_os = os;
-  bake.max_band_texels = request.max_band_texels;
   bake.prepared_map = job.prepared_map;
-  bake.compact_map = compact_normal_map(request);
   Clock::time_point t = Clock::now();
   MeshNormalMap result = bake_mesh_normals(context, bake);
   if (job.device_done) job.device_done();

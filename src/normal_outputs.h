@@ -54,6 +54,10 @@ struct StoredFormats {
 };
 StoredFormats stored_formats(const BakeRequest& request);
 
+// The options of the mesh normal bake `request` asks for (everything but the scene, the height and the
+// sizes): what write_mesh_normal_maps bakes with, and what a guess of its pipeline starts from.
+MeshNormalJob mesh_normal_options(const BakeRequest& request);
+
 // Whether the bake's map is kept in 16-bit codes (MeshNormalJob::compact_map): no output stores floats.
 bool compact_normal_map(const BakeRequest& request);
 

@@ -113,20 +113,33 @@ ListItem list_item(const TriangleSetup& setup, std::int32_t local) {
   return item;
 }
 
-// Whether the oriented triangle `item` may cover a sample point of the rectangle [x0, x1] x [y0, y1]
-// (sample coordinates, 1/768 texel): false when some edge function is negative at every point of it.
-// An edge function is linear, so its largest value on the rectangle is at a corner, picked by the signs
-// of the edge's direction; a sample is inside only where every edge function is >= 0 (docs/conventions.md),
-// so a tile that fails this for a triangle never has that triangle as an owner. Exact in int64: corners
-// lie within 2^30 (KILN_RASTER_COORD_LIMIT), so each product is below 2^62.
+// Edge function k of the oriented triangle `item` at the corner of the rectangle [x0, x1] x [y0, y1]
+// (sample coordinates, 1/768 texel) where it is largest (`largest`) or smallest: an edge function is
+// linear, so its extremes on the rectangle are at corners, picked by the signs of the edge's direction.
+// Exact in int64: corners lie within 2^30 (KILN_RASTER_COORD_LIMIT), so each product is below 2^62.
+std::int64_t edge_extreme(const ListItem& item, int k, bool largest, std::int64_t x0, std::int64_t x1, std::int64_t y0,
+                          std::int64_t y1) {
+  const int from = (k + 1) % 3, to = (k + 2) % 3;
+  const std::int64_t fx = item.corners[2 * from], fy = item.corners[2 * from + 1];
+  const std::int64_t ex = item.corners[2 * to] - fx, ey = item.corners[2 * to + 1] - fy;
+  const std::int64_t y = (ex > 0) == largest ? y1 : y0, x = (ey > 0) == largest ? x0 : x1;
+  return ex * (y - fy) - ey * (x - fx);
+}
+
+// Whether `item` may cover a sample point of the rectangle: false when some edge function is negative at
+// every point of it. A sample is inside only where every edge function is >= 0 (docs/conventions.md), so a
+// tile that fails this for a triangle never has that triangle as an owner.
 bool may_cover(const ListItem& item, std::int64_t x0, std::int64_t x1, std::int64_t y0, std::int64_t y1) {
-  for (int k = 0; k < 3; ++k) {
-    const int from = (k + 1) % 3, to = (k + 2) % 3;
-    const std::int64_t fx = item.corners[2 * from], fy = item.corners[2 * from + 1];
-    const std::int64_t ex = item.corners[2 * to] - fx, ey = item.corners[2 * to + 1] - fy;
-    const std::int64_t largest = ex * ((ex > 0 ? y1 : y0) - fy) - ey * ((ey > 0 ? x0 : x1) - fx);
-    if (largest < 0) return false;
-  }
+  for (int k = 0; k < 3; ++k)
+    if (edge_extreme(item, k, true, x0, x1, y0, y1) < 0) return false;
+  return true;
+}
+
+// Whether `item` covers every sample point of the rectangle: every edge function is > 0 where it is
+// smallest (so the tie rule does not matter).
+bool covers_all(const ListItem& item, std::int64_t x0, std::int64_t x1, std::int64_t y0, std::int64_t y1) {
+  for (int k = 0; k < 3; ++k)
+    if (edge_extreme(item, k, false, x0, x1, y0, y1) <= 0) return false;
   return true;
 }
 
@@ -159,19 +172,6 @@ void clear_mask(const FrameMap& map, float* texel, std::size_t mask) {
   }
   const std::uint16_t zero = 0;
   std::memcpy(reinterpret_cast<char*>(texel) + 2 * mask, &zero, sizeof zero);
-}
-
-// Whether the oriented triangle `item` covers every sample point of the rectangle: every edge function
-// is > 0 at the corner where it is smallest (so ties do not matter). Exact as may_cover.
-bool covers_all(const ListItem& item, std::int64_t x0, std::int64_t x1, std::int64_t y0, std::int64_t y1) {
-  for (int k = 0; k < 3; ++k) {
-    const int from = (k + 1) % 3, to = (k + 2) % 3;
-    const std::int64_t fx = item.corners[2 * from], fy = item.corners[2 * from + 1];
-    const std::int64_t ex = item.corners[2 * to] - fx, ey = item.corners[2 * to + 1] - fy;
-    const std::int64_t smallest = ex * ((ex > 0 ? y0 : y1) - fy) - ey * ((ey > 0 ? x1 : x0) - fx);
-    if (smallest <= 0) return false;
-  }
-  return true;
 }
 
 // One dispatched tile of a band: its rectangle (image texels) and its list in the band's list array.

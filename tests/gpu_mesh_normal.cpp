@@ -188,20 +188,27 @@ TEST_F(MeshNormalTest, AlignedWindowGivesTheSameBits) {
   }
 }
 
-// Background (docs/conventions.md): an uncovered texel holds +z encoded ((0.5, 0.5, 1) unorm, (0, 0, 1)
-// signed) and 0 in object space, whether its tile was dispatched (the shader writes it) or no triangle
-// touches its tile (the stage fills it), in every stored format.
-TEST_F(MeshNormalTest, BackgroundIsTheSameInEveryTile) {
+// One right triangle whose UVs span [0, extent] in the texture's top-left corner: most of the atlas's
+// tiles are touched by no triangle.
+Scene corner_triangle(double extent) {
   Scene scene;
   scene.file = "corner triangle";
   ScenePrimitive p;
   p.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
   p.normals.assign(3, glm::dvec3(0, 0, 1));
-  p.uvs = {{0.0, 0.0}, {0.2, 0.0}, {0.0, 0.2}};
+  p.uvs = {{0.0, 0.0}, {extent, 0.0}, {0.0, extent}};
   p.indices = {0, 1, 2};
   p.mode = "triangles";
   scene.primitives.push_back(std::move(p));
   scene.triangles = 1;
+  return scene;
+}
+
+// Background (docs/conventions.md): an uncovered texel holds +z encoded ((0.5, 0.5, 1) unorm, (0, 0, 1)
+// signed) and 0 in object space, whether its tile was dispatched (the shader writes it) or no triangle
+// touches its tile (the stage fills it), in every stored format.
+TEST_F(MeshNormalTest, BackgroundIsTheSameInEveryTile) {
+  const Scene scene = corner_triangle(0.2);
   const std::vector<PrimitiveFrames> frames = corner_frames(scene, true);
   struct Variant {
     StoredFormat format;
@@ -243,17 +250,7 @@ TEST_F(MeshNormalTest, BackgroundIsTheSameInEveryTile) {
 // the values of the float map, padded the same, with the same figures.
 TEST_F(MeshNormalTest, CompactMapHoldsTheSameValues) {
   // A sphere, and a triangle in one corner (most tiles not dispatched: their background is packed too).
-  Scene corner;
-  corner.file = "corner triangle";
-  ScenePrimitive p;
-  p.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
-  p.normals.assign(3, glm::dvec3(0, 0, 1));
-  p.uvs = {{0.0, 0.0}, {0.3, 0.0}, {0.0, 0.3}};
-  p.indices = {0, 1, 2};
-  p.mode = "triangles";
-  corner.primitives.push_back(std::move(p));
-  corner.triangles = 1;
-  const Scene scenes[] = {test::uv_sphere(12, 7, glm::dmat4(1.0)), corner};
+  const Scene scenes[] = {test::uv_sphere(12, 7, glm::dmat4(1.0)), corner_triangle(0.3)};
   for (const auto& [scene, format] : {std::pair{&scenes[0], StoredFormat::half}, std::pair{&scenes[0], StoredFormat::unorm16},
                                       std::pair{&scenes[1], StoredFormat::half}, std::pair{&scenes[1], StoredFormat::unorm16}}) {
     const std::vector<PrimitiveFrames> frames = corner_frames(*scene, true);
