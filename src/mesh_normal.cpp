@@ -236,7 +236,9 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
       fail(ErrorCode::usage, "", "a compact normal map holds half or unorm16 values only");
     const MapCode ts = job.ts_format == StoredFormat::unorm16 ? MapCode::integer : MapCode::half;
     const MapCode os = job.os_format == StoredFormat::unorm16 ? MapCode::integer : MapCode::half;
-    pass.map_codes = {ts, ts, ts, MapCode::half};  // the mask + 2 * flags: small multiples of 1/16, exact
+    // The mask + 2 * flags as a half: exact at 1, 4 and 16 samples (multiples of 1/16 below 8), rounded
+    // at 9; only its sign is read from the map (coverage, padding's seeds), and no file stores it.
+    pass.map_codes = {ts, ts, ts, MapCode::half};
     if (job.want_os) pass.map_codes.insert(pass.map_codes.end(), {os, os, os});
   }
   // The figures, over covered texels, as the bands arrive.
