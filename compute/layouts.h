@@ -140,6 +140,13 @@ KILN_STRUCT UvRasterPush {
 
 // uv_raster_jfa.comp: workgroups of 64 texels of one row; a dispatch covers up to this many rectangles.
 #define KILN_JFA_GROUP_X 64
+// uv_raster_jfa.comp's specialization constant 0: a jump-flooding step, or the exact two-pass search of
+// a small padding (columns, then rows).
+#define KILN_JFA_MODE_STEP 0
+#define KILN_JFA_MODE_COLUMNS 1
+#define KILN_JFA_MODE_ROWS 2
+// Paddings up to this many texels use the exact two-pass search (its loads grow with the padding).
+#define KILN_PAD_SEPARABLE_MAX 32
 #define KILN_JFA_MAX_RECTS_PER_DISPATCH 65535
 
 // Push constants of uv_raster_jfa.comp: one jump-flooding pass with offsets of `step` texels over a

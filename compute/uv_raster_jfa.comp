@@ -22,6 +22,14 @@ layout(set = 0, binding = 2, rgba32i) uniform readonly iimageBuffer rects;
 
 layout(push_constant) uniform Push { UvJfaPush p; };
 
+// KILN_JFA_MODE_STEP: one pass of jump flooding, `step` texels. For a finite padding K = `step` (small):
+// KILN_JFA_MODE_COLUMNS writes, per texel, the window row of the nearest covered texel in its column within
+// K rows (-1: none; at equal distance the upper, the smaller index), and KILN_JFA_MODE_ROWS, reading those,
+// the nearest covered texel within K columns: exactly the nearest seed within K along each axis, so
+// exactly the nearest within distance K, with jump flooding's tie rule (the nearest seed s lies in some
+// column c, whose column-nearest is at least as near; among equal distances the smaller packed index).
+layout(constant_id = 0) const int MODE = KILN_JFA_MODE_STEP;
+
 // Squared distance between texel centres: at most 2 * 32767^2, which fits a uint.
 uint distance2(int seed, ivec2 texel) {
   ivec2 d = ivec2(seed & 0xffff, seed >> 16) - texel;
@@ -34,6 +42,35 @@ void main() {
   int x = rect.x + int(gl_GlobalInvocationID.x);
   int row = rect.y + int(gl_GlobalInvocationID.y);
   ivec2 texel = ivec2(x, p.window_y0 + row);
+  if (MODE == KILN_JFA_MODE_COLUMNS) {
+    int found = imageLoad(seeds_in, row * p.width + x).r >= 0 ? row : -1;
+    for (int d = 1; d <= p.step && found < 0; ++d) {
+      if (row - d >= 0 && imageLoad(seeds_in, (row - d) * p.width + x).r >= 0) found = row - d;
+      else if (row + d < p.rows && imageLoad(seeds_in, (row + d) * p.width + x).r >= 0) found = row + d;
+    }
+    imageStore(seeds_out, row * p.width + x, ivec4(found, 0, 0, 0));
+    return;
+  }
+  if (MODE == KILN_JFA_MODE_ROWS) {
+    int best = -1;
+    uint best_d = 0xffffffffu;
+    for (int dx = 0; dx <= p.step && uint(dx * dx) <= best_d; ++dx) {
+      for (int side = -1; side <= 1; side += 2) {
+        int c = x + side * dx;
+        if ((dx == 0 && side > 0) || c < 0 || c >= p.width) continue;
+        int r = imageLoad(seeds_in, row * p.width + c).r;
+        if (r < 0) continue;
+        int seed = ((p.window_y0 + r) << 16) | c;
+        uint d = distance2(seed, texel);
+        if (d < best_d || (d == best_d && seed < best)) {
+          best = seed;
+          best_d = d;
+        }
+      }
+    }
+    imageStore(seeds_out, row * p.width + x, ivec4(best, 0, 0, 0));
+    return;
+  }
   int best = imageLoad(seeds_in, row * p.width + x).r;
   uint best_d = best < 0 ? 0xffffffffu : distance2(best, texel);
   if (best_d != 0u) {  // a covered texel is its own nearest seed

@@ -315,6 +315,8 @@ class Rasterizer {
     context_.destroy(coverage_);
     for (ComputePipeline& p : shading_) context_.destroy(p);
     context_.destroy(jfa_);
+    context_.destroy(pad_columns_);
+    context_.destroy(pad_rows_);
   }
 
   std::vector<FrameMap> run();
@@ -341,7 +343,7 @@ class Rasterizer {
   std::span<const ShadingPass> passes_;
   bool staged_ = false;
   std::uint64_t texel_limit_ = 0;
-  ComputePipeline coverage_{}, jfa_{};
+  ComputePipeline coverage_{}, jfa_{}, pad_columns_{}, pad_rows_{};
   std::vector<ComputePipeline> shading_;
   bool fused_ = false;  // one shading pass that finds its owners itself: no coverage pass
 
@@ -866,7 +868,25 @@ void Rasterizer::pad(std::vector<FrameMap>& maps) {
 
   const VkDescriptorType bindings[] = {VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER,
                                        VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER};
-  jfa_ = context_.create_compute_pipeline(shader_code(ShaderId::uv_raster_jfa), bindings, sizeof(gpu::UvJfaPush), {});
+  // A small finite padding: the exact two-pass search (columns, then rows; uv_raster_jfa.comp), fewer
+  // loads than jump flooding's passes; else jump flooding.
+  const bool separable = !all && reach <= KILN_PAD_SEPARABLE_MAX;
+  struct FloodPass {
+    const ComputePipeline* pipeline;
+    int step;
+  };
+  std::vector<FloodPass> flood;
+  if (separable) {
+    const SpecializationConstant columns{0, KILN_JFA_MODE_COLUMNS}, rows{0, KILN_JFA_MODE_ROWS};
+    pad_columns_ = context_.create_compute_pipeline(shader_code(ShaderId::uv_raster_jfa), bindings,
+                                                    sizeof(gpu::UvJfaPush), {&columns, 1});
+    pad_rows_ = context_.create_compute_pipeline(shader_code(ShaderId::uv_raster_jfa), bindings, sizeof(gpu::UvJfaPush),
+                                                 {&rows, 1});
+    flood = {{&pad_columns_, int(reach)}, {&pad_rows_, int(reach)}};
+  } else {
+    jfa_ = context_.create_compute_pipeline(shader_code(ShaderId::uv_raster_jfa), bindings, sizeof(gpu::UvJfaPush), {});
+    for (int step : steps) flood.push_back({&jfa_, step});
+  }
   // Seeds ping-pong between a and b, both starting as the host's seeds (b by a copy); on a staged device
   // the host fills `upload` and reads `readback`. The rectangles are few: the device reads them where the
   // host writes them.
@@ -889,12 +909,13 @@ void Rasterizer::pad(std::vector<FrameMap>& maps) {
   context_.create_texel_view(rects, VK_FORMAT_R32G32B32A32_SINT);
   const DescriptorResource ab[] = {{a.view, VK_NULL_HANDLE}, {b.view, VK_NULL_HANDLE}, {rects.view, VK_NULL_HANDLE}};
   const DescriptorResource ba[] = {{b.view, VK_NULL_HANDLE}, {a.view, VK_NULL_HANDLE}, {rects.view, VK_NULL_HANDLE}};
-  jfa_sets_[0] = context_.allocate_descriptor_set(jfa_, ab);
-  jfa_sets_[1] = context_.allocate_descriptor_set(jfa_, ba);
+  // Pass k reads jfa_sets_[k % 2]'s first buffer and writes its second: a -> b, b -> a, ...
+  jfa_sets_[0] = context_.allocate_descriptor_set(*flood[0].pipeline, ab);
+  jfa_sets_[1] = context_.allocate_descriptor_set(*flood[flood.size() > 1 ? 1 : 0].pipeline, ba);
   jfa_commands_ = context_.allocate_command_buffer();
   jfa_fence_ = context_.create_fence(false);
   VkQueryPool queries = context_.create_timestamp_pool(2);
-  const Buffer& last = steps.size() % 2 ? b : a;  // the buffer the final pass writes
+  const Buffer& last = flood.size() % 2 ? b : a;  // the buffer the final pass writes
   Buffer& fill = staged_ ? upload : a;
   const Buffer& result = staged_ ? readback : last;
 
@@ -931,16 +952,18 @@ void Rasterizer::pad(std::vector<FrameMap>& maps) {
       record_memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
                      VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
     }
-    vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_COMPUTE, jfa_.pipeline);
     if (queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, queries, 0);
-    for (std::size_t k = 0; k < steps.size(); ++k) {
+    for (std::size_t k = 0; k < flood.size(); ++k) {
       if (k > 0)  // the previous pass's output is this pass's input, and its input this pass's output
         record_memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT,
                        VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
-      vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_COMPUTE, jfa_.layout, 0, 1, &jfa_sets_[k % 2], 0, nullptr);
+      const ComputePipeline& pipeline = *flood[k].pipeline;
+      if (k == 0 || flood[k - 1].pipeline != flood[k].pipeline)
+        vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.pipeline);
+      vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout, 0, 1, &jfa_sets_[k % 2], 0, nullptr);
       for (std::size_t first = 0; first < window.rects.size(); first += KILN_JFA_MAX_RECTS_PER_DISPATCH) {
-        gpu::UvJfaPush push{W, wy1 - wy0, wy0, steps[k], std::int32_t(first)};
-        vkCmdPushConstants(cb, jfa_.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof push, &push);
+        gpu::UvJfaPush push{W, wy1 - wy0, wy0, flood[k].step, std::int32_t(first)};
+        vkCmdPushConstants(cb, pipeline.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof push, &push);
         vkCmdDispatch(cb, std::uint32_t((window.max_width + KILN_JFA_GROUP_X - 1) / KILN_JFA_GROUP_X),
                       std::uint32_t(window.max_height),
                       std::uint32_t(std::min<std::size_t>(KILN_JFA_MAX_RECTS_PER_DISPATCH, window.rects.size() - first)));

@@ -432,12 +432,14 @@ TEST_F(UvRaster, PaddingCopiesTheNearestCoveredTexel) {
   o.height = 64;
   o.padding = 0;
   const FrameMap unpadded = bake(islands, o);
-  // Small tiles leave tiles out of padding's reach (not computed at all), small bands make many windows.
+  // Small tiles leave tiles out of padding's reach (not computed at all), small bands make many windows;
+  // paddings up to KILN_PAD_SEPARABLE_MAX take the exact two-pass search, larger ones jump flooding.
   struct Case {
     int padding, tile;
     std::int64_t band;
   };
-  for (Case c : {Case{1, 64, 0}, Case{3, 64, 0}, Case{7, 64, 0}, Case{3, 8, 0}, Case{2, 5, 500}, Case{9, 16, 2000}}) {
+  for (Case c : {Case{1, 64, 0}, Case{3, 64, 0}, Case{7, 64, 0}, Case{3, 8, 0}, Case{2, 5, 500}, Case{9, 16, 2000},
+                 Case{16, 8, 0}, Case{KILN_PAD_SEPARABLE_MAX, 8, 4000}, Case{KILN_PAD_SEPARABLE_MAX + 1, 8, 0}}) {
     o.padding = c.padding;
     o.max_tile = c.tile;
     o.max_band_texels = c.band;
