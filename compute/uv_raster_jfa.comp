@@ -3,7 +3,8 @@
 // Voronoi diagram and distance transform") over a window of whole image rows. Each texel keeps the
 // nearest of the seeds held by itself and its 8 neighbours `step` texels away, so that after passes of
 // step 2^k ... 1 every background texel knows (almost always exactly) its nearest covered texel: the
-// source of its padding (docs/conventions.md, "UV rasterization and frames").
+// source of its padding (docs/conventions.md, "UV rasterization and frames"). A small padding takes the
+// exact two-pass search below instead (MODE).
 //
 // A seed is the covered texel's position packed as (y << 16) | x, -1 for none: decoding it costs shifts
 // (no integer division), and comparing packed values orders seeds as their linear indices y * W + x,

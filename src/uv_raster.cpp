@@ -1,6 +1,6 @@
 // uv_raster: a mesh's UV layout -> owner map (coverage, compute/uv_raster.comp) -> shading passes (the
-// frames, compute/uv_raster_frames.comp, and any other ShadingPass) on the device, then padding by jump
-// flooding (compute/uv_raster_jfa.comp). The rules are docs/conventions.md, "UV rasterization and
+// frames, compute/uv_raster_frames.comp, and any other ShadingPass) on the device, then padding by an exact
+// two-pass search or jump flooding (compute/uv_raster_jfa.comp). The rules are docs/conventions.md, "UV rasterization and
 // frames"; tests/raster_reference.cpp is their independent CPU implementation.
 //
 // The host snaps each triangle's UVs to the 1/768-texel grid, derives its tie flags (top-left rule) and
