@@ -1,7 +1,7 @@
 // uv_raster: a mesh's UV layout -> owner map (coverage, compute/uv_raster.comp) -> shading passes (the
-// frames, compute/uv_raster_frames.comp, and any other ShadingPass) on the device, then padding by an exact
-// two-pass search or jump flooding (compute/uv_raster_jfa.comp). The rules are docs/conventions.md, "UV rasterization and
-// frames"; tests/raster_reference.cpp is their independent CPU implementation.
+// frames, compute/uv_raster_frames.comp, and any other ShadingPass) on the device, then padding by an
+// exact two-pass search or jump flooding (compute/uv_raster_jfa.comp). The rules are docs/conventions.md,
+// "UV rasterization and frames"; tests/raster_reference.cpp is their independent CPU implementation.
 //
 // The host snaps each triangle's UVs to the 1/768-texel grid, derives its tie flags (top-left rule) and
 // its texel box, and bins it into square tiles by that box. Bands of whole rows are rasterized in turn
@@ -9,8 +9,8 @@
 // band k); each band is one command buffer: the coverage dispatches over the band's non-empty tiles,
 // each workgroup reading its tile's list and writing the owners of its texels' samples, a barrier, then
 // each shading pass's dispatches over the same tiles. With a single shading pass there is no coverage
-// dispatch and no owner map: the pass finds its owners itself (FrameOptions::fuse_coverage). Tiles
-// nobody touches are never dispatched, and their texels stay zero, as the result vectors start.
+// dispatch and no owner map: the pass finds its owners itself (FrameOptions::fuse_coverage). Tiles no
+// triangle may cover are never dispatched; their texels take the pass's background value.
 #include "uv_raster.h"
 
 #include <algorithm>
