@@ -307,7 +307,8 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
   const bool mesh_normals = normals_asked && !uses_unit_quad_stage(request);
   const EarlySizes sizes = mesh_normals ? early_sizes(request) : EarlySizes{};
   std::future<std::unique_ptr<VulkanContext>> early_device;
-  const bool needs_device = std::any_of(plan.begin(), plan.end(), [](const PlannedStage& p) { return p.name == "device" && p.run; });
+  const bool needs_device =
+      std::any_of(plan.begin(), plan.end(), [](const PlannedStage& p) { return p.name == "device" && p.run; });
   if (!shared && needs_device && !(normals_asked && uses_unit_quad_stage(request)))
     early_device = std::async(std::launch::async, [&request, sizes, mesh_normals, solid = solid ? &*solid : nullptr] {
       std::unique_ptr<VulkanContext> created = VulkanContext::create({request.device, request.validate});

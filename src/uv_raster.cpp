@@ -817,7 +817,8 @@ void Rasterizer::pad(std::vector<FrameMap>& maps) {
   // span (no path leaves it).
   const int halo = all ? 0 : int(std::min<std::int64_t>(reach, H));
   // At least 2 * halo rows a band, so that a small --band-texels does not redo each row many times.
-  const int band_rows = all ? H : int(std::min<std::int64_t>(std::max<std::int64_t>(budget / W - 2 * std::int64_t(halo), std::max(1, 2 * halo)), H));
+  const std::int64_t fitting = budget / W - 2 * std::int64_t(halo);
+  const int band_rows = all ? H : int(std::min<std::int64_t>(std::max<std::int64_t>(fitting, std::max(1, 2 * halo)), H));
   const int max_run = std::max(KILN_JFA_GROUP_X, (T + KILN_JFA_GROUP_X - 1) / KILN_JFA_GROUP_X * KILN_JFA_GROUP_X);
   struct Window {
     int y0, y1, wy0, wy1;
@@ -1036,9 +1037,11 @@ void validate(std::span<const ShadingPass> passes) {
     const int kept = p.map_floats > 0 ? p.map_floats : p.output_floats;
     if (p.mask_channel < 0 || p.mask_channel >= kept)
       bad("mask channel " + std::to_string(p.mask_channel) + " is not one of its kept floats");
-    if (!p.map_codes.empty() && (int(p.map_codes.size()) != kept || p.map_codes[std::size_t(p.mask_channel)] != MapCode::half))
+    if (!p.map_codes.empty() &&
+        (int(p.map_codes.size()) != kept || p.map_codes[std::size_t(p.mask_channel)] != MapCode::half))
       bad("map codes need one per kept float (" + std::to_string(kept) + "), the mask's half");
-    if (!p.background.empty() && (int(p.background.size()) != kept || p.background[std::size_t(p.mask_channel)] != 0.0f))
+    if (!p.background.empty() &&
+        (int(p.background.size()) != kept || p.background[std::size_t(p.mask_channel)] != 0.0f))
       bad("background needs its " + std::to_string(kept) + " kept floats, mask 0");
     for (const SpecializationConstant& c : p.constants)
       if (c.id == KILN_SPEC_SAMPLES_PER_AXIS) bad("specialization constant id 0 is the stage's (samples per axis)");

@@ -62,7 +62,8 @@ class MeshNormalTest : public test::DeviceTest {
 
   MeshNormalMap run(const Scene& scene, const std::vector<PrimitiveFrames>& frames, const HeightField* field,
                     std::optional<AnalyticField> analytic, const nref::Options& o, StoredFormat format,
-                    std::int64_t band_texels = 0, bool aligned_window = true, bool compact_map = false, int padding = 0) {
+                    std::int64_t band_texels = 0, bool aligned_window = true, bool compact_map = false,
+                    int padding = 0) {
     MeshNormalJob job;
     job.scene = &scene;
     job.frames = &frames;
@@ -216,9 +217,11 @@ TEST_F(MeshNormalTest, BackgroundIsTheSameInEveryTile) {
     NormalY y;
     float ts[3];
   };
-  for (const Variant& v : {Variant{StoredFormat::float32, Encoding::unorm, NormalY::up, {0.5f, 0.5f, 1.0f}},
-                           Variant{StoredFormat::half, Encoding::signed_values, NormalY::down, {0.0f, -0.0f, 1.0f}},
-                           Variant{StoredFormat::unorm16, Encoding::unorm, NormalY::down, {32768.0f, 32768.0f, 65535.0f}}}) {
+  const Variant variants[] = {
+      {StoredFormat::float32, Encoding::unorm, NormalY::up, {0.5f, 0.5f, 1.0f}},
+      {StoredFormat::half, Encoding::signed_values, NormalY::down, {0.0f, -0.0f, 1.0f}},
+      {StoredFormat::unorm16, Encoding::unorm, NormalY::down, {32768.0f, 32768.0f, 65535.0f}}};
+  for (const Variant& v : variants) {
     nref::Options o;
     o.width = 64;
     o.height = 48;
@@ -251,8 +254,9 @@ TEST_F(MeshNormalTest, BackgroundIsTheSameInEveryTile) {
 TEST_F(MeshNormalTest, CompactMapHoldsTheSameValues) {
   // A sphere, and a triangle in one corner (most tiles not dispatched: their background is packed too).
   const Scene scenes[] = {test::uv_sphere(12, 7, glm::dmat4(1.0)), corner_triangle(0.3)};
-  for (const auto& [scene, format] : {std::pair{&scenes[0], StoredFormat::half}, std::pair{&scenes[0], StoredFormat::unorm16},
-                                      std::pair{&scenes[1], StoredFormat::half}, std::pair{&scenes[1], StoredFormat::unorm16}}) {
+  for (const auto& [scene, format] :
+       {std::pair{&scenes[0], StoredFormat::half}, std::pair{&scenes[0], StoredFormat::unorm16},
+        std::pair{&scenes[1], StoredFormat::half}, std::pair{&scenes[1], StoredFormat::unorm16}}) {
     const std::vector<PrimitiveFrames> frames = corner_frames(*scene, true);
     const HeightField heights = test::random_heights(53, 41, 5);
     nref::Options o;
