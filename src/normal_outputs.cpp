@@ -44,14 +44,6 @@ std::uint64_t write_map(const FrameMap& map, int first, const std::filesystem::p
     layout.channels = 3;
     for (const Attribute& a : attributes) layout.attributes.emplace_back(a.name, a.value);
     PngWriter writer(path, layout);
-    if (map.codes) {  // the unorm16 integers themselves
-      const std::size_t texel = std::size_t(map.floats_per_texel) * sizeof(float);
-      writer.write_rows(0, H,
-                        reinterpret_cast<const std::uint16_t*>(reinterpret_cast<const char*>(map.texels.data()) +
-                                                               2 * std::size_t(first)),
-                        texel, texel * std::size_t(W));
-      return writer.finish();
-    }
     for (int y = 0; y < H; y += kWriteRows) {
       const int n = std::min(kWriteRows, H - y);
       extract_rgb(map, first, format, y, n, rows);

@@ -763,17 +763,6 @@ void Rasterizer::pad(std::vector<FrameMap>& maps) {
   const std::int64_t reach = all ? std::max(W, H) - 1 : o_.padding;  // the largest offset along an axis
   const std::int64_t budget = o_.max_band_texels > 0 ? o_.max_band_texels : kDefaultPaddingTexels;
 
-  // Steps 2^k .. 1 with 2^(k + 1) - 1 >= reach, then a second round of steps min(2^k, 16) .. 1. Plain JFA
-  // leaves a few texels with a seed that is not the nearest (near Voronoi edges, where a nearer seed's
-  // cell is narrow). Measured against brute force on 2.3 million padded texels of random islands and
-  // slivers (160x120 to 200x200): plain JFA missed 334, JFA+2 (Rong & Tan) 143, 1+JFA+2 10, this schedule
-  // none (nor on 34 million more).
-  std::vector<int> steps;
-  int largest = 1;
-  while (2 * std::int64_t(largest) <= reach) largest *= 2;
-  for (int step = largest; step >= 1; step /= 2) steps.push_back(step);
-  for (int step = std::min(largest, 16); step >= 1; step /= 2) steps.push_back(step);
-
   // The tiles to compute. With a finite padding, only background texels change, and the seed a
   // background texel takes lies within `padding` of it, as does every texel on a jump-flooding path
   // between them (it lies between the two along each axis): so only tiles within ceil(padding / tile)
@@ -885,8 +874,16 @@ void Rasterizer::pad(std::vector<FrameMap>& maps) {
                                                  {&rows, 1});
     flood = {{&pad_columns_, int(reach)}, {&pad_rows_, int(reach)}};
   } else {
+    // Steps 2^k .. 1 with 2^(k + 1) - 1 >= reach, then a second round of steps min(2^k, 16) .. 1. Plain JFA
+    // leaves a few texels with a seed that is not the nearest (near Voronoi edges, where a nearer seed's
+    // cell is narrow). Measured against brute force on 2.3 million padded texels of random islands and
+    // slivers (160x120 to 200x200): plain JFA missed 334, JFA+2 (Rong & Tan) 143, 1+JFA+2 10, this
+    // schedule none (nor on 34 million more).
     jfa_ = context_.create_compute_pipeline(shader_code(ShaderId::uv_raster_jfa), bindings, sizeof(gpu::UvJfaPush), {});
-    for (int step : steps) flood.push_back({&jfa_, step});
+    int largest = 1;
+    while (2 * std::int64_t(largest) <= reach) largest *= 2;
+    for (int step = largest; step >= 1; step /= 2) flood.push_back({&jfa_, step});
+    for (int step = std::min(largest, 16); step >= 1; step /= 2) flood.push_back({&jfa_, step});
   }
   // Seeds ping-pong between a and b, both starting as the host's seeds (b by a copy); on a staged device
   // the host fills `upload` and reads `readback`. The rectangles are few: the device reads them where the
