@@ -44,6 +44,7 @@ echo "Mesa shader cache: ${MESA_SHADER_CACHE_DIR:-default} (warm after the first
 
 # 1 + 2: the marble volume (run twice: the first compiles the pipeline into Mesa's cache).
 for run in cold warm; do
+  rm -f "$out/marble.exr"
   t=$(timed "$kiln" bake --force --volume "$out/marble.exr" --volume-res "$res" --bounds 0,0,0,4,4,4 --pattern marble \
       --frequency 4 --amplitude 3 --octaves 6 --format float --compression none --report "$out/marble.json" --quiet)
 done
@@ -60,11 +61,13 @@ if [[ ! -f "$sphere" ]]; then
   "$blender" -b --factory-startup --python "$here/blender/bake_normal.py" -- --make-sphere "$sphere" >> "$log" 2>&1
 fi
 for run in cold warm; do
+  rm -f "$out/kiln_turbulence.exr"  # every timed run writes a new file, as Blender's below
   tk=$(timed "$kiln" bake --force --mesh "$sphere" --solid "$out/kiln_turbulence.exr" --pattern turbulence --frequency 4 \
        --octaves 6 --size "$size" --format float --compression none --padding 0 --report "$out/atlas.json" --quiet)
 done
 echo "kiln atlas ${size}^2 turbulence, 6 octaves, float uncompressed EXR: $tk (wall CPU seconds)"
 if [[ $with_blender == 1 ]]; then
+  rm -f "$out/blender_noise.exr"
   tb=$(timed "$blender" -b --factory-startup --python "$here/blender/bake_noise.py" -- --mesh "$sphere" \
        --size "$size" --samples 1 --out "$out/blender_noise.exr")
   echo "Blender 3.4 Emit bake of Noise Texture detail 6, ${size}^2, 1 sample, float uncompressed EXR: $tb (wall CPU seconds)"

@@ -80,6 +80,7 @@ for case in sines sines-hf; do
   truth=(--mesh "$out/sphere.glb" --height "analytic:$case" --height-scale "$scale")
   for s in $samples_list; do
     map="$out/blender_${case}_s$s.exr"
+    rm -f "$map"  # every timed run writes a new file (replacing one frees its blocks inside rename)
     t=$(wall run_blender --mesh "$out/sphere.glb" --height "$out/h_$case.exr" --distance "$scale" \
           --size "$size" --samples "$s" --out "$map")
     # Blender's decode: green up, bitangent per pixel (cross(N, T) of the interpolated frame).
@@ -95,6 +96,7 @@ for case in sines sines-hf; do
       # kiln with its default filter and with the 6th-order stencil made for high-frequency heights.
       for filter in central central6; do
         map="$out/kiln_${case}_${filter}_s$s.exr"
+        rm -f "$map"
         if t=$(wall "$kiln" bake --force --mesh "$out/sphere.glb" --height "$out/h_$case.exr" --height-scale "$scale" \
                  --normal-ts "$map" --size "${size}x$size" --samples "$s" --filter "$filter" --format float \
                  --compression none --quiet); then

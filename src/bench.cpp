@@ -186,12 +186,16 @@ ProcessResult run_process(const std::vector<std::string>& args, bool quiet = fal
 }
 
 // The best of `runs` whole processes: seconds, CPU seconds and memory of the fastest, the spread
-// (slowest - fastest) / fastest that `kiln bench --compare` takes as this row's noise.
-BenchRow timed_process(const std::vector<std::string>& args, int runs, const std::string& what) {
+// (slowest - fastest) / fastest that `kiln bench --compare` takes as this row's noise. `fresh`, when
+// given, is removed before each run, so that every run writes a new file: replacing an existing one
+// frees its blocks inside rename (40-60 ms for 48 MB on ext4 here), a cost of the previous run.
+BenchRow timed_process(const std::vector<std::string>& args, int runs, const std::string& what,
+                       const fs::path& fresh = {}) {
   BenchRow row;
   double slowest = 0;
   row.seconds = 1e30;
   for (int k = 0; k < runs; ++k) {
+    if (!fresh.empty()) fs::remove(fresh);
     const ProcessResult r = run_process(args);
     if (r.status != 0) fail(ErrorCode::internal, what, "the benchmark process failed (exit " + std::to_string(r.status) + ")");
     slowest = std::max(slowest, r.seconds);
@@ -877,7 +881,7 @@ class Bench {
                                            report.string(), "--quiet"};
           if (!options_.device.empty()) args.insert(args.end(), {"--device", options_.device});
           if (!warm) run_process(args), warm = true;  // Mesa's shader cache, the page cache
-          BenchRow row = timed_process(args, quick ? 1 : 2, out.string());
+          BenchRow row = timed_process(args, quick ? 1 : 2, out.string(), out);  // as Blender's, below
           row.name = "pareto: " + plane;
           row.plane = plane;
           row.config = std::string(to_string(filter)) + " s" + std::to_string(samples);
