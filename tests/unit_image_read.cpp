@@ -425,6 +425,37 @@ TEST(ImageRead, ExrScanlineAndTiledHalfFloatUintAsOpenImageIO) {
   mixed.channels = {{"R", Imf::HALF}, {"G", Imf::FLOAT}, {"B", Imf::UINT}};
   write_raw_exr(tmp / "mixed.exr", mixed, seed++);
   expect_same_as_oiio(tmp / "mixed.exr", "openexr");
+
+  // Uncompressed scanlines: read_rows copies 32-bit channels out of the line blocks itself (each
+  // channel at its offset in the file's sorted order, half channels before it counted at 2 bytes).
+  std::vector<RawExr> plain(5);
+  plain[0].channels = {{"Y", Imf::FLOAT}};
+  plain[1].channels = {{"R", Imf::FLOAT}, {"G", Imf::FLOAT}, {"B", Imf::FLOAT}, {"A", Imf::FLOAT}};
+  plain[2].channels = {{"R", Imf::UINT}, {"G", Imf::UINT}};
+  plain[3].channels = {{"A", Imf::HALF}, {"B", Imf::FLOAT}, {"G", Imf::HALF}, {"R", Imf::UINT}, {"Z", Imf::FLOAT}};
+  plain[4].channels = {{"Y", Imf::FLOAT}, {"A", Imf::FLOAT}};
+  plain[4].window = Imath::Box2i(Imath::V2i(-5, 3), Imath::V2i(9, 12));
+  for (std::size_t k = 0; k < plain.size(); ++k) {
+    plain[k].compression = Imf::NO_COMPRESSION;
+    const fs::path path = tmp / ("plain" + std::to_string(k) + ".exr");
+    write_raw_exr(path, plain[k], seed++);
+    expect_same_as_oiio(path, "openexr");
+  }
+  // Each 32-bit channel of the mixed file alone (half channels before it in the line block).
+  const std::unique_ptr<kiln::ImageReader> reader = kiln::open_image(tmp / "plain3.exr", "test image");
+  const kiln::ImageHeader& h = reader->header();
+  const std::vector<float> all = read_all(*reader);
+  const std::size_t n = h.channels.size(), count = std::size_t(h.width) * std::size_t(h.height);
+  int single_channels = 0;
+  for (std::size_t c = 0; c < n; ++c) {
+    if (h.channels[c] == "A" || h.channels[c] == "G") continue;  // the half ones
+    std::vector<float> one(count), expected(count);
+    reader->read_rows(0, h.height, int(c), int(c) + 1, one.data());
+    for (std::size_t t = 0; t < count; ++t) expected[t] = all[t * n + c];
+    expect_bitwise_equal(one, expected, "channel " + h.channels[c]);
+    ++single_channels;
+  }
+  EXPECT_EQ(single_channels, 3);  // B, R, Z
 }
 
 TEST(ImageRead, ExrChannelOrderIsOpenImageIOs) {
@@ -512,11 +543,12 @@ TEST(ImageRead, BrokenFilesGiveCleanErrors) {
   fs::resize_file(tmp / "t.png", fs::file_size(tmp / "t.png") / 2);
   EXPECT_TRUE(contains(error_of([&] { load(tmp / "t.png"); }), "is truncated or corrupt"));
 
-  for (bool tiled : {false, true}) {
+  for (int layout = 0; layout < 3; ++layout) {  // scanline, tiled, uncompressed scanline
     RawExr e;
     e.channels = {{"Y", Imf::FLOAT}};
     e.window = Imath::Box2i(Imath::V2i(0, 0), Imath::V2i(63, 63));
-    e.tiled = tiled;
+    e.tiled = layout == 1;
+    if (layout == 2) e.compression = Imf::NO_COMPRESSION;
     write_raw_exr(tmp / "t.exr", e, 6);
     fs::resize_file(tmp / "t.exr", fs::file_size(tmp / "t.exr") * 2 / 3);
     const std::string m = error_of([&] { load(tmp / "t.exr"); });
