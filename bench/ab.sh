@@ -8,9 +8,10 @@
 #   bench/ab.sh N bake "BAKE ARGS" KILN_A KILN_B ...  `kiln bake --force BAKE ARGS --report`: the device
 #                                                   seconds of the stage that ran on the device
 #                                                   (mesh_normal, uv_raster, solid or volume)
-# Keep a copy of the older executable (e.g. cp build/release/kiln /some/dir/kiln-old) before rebuilding.
+# AB_FRESH=PATH removes PATH (the bake's output) before each bake, so that no run pays for freeing the
+# previous run's file inside rename. Keep a copy of the older executable (e.g. cp build/release/kiln /some/dir/kiln-old) before rebuilding.
 set -euo pipefail
-[[ $# -ge 3 ]] || { sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 2; }
+[[ $# -ge 3 ]] || { sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; exit 2; }
 n="$1"; mode="$2"; shift 2
 args=""
 if [[ "$mode" == bake ]]; then args="$1"; shift; fi
@@ -23,13 +24,16 @@ for _ in $(seq "$n"); do
       device=$("$k" bench --only frames --out "$work/bench" 2>&1 | grep -E "uv raster.*tris 100% covered" |
                sed -E 's/.*device timestamps ([0-9.]+) s.*/\1/')
     else
+      [[ -n "${AB_FRESH:-}" ]] && rm -f "$AB_FRESH"
+      start=$(date +%s.%N)
       # shellcheck disable=SC2086
       "$k" bake --force $args --report "$work/report.json" --quiet
+      end=$(date +%s.%N)
       device=$(python3 -c 'import json, sys
 j = json.load(open(sys.argv[1]))
 print(next(s["device_seconds"] for s in j["stages"] if s["ran"] and s["name"] in ("mesh_normal", "uv_raster", "solid", "volume")))' "$work/report.json")
     fi
-    end=$(date +%s.%N)
+    [[ "$mode" == frames ]] && end=$(date +%s.%N)
     echo "$k $device $(echo "$end - $start" | bc -l)" >> "$work/runs.txt"
   done
 done
