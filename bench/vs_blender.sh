@@ -99,7 +99,7 @@ for case in sines sines-hf; do
         rm -f "$map"
         if t=$(wall "$kiln" bake --force --mesh "$out/sphere.glb" --height "$out/h_$case.exr" --height-scale "$scale" \
                  --normal-ts "$map" --size "${size}x$size" --samples "$s" --filter "$filter" --format float \
-                 --compression none --quiet); then
+                 --compression none --padding 0 --quiet); then  # --padding 0: Blender's margin 0
           row "kiln/$filter" "$s" "$size" "$case" $t $(figures "${truth[@]}" --normal-ts "$map")
         else
           row "kiln/$filter" "$s" "$size" "$case" n/a n/a - - -

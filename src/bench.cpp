@@ -877,8 +877,8 @@ class Bench {
                                            h.string(), "--height-scale", std::to_string(scale), "--size",
                                            std::to_string(size), "--filter", std::string(to_string(filter)),
                                            "--samples", std::to_string(samples), "--format", "float",
-                                           "--compression", "none", "--normal-ts", out.string(), "--report",
-                                           report.string(), "--quiet"};
+                                           "--compression", "none", "--padding", "0",  // Blender's margin 0
+                                           "--normal-ts", out.string(), "--report", report.string(), "--quiet"};
           if (!options_.device.empty()) args.insert(args.end(), {"--device", options_.device});
           if (!warm) run_process(args), warm = true;  // Mesa's shader cache, the page cache
           BenchRow row = timed_process(args, quick ? 1 : 2, out.string(), out);  // as Blender's, below
