@@ -44,7 +44,10 @@ void* ZeroedAllocator<T>::allocate_zeroed(std::size_t bytes) {
   }
   void* p = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
   if (p == MAP_FAILED) throw std::bad_alloc();
-  madvise(p, bytes, MADV_HUGEPAGE);  // a hint: without transparent huge pages it does nothing
+  // No MADV_HUGEPAGE: with the kernel's default defrag setting ("madvise") that hint makes a fault wait
+  // for direct compaction when no huge page is free. Measured here (THP "always"): the 4096^2 map's
+  // first touch stalled 200-280 ms in 2 of 3 bakes with it, never without (the kernel still gives huge
+  // pages where they are free).
   return p;
 }
 
