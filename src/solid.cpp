@@ -400,6 +400,11 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
   const glm::dvec3 step_z = linear * glm::dvec3(0, 0, (b[5] - b[2]) / nz);
   std::vector<SpecializationConstant> constants = solid_constants(solid);
   constants.push_back({KILN_SOLID_SPEC_CHANNELS, std::uint32_t(channels)});
+  // Columns along z (compute/solid_layout.h) where the voxels of a column share x and y exactly.
+  const bool columns = job.columns &&
+                       (solid.pattern_id == KILN_PATTERN_TURBULENCE || solid.pattern_id == KILN_PATTERN_MARBLE) &&
+                       step_z.x == 0.0 && step_z.y == 0.0;
+  constants.push_back({KILN_SOLID_SPEC_COLUMNS, columns ? 1u : 0u});
   for (int a = 0; a < 3; ++a) {
     push_double(constants, KILN_SOLID_SPEC_ORIGIN + 2 * std::uint32_t(a), origin[a]);
     push_double(constants, KILN_SOLID_SPEC_STEP + 2 * std::uint32_t(a), step_x[a]);
@@ -440,6 +445,7 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
 
   SolidVolumeStats stats;
   stats.chunks = chunks;
+  stats.columns = columns;
   double device_seconds = 0.0;
   ValueErrorAccumulator error;
   const std::uint64_t total = std::uint64_t(nx) * std::uint64_t(ny) * std::uint64_t(nz);
@@ -483,7 +489,8 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
     vkCmdPushConstants(s.cb, pipeline.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof push, &push);
     const std::uint32_t groups_x = std::uint32_t((nx + KILN_SOLID_VOLUME_GROUP - 1) / KILN_SOLID_VOLUME_GROUP);
     const std::uint32_t groups_y = std::uint32_t((ny + KILN_SOLID_VOLUME_GROUP - 1) / KILN_SOLID_VOLUME_GROUP);
-    vkCmdDispatch(s.cb, groups_x, groups_y, std::uint32_t(s.slices));
+    const int layers = columns ? (s.slices + KILN_SOLID_COLUMN - 1) / KILN_SOLID_COLUMN : s.slices;
+    vkCmdDispatch(s.cb, groups_x, groups_y, std::uint32_t(layers));
     if (s.queries) vkCmdWriteTimestamp(s.cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, s.queries, 1);
     record_to_host(s.cb, s.out, slice_bytes * std::size_t(s.slices));
     VulkanContext::check(vkEndCommandBuffer(s.cb), "vkEndCommandBuffer");
@@ -763,7 +770,8 @@ SolidOutcome write_solid_volume(VulkanContext& context, const BakeRequest& reque
   outcome.output = solid_report("volume", request.volume_path, nx, ny * nz, solid, request, file_bytes);
   if (solid.pattern_id != KILN_PATTERN_USER) outcome.output.solid_error = stats.error;
   outcome.detail = std::to_string(nx) + "x" + std::to_string(ny) + "x" + std::to_string(nz) + " voxels in " +
-                   std::to_string(stats.chunks) + " chunk(s) of whole slices";
+                   std::to_string(stats.chunks) + " chunk(s) of whole slices" +
+                   (stats.columns ? ", columns of " + std::to_string(KILN_SOLID_COLUMN) + " voxels along z" : "");
   return outcome;
 }
 

@@ -86,11 +86,13 @@ struct SolidVolumeJob {
   std::array<double, 6> bounds = {0, 0, 0, 1, 1, 1};
   std::int64_t max_chunk_bytes = 0;  // 0: min(16 MiB, the device's storage buffer range)
   int check_voxels = 4096;           // about this many voxels are checked against the CPU evaluation
+  bool columns = true;               // false: voxel by voxel even where columns apply (tests compare them)
 };
 
 struct SolidVolumeStats {
   double device_seconds = -1;  // sum of the dispatches' timestamps; -1 unsupported
   int chunks = 0;
+  bool columns = false;  // columns of KILN_SOLID_COLUMN voxels along z shared their lattice lookups
   OutputReport::ValueError error;
 };
 

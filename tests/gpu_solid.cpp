@@ -32,9 +32,11 @@ class SolidTest : public testing::Test {
 
   // The whole volume, channels floats a voxel in the file's order.
   static std::vector<float> volume(const ResolvedSolid& s, std::array<int, 3> n, std::array<double, 6> bounds,
-                                   std::int64_t chunk_bytes = 0, SolidVolumeStats* stats = nullptr) {
+                                   std::int64_t chunk_bytes = 0, SolidVolumeStats* stats = nullptr,
+                                   bool columns = true) {
     SolidVolumeJob job;
     job.solid = &s;
+    job.columns = columns;
     job.resolution = n;
     job.bounds = bounds;
     job.max_chunk_bytes = chunk_bytes;
@@ -237,6 +239,47 @@ TEST_F(SolidTest, VolumeFileLayoutSlicesStackedTopToBottom) {
       EXPECT_TRUE(s.ran);
     }
   }
+}
+
+TEST_F(SolidTest, VolumeColumnsAgreeWithTheVoxelByVoxelPath) {
+  // Turbulence and marble run down columns of up to 64 voxels along z (solid_layout.h): the same lattice
+  // cells and gradients as voxel by voxel, the z-layers blended in another order (float rounding only).
+  // 150 slices: two whole columns and a short one; far from the origin too.
+  struct Case {
+    const char* name;
+    PatternParams k;
+  };
+  const Case cases[] = {{"marble", {4, 1, 3, {0, 0, 0}, 6, false}},
+                        {"turbulence", {1.7, 1, 1, {0.3, 0.6, 0.9}, 5, false}},
+                        {"turbulence", {2.3, 1, 1, {0, 0, 0}, 7, true}}};
+  for (const Case& c : cases) {
+    const ResolvedSolid s = resolve(c.name, c.k);
+    for (double offset : {0.0, 1e6}) {
+      const std::array<double, 6> bounds = {offset, offset, offset, offset + 2, offset + 1.5, offset + 3};
+      SolidVolumeStats by_columns, by_voxels;
+      const std::vector<float> a = volume(s, {16, 12, 150}, bounds, 0, &by_columns);
+      const std::vector<float> b = volume(s, {16, 12, 150}, bounds, 0, &by_voxels, false);
+      EXPECT_TRUE(by_columns.columns);
+      EXPECT_FALSE(by_voxels.columns);
+      ASSERT_EQ(a.size(), b.size());
+      double worst = 0;
+      for (std::size_t i = 0; i < a.size(); ++i) worst = std::max(worst, double(std::fabs(a[i] - b[i])));
+      EXPECT_LT(worst, 2e-6) << c.name << " offset " << offset;
+      const double tolerance = offset == 0.0 ? 2e-4 : 2e-3;
+      EXPECT_LT(by_columns.error.max_abs, tolerance) << c.name << " offset " << offset;
+      EXPECT_GT(by_columns.error.count, 1000u);
+    }
+  }
+  // A transform that turns z into x: the voxels of a column no longer share x, so no columns.
+  SolidOptions o;
+  o.pattern = "marble";
+  o.transform = {0, 0, 1, 0, 0, 1, 0, 0, -1, 0, 0, 0, 0, 0, 0, 1};
+  const SolidTarget targets[] = {SolidTarget::volume};
+  const ResolvedSolid turned = resolve_solid(o, targets);
+  SolidVolumeStats stats;
+  volume(turned, {16, 12, 20}, {0, 0, 0, 2, 1.5, 3}, 0, &stats);
+  EXPECT_FALSE(stats.columns);
+  EXPECT_LT(stats.error.max_abs, 2e-4);
 }
 
 TEST_F(SolidTest, ChunksOfSlicesGiveTheSameVoxels) {

@@ -53,6 +53,48 @@ float kiln_noise_cell(ivec3 c, vec3 f) {
              w.z);
 }
 
+// Noise along a lattice column (cells (x, y, *)): grad(h, x, y, z) = xy + gz z with gz in {-1, 0, 1}, and
+// the x and y interpolation is linear, so a z-layer of a cell reduces to A + z G, A and G the bilinear
+// blends of the corners' xy parts and z coefficients. One quad load a column; four pair loads and the
+// x-y work a cell; per point only z's fade and one blend (kiln_turbulence_column_at).
+struct KilnColumn {
+  ivec4 hashes;  // AA AB BA BB of the column (x, y)
+  vec2 f, w;     // the point's x and y fractions and their fades
+};
+
+KilnColumn kiln_column(ivec2 c, vec2 f) {
+  KilnColumn column;
+  ivec2 quad = ivec2(imageLoad(KILN_NOISE_TABLE, KILN_NOISE_QUADS + 256 * c.x + c.y).xy);
+  column.hashes = ivec4(quad.x & 255, quad.x >> 8, quad.y & 255, quad.y >> 8);
+  column.f = f;
+  column.w = vec2(kiln_fade(f.x), kiln_fade(f.y));
+  return column;
+}
+
+// grad(h, x, y, z) of kiln_grad() as (its x-y part, its z coefficient).
+vec2 kiln_grad_xy(int h, float x, float y) {
+  float u = h < 8 ? x : y;
+  float su = uintBitsToFloat(floatBitsToUint(u) ^ (uint(h & 1) << 31));
+  float sign_v = (h & 2) != 0 ? -1.0 : 1.0;
+  return h < 4 ? vec2(su + sign_v * y, 0.0) : vec2(su, sign_v);
+}
+
+// One z-layer of the column's cell: (A, G) blended from the corners' gradient indices (AA AB BA BB).
+vec2 kiln_column_layer(KilnColumn column, ivec4 g) {
+  float x = column.f.x, y = column.f.y;
+  vec2 w = column.w;
+  return mix(mix(kiln_grad_xy(g.x, x, y), kiln_grad_xy(g.z, x - 1.0, y), w.x),
+             mix(kiln_grad_xy(g.y, x, y - 1.0), kiln_grad_xy(g.w, x - 1.0, y - 1.0), w.x), w.y);
+}
+
+// The z-layers cz and cz + 1 of the column's cell cz: (A0, G0, A1, G1); noise = mix(A0 + z G0, A1 + (z - 1) G1,
+// fade(z)) for the fraction z. The pair texels at h + cz hold both layers' gradient indices.
+vec4 kiln_column_layers(KilnColumn column, int cz) {
+  ivec4 h = column.hashes + cz;
+  ivec2 aa = kiln_pair(h.x), ab = kiln_pair(h.y), ba = kiln_pair(h.z), bb = kiln_pair(h.w);
+  return vec4(kiln_column_layer(column, ivec4(aa.x, ab.x, ba.x, bb.x)), kiln_column_layer(column, ivec4(aa.y, ab.y, ba.y, bb.y)));
+}
+
 // noise(q) with the lattice split in double: exact cell modulo 256 for |q| < 2^53.
 float kiln_noise_d(dvec3 q) {
   dvec3 fl = floor(q);

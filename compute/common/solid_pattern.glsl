@@ -31,6 +31,7 @@ float kiln_turbulence_d(dvec3 p, double g) {
   return sum;
 }
 
+
 // x - 2 pi k for the nearest integer k, in double, so that sin() of a large argument keeps its phase.
 float kiln_reduce_angle(double x) {
   const double two_pi = 6.283185307179586LF;
@@ -61,5 +62,92 @@ float kiln_builtin_pattern(dvec3 p) {
   double s = f * p.x;
   return float(s - floor(s));
 }
+
+#ifdef KILN_VOLUME_COLUMNS
+// Turbulence down a column of points (x, y, z_k) with the same x and y (the host asks for columns only when
+// the volume's z step moves neither): the double split of kiln_turbulence_d, x and y once, z per point.
+// Each octave's lattice column is the same for every point, so its quad load and x-y fades are done once
+// (kiln_column_begin), and a cell's layers are blended only when a point enters another cell along z
+// (at low octaves a cell spans many points). The per-octave state lives in arrays that the unrolled
+// octave loops index by constants (registers); the loop over points is not unrolled, which keeps the
+// shader small (LLVM compiles it in well under a second).
+const int KILN_MAX_OCTAVES = 16;  // --octaves' range
+struct KilnColumnState {
+  double g;
+  ivec3 phase_cell;
+  vec3 rho;
+  KilnColumn column[KILN_MAX_OCTAVES];
+  int current[KILN_MAX_OCTAVES];  // the z cell whose layers `layers` holds, -1: none yet
+  vec4 layers[KILN_MAX_OCTAVES];
+};
+
+KilnColumnState kiln_turbulence_column_begin(dvec2 xy, double g) {
+  KilnColumnState state;
+  state.g = g;
+  dvec2 s_xy = g * xy;
+  dvec2 s_xy_floor = floor(s_xy);
+  ivec2 s_xy_cell = ivec2(s_xy_floor - 256.0LF * floor(s_xy_floor * (1.0LF / 256.0LF)));
+  vec2 r_xy = vec2(s_xy - s_xy_floor);
+  dvec3 phase = kiln_phase_d();
+  dvec3 phase_floor = floor(phase);
+  state.phase_cell = ivec3(phase_floor - 256.0LF * floor(phase_floor * (1.0LF / 256.0LF)));
+  state.rho = vec3(phase - phase_floor);
+  float scale = 1.0;
+  [[unroll]] for (int i = 1; i <= kiln_octaves; ++i) {
+    scale *= 2.0;
+    vec2 t_xy = scale * r_xy + state.rho.xy;
+    vec2 t_xy_floor = floor(t_xy);
+    ivec2 c_xy = ((s_xy_cell << i) + state.phase_cell.xy + ivec2(t_xy_floor)) & 255;
+    state.column[i - 1] = kiln_column(c_xy, t_xy - t_xy_floor);
+    state.current[i - 1] = -1;
+    state.layers[i - 1] = vec4(0.0);
+  }
+  return state;
+}
+
+// turbulence at (x, y, z) of the column.
+float kiln_turbulence_column_at(inout KilnColumnState state, double z) {
+  double s_z = state.g * z;
+  double s_z_floor = floor(s_z);
+  int s_z_cell = int(s_z_floor - 256.0LF * floor(s_z_floor * (1.0LF / 256.0LF)));
+  float r_z = float(s_z - s_z_floor);
+  float sum = 0.0, scale = 1.0, weight = 1.0;
+  [[unroll]] for (int i = 1; i <= kiln_octaves; ++i) {
+    scale *= 2.0;
+    weight *= 0.5;
+    float t_z = scale * r_z + state.rho.z;
+    float t_z_floor = floor(t_z);
+    int c_z = ((s_z_cell << i) + state.phase_cell.z + int(t_z_floor)) & 255;
+    float f = t_z - t_z_floor;
+    if (c_z != state.current[i - 1]) {
+      state.layers[i - 1] = kiln_column_layers(state.column[i - 1], c_z);
+      state.current[i - 1] = c_z;
+    }
+    vec4 l = state.layers[i - 1];
+    float n = mix(l.x + f * l.y, l.z + (f - 1.0) * l.w, kiln_fade(f));
+    sum += weight * (kiln_abs != 0 ? abs(n) : n);
+  }
+  return sum;
+}
+
+// kiln_builtin_pattern down a column: turbulence and marble (the host asks for no other).
+struct KilnPatternColumn {
+  KilnColumnState turbulence;
+  float angle;  // marble: f x reduced
+};
+
+KilnPatternColumn kiln_builtin_column_begin(dvec2 xy) {
+  KilnPatternColumn c;
+  bool marble = kiln_pattern_id == KILN_PATTERN_MARBLE;
+  c.turbulence = kiln_turbulence_column_begin(xy, marble ? kiln_noise_frequency_d() : kiln_frequency_d());
+  c.angle = marble ? kiln_reduce_angle(kiln_frequency_d() * xy.x) : 0.0;
+  return c;
+}
+
+float kiln_builtin_column_at(inout KilnPatternColumn c, double z) {
+  float t = kiln_turbulence_column_at(c.turbulence, z);
+  return kiln_pattern_id == KILN_PATTERN_MARBLE ? sin(c.angle + float(kiln_amplitude_d()) * t) : t;
+}
+#endif
 
 #endif

@@ -13,6 +13,9 @@ layout(set = 0, binding = 1, rgba32f) uniform readonly imageBuffer solid_table;
 #define KILN_SOLID_TABLE(k) imageLoad(solid_table, KILN_NOISE_TABLE_TEXELS + (k))
 #include "common/noise.glsl"
 #include "common/solid_color.glsl"
+#ifdef KILN_VOLUME_COLUMNS
+#include "common/solid_pattern.glsl"
+#endif
 
 vec4 kiln_pattern_value(dvec3 p);
 
@@ -51,23 +54,50 @@ dvec3 kiln_dvec3(uint a, uint b, uint c, uint d, uint e, uint f) {
   return dvec3(packDouble2x32(uvec2(a, b)), packDouble2x32(uvec2(c, d)), packDouble2x32(uvec2(e, f)));
 }
 
-void main() {
-  // One slice of the chunk per workgroup layer: no division per voxel.
-  int i = int(gl_GlobalInvocationID.x), j = int(gl_GlobalInvocationID.y), slice = int(gl_GlobalInvocationID.z);
-  if (i >= v.nx || j >= v.ny) return;
-  int row = slice * v.ny + j, k = v.z0 + slice;
-  dvec3 p = kiln_dvec3(kiln_o0, kiln_o1, kiln_o2, kiln_o3, kiln_o4, kiln_o5) +
-            (double(i) + 0.5LF) * kiln_dvec3(kiln_x0, kiln_x1, kiln_x2, kiln_x3, kiln_x4, kiln_x5) +
-            (double(j) + 0.5LF) * kiln_dvec3(kiln_y0, kiln_y1, kiln_y2, kiln_y3, kiln_y4, kiln_y5) +
-            (double(k) + 0.5LF) * kiln_dvec3(kiln_z0, kiln_z1, kiln_z2, kiln_z3, kiln_z4, kiln_z5);
-  vec4 value = kiln_solid_output(kiln_pattern_value(p));
-  int out_index = (row * v.nx + i) * kiln_channels;
+dvec3 kiln_voxel_point(int i, int j, int k) {
+  return kiln_dvec3(kiln_o0, kiln_o1, kiln_o2, kiln_o3, kiln_o4, kiln_o5) +
+         (double(i) + 0.5LF) * kiln_dvec3(kiln_x0, kiln_x1, kiln_x2, kiln_x3, kiln_x4, kiln_x5) +
+         (double(j) + 0.5LF) * kiln_dvec3(kiln_y0, kiln_y1, kiln_y2, kiln_y3, kiln_y4, kiln_y5) +
+         (double(k) + 0.5LF) * kiln_dvec3(kiln_z0, kiln_z1, kiln_z2, kiln_z3, kiln_z4, kiln_z5);
+}
+
+void kiln_store_voxel(int slice, int j, int i, vec4 value) {
+  int out_index = ((slice * v.ny + j) * v.nx + i) * kiln_channels;
   voxels[out_index] = value.x;
   if (kiln_channels > 1) {
     voxels[out_index + 1] = value.y;
     voxels[out_index + 2] = value.z;
   }
   if (kiln_channels > 3) voxels[out_index + 3] = value.w;
+}
+
+#ifdef KILN_VOLUME_COLUMNS
+layout(constant_id = KILN_SOLID_SPEC_COLUMNS) const int kiln_columns = 0;
+#endif
+
+void main() {
+  int i = int(gl_GlobalInvocationID.x), j = int(gl_GlobalInvocationID.y);
+  if (i >= v.nx || j >= v.ny) return;
+#ifdef KILN_VOLUME_COLUMNS
+  if (kiln_columns != 0) {  // slices [first, first + KILN_SOLID_COLUMN) of the chunk
+    // The z step moves neither x nor y, so every voxel of the column has kiln_voxel_point's x and y
+    // (its z term adds exactly 0 to them) and z = o_z + (i + 0.5) x_z + (j + 0.5) y_z + (k + 0.5) z_z.
+    int first = int(gl_GlobalInvocationID.z) * KILN_SOLID_COLUMN, end = min(first + KILN_SOLID_COLUMN, v.slices);
+    dvec3 base = kiln_dvec3(kiln_o0, kiln_o1, kiln_o2, kiln_o3, kiln_o4, kiln_o5) +
+                 (double(i) + 0.5LF) * kiln_dvec3(kiln_x0, kiln_x1, kiln_x2, kiln_x3, kiln_x4, kiln_x5) +
+                 (double(j) + 0.5LF) * kiln_dvec3(kiln_y0, kiln_y1, kiln_y2, kiln_y3, kiln_y4, kiln_y5);
+    double step_z = packDouble2x32(uvec2(kiln_z4, kiln_z5));
+    KilnPatternColumn column = kiln_builtin_column_begin(base.xy);
+    for (int slice = first; slice < end; ++slice) {
+      double z = base.z + (double(v.z0 + slice) + 0.5LF) * step_z;
+      kiln_store_voxel(slice, j, i, kiln_solid_output(vec4(kiln_builtin_column_at(column, z))));
+    }
+    return;
+  }
+#endif
+  // One slice of the chunk per workgroup layer: no division per voxel.
+  int slice = int(gl_GlobalInvocationID.z);
+  kiln_store_voxel(slice, j, i, kiln_solid_output(kiln_pattern_value(kiln_voxel_point(i, j, v.z0 + slice))));
 }
 
 #endif
