@@ -2,6 +2,7 @@
 #include "bench_compare.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <fstream>
 #include <map>
 #include <tuple>
@@ -35,7 +36,9 @@ std::vector<ParetoVerdict> pareto_verdicts(const std::vector<BenchRow>& rows) {
       v.detail += o->config + ": ";
       if (best) {
         ++v.dominated;
-        v.detail += "beaten by " + best->config;
+        char factor[32];
+        std::snprintf(factor, sizeof factor, " (%.1fx faster)", o->seconds / best->seconds);
+        v.detail += "beaten by " + best->config + factor;
       } else {
         v.detail += "not beaten";
       }

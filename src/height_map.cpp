@@ -38,10 +38,11 @@ int find_channel(const ImageHeader& header, const char* name) {
 }  // namespace
 
 void check_finite(const HeightField& field, const std::string& name) {
-  // A branch-free pass first (the compiler vectorizes it: ~1 ms for 2048^2), the search only on failure.
-  bool any = false;
-  for (const float v : field.texels) any |= (std::bit_cast<std::uint32_t>(v) & 0x7f800000u) == 0x7f800000u;
-  if (!any) return;
+  // A branch-free pass first (the largest exponent field: a max the compiler vectorizes), the search
+  // only when some texel has the all-ones exponent of NaN and infinity.
+  std::uint32_t largest = 0;
+  for (const float v : field.texels) largest = std::max(largest, std::bit_cast<std::uint32_t>(v) & 0x7f800000u);
+  if (largest != 0x7f800000u) return;
   for (std::size_t k = 0; k < field.texels.size(); ++k) {
     if (std::isfinite(field.texels[k])) continue;
     int i = int(k % std::size_t(field.width)), j = int(k / std::size_t(field.width));

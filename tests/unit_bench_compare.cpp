@@ -37,8 +37,9 @@ TEST(ParetoVerdict, EveryBlenderPointBeatenInTimeMeanAndP99) {
   EXPECT_EQ(v[0].other_points, 2);
   EXPECT_EQ(v[0].dominated, 2);
   EXPECT_TRUE(v[0].kiln_dominates);
-  // The fastest kiln point that beats each Blender point is named.
-  EXPECT_NE(v[0].detail.find("cycles s1: beaten by central s1"), std::string::npos) << v[0].detail;
+  // The fastest kiln point that beats each Blender point is named, with how much faster it is.
+  EXPECT_NE(v[0].detail.find("cycles s1: beaten by central s1 (5.0x faster)"), std::string::npos) << v[0].detail;
+  EXPECT_NE(v[0].detail.find("cycles s16: beaten by central s1 (30.0x faster)"), std::string::npos) << v[0].detail;
 }
 
 TEST(ParetoVerdict, FasterButLessAccurateDoesNotDominate) {
