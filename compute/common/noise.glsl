@@ -95,11 +95,29 @@ vec4 kiln_column_layers(KilnColumn column, int cz) {
   return vec4(kiln_column_layer(column, ivec4(aa.x, ab.x, ba.x, bb.x)), kiln_column_layer(column, ivec4(aa.y, ab.y, ba.y, bb.y)));
 }
 
+// The lattice split of x in double: floor(x) modulo 256 (exact: a power of two), and the fraction
+// x - floor(x), in [0, 1), rounded to float.
+int kiln_lattice(double x, out float fraction) {
+  double fl = floor(x);
+  fraction = float(x - fl);
+  return int(fl - 256.0LF * floor(fl * (1.0LF / 256.0LF)));
+}
+ivec2 kiln_lattice(dvec2 x, out vec2 fraction) {
+  dvec2 fl = floor(x);
+  fraction = vec2(x - fl);
+  return ivec2(fl - 256.0LF * floor(fl * (1.0LF / 256.0LF)));
+}
+ivec3 kiln_lattice(dvec3 x, out vec3 fraction) {
+  dvec3 fl = floor(x);
+  fraction = vec3(x - fl);
+  return ivec3(fl - 256.0LF * floor(fl * (1.0LF / 256.0LF)));
+}
+
 // noise(q) with the lattice split in double: exact cell modulo 256 for |q| < 2^53.
 float kiln_noise_d(dvec3 q) {
-  dvec3 fl = floor(q);
-  dvec3 cell = fl - 256.0LF * floor(fl * (1.0LF / 256.0LF));  // exact: a power of two
-  return kiln_noise_cell(ivec3(cell), vec3(q - fl));
+  vec3 fraction;
+  ivec3 cell = kiln_lattice(q, fraction);
+  return kiln_noise_cell(cell, fraction);
 }
 
 // noise(p) of a float point, for user patterns: exact only as far as p itself is.

@@ -10,14 +10,8 @@
 // 2^i S + Phi + (2^i r + rho), whose first two terms are integers (exact in int arithmetic modulo 256)
 // and whose last is small enough for float: its rounding, 2^(i - 24), is weighted by 2^-i.
 float kiln_turbulence_d(dvec3 p, double g) {
-  dvec3 s = g * p;
-  dvec3 s_floor = floor(s);
-  ivec3 s_cell = ivec3(s_floor - 256.0LF * floor(s_floor * (1.0LF / 256.0LF)));
-  vec3 r = vec3(s - s_floor);
-  dvec3 phase = kiln_phase_d();
-  dvec3 phase_floor = floor(phase);
-  ivec3 phase_cell = ivec3(phase_floor - 256.0LF * floor(phase_floor * (1.0LF / 256.0LF)));
-  vec3 rho = vec3(phase - phase_floor);
+  vec3 r, rho;
+  ivec3 s_cell = kiln_lattice(g * p, r), phase_cell = kiln_lattice(kiln_phase_d(), rho);
   float sum = 0.0, scale = 1.0, weight = 1.0;
   for (int i = 1; i <= kiln_octaves; ++i) {
     scale *= 2.0;
@@ -84,14 +78,9 @@ struct KilnColumnState {
 KilnColumnState kiln_turbulence_column_begin(dvec2 xy, double g) {
   KilnColumnState state;
   state.g = g;
-  dvec2 s_xy = g * xy;
-  dvec2 s_xy_floor = floor(s_xy);
-  ivec2 s_xy_cell = ivec2(s_xy_floor - 256.0LF * floor(s_xy_floor * (1.0LF / 256.0LF)));
-  vec2 r_xy = vec2(s_xy - s_xy_floor);
-  dvec3 phase = kiln_phase_d();
-  dvec3 phase_floor = floor(phase);
-  state.phase_cell = ivec3(phase_floor - 256.0LF * floor(phase_floor * (1.0LF / 256.0LF)));
-  state.rho = vec3(phase - phase_floor);
+  vec2 r_xy;
+  ivec2 s_xy_cell = kiln_lattice(g * xy, r_xy);
+  state.phase_cell = kiln_lattice(kiln_phase_d(), state.rho);
   float scale = 1.0;
   [[unroll]] for (int i = 1; i <= kiln_octaves; ++i) {
     scale *= 2.0;
@@ -107,10 +96,8 @@ KilnColumnState kiln_turbulence_column_begin(dvec2 xy, double g) {
 
 // turbulence at (x, y, z) of the column.
 float kiln_turbulence_column_at(inout KilnColumnState state, double z) {
-  double s_z = state.g * z;
-  double s_z_floor = floor(s_z);
-  int s_z_cell = int(s_z_floor - 256.0LF * floor(s_z_floor * (1.0LF / 256.0LF)));
-  float r_z = float(s_z - s_z_floor);
+  float r_z;
+  int s_z_cell = kiln_lattice(state.g * z, r_z);
   float sum = 0.0, scale = 1.0, weight = 1.0;
   [[unroll]] for (int i = 1; i <= kiln_octaves; ++i) {
     scale *= 2.0;
