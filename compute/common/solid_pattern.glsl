@@ -60,9 +60,9 @@ float kiln_builtin_pattern(dvec3 p) {
 // Turbulence down a column of points (x, y, z_k) with the same x and y (the host asks for columns only when
 // the volume's z step moves neither): the double split of kiln_turbulence_d, x and y once, z per point.
 // Each octave's lattice column is the same for every point, so its quad load and x-y fades are done once
-// (kiln_turbulence_column_begin), and a cell's layers are needed anew only when a point enters another
-// cell along z (lavapipe predicates the branch, so there the saving is the column's work, not the
-// layers': docs/benchmarks.md, "Fresh files, faster reads, columns of voxels"). The per-octave state
+// (kiln_turbulence_column_begin), and a cell's layers are blended anew only when a point enters another
+// cell along z (at the finest octaves that is every point: docs/benchmarks.md, "Fresh files, faster
+// reads, columns of voxels", has what further sharing was tried). The per-octave state
 // lives in arrays that the unrolled octave loops index by constants (registers); the loop over points
 // is not unrolled, which keeps the shader small (LLVM compiles it in well under a second).
 const int KILN_MAX_OCTAVES = 16;  // --octaves' range
