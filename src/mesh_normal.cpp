@@ -287,8 +287,8 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
 }
 
 TexelVector prepare_normal_map(int width, int height, bool want_os, bool compact) {
-  const std::size_t floats = want_os ? KILN_MN_MAP_FLOATS_OS : KILN_MN_MAP_FLOATS_TS;
-  TexelVector map(std::size_t(width) * std::size_t(height) * (compact ? (floats + 1) / 2 : floats));
+  const int floats = map_texel_floats(want_os ? KILN_MN_MAP_FLOATS_OS : KILN_MN_MAP_FLOATS_TS, compact);
+  TexelVector map(std::size_t(width) * std::size_t(height) * std::size_t(floats));
   std::memset(map.data(), 0, map.size() * sizeof(float));  // the first touch, here
   return map;
 }

@@ -643,8 +643,7 @@ void Rasterizer::finish(RasterSlot& s, std::vector<FrameMap>& maps) {
 
 std::vector<FrameMap> Rasterizer::run() {
   const int W = o_.width, H = o_.height, T = o_.max_tile;
-  const int samples_per_axis = int(std::lround(std::sqrt(double(o_.samples))));
-  samples_per_axis_ = samples_per_axis;
+  samples_per_axis_ = int(std::lround(std::sqrt(double(o_.samples))));
   std::vector<FrameMap> maps(passes_.size());
   int widest = 1;
   for (std::size_t k = 0; k < passes_.size(); ++k) {
@@ -652,7 +651,7 @@ std::vector<FrameMap> Rasterizer::run() {
     maps[k].height = H;
     const int kept = passes_[k].map_floats > 0 ? passes_[k].map_floats : passes_[k].output_floats;
     maps[k].codes = !passes_[k].map_codes.empty();
-    maps[k].floats_per_texel = maps[k].codes ? (kept + 1) / 2 : kept;
+    maps[k].floats_per_texel = map_texel_floats(kept, maps[k].codes);
     // Zero without a store (ZeroedAllocator): dispatched tiles are copied in, the rest stays zero.
     const std::size_t floats = std::size_t(W) * std::size_t(H) * std::size_t(maps[k].floats_per_texel);
     if (k == 0 && o_.prepared_map && o_.prepared_map->size() == floats) {
@@ -682,7 +681,7 @@ std::vector<FrameMap> Rasterizer::run() {
   if (stats.tiles_dispatched > 0 && !passes_.empty()) {
     const VkDescriptorType coverage_bindings[] = {VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER,
                                                   VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER};
-    const SpecializationConstant samples{KILN_SPEC_SAMPLES_PER_AXIS, std::uint32_t(samples_per_axis)};
+    const SpecializationConstant samples{KILN_SPEC_SAMPLES_PER_AXIS, std::uint32_t(samples_per_axis_)};
     fused_ = o_.fuse_coverage && passes_.size() == 1;
     if (!fused_)
       coverage_ = context_.create_compute_pipeline(shader_code(ShaderId::uv_raster), coverage_bindings,
@@ -756,9 +755,10 @@ std::vector<FrameMap> Rasterizer::run() {
   return maps;
 }
 
-// Padding (docs/conventions.md): jump flooding over windows of whole rows, each a band of rows plus
-// `padding` rows above and below (the nearest covered texel within `padding` of a band texel lies in its
-// window, and so does every texel on the way between them); padding = all is one window, the image.
+// Padding (docs/conventions.md): jump flooding, or for paddings up to KILN_PAD_SEPARABLE_MAX an exact
+// two-pass search, over windows of whole rows, each a band of rows plus `padding` rows above and below
+// (the nearest covered texel within `padding` of a band texel lies in its window, and so does every
+// texel on the way between them); padding = all is one window, the image.
 // With a finite padding, the windows cover only the tile rows that hold a tile near background.
 void Rasterizer::pad(std::vector<FrameMap>& maps) {
   const int W = o_.width, H = o_.height, T = o_.max_tile;

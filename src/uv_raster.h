@@ -91,7 +91,7 @@ struct FrameStats {
 
 
 // One shading pass's result, row-major, `floats_per_texel` floats per texel. Texels no sample hits, and
-// that padding does not fill, are all zero. For the frames pass: 12 floats, P.xyz N.xyz T.xyzw mask and
+// that padding does not fill, hold the pass's background (ShadingPass::background), zeros without one. For the frames pass: 12 floats, P.xyz N.xyz T.xyzw mask and
 // a 12th float that is always 0 (so that a texel is three aligned vec4).
 struct FrameMap {
   int width = 0, height = 0;
@@ -105,6 +105,9 @@ struct FrameMap {
 
 // How a map keeps one output float in 16 bits (ShadingPass::map_codes).
 enum class MapCode : std::uint8_t { half, integer };
+
+// The floats of a map texel that keeps `kept` values: one each, or with codes two to a float.
+constexpr int map_texel_floats(int kept, bool codes) { return codes ? (kept + 1) / 2 : kept; }
 
 // A shading pass: a compute shader run once per texel of the dispatched tiles after the coverage pass,
 // reading each sample's owner triangle and writing `output_floats` floats per texel. The shader's
