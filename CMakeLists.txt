@@ -134,7 +134,7 @@ target_include_directories(kiln_core
   PRIVATE ${CMAKE_BINARY_DIR}/generated ${CMAKE_BINARY_DIR}/shaders compute)
 target_link_libraries(kiln_core
   PUBLIC Threads::Threads glm::glm
-  PRIVATE kiln_warnings Vulkan::Vulkan OpenEXR::OpenEXR Imath::Imath
+  PRIVATE kiln_warnings Vulkan::Vulkan OpenEXR::OpenEXR OpenEXR::OpenEXRCore Imath::Imath
           nlohmann_json::nlohmann_json glm::glm PkgConfig::XXHASH TinyGLTF::TinyGLTF PNG::PNG ${CMAKE_DL_LIBS}
           glslang::glslang glslang::SPIRV glslang::glslang-default-resource-limits
           tomlplusplus::tomlplusplus)

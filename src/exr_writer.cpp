@@ -1,4 +1,7 @@
-// exr_writer: banded OpenEXR output with multi-threaded compression into an atomic OutputFile.
+// exr_writer: banded OpenEXR output into an atomic OutputFile: compressed files through OpenEXR's
+// OutputFile (its thread pool compresses), uncompressed ones through OpenEXR's core library, fed each
+// scanline packed as the file stores it (OpenEXR's generic frame-buffer copy took most of the time of
+// an uncompressed write: docs/benchmarks.md, "Uncompressed EXR writes").
 #include "exr_writer.h"
 #include "bake_record.h"
 
@@ -11,8 +14,10 @@
 #include <ImfOutputFile.h>
 #include <ImfStringAttribute.h>
 #include <ImfThreading.h>
+#include <openexr.h>
 
 #include <algorithm>
+#include <cstring>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -66,6 +71,56 @@ class OutputFileStream : public Imf::OStream {
   std::uint64_t position_ = 0;
 };
 
+// Where OpenEXR's core library writes (an uncompressed file), and what it reports: its user data. No
+// exception may cross the C library, so failures are kept for the caller.
+// The library writes a line's y and size and its values apart, at increasing offsets: writes that
+// continue the previous one are gathered into blocks (a 256^3 volume has 65536 lines of 1 KiB).
+struct CoreSink {
+  static constexpr std::size_t kBlock = std::size_t(1) << 20;
+  OutputFile* file = nullptr;
+  std::vector<char> pending;  // bytes for [pending_at, pending_at + size)
+  std::uint64_t pending_at = 0;
+  std::optional<Error> failure;  // the file's (disk full, ...)
+  std::string message;           // the library's last error message
+
+  void flush() {
+    if (!pending.empty()) file->write_at(pending_at, pending.data(), pending.size());
+    pending_at += pending.size();
+    pending.clear();
+  }
+  void write(std::uint64_t offset, const char* data, std::size_t size) {
+    if (offset != pending_at + pending.size() || pending.size() + size > kBlock) {
+      flush();
+      pending_at = offset;
+    }
+    if (size >= kBlock) {
+      file->write_at(offset, data, size);
+      pending_at = offset + size;
+      return;
+    }
+    if (pending.capacity() < kBlock) pending.reserve(kBlock);
+    pending.insert(pending.end(), data, data + size);
+  }
+};
+
+int64_t core_write(exr_const_context_t, void* user, const void* buffer, uint64_t size, uint64_t offset,
+                   exr_stream_error_func_ptr_t) {
+  auto& sink = *static_cast<CoreSink*>(user);
+  try {
+    sink.write(offset, static_cast<const char*>(buffer), static_cast<std::size_t>(size));
+    return static_cast<int64_t>(size);
+  } catch (const Failure& f) {
+    if (!sink.failure) sink.failure = f.error();
+    return -1;
+  }
+}
+
+void core_error(exr_const_context_t context, exr_result_t, const char* message) {
+  void* user = nullptr;
+  if (exr_get_user_data(context, &user) == EXR_ERR_SUCCESS && user)
+    static_cast<CoreSink*>(user)->message = message ? message : "";
+}
+
 }  // namespace
 
 std::string_view exr_compression_name(Compression c) { return to_string(c); }
@@ -82,24 +137,95 @@ struct ExrWriter::State {
   ExrLayout layout;
   OutputFile file;
   OutputFileStream stream;
-  std::unique_ptr<Imf::OutputFile> exr;
+  std::unique_ptr<Imf::OutputFile> exr;  // compressed files
+  // Uncompressed files: the core library's context and what it reports, the layout's channel of each
+  // of the file's channels (the file lists them sorted by name), one scanline as the file stores it
+  // (each channel's values in turn).
+  exr_context_t core = nullptr;
+  CoreSink sink;
+  std::vector<std::size_t> file_channels;
+  std::vector<char> line;
   int next_row = 0;
 
   State(const std::filesystem::path& destination, const ExrLayout& l)
-      : layout(l), file(destination), stream(file) {}
+      : layout(l), file(destination), stream(file) {
+    sink.file = &file;
+  }
+  ~State() {
+    if (core) exr_finish(&core);  // an unfinished file: its temporary is discarded with `file`
+  }
+  State(const State&) = delete;
+  State& operator=(const State&) = delete;
 };
+
+
+namespace {
+
+// "what failed: the library's message" for a core-library call's result.
+std::string core_text(const CoreSink& sink, exr_result_t result, const char* what) {
+  return std::string(what) + ": " + (sink.message.empty() ? exr_get_default_error_message(result) : sink.message);
+}
+
+}  // namespace
+
+// An uncompressed file through the core library: the same header as the OutputFile path's (the
+// required attributes, increasing y, the channels, the bake record, the layout's attributes).
+void ExrWriter::start_core(const std::filesystem::path& destination, const std::string& record) {
+  State& s = *state_;
+  const ExrLayout& layout = s.layout;
+  exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+  init.user_data = &s.sink;
+  init.write_fn = core_write;
+  init.error_handler_fn = core_error;
+  const std::string name = destination.string();
+  auto check = [&](exr_result_t r, const char* what) {
+    if (r == EXR_ERR_SUCCESS) return;
+    if (s.sink.failure) throw Failure(*s.sink.failure);
+    fail(ErrorCode::output, name, core_text(s.sink, r, what));
+  };
+  check(exr_start_write(&s.core, name.c_str(), EXR_WRITE_FILE_DIRECTLY, &init), "cannot start the EXR file");
+  int part = 0;
+  check(exr_add_part(s.core, "", EXR_STORAGE_SCANLINE, &part), "cannot start the EXR file");
+  check(exr_initialize_required_attr_simple(s.core, part, layout.width, layout.height, EXR_COMPRESSION_NONE),
+        "cannot start the EXR file");
+  const exr_pixel_type_t type = layout.format == PixelFormat::half ? EXR_PIXEL_HALF : EXR_PIXEL_FLOAT;
+  s.file_channels.resize(layout.channels.size());
+  for (std::size_t c = 0; c < s.file_channels.size(); ++c) s.file_channels[c] = c;
+  std::sort(s.file_channels.begin(), s.file_channels.end(),
+            [&](std::size_t a, std::size_t b) { return layout.channels[a] < layout.channels[b]; });
+  for (std::size_t c : s.file_channels)
+    if (exr_add_channel(s.core, part, layout.channels[c].c_str(), type, EXR_PERCEPTUALLY_LOGARITHMIC, 1, 1) !=
+        EXR_ERR_SUCCESS)
+      fail(ErrorCode::output, name, "cannot add the EXR channel " + layout.channels[c]);
+  if (!record.empty()) check(exr_attr_set_string(s.core, part, kRecordAttribute, record.c_str()), "cannot add the bake record");
+  for (const ExrAttribute& a : layout.attributes) {
+    exr_result_t r = EXR_ERR_SUCCESS;
+    switch (a.kind) {
+      case ExrAttribute::Kind::string: r = exr_attr_set_string(s.core, part, a.name.c_str(), a.text.c_str()); break;
+      case ExrAttribute::Kind::float32: r = exr_attr_set_float(s.core, part, a.name.c_str(), a.number); break;
+      case ExrAttribute::Kind::int32: r = exr_attr_set_int(s.core, part, a.name.c_str(), a.integer); break;
+    }
+    check(r, ("cannot add the attribute " + a.name).c_str());
+  }
+  check(exr_write_header(s.core), "cannot write the EXR header");
+  s.line.resize(std::size_t(layout.width) * layout.channels.size() * (type == EXR_PIXEL_HALF ? 2 : 4));
+}
 
 ExrWriter::ExrWriter(const std::filesystem::path& destination, const ExrLayout& layout) {
   configure_exr_threads();
   state_ = std::make_unique<State>(destination, layout);
+  const std::string record = bake_record_for(destination);
+  if (layout.compression == Compression::none) {
+    start_core(destination, record);
+    return;
+  }
   Imf::Header header(layout.width, layout.height);
   header.compression() = to_imf(layout.compression);
   header.zipCompressionLevel() = std::clamp(layout.zip_level, 1, 9);
   header.lineOrder() = Imf::INCREASING_Y;
   const Imf::PixelType type = layout.format == PixelFormat::half ? Imf::HALF : Imf::FLOAT;
   for (const std::string& c : layout.channels) header.channels().insert(c, Imf::Channel(type));
-  if (const std::string record = bake_record_for(destination); !record.empty())
-    header.insert(kRecordAttribute, Imf::StringAttribute(record));
+  if (!record.empty()) header.insert(kRecordAttribute, Imf::StringAttribute(record));
   for (const ExrAttribute& a : layout.attributes) {
     switch (a.kind) {
       case ExrAttribute::Kind::string: header.insert(a.name, Imf::StringAttribute(a.text)); break;
@@ -149,6 +275,11 @@ void ExrWriter::write_slices(int y0, int rows, const void* data, bool half, std:
   if (y0 != s.next_row || rows <= 0 || y0 + rows > s.layout.height)
     fail(ErrorCode::internal, s.file.destination().string(), "EXR rows written out of order");
   const std::size_t channel_bytes = half ? 2 : 4;
+  if (s.core) {
+    write_core_rows(y0, rows, static_cast<const char*>(data), channel_bytes, texel_stride, row_stride);
+    s.next_row += rows;
+    return;
+  }
   // OpenEXR addresses a slice as base + x * xStride + y * yStride with absolute y: offset the base.
   const char* origin = static_cast<const char*>(data) - std::ptrdiff_t(y0) * std::ptrdiff_t(row_stride);
   Imf::FrameBuffer frame;
@@ -167,10 +298,47 @@ void ExrWriter::write_slices(int y0, int rows, const void* data, bool half, std:
   s.next_row += rows;
 }
 
+// Each row packed as an uncompressed scanline stores it (the file's channels in turn, each its `width`
+// values) and handed to the core library as its chunk (one scanline a chunk without compression).
+void ExrWriter::write_core_rows(int y0, int rows, const char* data, std::size_t channel_bytes, std::size_t texel_stride,
+                                std::size_t row_stride) {
+  State& s = *state_;
+  const std::size_t width = std::size_t(s.layout.width);
+  if (channel_bytes * width * s.file_channels.size() != s.line.size())
+    fail(ErrorCode::internal, s.file.destination().string(), "EXR rows of another pixel type than the file's");
+  for (int r = 0; r < rows; ++r) {
+    const char* row = data + std::size_t(r) * row_stride;
+    char* out = s.line.data();
+    for (std::size_t c : s.file_channels) {
+      const char* in = row + c * channel_bytes;
+      if (channel_bytes == 4) {
+        for (std::size_t x = 0; x < width; ++x) std::memcpy(out + 4 * x, in + x * texel_stride, 4);
+      } else {
+        for (std::size_t x = 0; x < width; ++x) std::memcpy(out + 2 * x, in + x * texel_stride, 2);
+      }
+      out += channel_bytes * width;
+    }
+    const exr_result_t result = exr_write_scanline_chunk(s.core, 0, y0 + r, s.line.data(), s.line.size());
+    if (result != EXR_ERR_SUCCESS) {
+      if (s.sink.failure) throw Failure(*s.sink.failure);
+      fail(ErrorCode::output, s.file.destination().string(), core_text(s.sink, result, "writing the EXR failed"));
+    }
+  }
+}
+
 std::uint64_t ExrWriter::finish() {
   State& s = *state_;
   if (s.next_row != s.layout.height)
     fail(ErrorCode::internal, s.file.destination().string(), "EXR finished before all rows were written");
+  if (s.core) {
+    const exr_result_t r = exr_finish(&s.core);  // writes the line offset table
+    s.core = nullptr;
+    if (!s.sink.failure) s.sink.flush();
+    if (s.sink.failure) throw Failure(*s.sink.failure);
+    if (r != EXR_ERR_SUCCESS) fail(ErrorCode::output, s.file.destination().string(), core_text(s.sink, r, "finishing the EXR failed"));
+    s.file.commit();
+    return s.file.size();
+  }
   try {
     s.exr.reset();  // writes the line offset table
     if (s.stream.failure) throw Failure(*s.stream.failure);

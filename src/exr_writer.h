@@ -1,5 +1,6 @@
-// exr_writer: streams scanline bands into an OpenEXR file (OpenEXR library, its thread pool for
-// compression), through an OutputFile so the result appears only when complete.
+// exr_writer: streams scanline bands into an OpenEXR file (OpenEXR library: its thread pool for
+// compression; its core library for uncompressed files), through an OutputFile so the result appears
+// only when complete.
 #pragma once
 
 #include <cstdint>
@@ -53,6 +54,9 @@ class ExrWriter {
   struct State;
   bool stores_half() const;
   void write_slices(int y0, int rows, const void* data, bool half, std::size_t texel_stride, std::size_t row_stride);
+  void start_core(const std::filesystem::path& destination, const std::string& record);
+  void write_core_rows(int y0, int rows, const char* data, std::size_t channel_bytes, std::size_t texel_stride,
+                       std::size_t row_stride);
   std::unique_ptr<State> state_;
 };
 

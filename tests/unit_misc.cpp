@@ -1,5 +1,12 @@
 // Unit tests of the small parts: histogram statistics, half conversion, hashes, errors, output files,
-// the plan.
+// the EXR writer, the plan.
+#include <ImfChannelList.h>
+#include <ImfFloatAttribute.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfInputFile.h>
+#include <ImfIntAttribute.h>
+#include <ImfStringAttribute.h>
 #include <Imath/half.h>
 #include <gtest/gtest.h>
 
@@ -7,6 +14,7 @@
 #include <cstring>
 #include <vector>
 
+#include "exr_writer.h"
 #include "failure.h"
 #include "half_bits.h"
 #include "hash.h"
@@ -121,6 +129,103 @@ TEST(OutputFile, DiscardedWithoutCommitAndOldFileKept) {
   }  // not committed: e.g. the bake failed
   EXPECT_EQ(dir.entries(), std::vector<std::string>{"out.exr"});
   EXPECT_EQ(test::read_file(dir / "out.exr"), "old");
+}
+
+// An EXR written in uneven bands from interleaved float texels with a spare float each (the maps'
+// layout), read back with OpenEXR: every value, the channel names and the attributes, for the core
+// library's uncompressed path and the OutputFile's compressed one, in float and half.
+TEST(ExrWriter, EveryValueAndAttributeReadsBack) {
+  test::TempDir dir;
+  const int w = 37, h = 23;
+  const std::vector<std::string> channels = {"R", "G", "B", "A"};  // the file sorts them: A B G R
+  const std::size_t stride = channels.size() + 1;
+  std::vector<float> texels(std::size_t(w) * h * stride);
+  for (std::size_t i = 0; i < texels.size(); ++i) texels[i] = float(int(i % 4099) - 2000) * 0.37f + 0.001f * float(i % 7);
+  for (Compression compression : {Compression::none, Compression::zip}) {
+    for (PixelFormat format : {PixelFormat::float32, PixelFormat::half}) {
+      SCOPED_TRACE(std::string(exr_compression_name(compression)) + (format == PixelFormat::half ? " half" : " float"));
+      const std::filesystem::path path = dir / "t.exr";
+      ExrLayout layout;
+      layout.width = w;
+      layout.height = h;
+      layout.channels = channels;
+      layout.format = format;
+      layout.compression = compression;
+      layout.attributes = {{ExrAttribute::Kind::string, "kiln:map", "test", 0.0f, 0},
+                           {ExrAttribute::Kind::int32, "kiln:samples", {}, 0.0f, 9},
+                           {ExrAttribute::Kind::float32, "kiln:scale", {}, 0.25f, 0}};
+      {
+        ExrWriter writer(path, layout);
+        const std::size_t row = std::size_t(w) * stride;
+        int y = 0;
+        for (int band : {1, 7, 2, 13}) {
+          writer.write_float_rows(y, band, texels.data() + std::size_t(y) * row, stride * 4, row * 4);
+          y += band;
+        }
+        ASSERT_EQ(y, h);
+        const std::uint64_t bytes = writer.finish();
+        EXPECT_EQ(bytes, std::filesystem::file_size(path));
+        if (compression == Compression::none)  // the values, a line's y and size, the offset table, the header
+          EXPECT_GT(bytes, std::uint64_t(w) * h * channels.size() * (format == PixelFormat::half ? 2 : 4) + 16u * h);
+      }
+      Imf::InputFile in(path.c_str());
+      const Imf::Header& header = in.header();
+      EXPECT_EQ(header.compression(), compression == Compression::none ? Imf::NO_COMPRESSION : Imf::ZIP_COMPRESSION);
+      std::vector<std::string> names;
+      for (auto c = header.channels().begin(); c != header.channels().end(); ++c) {
+        names.push_back(c.name());
+        EXPECT_EQ(c.channel().type, format == PixelFormat::half ? Imf::HALF : Imf::FLOAT);
+      }
+      EXPECT_EQ(names, (std::vector<std::string>{"A", "B", "G", "R"}));
+      ASSERT_NE(header.findTypedAttribute<Imf::StringAttribute>("kiln:map"), nullptr);
+      EXPECT_EQ(header.typedAttribute<Imf::StringAttribute>("kiln:map").value(), "test");
+      EXPECT_EQ(header.typedAttribute<Imf::IntAttribute>("kiln:samples").value(), 9);
+      EXPECT_EQ(header.typedAttribute<Imf::FloatAttribute>("kiln:scale").value(), 0.25f);
+      const Imath::Box2i window = header.dataWindow();
+      EXPECT_EQ(window.max.x - window.min.x + 1, w);
+      EXPECT_EQ(window.max.y - window.min.y + 1, h);
+      std::vector<float> back(std::size_t(w) * h * channels.size());
+      Imf::FrameBuffer frame;
+      for (std::size_t c = 0; c < channels.size(); ++c)
+        frame.insert(channels[c], Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(back.data() + c), channels.size() * 4,
+                                             std::size_t(w) * channels.size() * 4));
+      in.setFrameBuffer(frame);
+      in.readPixels(0, h - 1);
+      std::size_t wrong = 0;
+      for (std::size_t t = 0; t < std::size_t(w) * h; ++t)
+        for (std::size_t c = 0; c < channels.size(); ++c) {
+          const float v = texels[t * stride + c];
+          const float expected = format == PixelFormat::half ? float(Imath::half(v)) : v;
+          wrong += std::memcmp(&back[t * channels.size() + c], &expected, 4) != 0;
+        }
+      EXPECT_EQ(wrong, 0u);
+    }
+  }
+}
+
+// Rows out of order, a file finished early or abandoned: an error, and no file.
+TEST(ExrWriter, MisuseFailsAndLeavesNoFile) {
+  test::TempDir dir;
+  for (Compression compression : {Compression::none, Compression::zip}) {
+    ExrLayout layout;
+    layout.width = 4;
+    layout.height = 3;
+    layout.channels = {"Y"};
+    layout.format = PixelFormat::float32;
+    layout.compression = compression;
+    const std::vector<float> row(4, 1.0f);
+    {
+      ExrWriter writer(dir / "t.exr", layout);
+      EXPECT_THROW(writer.write_rows(1, 1, row.data(), 4, 16), Failure);
+      writer.write_rows(0, 1, row.data(), 4, 16);
+      EXPECT_THROW(writer.finish(), Failure);
+    }
+    {
+      ExrWriter writer(dir / "t.exr", layout);
+      writer.write_rows(0, 1, row.data(), 4, 16);
+    }  // abandoned
+    EXPECT_TRUE(dir.entries().empty());
+  }
 }
 
 TEST(OutputFile, MissingFolderIsAnOutputError) {
