@@ -400,6 +400,7 @@ bool apply_solid_texts(const SolidTexts& texts, kiln::BakeRequest& request) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  kiln::skip_vulkan_drivers_without_devices();  // first: before any thread
   CLI::App app{"kiln: bakes normal maps from height maps with Vulkan compute (docs/cli.md)", "kiln"};
   app.require_subcommand(0, 1);
   bool show_version = false;

@@ -5,7 +5,9 @@
 #include <array>
 #include <cctype>
 #include <charconv>
+#include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <utility>
 
 #include "failure.h"
@@ -680,6 +682,22 @@ void Buffer::reset() {
   memory_ = VK_NULL_HANDLE;
   mapped = nullptr;
   device_ = VK_NULL_HANDLE;
+}
+
+bool skip_vulkan_drivers_without_devices() {
+  for (const char* chosen : {"VK_ICD_FILENAMES", "VK_DRIVER_FILES", "VK_ADD_DRIVER_FILES", "VK_LOADER_DRIVERS_SELECT",
+                             "VK_LOADER_DRIVERS_DISABLE"})
+    if (std::getenv(chosen)) return false;
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator("/dev/dri", ec))
+    if (entry.path().filename().string().starts_with("renderD")) return false;
+  // Mesa's manifests of the drivers that need a render node (the loader matches these globs against
+  // the manifests' file names; loaders before 1.3.234 ignore the variable). lavapipe (lvp_icd) and
+  // drivers outside Mesa (NVIDIA's nvidia_icd, ...) stay.
+  return ::setenv("VK_LOADER_DRIVERS_DISABLE",
+                  "intel_icd.*,intel_hasvk_icd.*,radeon_icd.*,nouveau_icd.*,freedreno_icd.*,broadcom_icd.*,"
+                  "panfrost_icd.*,asahi_icd.*,virtio_icd.*,lima_icd.*,powervr_mesa_icd.*",
+                  0) == 0;
 }
 
 }  // namespace kiln

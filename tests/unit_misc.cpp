@@ -11,13 +11,18 @@
 #include <gtest/gtest.h>
 
 #include <bit>
+#include <cstdlib>
 #include <cstring>
+#include <filesystem>
+#include <optional>
+#include <string>
 #include <vector>
 
 #include "exr_writer.h"
 #include "failure.h"
 #include "half_bits.h"
 #include "hash.h"
+#include "kiln/kiln.h"
 #include "height_normal.h"
 #include "output_file.h"
 #include "plan.h"
@@ -225,6 +230,45 @@ TEST(ExrWriter, MisuseFailsAndLeavesNoFile) {
       writer.write_rows(0, 1, row.data(), 4, 16);
     }  // abandoned
     EXPECT_TRUE(dir.entries().empty());
+  }
+}
+
+// The loader's driver choice: left to the user whenever one of its variables is set; otherwise Mesa's
+// render-node drivers are skipped exactly on machines without a render node, and lavapipe never is.
+TEST(VulkanDrivers, SkippedOnlyWithoutRenderNodesAndNoChoiceMade) {
+  const char* variables[] = {"VK_ICD_FILENAMES", "VK_DRIVER_FILES", "VK_ADD_DRIVER_FILES", "VK_LOADER_DRIVERS_SELECT",
+                             "VK_LOADER_DRIVERS_DISABLE"};
+  std::vector<std::optional<std::string>> saved;
+  for (const char* v : variables) {
+    const char* value = std::getenv(v);
+    saved.push_back(value ? std::optional<std::string>(value) : std::nullopt);
+    ::unsetenv(v);
+  }
+  for (const char* v : variables) {
+    ::setenv(v, "chosen", 1);
+    EXPECT_FALSE(skip_vulkan_drivers_without_devices()) << v;
+    EXPECT_EQ(std::string(std::getenv(v)), "chosen") << v;
+    ::unsetenv(v);
+  }
+  bool render_node = false;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator("/dev/dri", ec))
+    render_node |= e.path().filename().string().starts_with("renderD");
+  EXPECT_EQ(skip_vulkan_drivers_without_devices(), !render_node);
+  const char* disabled = std::getenv("VK_LOADER_DRIVERS_DISABLE");
+  if (render_node) {
+    EXPECT_EQ(disabled, nullptr);
+  } else {
+    ASSERT_NE(disabled, nullptr);
+    const std::string globs = disabled;
+    EXPECT_NE(globs.find("intel_icd.*"), std::string::npos);
+    EXPECT_NE(globs.find("radeon_icd.*"), std::string::npos);
+    EXPECT_EQ(globs.find("lvp"), std::string::npos);
+    EXPECT_EQ(globs.find("nvidia"), std::string::npos);
+  }
+  for (std::size_t i = 0; i < saved.size(); ++i) {
+    if (saved[i]) ::setenv(variables[i], saved[i]->c_str(), 1);
+    else ::unsetenv(variables[i]);
   }
 }
 

@@ -282,6 +282,15 @@ std::expected<std::shared_ptr<SharedDevice>, Error> open_shared_device(const std
 // As bake(), on the shared device (request.device and request.validate are then not used).
 std::expected<BakeResult, Error> bake(const BakeRequest& request, SharedDevice& device, const ProgressFn& progress = {});
 
+// For a program's start, before it starts any thread (it may set an environment variable): on a
+// machine with no DRM render node (/dev/dri/renderD*), tells the Vulkan loader not to load Mesa's
+// hardware drivers, which find their devices through one and so find none there (loading them cost
+// ~10 ms of every run on the CPU-only machines: docs/benchmarks.md, "Uncompressed EXR writes, fewer
+// drivers"). Does nothing where the user chose drivers through the loader's variables
+// (VK_ICD_FILENAMES, VK_DRIVER_FILES, VK_ADD_DRIVER_FILES, VK_LOADER_DRIVERS_SELECT or _DISABLE).
+// Returns whether it did. The kiln command calls it.
+bool skip_vulkan_drivers_without_devices();
+
 // Every Vulkan physical device, whether kiln can use it and why not.
 std::expected<std::vector<DeviceInfo>, Error> list_devices(bool validate = false);
 
