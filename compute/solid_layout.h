@@ -23,6 +23,8 @@
 #define KILN_SOLID_SPEC_RGBA 15         // 1: the pattern gives RGBA itself (a user vec4 pattern)
 #define KILN_SOLID_SPEC_CHANNELS 16     // volume: floats stored per voxel (1, 3 or 4)
 #define KILN_SOLID_SPEC_COLUMNS 17      // volume: 1: an invocation evaluates KILN_SOLID_COLUMN voxels along z
+#define KILN_SOLID_SPEC_BLOCK_OCTAVES 18 // volume columns: bit I - 1: octave I moves less than one cell over
+                                        //   KILN_SOLID_COLUMN_BLOCK points (common/solid_pattern.glsl)
 #define KILN_SOLID_SPEC_FREQUENCY 20    // f: 20 low word, 21 high word
 #define KILN_SOLID_SPEC_NOISE_FREQ 22   // g
 #define KILN_SOLID_SPEC_AMPLITUDE 24    // A
@@ -67,10 +69,12 @@
 // Nx x Ny x slices; output float[] of `channels` per voxel in the file's order. With
 // KILN_SOLID_SPEC_COLUMNS (turbulence and marble, when the volume's z step moves neither x nor y), each
 // invocation evaluates a column of up to KILN_SOLID_COLUMN voxels along z instead (Nx x Ny x
-// ceil(slices / 64)): they share each octave's lattice column, so a cell's table loads and its x-y work
-// are done once for the voxels inside it (common/solid_pattern.glsl, kiln_turbulence_column_begin).
+// ceil(slices / 64)): they share each octave's lattice column (common/solid_pattern.glsl,
+// kiln_builtin_column), and an octave that moves less than one cell over KILN_SOLID_COLUMN_BLOCK voxels
+// (KILN_SOLID_SPEC_BLOCK_OCTAVES) blends its cell's layers once per block of that many voxels.
 #define KILN_SOLID_VOLUME_GROUP 8
 #define KILN_SOLID_COLUMN 64
+#define KILN_SOLID_COLUMN_BLOCK 3
 
 #ifdef __cplusplus
 namespace kiln::gpu {

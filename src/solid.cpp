@@ -405,6 +405,16 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
                        (solid.pattern_id == KILN_PATTERN_TURBULENCE || solid.pattern_id == KILN_PATTERN_MARBLE) &&
                        step_z.x == 0.0 && step_z.y == 0.0;
   constants.push_back({KILN_SOLID_SPEC_COLUMNS, columns ? 1u : 0u});
+  // The octaves that move at most one lattice cell over a block of points along z (2^I g |step z| per
+  // point; the bound kept below 1 by a margin far above float rounding): blended once a block.
+  std::uint32_t block_octaves = 0;
+  if (columns) {
+    const double g = solid.pattern_id == KILN_PATTERN_MARBLE ? solid.options.noise_frequency : solid.options.frequency;
+    for (int octave = 1; octave <= solid.options.octaves; ++octave)
+      if (std::ldexp(std::fabs(g * step_z.z), octave) * KILN_SOLID_COLUMN_BLOCK <= 0.999)
+        block_octaves |= 1u << (octave - 1);
+  }
+  constants.push_back({KILN_SOLID_SPEC_BLOCK_OCTAVES, block_octaves});
   for (int a = 0; a < 3; ++a) {
     push_double(constants, KILN_SOLID_SPEC_ORIGIN + 2 * std::uint32_t(a), origin[a]);
     push_double(constants, KILN_SOLID_SPEC_STEP + 2 * std::uint32_t(a), step_x[a]);
@@ -446,6 +456,7 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
   SolidVolumeStats stats;
   stats.chunks = chunks;
   stats.columns = columns;
+  stats.block_octaves = block_octaves;
   double device_seconds = 0.0;
   ValueErrorAccumulator error;
   const std::uint64_t total = std::uint64_t(nx) * std::uint64_t(ny) * std::uint64_t(nz);
@@ -771,7 +782,11 @@ SolidOutcome write_solid_volume(VulkanContext& context, const BakeRequest& reque
   if (solid.pattern_id != KILN_PATTERN_USER) outcome.output.solid_error = stats.error;
   outcome.detail = std::to_string(nx) + "x" + std::to_string(ny) + "x" + std::to_string(nz) + " voxels in " +
                    std::to_string(stats.chunks) + " chunk(s) of whole slices" +
-                   (stats.columns ? ", columns of " + std::to_string(KILN_SOLID_COLUMN) + " voxels along z" : "");
+                   (stats.columns ? ", columns of " + std::to_string(KILN_SOLID_COLUMN) + " voxels along z" : "") +
+                   (stats.block_octaves ? " (" + std::to_string(std::popcount(stats.block_octaves)) +
+                                              " octave(s) blended once per " + std::to_string(KILN_SOLID_COLUMN_BLOCK) +
+                                              " voxels)"
+                                        : "");
   return outcome;
 }
 

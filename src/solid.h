@@ -93,6 +93,7 @@ struct SolidVolumeStats {
   double device_seconds = -1;  // sum of the dispatches' timestamps; -1 unsupported
   int chunks = 0;
   bool columns = false;  // columns of KILN_SOLID_COLUMN voxels along z shared their lattice lookups
+  std::uint32_t block_octaves = 0;  // of the columns, bit I - 1: octave I blended once a block of points
   OutputReport::ValueError error;
 };
 

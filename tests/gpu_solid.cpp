@@ -243,8 +243,9 @@ TEST_F(SolidTest, VolumeFileLayoutSlicesStackedTopToBottom) {
 
 TEST_F(SolidTest, VolumeColumnsAgreeWithTheVoxelByVoxelPath) {
   // Turbulence and marble run down columns of up to 64 voxels along z (solid_layout.h): the same lattice
-  // cells and gradients as voxel by voxel, the z-layers blended in another order (float rounding only).
-  // 150 slices: two whole columns and a short one; far from the origin too.
+  // cells and gradients as voxel by voxel, the z-layers blended in another order (float rounding only);
+  // the coarse octaves blended once per block of voxels (common/solid_pattern.glsl). 150 slices: two
+  // whole columns and a short one; far from the origin too; z running backwards.
   struct Case {
     const char* name;
     PatternParams k;
@@ -254,13 +255,16 @@ TEST_F(SolidTest, VolumeColumnsAgreeWithTheVoxelByVoxelPath) {
                         {"turbulence", {2.3, 1, 1, {0, 0, 0}, 7, true}}};
   for (const Case& c : cases) {
     const ResolvedSolid s = resolve(c.name, c.k);
-    for (double offset : {0.0, 1e6}) {
-      const std::array<double, 6> bounds = {offset, offset, offset, offset + 2, offset + 1.5, offset + 3};
+    for (double offset : {0.0, 1e6, -1.0}) {
+      std::array<double, 6> bounds = {offset, offset, offset, offset + 2, offset + 1.5, offset + 3};
+      if (offset < 0) std::swap(bounds[2], bounds[5]);  // z from -1 + 3 down to -1
       SolidVolumeStats by_columns, by_voxels;
       const std::vector<float> a = volume(s, {16, 12, 150}, bounds, 0, &by_columns);
       const std::vector<float> b = volume(s, {16, 12, 150}, bounds, 0, &by_voxels, false);
       EXPECT_TRUE(by_columns.columns);
       EXPECT_FALSE(by_voxels.columns);
+      // 2^I g |step z| 3 < 1: marble (g 1, step 0.02) octaves 1-4, turbulence (g 1.7, 2.3) 1-3 and 1-2.
+      EXPECT_EQ(by_columns.block_octaves, c.k.f == 4 ? 0xfu : c.k.f < 2 ? 0x7u : 0x3u) << c.name;
       ASSERT_EQ(a.size(), b.size());
       double worst = 0;
       for (std::size_t i = 0; i < a.size(); ++i) worst = std::max(worst, double(std::fabs(a[i] - b[i])));

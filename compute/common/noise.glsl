@@ -56,7 +56,7 @@ float kiln_noise_cell(ivec3 c, vec3 f) {
 // Noise along a lattice column (cells (x, y, *)): grad(h, x, y, z) = xy + gz z with gz in {-1, 0, 1}, and
 // the x and y interpolation is linear, so a z-layer of a cell reduces to A + z G, A and G the bilinear
 // blends of the corners' xy parts and z coefficients. One quad load a column; four pair loads and the
-// x-y work a cell; per point only z's fade and one blend (kiln_turbulence_column_at).
+// x-y work a cell; per point only z's fade and one blend (kiln_builtin_column in solid_pattern.glsl).
 struct KilnColumn {
   ivec4 hashes;  // AA AB BA BB of the column (x, y)
   vec2 f, w;     // the point's x and y fractions and their fades

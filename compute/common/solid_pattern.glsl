@@ -57,83 +57,97 @@ float kiln_builtin_pattern(dvec3 p) {
 }
 
 #ifdef KILN_VOLUME_COLUMNS
-// Turbulence down a column of points (x, y, z_k) with the same x and y (the host asks for columns only when
-// the volume's z step moves neither): the double split of kiln_turbulence_d, x and y once, z per point.
-// Each octave's lattice column is the same for every point, so its quad load and x-y fades are done once
-// (kiln_turbulence_column_begin), and a cell's layers are blended anew only when a point enters another
-// cell along z (at the finest octaves that is every point: docs/benchmarks.md, "Fresh files, faster
-// reads, columns of voxels", has what further sharing was tried). The per-octave state
-// lives in arrays that the unrolled octave loops index by constants (registers); the loop over points
-// is not unrolled, which keeps the shader small (LLVM compiles it in well under a second).
-const int KILN_MAX_OCTAVES = 16;  // --octaves' range
-struct KilnColumnState {
-  double g;
-  ivec3 phase_cell;
-  vec3 rho;
-  KilnColumn column[KILN_MAX_OCTAVES];
-  int current[KILN_MAX_OCTAVES];  // the z cell whose layers `layers` holds, -1: none yet
-  vec4 layers[KILN_MAX_OCTAVES];
-};
+// Turbulence (or marble) down a column of points (x, y, z_k) with the same x and y (the host asks for
+// columns only when the volume's z step moves neither): the double split of kiln_turbulence_d, x and y
+// once, z per point. Each octave's lattice column is the same for every point, so its quad load and
+// x-y fades are done once; a cell's two z-layers (kiln_column_layers: four pair loads and the x-y
+// blends) are what a point of the cell needs.
+//
+// On lavapipe both sides of an `if` run (masked), so "blend the layers anew only when the point
+// enters another cell" costs the blend at every point and octave; a loop's trip count is what skips
+// work. So the points go in blocks: the first point alone, then blocks of KILN_SOLID_COLUMN_BLOCK. An
+// octave whose bit is set in kiln_block_octaves (by the host: it moves less than one cell over a
+// block, 2^I g |step z| KILN_SOLID_COLUMN_BLOCK < 1) blends once a block, the layers of the cell of the
+// block's last point; the points of the block lie in that cell or in the previous block's last point's
+// (the cells, computed alike for every point, are monotonic along the column), so each picks one of
+// the two. The other octaves blend at every point. The values are those of the blend at every point.
+//
+// The per-octave state lives in arrays that the unrolled octave loops index by constants. (Writing
+// each octave out by a macro made the shader ~10x larger; lavapipe translates the whole SPIR-V at every
+// pipeline creation, cache or not, which then took 0.1-0.4 s.)
+void kiln_column_store(int slice, float value);  // the including shader's: the value of point `slice`
 
-KilnColumnState kiln_turbulence_column_begin(dvec2 xy, double g) {
-  KilnColumnState state;
-  state.g = g;
+const int KILN_MAX_OCTAVES = 16;  // --octaves' range
+layout(constant_id = KILN_SOLID_SPEC_BLOCK_OCTAVES) const uint kiln_block_octaves = 0u;
+
+// The built-in pattern (turbulence or marble: the host asks for no other) at the points
+// (xy, base_z + (z_offset + k + 0.5) step_z) for k in [first, end), each handed to kiln_column_store(k).
+// The same operations, in the same order, as kiln_turbulence_d and kiln_builtin_pattern, but for
+// float rounding of the z fraction's path (docs/conventions.md, "Solid textures").
+void kiln_builtin_column(dvec2 xy, double base_z, double step_z, int z_offset, int first, int end) {
+  bool marble = kiln_pattern_id == KILN_PATTERN_MARBLE;
+  double g = marble ? kiln_noise_frequency_d() : kiln_frequency_d();
+  float angle = marble ? kiln_reduce_angle(kiln_frequency_d() * xy.x) : 0.0;
   vec2 r_xy;
+  vec3 rho;
   ivec2 s_xy_cell = kiln_lattice(g * xy, r_xy);
-  state.phase_cell = kiln_lattice(kiln_phase_d(), state.rho);
+  ivec3 phase_cell = kiln_lattice(kiln_phase_d(), rho);
+  KilnColumn column[KILN_MAX_OCTAVES];
+  int current[KILN_MAX_OCTAVES];  // the z cell whose layers `layers` holds (-1: none yet)
+  vec4 layers[KILN_MAX_OCTAVES], previous[KILN_MAX_OCTAVES];
   float scale = 1.0;
   [[unroll]] for (int i = 1; i <= kiln_octaves; ++i) {
     scale *= 2.0;
-    vec2 t_xy = scale * r_xy + state.rho.xy;
+    vec2 t_xy = scale * r_xy + rho.xy;
     vec2 t_xy_floor = floor(t_xy);
-    ivec2 c_xy = ((s_xy_cell << i) + state.phase_cell.xy + ivec2(t_xy_floor)) & 255;
-    state.column[i - 1] = kiln_column(c_xy, t_xy - t_xy_floor);
-    state.current[i - 1] = -1;
-    state.layers[i - 1] = vec4(0.0);
+    ivec2 c_xy = ((s_xy_cell << i) + phase_cell.xy + ivec2(t_xy_floor)) & 255;
+    column[i - 1] = kiln_column(c_xy, t_xy - t_xy_floor);
+    current[i - 1] = -1;
+    layers[i - 1] = previous[i - 1] = vec4(0.0);
   }
-  return state;
-}
-
-// turbulence at (x, y, z) of the column.
-float kiln_turbulence_column_at(inout KilnColumnState state, double z) {
-  float r_z;
-  int s_z_cell = kiln_lattice(state.g * z, r_z);
-  float sum = 0.0, scale = 1.0, weight = 1.0;
-  [[unroll]] for (int i = 1; i <= kiln_octaves; ++i) {
-    scale *= 2.0;
-    weight *= 0.5;
-    float t_z = scale * r_z + state.rho.z;
-    float t_z_floor = floor(t_z);
-    int c_z = ((s_z_cell << i) + state.phase_cell.z + int(t_z_floor)) & 255;
-    float f = t_z - t_z_floor;
-    if (c_z != state.current[i - 1]) {
-      state.layers[i - 1] = kiln_column_layers(state.column[i - 1], c_z);
-      state.current[i - 1] = c_z;
+  for (int block = first; block < end; block = block == first ? first + 1 : block + KILN_SOLID_COLUMN_BLOCK) {
+    int block_end = block == first ? first + 1 : min(block + KILN_SOLID_COLUMN_BLOCK, end);
+    float r_last;
+    int s_last = kiln_lattice(g * (base_z + (double(z_offset + block_end - 1) + 0.5LF) * step_z), r_last);
+    scale = 1.0;
+    [[unroll]] for (int i = 1; i <= kiln_octaves; ++i) {
+      scale *= 2.0;
+      if ((kiln_block_octaves & (1u << (i - 1))) != 0u) {
+        float t_z = scale * r_last + rho.z;
+        int c_z = ((s_last << i) + phase_cell.z + int(floor(t_z))) & 255;
+        previous[i - 1] = layers[i - 1];
+        layers[i - 1] = kiln_column_layers(column[i - 1], c_z);
+        current[i - 1] = c_z;
+      }
     }
-    vec4 l = state.layers[i - 1];
-    float n = mix(l.x + f * l.y, l.z + (f - 1.0) * l.w, kiln_fade(f));
-    sum += weight * (kiln_abs != 0 ? abs(n) : n);
+    for (int slice = block; slice < block_end; ++slice) {
+      float r_z;
+      int s_z_cell = kiln_lattice(g * (base_z + (double(z_offset + slice) + 0.5LF) * step_z), r_z);
+      float sum = 0.0, weight = 1.0;
+      scale = 1.0;
+      [[unroll]] for (int i = 1; i <= kiln_octaves; ++i) {
+        scale *= 2.0;
+        weight *= 0.5;
+        float t_z = scale * r_z + rho.z;
+        float t_z_floor = floor(t_z);
+        int c_z = ((s_z_cell << i) + phase_cell.z + int(t_z_floor)) & 255;
+        float f = t_z - t_z_floor;
+        vec4 l;
+        if ((kiln_block_octaves & (1u << (i - 1))) != 0u) {
+          l = c_z == current[i - 1] ? layers[i - 1] : previous[i - 1];
+        } else {
+          if (c_z != current[i - 1]) {
+            layers[i - 1] = kiln_column_layers(column[i - 1], c_z);
+            current[i - 1] = c_z;
+          }
+          l = layers[i - 1];
+        }
+        float n = mix(l.x + f * l.y, l.z + (f - 1.0) * l.w, kiln_fade(f));
+        sum += weight * (kiln_abs != 0 ? abs(n) : n);
+      }
+      kiln_column_store(slice, marble ? sin(angle + float(kiln_amplitude_d()) * sum) : sum);
+    }
   }
-  return sum;
-}
-
-// kiln_builtin_pattern down a column: turbulence and marble (the host asks for no other).
-struct KilnPatternColumn {
-  KilnColumnState turbulence;
-  float angle;  // marble: f x reduced
-};
-
-KilnPatternColumn kiln_builtin_column_begin(dvec2 xy) {
-  KilnPatternColumn c;
-  bool marble = kiln_pattern_id == KILN_PATTERN_MARBLE;
-  c.turbulence = kiln_turbulence_column_begin(xy, marble ? kiln_noise_frequency_d() : kiln_frequency_d());
-  c.angle = marble ? kiln_reduce_angle(kiln_frequency_d() * xy.x) : 0.0;
-  return c;
-}
-
-float kiln_builtin_column_at(inout KilnPatternColumn c, double z) {
-  float t = kiln_turbulence_column_at(c.turbulence, z);
-  return kiln_pattern_id == KILN_PATTERN_MARBLE ? sin(c.angle + float(kiln_amplitude_d()) * t) : t;
 }
 #endif
 

@@ -73,6 +73,8 @@ void kiln_store_voxel(int slice, int j, int i, vec4 value) {
 
 #ifdef KILN_VOLUME_COLUMNS
 layout(constant_id = KILN_SOLID_SPEC_COLUMNS) const int kiln_columns = 0;
+int g_i, g_j;  // the column's voxel indices along x and y
+void kiln_column_store(int slice, float value) { kiln_store_voxel(slice, g_j, g_i, kiln_solid_output(vec4(value))); }
 #endif
 
 void main() {
@@ -86,12 +88,9 @@ void main() {
     dvec3 base = kiln_dvec3(kiln_o0, kiln_o1, kiln_o2, kiln_o3, kiln_o4, kiln_o5) +
                  (double(i) + 0.5LF) * kiln_dvec3(kiln_x0, kiln_x1, kiln_x2, kiln_x3, kiln_x4, kiln_x5) +
                  (double(j) + 0.5LF) * kiln_dvec3(kiln_y0, kiln_y1, kiln_y2, kiln_y3, kiln_y4, kiln_y5);
-    double step_z = packDouble2x32(uvec2(kiln_z4, kiln_z5));
-    KilnPatternColumn column = kiln_builtin_column_begin(base.xy);
-    for (int slice = first; slice < end; ++slice) {
-      double z = base.z + (double(v.z0 + slice) + 0.5LF) * step_z;
-      kiln_store_voxel(slice, j, i, kiln_solid_output(vec4(kiln_builtin_column_at(column, z))));
-    }
+    g_i = i;
+    g_j = j;
+    kiln_builtin_column(base.xy, base.z, packDouble2x32(uvec2(kiln_z4, kiln_z5)), v.z0, first, end);
     return;
   }
 #endif
