@@ -4,6 +4,8 @@
 #   2. a 256^3 6-octave marble volume, float uncompressed EXR: device seconds and whole process
 #   3. a 2048^2 atlas of 6-octave turbulence on a UV sphere vs Blender 3.4's Emit bake of a Noise Texture
 #      (detail 6), both float uncompressed EXR, whole processes (wall and CPU seconds)
+# Each kiln figure is the fastest of 3 runs after one that fills Mesa's shader cache (wall, CPU and
+# device time each their own minimum); Blender's the fastest of 2.
 #
 #   bench/solid.sh [--quick] [--no-blender] [--out DIR] [--kiln PATH]
 set -euo pipefail
@@ -22,7 +24,7 @@ while [[ $# -gt 0 ]]; do
     --no-blender) with_blender=0; shift ;;
     --out) out="$2"; shift 2 ;;
     --kiln) kiln="$2"; shift 2 ;;
-    -h|--help) sed -n '2,9p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,10p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "error: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -42,35 +44,54 @@ json() { python3 -c "import json,sys; r=json.load(open(sys.argv[1])); print(eval
 echo "machine: $(nproc) cores, $("$kiln" devices | sed -n 1p), load $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "Mesa shader cache: ${MESA_SHADER_CACHE_DIR:-default} (warm after the first run of each pattern)"
 
-# 1 + 2: the marble volume (run twice: the first compiles the pipeline into Mesa's cache).
-for run in cold warm; do
+# The fastest of `runs` timed runs (after one that compiles the pipeline into Mesa's cache): this VM's
+# speed drifts by tens of percent from minute to minute, and the minimum is the figure least disturbed by
+# other load. Blender gets the same treatment (the fastest of two).
+runs=3
+min_of() { tr ' ' '\n' | sort -g | head -n 1; }
+
+# 1 + 2: the marble volume.
+devs=""; walls=""; cpus=""
+for run in cold $(seq "$runs"); do
   rm -f "$out/marble.exr"
   t=$(timed "$kiln" bake --force --volume "$out/marble.exr" --volume-res "$res" --bounds 0,0,0,4,4,4 --pattern marble \
       --frequency 4 --amplitude 3 --octaves 6 --format float --compression none --report "$out/marble.json" --quiet)
+  [[ $run == cold ]] && continue
+  devs+=" $(json "$out/marble.json" "[s for s in r['stages'] if s['name']=='volume'][0]['device_seconds']")"
+  walls+=" ${t% *}"; cpus+=" ${t#* }"
 done
-dev=$(json "$out/marble.json" "[s for s in r['stages'] if s['name']=='volume'][0]['device_seconds']")
+dev=$(echo $devs | min_of)
 err=$(json "$out/marble.json" "r['outputs'][0]['error']['max_abs']")
-awk -v d="$dev" -v n="$res" -v t="$t" -v e="$err" 'BEGIN {
-  split(t, w, " ");
-  printf "marble %d^3, 6 octaves: device %.3f s = %.1f M samples/s; whole process %s s wall, %s s CPU; max |err| %s\n",
-         n, d, n * n * n / d / 1e6, w[1], w[2], e }'
+awk -v d="$dev" -v n="$res" -v w="$(echo $walls | min_of)" -v c="$(echo $cpus | min_of)" -v e="$err" -v k="$runs" 'BEGIN {
+  printf "marble %d^3, 6 octaves (fastest of %d): device %.3f s = %.1f M samples/s; whole process %s s wall, %s s CPU; max |err| %s\n",
+         n, k, d, n * n * n / d / 1e6, w, c, e }'
 
 # 3: the atlas against Blender.
 sphere="$out/sphere.glb"
 if [[ ! -f "$sphere" ]]; then
   "$blender" -b --factory-startup --python "$here/blender/bake_normal.py" -- --make-sphere "$sphere" >> "$log" 2>&1
 fi
-for run in cold warm; do
+# The fastest run by wall time, with its CPU time.
+fastest() { sort -g | head -n 1; }
+kilns=""
+for run in cold $(seq "$runs"); do
   rm -f "$out/kiln_turbulence.exr"  # every timed run writes a new file, as Blender's below
-  tk=$(timed "$kiln" bake --force --mesh "$sphere" --solid "$out/kiln_turbulence.exr" --pattern turbulence --frequency 4 \
-       --octaves 6 --size "$size" --format float --compression none --padding 0 --report "$out/atlas.json" --quiet)
+  t=$(timed "$kiln" bake --force --mesh "$sphere" --solid "$out/kiln_turbulence.exr" --pattern turbulence --frequency 4 \
+      --octaves 6 --size "$size" --format float --compression none --padding 0 --report "$out/atlas.json" --quiet)
+  [[ $run == cold ]] || kilns+="$t"$'\n'
 done
-echo "kiln atlas ${size}^2 turbulence, 6 octaves, float uncompressed EXR: $tk (wall CPU seconds)"
+tk=$(printf '%s' "$kilns" | fastest)
+echo "kiln atlas ${size}^2 turbulence, 6 octaves, float uncompressed EXR (fastest of $runs): $tk (wall CPU seconds)"
 if [[ $with_blender == 1 ]]; then
-  rm -f "$out/blender_noise.exr"
-  tb=$(timed "$blender" -b --factory-startup --python "$here/blender/bake_noise.py" -- --mesh "$sphere" \
-       --size "$size" --samples 1 --out "$out/blender_noise.exr")
-  echo "Blender 3.4 Emit bake of Noise Texture detail 6, ${size}^2, 1 sample, float uncompressed EXR: $tb (wall CPU seconds)"
+  blenders=""
+  for run in 1 2; do
+    rm -f "$out/blender_noise.exr"
+    t=$(timed "$blender" -b --factory-startup --python "$here/blender/bake_noise.py" -- --mesh "$sphere" \
+        --size "$size" --samples 1 --out "$out/blender_noise.exr")
+    blenders+="$t"$'\n'
+  done
+  tb=$(printf '%s' "$blenders" | fastest)
+  echo "Blender 3.4 Emit bake of Noise Texture detail 6, ${size}^2, 1 sample, float uncompressed EXR (fastest of 2): $tb (wall CPU seconds)"
   awk -v k="$tk" -v b="$tb" 'BEGIN { split(k, a, " "); split(b, c, " ");
     printf "kiln is %.1fx faster (wall), %.1fx (CPU)\n", c[1] / a[1], c[2] / a[2] }'
 fi
