@@ -834,7 +834,8 @@ class Bench {
   // UV sphere (~4k triangles) with the `sines` and `sines-hf` heights written as float EXRs that both
   // tools read, height scale 0.003 (= Blender's Bump Distance), both writing an uncompressed float EXR.
   // kiln: filters central and central6 at 1, 4 and 16 samples, each the best of two whole processes;
-  // Blender 3.4 Cycles (when on PATH and asked for) at 1, 4 and 16 samples, one run each. Every map is
+  // Blender 3.4 Cycles (when on PATH and asked for) at 1, 4 and 16 samples, the best of two runs at 1,
+  // one run at 4 and 16. Every map is
   // measured by kiln eval's CPU evaluation against the exact bump normal (Blender's decoded with its
   // per-pixel bitangent, green up: measured in docs/benchmarks.md).
   void pareto(int size, bool quick) {
@@ -898,8 +899,16 @@ class Bench {
                                                "--mesh", glb.string(), "--height", h.string(), "--distance",
                                                std::to_string(scale), "--size", std::to_string(size), "--samples",
                                                std::to_string(samples), "--out", out.string()};
-        fs::remove(out);
-        const ProcessResult r = run_process(args, true);
+        // At 1 sample, the plane's decisive point, the best of two runs as kiln's (this VM's speed drifts
+        // by tens of percent within minutes); at 4 and 16 samples one run (9-30 s each).
+        const int runs = samples == 1 ? 2 : 1;
+        ProcessResult r;
+        for (int run = 0; run < runs; ++run) {
+          fs::remove(out);  // every run writes a new file, as kiln's
+          ProcessResult t = run_process(args, true);
+          if (run == 0 || t.status != 0 || (r.status == 0 && t.seconds < r.seconds)) r = t;
+          if (t.status != 0) break;
+        }
         BenchRow row;
         row.name = "pareto: " + plane;
         row.plane = plane;
@@ -916,7 +925,8 @@ class Bench {
         row.mtexel_per_s = double(size) * size / r.seconds * 1e-6;
         row.peak_rss_mib = r.peak_rss_mib;
         row.error = measure(out, Bitangent::pixel);
-        row.note = "Blender 3.4 Cycles Bump node, 1 run, whole process";
+        row.runs = runs;
+        row.note = std::string("Blender 3.4 Cycles Bump node, ") + (runs == 1 ? "1 run" : "best of 2") + ", whole process";
         add(row);
       }
     }
