@@ -1,7 +1,7 @@
 // exr_writer: banded OpenEXR output into an atomic OutputFile: compressed files through OpenEXR's
 // OutputFile (its thread pool compresses), uncompressed ones through OpenEXR's core library, fed each
 // scanline packed as the file stores it (OpenEXR's generic frame-buffer copy took most of the time of
-// an uncompressed write: docs/benchmarks.md, "Uncompressed EXR writes").
+// an uncompressed write: docs/benchmarks.md, "Uncompressed writes, fewer drivers, blocks of voxels").
 #include "exr_writer.h"
 #include "bake_record.h"
 
@@ -71,10 +71,10 @@ class OutputFileStream : public Imf::OStream {
   std::uint64_t position_ = 0;
 };
 
-// Where OpenEXR's core library writes (an uncompressed file), and what it reports: its user data. No
-// exception may cross the C library, so failures are kept for the caller.
-// The library writes a line's y and size and its values apart, at increasing offsets: writes that
-// continue the previous one are gathered into blocks (a 256^3 volume has 65536 lines of 1 KiB).
+// Where OpenEXR's core library writes an uncompressed file, and what it reports: its user data. No
+// exception may cross the C library, so failures are kept for the caller. The library writes a line's
+// y and size and its values apart, at increasing offsets: writes that continue the previous one are
+// gathered into blocks (a 256^3 volume has 65536 lines of 1 KiB).
 struct CoreSink {
   static constexpr std::size_t kBlock = std::size_t(1) << 20;
   OutputFile* file = nullptr;
@@ -158,7 +158,6 @@ struct ExrWriter::State {
   State& operator=(const State&) = delete;
 };
 
-
 namespace {
 
 // "what failed: the library's message" for a core-library call's result.
@@ -197,7 +196,8 @@ void ExrWriter::start_core(const std::filesystem::path& destination, const std::
     if (exr_add_channel(s.core, part, layout.channels[c].c_str(), type, EXR_PERCEPTUALLY_LOGARITHMIC, 1, 1) !=
         EXR_ERR_SUCCESS)
       fail(ErrorCode::output, name, "cannot add the EXR channel " + layout.channels[c]);
-  if (!record.empty()) check(exr_attr_set_string(s.core, part, kRecordAttribute, record.c_str()), "cannot add the bake record");
+  if (!record.empty())
+    check(exr_attr_set_string(s.core, part, kRecordAttribute, record.c_str()), "cannot add the bake record");
   for (const ExrAttribute& a : layout.attributes) {
     exr_result_t r = EXR_ERR_SUCCESS;
     switch (a.kind) {
@@ -335,7 +335,8 @@ std::uint64_t ExrWriter::finish() {
     s.core = nullptr;
     if (!s.sink.failure) s.sink.flush();
     if (s.sink.failure) throw Failure(*s.sink.failure);
-    if (r != EXR_ERR_SUCCESS) fail(ErrorCode::output, s.file.destination().string(), core_text(s.sink, r, "finishing the EXR failed"));
+    if (r != EXR_ERR_SUCCESS)
+      fail(ErrorCode::output, s.file.destination().string(), core_text(s.sink, r, "finishing the EXR failed"));
     s.file.commit();
     return s.file.size();
   }

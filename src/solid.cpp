@@ -405,7 +405,7 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
                        (solid.pattern_id == KILN_PATTERN_TURBULENCE || solid.pattern_id == KILN_PATTERN_MARBLE) &&
                        step_z.x == 0.0 && step_z.y == 0.0;
   constants.push_back({KILN_SOLID_SPEC_COLUMNS, columns ? 1u : 0u});
-  // The octaves that move at most one lattice cell over a block of points along z (2^I g |step z| per
+  // The octaves that move less than one lattice cell over a block of points along z (2^I g |step z| per
   // point; the bound kept below 1 by a margin far above float rounding): blended once a block.
   std::uint32_t block_octaves = 0;
   if (columns) {
