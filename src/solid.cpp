@@ -406,12 +406,14 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
                        step_z.x == 0.0 && step_z.y == 0.0;
   constants.push_back({KILN_SOLID_SPEC_COLUMNS, columns ? 1u : 0u});
   // The octaves that move less than one lattice cell over a block of points along z (2^I g |step z| per
-  // point; the bound kept below 1 by a margin far above float rounding): blended once a block.
+  // point): blended once a block. The bound stays below 1 by a margin far above the float rounding of an
+  // octave's z coordinate (at most 2^(I + 1) with 24-bit precision: a few 2^(I - 23) cells).
   std::uint32_t block_octaves = 0;
   if (columns) {
     const double g = solid.pattern_id == KILN_PATTERN_MARBLE ? solid.options.noise_frequency : solid.options.frequency;
     for (int octave = 1; octave <= solid.options.octaves; ++octave)
-      if (std::ldexp(std::fabs(g * step_z.z), octave) * KILN_SOLID_COLUMN_BLOCK <= 0.999)
+      if (std::ldexp(std::fabs(g * step_z.z), octave) * KILN_SOLID_COLUMN_BLOCK <=
+          1.0 - std::max(1e-3, std::ldexp(1.0, octave - 18)))
         block_octaves |= 1u << (octave - 1);
   }
   constants.push_back({KILN_SOLID_SPEC_BLOCK_OCTAVES, block_octaves});
