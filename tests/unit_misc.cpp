@@ -170,8 +170,9 @@ TEST(ExrWriter, EveryValueAndAttributeReadsBack) {
         ASSERT_EQ(y, h);
         const std::uint64_t bytes = writer.finish();
         EXPECT_EQ(bytes, std::filesystem::file_size(path));
-        if (compression == Compression::none)  // the values, a line's y and size, the offset table, the header
+        if (compression == Compression::none) {  // the values, a line's y and size, the offset table, the header
           EXPECT_GT(bytes, std::uint64_t(w) * h * channels.size() * (format == PixelFormat::half ? 2 : 4) + 16u * h);
+        }
       }
       Imf::InputFile in(path.c_str());
       const Imf::Header& header = in.header();
