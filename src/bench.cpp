@@ -835,9 +835,8 @@ class Bench {
   // tools read, height scale 0.003 (= Blender's Bump Distance), both writing an uncompressed float EXR.
   // kiln: filters central and central6 at 1, 4 and 16 samples, each the best of two whole processes;
   // Blender 3.4 Cycles (when on PATH and asked for) at 1, 4 and 16 samples, the best of two runs at 1,
-  // one run at 4 and 16. Every map is
-  // measured by kiln eval's CPU evaluation against the exact bump normal (Blender's decoded with its
-  // per-pixel bitangent, green up: measured in docs/benchmarks.md).
+  // one run at 4 and 16. Every map is measured by kiln eval's CPU evaluation against the exact bump
+  // normal (Blender's decoded with its per-pixel bitangent, green up: measured in docs/benchmarks.md).
   void pareto(int size, bool quick) {
     const fs::path glb = options_.work_dir / "pareto_sphere.glb";
     write_uv_sphere(glb, 4000);
@@ -926,7 +925,8 @@ class Bench {
         row.peak_rss_mib = r.peak_rss_mib;
         row.error = measure(out, Bitangent::pixel);
         row.runs = runs;
-        row.note = std::string("Blender 3.4 Cycles Bump node, ") + (runs == 1 ? "1 run" : "best of 2") + ", whole process";
+        row.note =
+            std::string("Blender 3.4 Cycles Bump node, ") + (runs == 1 ? "1 run" : "best of 2") + ", whole process";
         add(row);
       }
     }

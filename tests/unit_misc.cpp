@@ -22,8 +22,8 @@
 #include "failure.h"
 #include "half_bits.h"
 #include "hash.h"
-#include "kiln/kiln.h"
 #include "height_normal.h"
+#include "kiln/kiln.h"
 #include "output_file.h"
 #include "plan.h"
 #include "test_support.h"
@@ -145,10 +145,12 @@ TEST(ExrWriter, EveryValueAndAttributeReadsBack) {
   const std::vector<std::string> channels = {"R", "G", "B", "A"};  // the file sorts them: A B G R
   const std::size_t stride = channels.size() + 1;
   std::vector<float> texels(std::size_t(w) * h * stride);
-  for (std::size_t i = 0; i < texels.size(); ++i) texels[i] = float(int(i % 4099) - 2000) * 0.37f + 0.001f * float(i % 7);
+  for (std::size_t i = 0; i < texels.size(); ++i)
+    texels[i] = float(int(i % 4099) - 2000) * 0.37f + 0.001f * float(i % 7);
   for (Compression compression : {Compression::none, Compression::zip}) {
     for (PixelFormat format : {PixelFormat::float32, PixelFormat::half}) {
-      SCOPED_TRACE(std::string(exr_compression_name(compression)) + (format == PixelFormat::half ? " half" : " float"));
+      SCOPED_TRACE(std::string(exr_compression_name(compression)) +
+                   (format == PixelFormat::half ? " half" : " float"));
       const std::filesystem::path path = dir / "t.exr";
       ExrLayout layout;
       layout.width = w;
