@@ -92,7 +92,8 @@ KILN_STRUCT HeightNormalPush {
 // Setup flags: bit k set when a sample exactly on edge k (opposite corner k) is inside (top-left rule);
 // KILN_RASTER_FLIPPED when the snapped UV triangle is clockwise in (x right, y down) texel space;
 // KILN_RASTER_SMALL when every edge function over the triangle's texel box fits int32, so that the
-// shader can skip the 64-bit products (almost every triangle of a real mesh).
+// shader can skip the 64-bit products (almost every triangle of a real mesh; on a GPU: lavapipe runs both
+// sides of an `if`, docs/benchmarks.md, "Uncompressed writes, fewer drivers, blocks of voxels").
 #define KILN_RASTER_FLIPPED 8
 #define KILN_RASTER_SMALL 16
 // Specialization constant of the coverage pass and of every shading pass: sqrt(samples), so that sample
