@@ -21,7 +21,7 @@
 #define KILN_SOLID_SPEC_COLORS 13       // entries of the colour table, 0: none (the raw value)
 #define KILN_SOLID_SPEC_SIGNED 14       // 1: the value is in [-1, 1]: the table reads 0.5 (v + 1)
 #define KILN_SOLID_SPEC_RGBA 15         // 1: the pattern gives RGBA itself (a user vec4 pattern)
-#define KILN_SOLID_SPEC_CHANNELS 16     // volume: floats stored per voxel (1, 3 or 4)
+#define KILN_SOLID_SPEC_CHANNELS 16     // floats of the value stored per voxel or texel (1, 3 or 4)
 #define KILN_SOLID_SPEC_COLUMNS 17      // volume: 1: an invocation evaluates KILN_SOLID_COLUMN voxels along z
 #define KILN_SOLID_SPEC_BLOCK_OCTAVES 18 // volume columns: bit I - 1: octave I moves less than one cell over
                                         //   KILN_SOLID_COLUMN_BLOCK points (common/solid_pattern.glsl)
@@ -42,17 +42,19 @@
 #define KILN_SOLID_MAX_COLORS 64
 #define KILN_SOLID_TABLE_TEXELS 2
 
-// The atlas pass's output, 16 floats a texel (four vec4):
-//   0 the mask (covered fraction), 1-4 the mean over covered samples of the pattern's RGBA (a scalar
-//       pattern without a table: the value in 1 and zeros),
-//   5-7 and 8-10: the first covered sample's point (the pattern's coordinates) as float hi + lo parts,
-//   11 1 when the texel has a covered sample, 12-15 that sample's RGBA: the host checks it against
-//   its double-precision reference on a lattice of texels.
-// The maps keep floats 0 .. channels (the mask, then the output's channels: 2 floats a texel for a
-// scalar). Floats 8-15 are written only on texels whose x and y are multiples of
-// KILN_SOLID_CHECK_EVERY (the lattice the host checks); elsewhere they hold whatever the buffer held.
+// The atlas pass's output: 1 + channels floats a texel (KILN_SOLID_SPEC_CHANNELS: 1, 3 or 4), exactly
+// the texel of the map and of the file: 0 the mask (covered fraction), then the mean over covered samples
+// of the output's channels (a scalar pattern without a table: its value). After the band's texels (the
+// pass's tail, at float band_rows * width * (1 + channels)), a check record of KILN_SOLID_CHECK_FLOATS
+// for each texel whose x and y are multiples of KILN_SOLID_CHECK_EVERY (the lattice the host checks
+// against its double-precision reference), record (y / E - ceil(band_y0 / E)) * ceil(width / E) + x / E
+// for E = KILN_SOLID_CHECK_EVERY:
+//   0-2 and 3-5: the first covered sample's point (the pattern's coordinates) as float hi + lo parts,
+//   6 1 when the texel has a covered sample (else 0, and the rest unset), 7-10 that sample's RGBA.
+// Every texel of a dispatched tile writes its value (and, on the lattice, its record); the host reads
+// only those.
 #define KILN_SOLID_CHECK_EVERY 7
-#define KILN_SOLID_OUTPUT_FLOATS 16
+#define KILN_SOLID_CHECK_FLOATS 12
 #define KILN_SOLID_MASK_CHANNEL 0
 #define KILN_SOLID_VALUE_CHANNEL 1
 

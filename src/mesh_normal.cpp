@@ -248,8 +248,9 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
   const int at_ts_loss = job.want_os ? KILN_MN_OUT_TS_LOSS : KILN_MN_OUT_TS_LOSS_TS;
   const int at_discretization = job.want_os ? KILN_MN_OUT_DISCRETIZATION : KILN_MN_OUT_DISCRETIZATION_TS;
   const int at_ts_truth = job.want_os ? KILN_MN_OUT_TS_TRUTH : KILN_MN_OUT_TS_TRUTH_TS;
-  pass.on_texels = [&](int, int, int count, const float* t) {
-    for (int i = 0; i < count; ++i, t += floats) {
+  pass.on_texels = [&](const TexelSpan& span) {
+    const float* t = span.texels;
+    for (int i = 0; i < span.count; ++i, t += floats) {
       const float m = t[KILN_MN_MASK_CHANNEL];
       if (!(m > 0.0f)) continue;
       const int flags = int(m / 2.0f);

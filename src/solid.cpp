@@ -315,6 +315,7 @@ std::vector<SpecializationConstant> solid_constants(const ResolvedSolid& s) {
       {KILN_SOLID_SPEC_COLORS, std::uint32_t(s.colors.size())},
       {KILN_SOLID_SPEC_SIGNED, s.signed_value ? 1u : 0u},
       {KILN_SOLID_SPEC_RGBA, s.user.rgba ? 1u : 0u},
+      {KILN_SOLID_SPEC_CHANNELS, std::uint32_t(s.channels)},
   };
   push_double(c, KILN_SOLID_SPEC_FREQUENCY, s.options.frequency);
   push_double(c, KILN_SOLID_SPEC_NOISE_FREQ, s.options.noise_frequency);
@@ -399,7 +400,6 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
   const glm::dvec3 step_y = linear * glm::dvec3(0, (b[4] - b[1]) / ny, 0);
   const glm::dvec3 step_z = linear * glm::dvec3(0, 0, (b[5] - b[2]) / nz);
   std::vector<SpecializationConstant> constants = solid_constants(solid);
-  constants.push_back({KILN_SOLID_SPEC_CHANNELS, std::uint32_t(channels)});
   // Columns along z (compute/solid_layout.h) where the voxels of a column share x and y exactly.
   const bool columns = job.columns &&
                        (solid.pattern_id == KILN_PATTERN_TURBULENCE || solid.pattern_id == KILN_PATTERN_MARBLE) &&
@@ -580,7 +580,8 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
   pass.shader = ShaderId::solid;
   if (solid.pattern_id == KILN_PATTERN_USER) pass.spirv = solid.user.atlas;
   pass.constants = solid_constants(solid);
-  pass.output_floats = KILN_SOLID_OUTPUT_FLOATS;
+  const std::size_t channels = std::size_t(solid.channels);
+  pass.output_floats = 1 + solid.channels;  // the mask and the output's channels, as the map keeps them
   pass.attribute_texels = KILN_SOLID_ATTRIBUTE_TEXELS;
   pass.fill_attributes = [&attributes](std::size_t triangle, float (*texels)[4]) {
     std::memcpy(texels, attributes[triangle].texels, sizeof(Attributes));
@@ -588,17 +589,23 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
   pass.extra_texels = [&table](int, int) { return table.size() / 4; };
   pass.fill_extra = [&table](int, int, float* texels) { std::memcpy(texels, table.data(), table.size() * sizeof(float)); };
   pass.mask_channel = KILN_SOLID_MASK_CHANNEL;
-  pass.map_floats = 1 + solid.channels;  // the mask and the output's channels
+  // The check records of the lattice's texels (compute/solid_layout.h).
+  constexpr int E = KILN_SOLID_CHECK_EVERY;
+  const std::size_t records_per_row = std::size_t((job.width + E - 1) / E);
+  pass.tail_floats = [records_per_row](int rows) {
+    return (std::size_t(rows) / E + 1) * records_per_row * KILN_SOLID_CHECK_FLOATS;
+  };
   ValueErrorAccumulator error;
   const bool check = solid.pattern_id != KILN_PATTERN_USER && job.check;
-  const std::size_t channels = std::size_t(solid.channels);
-  pass.on_texels = [&](int y, int x0, int count, const float* t) {
-    if (!check || y % KILN_SOLID_CHECK_EVERY != 0) return;
-    for (int i = 0; i < count; ++i, t += KILN_SOLID_OUTPUT_FLOATS) {
-      if ((x0 + i) % KILN_SOLID_CHECK_EVERY != 0 || !(t[11] > 0.0f)) continue;
-      const glm::dvec3 p(double(t[5]) + double(t[8]), double(t[6]) + double(t[9]), double(t[7]) + double(t[10]));
+  pass.on_texels = [&](const TexelSpan& span) {
+    if (!check || span.y % E != 0) return;
+    const float* row = span.tail + std::size_t(span.y / E - (span.band_y0 + E - 1) / E) * records_per_row * KILN_SOLID_CHECK_FLOATS;
+    for (int x = (span.x0 + E - 1) / E * E; x < span.x0 + span.count; x += E) {
+      const float* t = row + std::size_t(x / E) * KILN_SOLID_CHECK_FLOATS;
+      if (!(t[6] > 0.0f)) continue;
+      const glm::dvec3 p(double(t[0]) + double(t[3]), double(t[1]) + double(t[4]), double(t[2]) + double(t[5]));
       const std::array<double, 4> cpu = solid_value_cpu(solid, p);
-      for (std::size_t c = 0; c < channels; ++c) error.add(t[12 + c], cpu[c]);
+      for (std::size_t c = 0; c < channels; ++c) error.add(t[7 + c], cpu[c]);
     }
   };
 

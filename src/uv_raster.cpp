@@ -332,6 +332,11 @@ class Rasterizer {
   void record(RasterSlot& s, int band_rows);
   void finish(RasterSlot& s, std::vector<FrameMap>& maps);
   void pad(std::vector<FrameMap>& maps);
+  // The floats of `pass`'s output buffer for a band of `rows` rows: its texels, then its tail.
+  std::size_t output_floats(const ShadingPass& pass, int rows) const {
+    return std::size_t(rows) * std::size_t(o_.width) * std::size_t(pass.output_floats) +
+           (pass.tail_floats ? pass.tail_floats(rows) : 0);
+  }
   // The first and last sample coordinate (1/768 texel) of texels [t0, t1) along an axis
   // (shading_pass.glsl's sample_point).
   std::pair<std::int64_t, std::int64_t> sample_span(int t0, int t1) const {
@@ -584,8 +589,7 @@ void Rasterizer::record(RasterSlot& s, int band_rows) {
   for (std::size_t k = 0; k < passes_.size(); ++k) dispatch_tiles(shading_[k], s.passes[k].set);
   if (s.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, s.queries, 2);
   for (std::size_t k = 0; k < passes_.size(); ++k)
-    record_to_host(cb, s.passes[k].output,
-                   std::size_t(band_rows) * o_.width * std::size_t(passes_[k].output_floats) * sizeof(float));
+    record_to_host(cb, s.passes[k].output, output_floats(passes_[k], band_rows) * sizeof(float));
   VulkanContext::check(vkEndCommandBuffer(cb), "vkEndCommandBuffer");
 }
 
@@ -603,6 +607,11 @@ void Rasterizer::finish(RasterSlot& s, std::vector<FrameMap>& maps) {
     const std::size_t kept = std::size_t(maps[k].floats_per_texel);
     const float* band = static_cast<const float*>(s.passes[k].output.host.mapped);
     const std::size_t mask = std::size_t(passes_[k].mask_channel);
+    const int rows = std::min(o_.height, s.y0 + band_rows_) - s.y0;
+    TexelSpan span;
+    span.band_y0 = s.y0;
+    span.band_rows = rows;
+    span.tail = passes_[k].tail_floats ? band + std::size_t(rows) * W * floats : nullptr;
     for (const TileEntry& e : s.entries)
       for (int y = e.y0; y < e.y0 + e.height; ++y) {
         const float* from = band + (std::size_t(y - s.y0) * W + std::size_t(e.x0)) * floats;
@@ -628,7 +637,13 @@ void Rasterizer::finish(RasterSlot& s, std::vector<FrameMap>& maps) {
                 std::memcpy(to + std::size_t(x) * kept, from + std::size_t(x) * floats, kept * sizeof(float));
           }
         }
-        if (passes_[k].on_texels) passes_[k].on_texels(y, e.x0, e.width, from);
+        if (passes_[k].on_texels) {
+          span.y = y;
+          span.x0 = e.x0;
+          span.count = e.width;
+          span.texels = from;
+          passes_[k].on_texels(span);
+        }
         if (k == 0) {
           int row_covered = 0;
           for (int x = 0; x < e.width; ++x) row_covered += from[std::size_t(x) * floats + mask] > 0.0f;
@@ -673,7 +688,9 @@ std::vector<FrameMap> Rasterizer::run() {
   std::int64_t budget = o_.max_band_texels > 0 ? o_.max_band_texels : kDefaultBandTexels;
   budget = std::min<std::int64_t>({budget, std::int64_t(texel_limit_ / std::uint64_t(o_.samples)),
                                    std::int64_t(device.max_storage_buffer_range / (std::uint64_t(widest) * sizeof(float)))});
-  const int rows_fit = int(std::clamp<std::int64_t>(budget / W, 1, H));
+  int rows_fit = int(std::clamp<std::int64_t>(budget / W, 1, H));
+  for (const ShadingPass& pass : passes_)  // a pass's tail on top of its texels
+    while (rows_fit > 1 && output_floats(pass, rows_fit) * sizeof(float) > device.max_storage_buffer_range) --rows_fit;
   // Whole tiles per band where they fit, so that a tile's texels are written by one dispatch.
   band_rows_ = rows_fit >= T ? rows_fit / T * T : rows_fit;
   bands_ = (H + band_rows_ - 1) / band_rows_;
@@ -698,8 +715,8 @@ std::vector<FrameMap> Rasterizer::run() {
       context_.create_texel_view(s.owners, VK_FORMAT_R32_SINT);
       s.passes.resize(passes_.size());
       for (std::size_t k = 0; k < passes_.size(); ++k)
-        s.passes[k].output.create(context_, band_texels * std::size_t(passes_[k].output_floats) * sizeof(float), staged_,
-                                  false, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+        s.passes[k].output.create(context_, output_floats(passes_[k], band_rows_) * sizeof(float), staged_, false,
+                                  VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
       s.commands = context_.allocate_command_buffer();
       s.fence = context_.create_fence(false);
       s.queries = context_.create_timestamp_pool(3);

@@ -113,6 +113,14 @@ constexpr int map_texel_floats(int kept, bool codes) { return codes ? (kept + 1)
 // reading each sample's owner triangle and writing `output_floats` floats per texel. The shader's
 // bindings, push constants and helpers are those of compute/common/shading_pass.glsl (layouts.h,
 // "Shading passes"); compute/uv_raster_frames.comp is the model.
+// A span of dispatched texels as a shading pass wrote them (ShadingPass::on_texels).
+struct TexelSpan {
+  int y = 0, x0 = 0, count = 0;   // texels [x0, x0 + count) of image row y
+  const float* texels = nullptr;  // their output, output_floats each
+  int band_y0 = 0, band_rows = 0;  // the band holding the row
+  const float* tail = nullptr;    // the band's tail (ShadingPass::tail_floats), nullptr without one
+};
+
 struct ShadingPass {
   ShaderId shader = ShaderId::uv_raster_frames;
   // When non-empty, this SPIR-V instead of `shader` (a user pattern compiled at run time); it must
@@ -142,10 +150,13 @@ struct ShadingPass {
   // The map's value at texels of tiles no triangle touches (never dispatched): the leading map floats of
   // what the shader writes for a texel with no covered sample (its mask 0). Empty: zeros.
   std::vector<float> background;
-  // Called, when set, with the full output of every dispatched texel span before padding (texels
-  // [x0, x0 + count) of image row y, output_floats each), bands in increasing order, from the calling
-  // thread: for statistics of covered texels without keeping them.
-  std::function<void(int y, int x0, int count, const float* texels)> on_texels;
+  // Optional floats after the band's texels in its output buffer, for a band of `rows` rows: data the
+  // pass writes for a few texels only (on a lattice, say), which reaches only `on_texels`. The shader
+  // finds it at float p.band_rows * p.width * output_floats of its output. Empty: none.
+  std::function<std::size_t(int rows)> tail_floats;
+  // Called, when set, with the full output of every dispatched texel span before padding, bands in
+  // increasing order, from the calling thread: for statistics of covered texels without keeping them.
+  std::function<void(const TexelSpan& span)> on_texels;
 };
 
 // Offsets of the channels inside one 12-float texel of a FrameMap.

@@ -10,7 +10,8 @@
 #include "layouts.h"
 #include "common/shading_pass.glsl"
 
-layout(set = 0, binding = KILN_SHADING_BINDING_OUTPUT, std430) writeonly buffer Solid { vec4 solid[]; };
+layout(set = 0, binding = KILN_SHADING_BINDING_OUTPUT, std430) writeonly buffer Solid { float solid[]; };
+layout(constant_id = KILN_SOLID_SPEC_CHANNELS) const int kiln_channels = 1;
 #define KILN_NOISE_TABLE extra
 #define KILN_SOLID_TABLE(k) imageLoad(extra, KILN_NOISE_TABLE_TEXELS + (k))
 #include "common/noise.glsl"
@@ -22,7 +23,8 @@ void main() {
   ivec2 texel;
   int index;
   if (!shading_texel(texel, index)) return;
-  int out_index = (KILN_SOLID_OUTPUT_FLOATS / 4) * index;
+  const int floats = 1 + kiln_channels;
+  int out_index = floats * index;
 
   vec4 sum = vec4(0.0), first = vec4(0.0);
   vec3 first_hi = vec3(0.0), first_lo = vec3(0.0);
@@ -55,12 +57,29 @@ void main() {
   }
   float mask = float(covered) / float(SAMPLES);
   vec4 value = covered > 0 ? sum / float(covered) : vec4(0.0);
-  solid[out_index] = vec4(mask, value.rgb);
-  solid[out_index + 1] = vec4(value.a, first_hi);
-  // The check data only where the host reads it (stores cost per access on lavapipe).
-  if (texel.x % KILN_SOLID_CHECK_EVERY == 0 && texel.y % KILN_SOLID_CHECK_EVERY == 0) {
-    solid[out_index + 2] = vec4(first_lo, covered > 0 ? 1.0 : 0.0);
-    solid[out_index + 3] = first;
+  solid[out_index] = mask;
+  solid[out_index + 1] = value.x;
+  if (kiln_channels > 1) {
+    solid[out_index + 2] = value.y;
+    solid[out_index + 3] = value.z;
+  }
+  if (kiln_channels > 3) solid[out_index + 4] = value.w;
+  // The check record only where the host reads it (stores cost per access on lavapipe).
+  const int E = KILN_SOLID_CHECK_EVERY;
+  if (texel.x % E == 0 && texel.y % E == 0) {
+    int record = p.band_rows * p.width * floats +
+                 KILN_SOLID_CHECK_FLOATS * ((texel.y / E - (p.band_y0 + E - 1) / E) * ((p.width + E - 1) / E) + texel.x / E);
+    solid[record] = first_hi.x;
+    solid[record + 1] = first_hi.y;
+    solid[record + 2] = first_hi.z;
+    solid[record + 3] = first_lo.x;
+    solid[record + 4] = first_lo.y;
+    solid[record + 5] = first_lo.z;
+    solid[record + 6] = covered > 0 ? 1.0 : 0.0;
+    solid[record + 7] = first.x;
+    solid[record + 8] = first.y;
+    solid[record + 9] = first.z;
+    solid[record + 10] = first.w;
   }
 }
 
