@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <future>
 #include <numbers>
 #include <sstream>
 
@@ -49,11 +50,16 @@ constexpr int kPerm[256] = {
 int perm(int i) { return kPerm[i & 255]; }
 double fade(double t) { return t * t * t * (t * (t * 6 - 15) + 10); }
 double lerp(double t, double a, double b) { return a + t * (b - a); }
+// Perlin's grad(): u + v by the hash's low 4 bits h, u = x (h < 8) or y, v = y (h < 4), x (12, 14) or z,
+// each negated by bit 0 and bit 1. As a table of the directions: the same sums exactly (the zero term
+// adds a zero), without the branches, which the check's points, hashing at random, mispredicted so
+// often that they made it 4x slower.
+constexpr double kGradient[16][3] = {{1, 1, 0},  {-1, 1, 0},  {1, -1, 0}, {-1, -1, 0}, {1, 0, 1},   {-1, 0, 1},
+                                     {1, 0, -1}, {-1, 0, -1}, {0, 1, 1},  {0, -1, 1},  {0, 1, -1},  {0, -1, -1},
+                                     {1, 1, 0},  {0, -1, 1},  {-1, 1, 0}, {0, -1, -1}};
 double grad(int hash, double x, double y, double z) {
-  const int h = hash & 15;
-  const double u = h < 8 ? x : y;
-  const double v = h < 4 ? y : (h == 12 || h == 14) ? x : z;
-  return ((h & 1) == 0 ? u : -u) + ((h & 2) == 0 ? v : -v);
+  const double* g = kGradient[hash & 15];
+  return g[0] * x + g[1] * y + g[2] * z;
 }
 
 // The lattice cell modulo 256 of floor(x), exactly for |x| < 2^53.
@@ -580,7 +586,6 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
   pass.shader = ShaderId::solid;
   if (solid.pattern_id == KILN_PATTERN_USER) pass.spirv = solid.user.atlas;
   pass.constants = solid_constants(solid);
-  const std::size_t channels = std::size_t(solid.channels);
   pass.output_floats = 1 + solid.channels;  // the mask and the output's channels, as the map keeps them
   pass.attribute_texels = KILN_SOLID_ATTRIBUTE_TEXELS;
   pass.fill_attributes = [&attributes](std::size_t triangle, float (*texels)[4]) {
@@ -595,17 +600,17 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
   pass.tail_floats = [records_per_row](int rows) {
     return (std::size_t(rows) / E + 1) * records_per_row * KILN_SOLID_CHECK_FLOATS;
   };
-  ValueErrorAccumulator error;
-  const bool check = solid.pattern_id != KILN_PATTERN_USER && job.check;
+  SolidAtlasResult result;
+  result.checked = solid.pattern_id != KILN_PATTERN_USER && job.check;
+  if (result.checked) result.checks.reserve(records_per_row * std::size_t(job.height / E + 1));
   pass.on_texels = [&](const TexelSpan& span) {
-    if (!check || span.y % E != 0) return;
+    if (!result.checked || span.y % E != 0) return;
     const float* row = span.tail + std::size_t(span.y / E - (span.band_y0 + E - 1) / E) * records_per_row * KILN_SOLID_CHECK_FLOATS;
     for (int x = (span.x0 + E - 1) / E * E; x < span.x0 + span.count; x += E) {
       const float* t = row + std::size_t(x / E) * KILN_SOLID_CHECK_FLOATS;
       if (!(t[6] > 0.0f)) continue;
-      const glm::dvec3 p(double(t[0]) + double(t[3]), double(t[1]) + double(t[4]), double(t[2]) + double(t[5]));
-      const std::array<double, 4> cpu = solid_value_cpu(solid, p);
-      for (std::size_t c = 0; c < channels; ++c) error.add(t[7 + c], cpu[c]);
+      result.checks.push_back({{double(t[0]) + double(t[3]), double(t[1]) + double(t[4]), double(t[2]) + double(t[5])},
+                               {t[7], t[8], t[9], t[10]}});
     }
   };
 
@@ -616,10 +621,18 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
   options.padding = job.padding;
   options.max_band_texels = job.max_band_texels;
   std::vector<FrameMap> maps = rasterize_and_shade(context, triangles, options, {&pass, 1});
-  SolidAtlasResult result;
   result.map = std::move(maps.front());
-  if (check) result.error = error.figure();
   return result;
+}
+
+std::optional<OutputReport::ValueError> solid_atlas_error(const ResolvedSolid& solid, const SolidAtlasResult& atlas) {
+  if (!atlas.checked) return std::nullopt;
+  ValueErrorAccumulator error;
+  for (const SolidCheckPoint& c : atlas.checks) {
+    const std::array<double, 4> cpu = solid_value_cpu(solid, c.point);
+    for (std::size_t k = 0; k < std::size_t(solid.channels); ++k) error.add(c.value[k], cpu[k]);
+  }
+  return error.figure();
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -833,6 +846,10 @@ SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& reques
   layout.attributes.push_back({ExrAttribute::Kind::string, "kiln:inputHash", mesh_hash, 0.0f, 0});
   // Straight from the map (ExrWriter::write_float_rows: float rows copied by OpenEXR in its threads, half
   // rows converted first).
+  // The CPU check on the other core while this one writes (std::async's future waits in its
+  // destructor, should the writer throw).
+  std::future<std::optional<OutputReport::ValueError>> error =
+      std::async(std::launch::async, [&solid, &result] { return solid_atlas_error(solid, result); });
   ExrWriter writer(request.solid_path, layout);
   const std::size_t texel = std::size_t(result.map.floats_per_texel) * sizeof(float);
   writer.write_float_rows(0, job.height, result.map.texels.data() + KILN_SOLID_VALUE_CHANNEL, texel,
@@ -840,7 +857,7 @@ SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& reques
   const std::uint64_t file_bytes = writer.finish();
   outcome.write_seconds = seconds_since(t);
   outcome.output = solid_report("solid", request.solid_path, job.width, job.height, solid, request, file_bytes);
-  outcome.output.solid_error = result.error;
+  outcome.output.solid_error = error.get();
   outcome.output.covered_texels = result.map.stats.covered_texels;
   outcome.detail = std::to_string(result.map.stats.tiles_dispatched) + " of " +
                    std::to_string(result.map.stats.tiles_total) + " tiles";

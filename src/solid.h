@@ -118,13 +118,27 @@ struct SolidAtlasJob {
   bool check = true;  // texels on the KILN_SOLID_CHECK_EVERY lattice are checked against the CPU
 };
 
+// A texel of the check lattice as the device wrote it: its first covered sample's point and value.
+struct SolidCheckPoint {
+  glm::dvec3 point;
+  std::array<float, 4> value;
+};
+
 struct SolidAtlasResult {
   FrameMap map;  // 1 + channels floats a texel: the mask, then the output's channels (compute/solid_layout.h)
-  std::optional<OutputReport::ValueError> error;  // absent for user patterns
+  // The covered texels of the KILN_SOLID_CHECK_EVERY lattice (none for user patterns or without
+  // job.check), for solid_atlas_error: collected while the bands run, checked after them (on another
+  // core while the file is written), so that the device never waits for the CPU reference.
+  std::vector<SolidCheckPoint> checks;
+  bool checked = false;  // the pattern has a CPU reference and job.check was set
 };
 
 // Throws Failure.
 SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& job);
+
+// The device's values at `atlas.checks` against kiln's CPU evaluation in double; absent when the atlas
+// was not checked (a user pattern).
+std::optional<OutputReport::ValueError> solid_atlas_error(const ResolvedSolid& solid, const SolidAtlasResult& atlas);
 
 // ---------------------------------------------------------------------------------------------
 // The bake's outputs (--volume, --solid): validated in validate_solid_request, written here.

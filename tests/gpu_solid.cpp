@@ -332,9 +332,10 @@ TEST_F(SolidTest, AtlasOfAMeshFarFromTheOrigin) {
         }
       const double tolerance = marble ? (offset == 0.0 ? 2e-4 : 2e-3) : (offset == 0.0 ? 1e-5 : 1e-4);
       EXPECT_LT(e.max, tolerance) << name << " offset " << offset;
-      ASSERT_TRUE(r.error.has_value());
-      EXPECT_LT(r.error->max_abs, tolerance);
-      EXPECT_GT(r.error->count, 0u);
+      const std::optional<OutputReport::ValueError> error = solid_atlas_error(s, r);
+      ASSERT_TRUE(error.has_value());
+      EXPECT_LT(error->max_abs, tolerance);
+      EXPECT_GT(error->count, 0u);
     }
   }
 }
