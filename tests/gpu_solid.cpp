@@ -366,6 +366,58 @@ TEST_F(SolidTest, AtlasSamplesAverageThePattern) {
   EXPECT_LT(worst, 1e-4);
 }
 
+// The device's check records (a lattice of every KILN_SOLID_CHECK_EVERY-th texel, in a tail after each
+// band's texels) reach the CPU check whole: every lattice texel once, at its own point, whatever rows the
+// bands start at; and the bands change no texel.
+TEST_F(SolidTest, AtlasCheckCoversTheLatticeInEveryBand) {
+  test::TempDir dir;
+  const Scene scene = load_scene(quad_at(dir, 1e3), {});
+  SolidOptions o;
+  o.pattern = "marble";
+  o.colors = "marble";  // three channels
+  o.frequency = 4;
+  const ResolvedSolid s = resolve_solid(o, {});
+  ASSERT_EQ(s.channels, 3);
+  const int W = 64, H = 50;
+  const std::size_t lattice = std::size_t((W + 6) / 7) * std::size_t((H + 6) / 7);
+  TexelVector one_band;
+  for (const std::int64_t band_texels : {std::int64_t(0), std::int64_t(W) * 10, std::int64_t(W) * 3}) {
+    SolidAtlasJob job;
+    job.scene = &scene;
+    job.solid = &s;
+    job.width = W;
+    job.height = H;
+    job.padding = 0;
+    job.max_band_texels = band_texels;
+    const SolidAtlasResult r = bake_solid_atlas(*context_, job);
+    ASSERT_EQ(r.map.floats_per_texel, 4);
+    ASSERT_EQ(r.checks.size(), lattice) << "bands of " << band_texels / W << " rows";
+    std::vector<int> seen(std::size_t(W) * H, 0);
+    for (const SolidCheckPoint& c : r.checks) {
+      // The texel whose centre the point is: the anchor in double plus float offsets along the edges,
+      // within 1e-6 of it (a texel is 1/64).
+      const int i = int(std::lround((c.point.x - 1e3) * W - 0.5)), j = int(std::lround((1e3 + 1 - c.point.y) * H - 0.5));
+      ASSERT_TRUE(i >= 0 && i < W && j >= 0 && j < H);
+      EXPECT_NEAR(c.point.x, 1e3 + (i + 0.5) / W, 1e-6);
+      EXPECT_NEAR(c.point.y, 1e3 + 1 - (j + 0.5) / H, 1e-6);
+      EXPECT_TRUE(i % 7 == 0 && j % 7 == 0) << "texel " << i << "," << j << " is not on the lattice";
+      EXPECT_EQ(++seen[std::size_t(j) * W + std::size_t(i)], 1) << "texel " << i << "," << j << " twice";
+      const float* t = r.map.texels.data() + (std::size_t(j) * W + std::size_t(i)) * 4;
+      for (int k = 0; k < 3; ++k) EXPECT_EQ(c.value[std::size_t(k)], t[1 + k]) << "texel " << i << "," << j;
+    }
+    const std::optional<OutputReport::ValueError> error = solid_atlas_error(s, r);
+    ASSERT_TRUE(error.has_value());
+    EXPECT_EQ(error->count, 3 * lattice);
+    EXPECT_LT(error->max_abs, 2e-3);
+    if (band_texels == 0) {
+      one_band = r.map.texels;
+    } else {
+      ASSERT_EQ(r.map.texels.size(), one_band.size());
+      EXPECT_EQ(std::memcmp(r.map.texels.data(), one_band.data(), one_band.size() * sizeof(float)), 0);
+    }
+  }
+}
+
 TEST_F(SolidTest, ObjectSpaceAndTransformPinThePattern) {
   test::TempDir dir;
   // In object space the node's translation does not move the pattern; --transform does.
