@@ -403,9 +403,11 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
       result.outputs.push_back(frames_out.output);
     }
     if (!request.solid_path.empty()) {  // --solid: the pattern on the mesh's atlas (src/solid.cpp)
+      // The map's first touch on this core while the device may still be starting on the other.
+      TexelVector map = prepare_solid_map(request, *solid);
       VulkanContext& vk = device();
       report_progress("solid", 0.0);
-      SolidOutcome out = write_solid_atlas(vk, request, *solid, *scene, result.inputs.front().hash, release_device);
+      SolidOutcome out = write_solid_atlas(vk, request, *solid, *scene, result.inputs.front().hash, release_device, &map);
       StageReport& st = stage("solid");
       st.seconds = out.bake_seconds + out.write_seconds;
       st.device_seconds = out.device_seconds;

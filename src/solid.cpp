@@ -620,6 +620,7 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
   options.samples = job.samples;
   options.padding = job.padding;
   options.max_band_texels = job.max_band_texels;
+  options.prepared_map = job.prepared_map;
   std::vector<FrameMap> maps = rasterize_and_shade(context, triangles, options, {&pass, 1});
   result.map = std::move(maps.front());
   return result;
@@ -812,15 +813,27 @@ SolidOutcome write_solid_volume(VulkanContext& context, const BakeRequest& reque
   return outcome;
 }
 
+namespace {
+int atlas_width(const BakeRequest& r) { return r.output_width ? r.output_width : 1024; }
+int atlas_height(const BakeRequest& r) { return r.output_height ? r.output_height : 1024; }
+}  // namespace
+
+TexelVector prepare_solid_map(const BakeRequest& request, const ResolvedSolid& solid) {
+  TexelVector map(std::size_t(atlas_width(request)) * std::size_t(atlas_height(request)) * std::size_t(1 + solid.channels));
+  std::memset(map.data(), 0, map.size() * sizeof(float));  // the first touch, here
+  return map;
+}
+
 SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& request, const ResolvedSolid& solid,
                                const Scene& scene, const std::string& mesh_hash,
-                               const std::function<void()>& device_done) {
+                               const std::function<void()>& device_done, TexelVector* prepared_map) {
   SolidOutcome outcome;
   SolidAtlasJob job;
   job.scene = &scene;
   job.solid = &solid;
-  job.width = request.output_width ? request.output_width : 1024;
-  job.height = request.output_height ? request.output_height : 1024;
+  job.width = atlas_width(request);
+  job.height = atlas_height(request);
+  job.prepared_map = prepared_map;
   job.samples = request.samples;
   job.padding = request.padding;
   job.max_band_texels = request.max_band_texels;

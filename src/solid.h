@@ -116,6 +116,7 @@ struct SolidAtlasJob {
   int padding = 16;
   std::int64_t max_band_texels = 0;
   bool check = true;  // texels on the KILN_SOLID_CHECK_EVERY lattice are checked against the CPU
+  TexelVector* prepared_map = nullptr;  // FrameOptions::prepared_map (prepare_solid_map)
 };
 
 // A texel of the check lattice as the device wrote it: its first covered sample's point and value.
@@ -152,10 +153,15 @@ struct SolidOutcome {
 };
 
 SolidOutcome write_solid_volume(VulkanContext& context, const BakeRequest& request, const ResolvedSolid& solid);
-// `device_done`, when set, is called once the device work is over and before the file is written.
+// `device_done`, when set, is called once the device work is over and before the file is written;
+// `prepared_map`, when set, is prepare_solid_map's memory for the atlas's map.
 SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& request, const ResolvedSolid& solid,
                                const Scene& scene, const std::string& mesh_hash,
-                               const std::function<void()>& device_done = {});
+                               const std::function<void()>& device_done = {}, TexelVector* prepared_map = nullptr);
+
+// Zeroed, touched memory for the map of the request's atlas (FrameOptions::prepared_map): its page faults
+// taken while the device starts on another thread, not during the bands.
+TexelVector prepare_solid_map(const BakeRequest& request, const ResolvedSolid& solid);
 
 // A user pattern: checks its text (no #version, #extension, layout, buffers, ...) and compiles it with
 // glslang for `target`. Throws Failure(ErrorCode::input) with "FILE:LINE: message".
