@@ -28,6 +28,7 @@ find_package(TinyGLTF CONFIG REQUIRED)  # NOTES.md: the target is TinyGLTF::Tiny
 find_package(tomlplusplus CONFIG REQUIRED)  # recipes (src/recipe.cpp)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+pkg_check_modules(DEFLATE REQUIRED IMPORTED_TARGET libdeflate)  # EXR zip/zips chunks (src/exr_writer.cpp)
 
 # NOTES.md: Debian's OpenImageIO config names a non-existent /usr/include/opencv4.
 get_target_property(_oiio_includes OpenImageIO::OpenImageIO INTERFACE_INCLUDE_DIRECTORIES)
@@ -135,7 +136,7 @@ target_include_directories(kiln_core
 target_link_libraries(kiln_core
   PUBLIC Threads::Threads glm::glm
   PRIVATE kiln_warnings Vulkan::Vulkan OpenEXR::OpenEXR OpenEXR::OpenEXRCore Imath::Imath
-          nlohmann_json::nlohmann_json glm::glm PkgConfig::XXHASH TinyGLTF::TinyGLTF PNG::PNG ${CMAKE_DL_LIBS}
+          nlohmann_json::nlohmann_json glm::glm PkgConfig::XXHASH PkgConfig::DEFLATE TinyGLTF::TinyGLTF PNG::PNG ${CMAKE_DL_LIBS}
           glslang::glslang glslang::SPIRV glslang::glslang-default-resource-limits
           tomlplusplus::tomlplusplus)
 

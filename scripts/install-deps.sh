@@ -10,7 +10,7 @@ packages=(
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers
   glslang-tools glslang-dev
   libglm-dev libopenimageio-dev libopenexr-dev libpng-dev libtinygltf-dev
-  libcli11-dev nlohmann-json3-dev libgtest-dev libxxhash-dev libtomlplusplus-dev
+  libcli11-dev nlohmann-json3-dev libgtest-dev libxxhash-dev libtomlplusplus-dev libdeflate-dev
   openimageio-tools
 )
 [ "${1:-}" = "--bench" ] && packages+=(python3 python3-matplotlib)

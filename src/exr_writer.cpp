@@ -1,7 +1,10 @@
-// exr_writer: banded OpenEXR output into an atomic OutputFile: compressed files through OpenEXR's
-// OutputFile (its thread pool compresses), uncompressed ones through OpenEXR's core library, fed each
-// scanline packed as the file stores it (OpenEXR's generic frame-buffer copy took most of the time of
-// an uncompressed write: docs/benchmarks.md, "Uncompressed writes, fewer drivers, blocks of voxels").
+// exr_writer: banded OpenEXR output into an atomic OutputFile. Uncompressed, zip and zips files go
+// through OpenEXR's core library, fed each chunk as the file stores it: its scanlines packed here
+// (OpenEXR's generic frame-buffer copy took most of the time of an uncompressed write), and for zip and
+// zips compressed here with libdeflate on every core (zlib, which OpenEXR 3.1 uses, took 0.65 CPU-s of
+// a 4096² half normal map's bake): docs/benchmarks.md, "Uncompressed writes, fewer drivers, blocks of
+// voxels" and "Zip chunks by libdeflate". The other compressions go through OpenEXR's OutputFile (its
+// thread pool compresses).
 #include "exr_writer.h"
 #include "bake_record.h"
 
@@ -14,6 +17,7 @@
 #include <ImfOutputFile.h>
 #include <ImfStringAttribute.h>
 #include <ImfThreading.h>
+#include <libdeflate.h>
 #include <openexr.h>
 
 #include <algorithm>
@@ -133,6 +137,45 @@ void configure_exr_threads() {
   });
 }
 
+namespace {
+
+// OpenEXR's zip and zips chunk encoding (the file format's, as OpenEXR defines it): the chunk's bytes
+// reordered, the even-indexed ones first, then the odd-indexed ones; each byte but the first replaced by
+// its difference to the one before plus 128, modulo 256; the result compressed as a zlib stream. A chunk
+// whose stream is not smaller than its bytes is stored as they are (readers take a chunk of its
+// unpacked size as uncompressed).
+void zip_predict(const unsigned char* in, std::size_t n, unsigned char* out) {
+  const std::size_t half = (n + 1) / 2;
+  for (std::size_t i = 0; i < half; ++i) out[i] = in[2 * i];
+  for (std::size_t i = 0; i < n / 2; ++i) out[half + i] = in[2 * i + 1];
+  unsigned char previous = n ? out[0] : 0;
+  for (std::size_t i = 1; i < n; ++i) {
+    const unsigned char current = out[i];
+    out[i] = static_cast<unsigned char>(current - previous + 128);
+    previous = current;
+  }
+}
+
+// One thread's share of a batch of zip chunks: its compressor and scratch.
+struct ZipWorker {
+  libdeflate_compressor* compressor = nullptr;
+  std::vector<unsigned char> predicted;
+  ZipWorker() = default;
+  ZipWorker(const ZipWorker&) = delete;
+  ZipWorker& operator=(const ZipWorker&) = delete;
+  ~ZipWorker() {
+    if (compressor) libdeflate_free_compressor(compressor);
+  }
+};
+
+// A zip chunk: where its bytes are in the batch, and what the file stores for it.
+struct ZipChunk {
+  std::size_t offset = 0, size = 0;
+  std::vector<unsigned char> stored;  // the zlib stream, or empty: store the raw bytes
+};
+
+}  // namespace
+
 struct ExrWriter::State {
   ExrLayout layout;
   OutputFile file;
@@ -146,6 +189,15 @@ struct ExrWriter::State {
   std::vector<std::size_t> file_channels;
   std::vector<char> line;
   int next_row = 0;
+  // Zip and zips: scanlines gathered into a batch of whole chunks (16 lines a zip chunk, 1 a zips
+  // one), compressed on every core (each chunk alone: the bytes do not depend on the thread count) and
+  // written in order.
+  bool zip = false;
+  int chunk_lines = 1;
+  std::vector<unsigned char> batch;  // batch_capacity lines as the file stores them
+  int batch_y0 = 0, batch_lines = 0, batch_capacity = 0;
+  std::vector<ZipChunk> chunks;
+  std::vector<std::unique_ptr<ZipWorker>> workers;
 
   State(const std::filesystem::path& destination, const ExrLayout& l)
       : layout(l), file(destination), stream(file) {
@@ -171,6 +223,11 @@ std::string core_text(const CoreSink& sink, exr_result_t result, const char* wha
 // required attributes, increasing y, the channels, the bake record, the layout's attributes).
 void ExrWriter::start_core(const std::filesystem::path& destination, const std::string& record) {
   State& s = *state_;
+  s.zip = s.layout.compression == Compression::zip || s.layout.compression == Compression::zips;
+  s.chunk_lines = s.layout.compression == Compression::zip ? 16 : 1;
+  const exr_compression_t compression = s.layout.compression == Compression::zip    ? EXR_COMPRESSION_ZIP
+                                        : s.layout.compression == Compression::zips ? EXR_COMPRESSION_ZIPS
+                                                                                     : EXR_COMPRESSION_NONE;
   const ExrLayout& layout = s.layout;
   exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
   init.user_data = &s.sink;
@@ -185,7 +242,7 @@ void ExrWriter::start_core(const std::filesystem::path& destination, const std::
   check(exr_start_write(&s.core, name.c_str(), EXR_WRITE_FILE_DIRECTLY, &init), "cannot start the EXR file");
   int part = 0;
   check(exr_add_part(s.core, "", EXR_STORAGE_SCANLINE, &part), "cannot start the EXR file");
-  check(exr_initialize_required_attr_simple(s.core, part, layout.width, layout.height, EXR_COMPRESSION_NONE),
+  check(exr_initialize_required_attr_simple(s.core, part, layout.width, layout.height, compression),
         "cannot start the EXR file");
   const exr_pixel_type_t type = layout.format == PixelFormat::half ? EXR_PIXEL_HALF : EXR_PIXEL_FLOAT;
   s.file_channels.resize(layout.channels.size());
@@ -209,13 +266,78 @@ void ExrWriter::start_core(const std::filesystem::path& destination, const std::
   }
   check(exr_write_header(s.core), "cannot write the EXR header");
   s.line.resize(std::size_t(layout.width) * layout.channels.size() * (type == EXR_PIXEL_HALF ? 2 : 4));
+  if (!s.zip) return;
+  // Batches of about zip_batch_bytes of whole chunks, no more than the image.
+  const std::size_t chunk_bytes = s.line.size() * std::size_t(s.chunk_lines);
+  const std::size_t image_chunks = std::size_t((layout.height + s.chunk_lines - 1) / s.chunk_lines);
+  s.batch_capacity =
+      s.chunk_lines * int(std::clamp<std::size_t>(layout.zip_batch_bytes / chunk_bytes, 1, image_chunks));
+  s.batch.resize(std::size_t(s.batch_capacity) * s.line.size());
+  const unsigned threads = std::clamp(std::thread::hardware_concurrency(), 1u, 16u);
+  for (unsigned t = 0; t < threads; ++t) {
+    auto worker = std::make_unique<ZipWorker>();
+    worker->compressor = libdeflate_alloc_compressor(std::clamp(layout.zip_level, 1, 9));
+    if (!worker->compressor) fail(ErrorCode::output, name, "cannot allocate a zip compressor");
+    s.workers.push_back(std::move(worker));
+  }
+}
+
+// The batch's chunks compressed (on every worker) and written in order.
+void ExrWriter::flush_zip_batch() {
+  State& s = *state_;
+  if (s.batch_lines == 0) return;
+  const std::size_t line = s.line.size();
+  const std::size_t count = std::size_t((s.batch_lines + s.chunk_lines - 1) / s.chunk_lines);
+  s.chunks.resize(count);
+  std::size_t largest = 0;
+  for (std::size_t i = 0; i < count; ++i) {  // every allocation here: the workers only compute
+    ZipChunk& c = s.chunks[i];
+    c.offset = i * std::size_t(s.chunk_lines) * line;
+    c.size = std::size_t(std::min(s.chunk_lines, s.batch_lines - int(i) * s.chunk_lines)) * line;
+    c.stored.resize(libdeflate_zlib_compress_bound(s.workers.front()->compressor, c.size));
+    largest = std::max(largest, c.size);
+  }
+  const std::size_t threads = std::min(s.workers.size(), count);
+  for (std::size_t t = 0; t < threads; ++t) s.workers[t]->predicted.resize(largest);
+  auto compress = [&s, count, threads](std::size_t t) {
+    ZipWorker& w = *s.workers[t];
+    for (std::size_t i = t; i < count; i += threads) {
+      ZipChunk& c = s.chunks[i];
+      zip_predict(s.batch.data() + c.offset, c.size, w.predicted.data());
+      const std::size_t n = libdeflate_zlib_compress(w.compressor, w.predicted.data(), c.size, c.stored.data(), c.stored.size());
+      c.stored.resize(n > 0 && n < c.size ? n : 0);  // shrinks: no allocation
+    }
+  };
+  {
+    std::vector<std::jthread> helpers;
+    helpers.reserve(threads - 1);
+    for (std::size_t t = 1; t < threads; ++t) helpers.emplace_back(compress, t);
+    compress(0);
+  }
+  for (std::size_t i = 0; i < count; ++i) {
+    const ZipChunk& c = s.chunks[i];
+    const bool raw = c.stored.empty();
+    write_chunk(s.batch_y0 + int(i) * s.chunk_lines, raw ? s.batch.data() + c.offset : c.stored.data(), raw ? c.size : c.stored.size());
+  }
+  s.batch_y0 += s.batch_lines;
+  s.batch_lines = 0;
+}
+
+void ExrWriter::write_chunk(int y, const void* data, std::size_t size) {
+  State& s = *state_;
+  const exr_result_t result = exr_write_scanline_chunk(s.core, 0, y, data, size);
+  if (result != EXR_ERR_SUCCESS) {
+    if (s.sink.failure) throw Failure(*s.sink.failure);
+    fail(ErrorCode::output, s.file.destination().string(), core_text(s.sink, result, "writing the EXR failed"));
+  }
 }
 
 ExrWriter::ExrWriter(const std::filesystem::path& destination, const ExrLayout& layout) {
   configure_exr_threads();
   state_ = std::make_unique<State>(destination, layout);
   const std::string record = bake_record_for(destination);
-  if (layout.compression == Compression::none) {
+  if (layout.compression == Compression::none || layout.compression == Compression::zip ||
+      layout.compression == Compression::zips) {
     start_core(destination, record);
     return;
   }
@@ -308,7 +430,7 @@ void ExrWriter::write_core_rows(int y0, int rows, const char* data, std::size_t 
     fail(ErrorCode::internal, s.file.destination().string(), "EXR rows of another pixel type than the file's");
   for (int r = 0; r < rows; ++r) {
     const char* row = data + std::size_t(r) * row_stride;
-    char* out = s.line.data();
+    char* out = s.zip ? reinterpret_cast<char*>(s.batch.data()) + std::size_t(s.batch_lines) * s.line.size() : s.line.data();
     for (std::size_t c : s.file_channels) {
       const char* in = row + c * channel_bytes;
       if (channel_bytes == 4) {
@@ -318,10 +440,10 @@ void ExrWriter::write_core_rows(int y0, int rows, const char* data, std::size_t 
       }
       out += channel_bytes * width;
     }
-    const exr_result_t result = exr_write_scanline_chunk(s.core, 0, y0 + r, s.line.data(), s.line.size());
-    if (result != EXR_ERR_SUCCESS) {
-      if (s.sink.failure) throw Failure(*s.sink.failure);
-      fail(ErrorCode::output, s.file.destination().string(), core_text(s.sink, result, "writing the EXR failed"));
+    if (!s.zip) {
+      write_chunk(y0 + r, s.line.data(), s.line.size());
+    } else if (++s.batch_lines == s.batch_capacity) {
+      flush_zip_batch();
     }
   }
 }
@@ -331,6 +453,7 @@ std::uint64_t ExrWriter::finish() {
   if (s.next_row != s.layout.height)
     fail(ErrorCode::internal, s.file.destination().string(), "EXR finished before all rows were written");
   if (s.core) {
+    if (s.zip) flush_zip_batch();
     const exr_result_t r = exr_finish(&s.core);  // writes the line offset table
     s.core = nullptr;
     if (!s.sink.failure) s.sink.flush();

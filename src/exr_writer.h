@@ -1,6 +1,7 @@
-// exr_writer: streams scanline bands into an OpenEXR file (OpenEXR library: its thread pool for
-// compression; its core library for uncompressed files), through an OutputFile so the result appears
-// only when complete.
+// exr_writer: streams scanline bands into an OpenEXR file (OpenEXR's core library for uncompressed,
+// zip and zips files, the zip chunks compressed here by libdeflate on every core; OpenEXR's OutputFile
+// and its thread pool for the other compressions), through an OutputFile so the result appears only
+// when complete.
 #pragma once
 
 #include <cstdint>
@@ -28,8 +29,10 @@ struct ExrLayout {
   std::vector<std::string> channels;  // e.g. {"R", "G", "B"}
   PixelFormat format = PixelFormat::half;
   Compression compression = Compression::zip;
-  int zip_level = 4;  // zlib level for zip and zips, 1..9 (OpenEXR's default 4)
+  int zip_level = 4;  // deflate level for zip and zips, 1..9 (libdeflate's; OpenEXR's default is 4)
   std::vector<ExrAttribute> attributes;  // kiln:* header attributes (docs/conventions.md)
+  // zip and zips: about this many bytes of whole chunks are compressed at once (at least one chunk).
+  std::size_t zip_batch_bytes = std::size_t(4) << 20;
 };
 
 class ExrWriter {
@@ -57,6 +60,8 @@ class ExrWriter {
   void start_core(const std::filesystem::path& destination, const std::string& record);
   void write_core_rows(int y0, int rows, const char* data, std::size_t channel_bytes, std::size_t texel_stride,
                        std::size_t row_stride);
+  void flush_zip_batch();
+  void write_chunk(int y, const void* data, std::size_t size);
   std::unique_ptr<State> state_;
 };
 

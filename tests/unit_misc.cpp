@@ -138,19 +138,27 @@ TEST(OutputFile, DiscardedWithoutCommitAndOldFileKept) {
 
 // An EXR written in uneven bands from interleaved float texels with a spare float each (the maps'
 // layout), read back with OpenEXR: every value, the channel names and the attributes, for the core
-// library's uncompressed path and the OutputFile's compressed one, in float and half.
+// library's uncompressed path, its zip and zips chunks compressed by libdeflate (in one batch and in a
+// batch a chunk; a 1-texel-wide image's chunks are too small to compress and are stored raw), and the
+// OutputFile's compressed path (piz), in float and half.
 TEST(ExrWriter, EveryValueAndAttributeReadsBack) {
   test::TempDir dir;
-  const int w = 37, h = 23;
   const std::vector<std::string> channels = {"R", "G", "B", "A"};  // the file sorts them: A B G R
   const std::size_t stride = channels.size() + 1;
-  std::vector<float> texels(std::size_t(w) * h * stride);
-  for (std::size_t i = 0; i < texels.size(); ++i)
-    texels[i] = float(int(i % 4099) - 2000) * 0.37f + 0.001f * float(i % 7);
-  for (Compression compression : {Compression::none, Compression::zip}) {
+  struct Case {
+    int w, h;
+    std::size_t batch_bytes;
+  };
+  std::uint64_t uncompressed_bytes[2] = {0, 0};  // of the case's none file, float and half
+  for (const Case size : {Case{37, 23, std::size_t(4) << 20}, Case{37, 40, 1}, Case{1, 5, 1}})
+  for (Compression compression : {Compression::none, Compression::zip, Compression::zips, Compression::piz}) {
+    const int w = size.w, h = size.h;
+    std::vector<float> texels(std::size_t(w) * h * stride);
+    for (std::size_t i = 0; i < texels.size(); ++i)
+      texels[i] = float(int(i % 4099) - 2000) * 0.37f + 0.001f * float(i % 7);
     for (PixelFormat format : {PixelFormat::float32, PixelFormat::half}) {
-      SCOPED_TRACE(std::string(exr_compression_name(compression)) +
-                   (format == PixelFormat::half ? " half" : " float"));
+      SCOPED_TRACE(std::string(exr_compression_name(compression)) + (format == PixelFormat::half ? " half " : " float ") +
+                   std::to_string(w) + "x" + std::to_string(h) + " batches of " + std::to_string(size.batch_bytes));
       const std::filesystem::path path = dir / "t.exr";
       ExrLayout layout;
       layout.width = w;
@@ -158,6 +166,7 @@ TEST(ExrWriter, EveryValueAndAttributeReadsBack) {
       layout.channels = channels;
       layout.format = format;
       layout.compression = compression;
+      layout.zip_batch_bytes = size.batch_bytes;
       layout.attributes = {{ExrAttribute::Kind::string, "kiln:map", "test", 0.0f, 0},
                            {ExrAttribute::Kind::int32, "kiln:samples", {}, 0.0f, 9},
                            {ExrAttribute::Kind::float32, "kiln:scale", {}, 0.25f, 0}};
@@ -165,20 +174,32 @@ TEST(ExrWriter, EveryValueAndAttributeReadsBack) {
         ExrWriter writer(path, layout);
         const std::size_t row = std::size_t(w) * stride;
         int y = 0;
-        for (int band : {1, 7, 2, 13}) {
+        for (int band : {1, 7, 2, 13, 17}) {
+          band = std::min(band, h - y);
+          if (band == 0) break;
           writer.write_float_rows(y, band, texels.data() + std::size_t(y) * row, stride * 4, row * 4);
           y += band;
         }
         ASSERT_EQ(y, h);
         const std::uint64_t bytes = writer.finish();
         EXPECT_EQ(bytes, std::filesystem::file_size(path));
+        // A zips chunk of one texel (8 or 16 bytes) does not compress: stored raw, it is as large as an
+        // uncompressed one (one line a chunk too), and so is the header.
+        if (compression == Compression::none) uncompressed_bytes[format == PixelFormat::half] = bytes;
+        if (w == 1 && compression == Compression::zips) {
+          EXPECT_EQ(bytes, uncompressed_bytes[format == PixelFormat::half]);
+        }
         if (compression == Compression::none) {  // the values, a line's y and size, the offset table, the header
           EXPECT_GT(bytes, std::uint64_t(w) * h * channels.size() * (format == PixelFormat::half ? 2 : 4) + 16u * h);
         }
       }
       Imf::InputFile in(path.c_str());
       const Imf::Header& header = in.header();
-      EXPECT_EQ(header.compression(), compression == Compression::none ? Imf::NO_COMPRESSION : Imf::ZIP_COMPRESSION);
+      const Imf::Compression want = compression == Compression::none   ? Imf::NO_COMPRESSION
+                                    : compression == Compression::zip  ? Imf::ZIP_COMPRESSION
+                                    : compression == Compression::zips ? Imf::ZIPS_COMPRESSION
+                                                                       : Imf::PIZ_COMPRESSION;
+      EXPECT_EQ(header.compression(), want);
       std::vector<std::string> names;
       for (auto c = header.channels().begin(); c != header.channels().end(); ++c) {
         names.push_back(c.name());
@@ -214,7 +235,7 @@ TEST(ExrWriter, EveryValueAndAttributeReadsBack) {
 // Rows out of order, a file finished early or abandoned: an error, and no file.
 TEST(ExrWriter, MisuseFailsAndLeavesNoFile) {
   test::TempDir dir;
-  for (Compression compression : {Compression::none, Compression::zip}) {
+  for (Compression compression : {Compression::none, Compression::zip, Compression::piz}) {
     ExrLayout layout;
     layout.width = 4;
     layout.height = 3;
