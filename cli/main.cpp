@@ -566,7 +566,7 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   bench->add_option("--only", bench_options.only,
                     "Run only these sections (comma-separated): compute, filters, tangents, frames, normals, "
-                    "solid, pareto, skips, png");
+                    "big-normals (also run by normals), solid, pareto, skips, png");
 
   EvalCommand eval_command;
   add_eval_command(app, eval_command);

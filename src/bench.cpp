@@ -830,6 +830,47 @@ class Bench {
     add(row);
   }
 
+  // Issue 4's large bake as a user runs it: the 4096^2 normal map of a ~100k-triangle UV sphere from a
+  // float height file (the `sines` field written at texel centres, uncompressed), --samples 4, the
+  // default half ZIP output; the best of 3 whole processes after one that fills the caches, the error by
+  // kiln eval against the exact bump normal. Target: <= 2 s.
+  void big_normals(int size) {
+    const fs::path glb = options_.work_dir / "big_sphere.glb", h = options_.work_dir / "big_height.exr";
+    write_uv_sphere(glb, 100'000);
+    AnalyticImageRequest image;
+    image.field = AnalyticField::sines;
+    image.width = image.height = size;
+    image.output = h;
+    image.compression = Compression::none;
+    if (auto written = write_analytic_image(image); !written) throw Failure(written.error());
+    const double scale = 0.3;
+    const fs::path out = options_.work_dir / "big_n.exr", report = options_.work_dir / "big_n.json";
+    std::vector<std::string> args = {options_.kiln_exe.string(), "bake", "--force", "--mesh", glb.string(), "--height",
+                                     h.string(), "--height-scale", std::to_string(scale), "--samples", "4",
+                                     "--normal-ts", out.string(), "--report", report.string(), "--quiet"};
+    if (!options_.device.empty()) args.insert(args.end(), {"--device", options_.device});
+    run_process(args);  // Mesa's shader cache, the page cache
+    BenchRow row = timed_process(args, 3, out.string(), out);
+    row.name = "normal-ts: big sphere sines from a file";
+    row.plane = row.name;
+    row.config = size_name(size, size) + " central s4 half zip";
+    row.compute_seconds = stage_seconds(report, "mesh_normal");
+    row.mtexel_per_s = double(size) * size / row.seconds * 1e-6;
+    NormalEvalRequest q;
+    q.mesh_path = glb;
+    q.map_path = out;
+    q.space = NormalSpace::tangent;
+    q.height = "analytic:sines";
+    q.height_scale = scale;
+    auto e = evaluate_normal_map(q);
+    if (!e) throw Failure(e.error());
+    row.error = e->stats.error;
+    row.note = "whole process, best of 3, float height in; mesh stage " + std::to_string(row.compute_seconds).substr(0, 5) +
+               " s, write_normals " + std::to_string(stage_seconds(report, "write_normals")).substr(0, 5) +
+               " s (target <= 2 s)";
+    add(row);
+  }
+
   // Time against error on planes shared with Blender (docs/benchmarks.md, "Pareto planes"): the bench
   // UV sphere (~4k triangles) with the `sines` and `sines-hf` heights written as float EXRs that both
   // tools read, height scale 0.003 (= Blender's Bump Distance), both writing an uncompressed float EXR.
@@ -1198,6 +1239,7 @@ std::expected<BenchResult, Error> run_bench(const BenchOptions& options,
       bench.frames_process(options.quick ? 1024 : 4096, 100'000);
     }
     if (want("normals")) bench.mesh_normals(options.quick);
+    if (want("big-normals")) bench.big_normals(options.quick ? 1024 : 4096);
     if (want("solid")) bench.solid_volume(options.quick ? 64 : 256);
     if (want("pareto")) bench.pareto(options.quick ? 512 : 2048, options.quick);
     if (want("skips")) bench.skips(options.quick ? 256 : 1024);
