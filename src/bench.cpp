@@ -865,9 +865,9 @@ class Bench {
     auto e = evaluate_normal_map(q);
     if (!e) throw Failure(e.error());
     row.error = e->stats.error;
-    row.note = "whole process, best of 3, float height in; mesh stage " + std::to_string(row.compute_seconds).substr(0, 5) +
-               " s, write_normals " + std::to_string(stage_seconds(report, "write_normals")).substr(0, 5) +
-               " s (target <= 2 s)";
+    row.note = "whole process, best of 3, float height in; mesh stage " +
+               std::to_string(row.compute_seconds).substr(0, 5) + " s, write_normals " +
+               std::to_string(stage_seconds(report, "write_normals")).substr(0, 5) + " s (target <= 2 s)";
     add(row);
   }
 

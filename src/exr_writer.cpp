@@ -3,8 +3,8 @@
 // (OpenEXR's generic frame-buffer copy took most of the time of an uncompressed write), and for zip and
 // zips compressed here with libdeflate on every core (zlib, which OpenEXR 3.1 uses, took 0.65 CPU-s of
 // a 4096² half normal map's bake): docs/benchmarks.md, "Uncompressed writes, fewer drivers, blocks of
-// voxels" and "Zip chunks by libdeflate". The other compressions go through OpenEXR's OutputFile (its
-// thread pool compresses).
+// voxels" and "Compact atlas texels, the check off the critical path, zip chunks by libdeflate". The
+// other compressions go through OpenEXR's OutputFile (its thread pool compresses).
 #include "exr_writer.h"
 #include "bake_record.h"
 
@@ -304,7 +304,8 @@ void ExrWriter::flush_zip_batch() {
     for (std::size_t i = t; i < count; i += threads) {
       ZipChunk& c = s.chunks[i];
       zip_predict(s.batch.data() + c.offset, c.size, w.predicted.data());
-      const std::size_t n = libdeflate_zlib_compress(w.compressor, w.predicted.data(), c.size, c.stored.data(), c.stored.size());
+      const std::size_t n =
+          libdeflate_zlib_compress(w.compressor, w.predicted.data(), c.size, c.stored.data(), c.stored.size());
       c.stored.resize(n > 0 && n < c.size ? n : 0);  // shrinks: no allocation
     }
   };
@@ -317,7 +318,8 @@ void ExrWriter::flush_zip_batch() {
   for (std::size_t i = 0; i < count; ++i) {
     const ZipChunk& c = s.chunks[i];
     const bool raw = c.stored.empty();
-    write_chunk(s.batch_y0 + int(i) * s.chunk_lines, raw ? s.batch.data() + c.offset : c.stored.data(), raw ? c.size : c.stored.size());
+    write_chunk(s.batch_y0 + int(i) * s.chunk_lines, raw ? s.batch.data() + c.offset : c.stored.data(),
+                raw ? c.size : c.stored.size());
   }
   s.batch_y0 += s.batch_lines;
   s.batch_lines = 0;
@@ -430,7 +432,8 @@ void ExrWriter::write_core_rows(int y0, int rows, const char* data, std::size_t 
     fail(ErrorCode::internal, s.file.destination().string(), "EXR rows of another pixel type than the file's");
   for (int r = 0; r < rows; ++r) {
     const char* row = data + std::size_t(r) * row_stride;
-    char* out = s.zip ? reinterpret_cast<char*>(s.batch.data()) + std::size_t(s.batch_lines) * s.line.size() : s.line.data();
+    char* out = s.zip ? reinterpret_cast<char*>(s.batch.data()) + std::size_t(s.batch_lines) * s.line.size()
+                      : s.line.data();
     for (std::size_t c : s.file_channels) {
       const char* in = row + c * channel_bytes;
       if (channel_bytes == 4) {

@@ -605,7 +605,8 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
   if (result.checked) result.checks.reserve(records_per_row * std::size_t(job.height / E + 1));
   pass.on_texels = [&](const TexelSpan& span) {
     if (!result.checked || span.y % E != 0) return;
-    const float* row = span.tail + std::size_t(span.y / E - (span.band_y0 + E - 1) / E) * records_per_row * KILN_SOLID_CHECK_FLOATS;
+    const std::size_t lattice_row = std::size_t(span.y / E - (span.band_y0 + E - 1) / E);  // in the band
+    const float* row = span.tail + lattice_row * records_per_row * KILN_SOLID_CHECK_FLOATS;
     for (int x = (span.x0 + E - 1) / E * E; x < span.x0 + span.count; x += E) {
       const float* t = row + std::size_t(x / E) * KILN_SOLID_CHECK_FLOATS;
       if (!(t[6] > 0.0f)) continue;
@@ -819,7 +820,8 @@ int atlas_height(const BakeRequest& r) { return r.output_height ? r.output_heigh
 }  // namespace
 
 TexelVector prepare_solid_map(const BakeRequest& request, const ResolvedSolid& solid) {
-  TexelVector map(std::size_t(atlas_width(request)) * std::size_t(atlas_height(request)) * std::size_t(1 + solid.channels));
+  const std::size_t texels = std::size_t(atlas_width(request)) * std::size_t(atlas_height(request));
+  TexelVector map(texels * std::size_t(1 + solid.channels));
   std::memset(map.data(), 0, map.size() * sizeof(float));  // the first touch, here
   return map;
 }

@@ -109,18 +109,18 @@ enum class MapCode : std::uint8_t { half, integer };
 // The floats of a map texel that keeps `kept` values: one each, or with codes two to a float.
 constexpr int map_texel_floats(int kept, bool codes) { return codes ? (kept + 1) / 2 : kept; }
 
+// A span of dispatched texels as a shading pass wrote them (ShadingPass::on_texels).
+struct TexelSpan {
+  int y = 0, x0 = 0, count = 0;    // texels [x0, x0 + count) of image row y
+  const float* texels = nullptr;   // their output, output_floats each
+  int band_y0 = 0, band_rows = 0;  // the band holding the row
+  const float* tail = nullptr;     // the band's tail (ShadingPass::tail_floats), nullptr without one
+};
+
 // A shading pass: a compute shader run once per texel of the dispatched tiles after the coverage pass,
 // reading each sample's owner triangle and writing `output_floats` floats per texel. The shader's
 // bindings, push constants and helpers are those of compute/common/shading_pass.glsl (layouts.h,
 // "Shading passes"); compute/uv_raster_frames.comp is the model.
-// A span of dispatched texels as a shading pass wrote them (ShadingPass::on_texels).
-struct TexelSpan {
-  int y = 0, x0 = 0, count = 0;   // texels [x0, x0 + count) of image row y
-  const float* texels = nullptr;  // their output, output_floats each
-  int band_y0 = 0, band_rows = 0;  // the band holding the row
-  const float* tail = nullptr;    // the band's tail (ShadingPass::tail_floats), nullptr without one
-};
-
 struct ShadingPass {
   ShaderId shader = ShaderId::uv_raster_frames;
   // When non-empty, this SPIR-V instead of `shader` (a user pattern compiled at run time); it must

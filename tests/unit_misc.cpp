@@ -149,9 +149,12 @@ TEST(ExrWriter, EveryValueAndAttributeReadsBack) {
     int w, h;
     std::size_t batch_bytes;
   };
-  std::uint64_t uncompressed_bytes[2] = {0, 0};  // of the case's none file, float and half
-  for (const Case size : {Case{37, 23, std::size_t(4) << 20}, Case{37, 40, 1}, Case{1, 5, 1}})
-  for (Compression compression : {Compression::none, Compression::zip, Compression::zips, Compression::piz}) {
+  const Case sizes[] = {{37, 23, std::size_t(4) << 20}, {37, 40, 1}, {1, 5, 1}};
+  const Compression compressions[] = {Compression::none, Compression::zip, Compression::zips, Compression::piz};
+  std::uint64_t uncompressed_bytes[2] = {0, 0};  // of the size's none file, float and half
+  for (std::size_t k = 0; k < std::size(sizes) * std::size(compressions); ++k) {
+    const Case size = sizes[k / std::size(compressions)];
+    const Compression compression = compressions[k % std::size(compressions)];
     const int w = size.w, h = size.h;
     std::vector<float> texels(std::size_t(w) * h * stride);
     for (std::size_t i = 0; i < texels.size(); ++i)

@@ -67,8 +67,9 @@ void main() {
   // The check record only where the host reads it (stores cost per access on lavapipe).
   const int E = KILN_SOLID_CHECK_EVERY;
   if (texel.x % E == 0 && texel.y % E == 0) {
+    int lattice_row = texel.y / E - (p.band_y0 + E - 1) / E;  // in the band
     int record = p.band_rows * p.width * floats +
-                 KILN_SOLID_CHECK_FLOATS * ((texel.y / E - (p.band_y0 + E - 1) / E) * ((p.width + E - 1) / E) + texel.x / E);
+                 KILN_SOLID_CHECK_FLOATS * (lattice_row * ((p.width + E - 1) / E) + texel.x / E);
     solid[record] = first_hi.x;
     solid[record + 1] = first_hi.y;
     solid[record + 2] = first_hi.z;
