@@ -10,12 +10,16 @@
 #include <ImfPartType.h>
 #include <ImfStringAttribute.h>
 #include <ImfThreading.h>
+#include <Imath/half.h>
+#include <libdeflate.h>
 
 #include <algorithm>
 #include <bit>
 #include <cctype>
 #include <cstring>
 #include <stdexcept>
+#include <thread>
+#include <vector>
 
 #include "exr_writer.h"
 #include "failure.h"
@@ -93,6 +97,38 @@ const char* type_name(Imf::PixelType t) {
   }
 }
 
+// A zip or zips chunk's pixel bytes from what the file stores (the inverse of the writer's zip_predict,
+// src/exr_writer.cpp): a zlib stream, or the bytes themselves when the chunk holds its unpacked size;
+// then each byte plus the one before minus 128 (modulo 256), and the even-indexed bytes taken from the
+// first half, the odd-indexed from the second. False when the stream is not that.
+bool unzip_chunk(libdeflate_decompressor* d, const char* stored, std::size_t stored_size, unsigned char* scratch,
+                 unsigned char* out, std::size_t size) {
+  if (stored_size == size) {
+    std::memcpy(out, stored, size);
+    return true;
+  }
+  std::size_t got = 0;
+  if (libdeflate_zlib_decompress(d, stored, stored_size, scratch, size, &got) != LIBDEFLATE_SUCCESS || got != size)
+    return false;
+  for (std::size_t i = 1; i < size; ++i) scratch[i] = static_cast<unsigned char>(scratch[i - 1] + scratch[i] - 128);
+  const std::size_t half = (size + 1) / 2;
+  for (std::size_t i = 0; i < half; ++i) out[2 * i] = scratch[i];
+  for (std::size_t i = 0; i < size / 2; ++i) out[2 * i + 1] = scratch[half + i];
+  return true;
+}
+
+// Decompressors and scratch, one set a thread.
+struct Unzipper {
+  libdeflate_decompressor* decompressor = libdeflate_alloc_decompressor();
+  std::vector<unsigned char> scratch;
+  Unzipper() {
+    if (!decompressor) throw std::bad_alloc();
+  }
+  Unzipper(const Unzipper&) = delete;
+  Unzipper& operator=(const Unzipper&) = delete;
+  ~Unzipper() { libdeflate_free_decompressor(decompressor); }
+};
+
 class ExrImageReader final : public ImageReader {
  public:
   ExrImageReader(const fs::path& path, std::string_view role) : name_(path.string()), role_(role) {
@@ -128,6 +164,10 @@ class ExrImageReader final : public ImageReader {
     // An uncompressed scanline line block is the line's channels one after another in the file's
     // (sorted) order, each `width` little-endian values: the byte offsets for read_rows' fast path.
     raw_lines_ = h.compression() == Imf::NO_COMPRESSION && !header_.tiled && std::endian::native == std::endian::little;
+    // Zip and zips scanlines: the line blocks decompressed here by libdeflate on every core (OpenEXR 3.1
+    // inflates with zlib, 2-3x slower), then read as uncompressed ones.
+    chunk_lines_ = h.compression() == Imf::ZIP_COMPRESSION ? 16 : h.compression() == Imf::ZIPS_COMPRESSION ? 1 : 0;
+    if (header_.tiled || std::endian::native != std::endian::little) chunk_lines_ = 0;
     for (const std::string& n : header_.channels) {
       std::size_t offset = 0;
       for (auto c = h.channels().begin(); c != h.channels().end() && c.name() != n; ++c)
@@ -174,7 +214,9 @@ class ExrImageReader final : public ImageReader {
     const bool raw = raw_lines_ && std::all_of(types_.begin() + first, types_.begin() + last,
                                                [](Imf::PixelType t) { return t != Imf::HALF; });
     try {
-      if (raw) {
+      if (chunk_lines_ > 0) {
+        read_zip_rows(y0, rows, first, last, out);
+      } else if (raw) {
         // Uncompressed 32-bit channels: each line's bytes as stored (OpenEXR's rawPixelData finds and
         // checks the block), copied out. OpenEXR's readPixels takes 4-6x as long for the same copy here
         // (39 ms for a 2048^2 float height map, 70-120 ms with its thread pool; this: 6-12 ms).
@@ -218,6 +260,74 @@ class ExrImageReader final : public ImageReader {
   }
 
  private:
+  // Lines [y0, y0 + rows) of a zip or zips file into `out` (channels [first, last), floats; uint
+  // channels as their bits, converted by read_rows): batches of line blocks read one after another,
+  // decompressed on every core, then copied out. Throws std::runtime_error for a corrupt block.
+  void read_zip_rows(int y0, int rows, int first, int last, float* out) {
+    const std::size_t n = std::size_t(last - first), width = std::size_t(header_.width);
+    const int first_chunk = y0 / chunk_lines_, end_chunk = (y0 + rows - 1) / chunk_lines_ + 1;
+    const std::size_t chunk_bytes = line_bytes_ * std::size_t(chunk_lines_);
+    const int batch = int(std::max<std::size_t>(1, (std::size_t(4) << 20) / chunk_bytes));
+    const std::size_t threads = std::clamp<std::size_t>(std::thread::hardware_concurrency(), 1, 16);
+    while (unzippers_.size() < threads) unzippers_.push_back(std::make_unique<Unzipper>());
+    std::vector<std::vector<char>> stored(static_cast<std::size_t>(batch));
+    std::vector<unsigned char> lines(std::size_t(batch) * chunk_bytes);
+    for (int c0 = first_chunk; c0 < end_chunk; c0 += batch) {
+      const int count = std::min(batch, end_chunk - c0);
+      std::vector<std::size_t> sizes(static_cast<std::size_t>(count));
+      for (int k = 0; k < count; ++k) {  // the file is read here, in order
+        const int chunk_y = (c0 + k) * chunk_lines_;
+        const char* data = nullptr;
+        int size = 0;
+        file_->rawPixelData(window_.min.y + chunk_y, data, size);
+        sizes[std::size_t(k)] = std::size_t(std::min(chunk_lines_, header_.height - chunk_y)) * line_bytes_;
+        if (size <= 0 || std::size_t(size) > sizes[std::size_t(k)])
+          throw std::runtime_error("line block " + std::to_string(chunk_y) + " holds " + std::to_string(size) +
+                                   " bytes");
+        stored[std::size_t(k)].assign(data, data + size);
+      }
+      for (std::size_t t = 0; t < threads; ++t) unzippers_[t]->scratch.resize(chunk_bytes);
+      std::vector<char> ok(static_cast<std::size_t>(count), 0);
+      auto unzip = [&](std::size_t t) {
+        Unzipper& u = *unzippers_[t];
+        for (std::size_t k = t; k < std::size_t(count); k += threads)
+          ok[k] = unzip_chunk(u.decompressor, stored[k].data(), stored[k].size(), u.scratch.data(),
+                              lines.data() + k * chunk_bytes, sizes[k]);
+      };
+      {
+        std::vector<std::jthread> helpers;
+        for (std::size_t t = 1; t < std::min<std::size_t>(threads, std::size_t(count)); ++t) helpers.emplace_back(unzip, t);
+        unzip(0);
+      }
+      for (int k = 0; k < count; ++k)
+        if (!ok[std::size_t(k)])
+          throw std::runtime_error("line block " + std::to_string((c0 + k) * chunk_lines_) + " does not decompress");
+      const int line_first = std::max(y0, c0 * chunk_lines_);
+      const int line_end = std::min(y0 + rows, (c0 + count) * chunk_lines_);
+      for (int y = line_first; y < line_end; ++y) {
+        const unsigned char* line = lines.data() + std::size_t(y - c0 * chunk_lines_) * line_bytes_;
+        float* row = out + std::size_t(y - y0) * width * n;
+        for (int c = first; c < last; ++c) {
+          const unsigned char* from = line + line_offsets_[std::size_t(c)];
+          float* to = row + (c - first);
+          if (types_[std::size_t(c)] == Imf::HALF) {
+            for (std::size_t x = 0; x < width; ++x) {
+              std::uint16_t bits;
+              std::memcpy(&bits, from + 2 * x, 2);
+              Imath::half h;
+              h.setBits(bits);
+              to[x * n] = float(h);
+            }
+          } else if (n == 1) {
+            std::memcpy(to, from, width * sizeof(float));
+          } else {
+            for (std::size_t x = 0; x < width; ++x) std::memcpy(to + x * n, from + 4 * x, 4);
+          }
+        }
+      }
+    }
+  }
+
   std::string name_;
   std::string role_;
   std::unique_ptr<Imf::InputFile> file_;
@@ -226,6 +336,8 @@ class ExrImageReader final : public ImageReader {
   bool raw_lines_ = false;             // uncompressed scanlines on a little-endian host: read_rows copies
   std::vector<std::size_t> line_offsets_;  // per channel (header_.channels' order): its bytes in a line block
   std::size_t line_bytes_ = 0;             // a line block's pixel bytes
+  int chunk_lines_ = 0;                    // zip 16, zips 1 (read_zip_rows), else 0
+  std::vector<std::unique_ptr<Unzipper>> unzippers_;
 };
 
 }  // namespace

@@ -441,6 +441,17 @@ TEST(ImageRead, ExrScanlineAndTiledHalfFloatUintAsOpenImageIO) {
     write_raw_exr(path, plain[k], seed++);
     expect_same_as_oiio(path, "openexr");
   }
+  // Zip and zips scanlines: kiln decompresses the line blocks itself (libdeflate), several blocks of 16
+  // lines and a partial last one, every channel type, read whole and in bands of 3 rows (across blocks).
+  for (Imf::Compression compression : {Imf::ZIP_COMPRESSION, Imf::ZIPS_COMPRESSION}) {
+    RawExr tall;
+    tall.channels = {{"A", Imf::HALF}, {"B", Imf::FLOAT}, {"G", Imf::HALF}, {"R", Imf::UINT}, {"Z", Imf::FLOAT}};
+    tall.window = Imath::Box2i(Imath::V2i(-3, 7), Imath::V2i(33, 77));  // 37 x 71
+    tall.compression = compression;
+    const fs::path path = tmp / ("tall" + std::to_string(int(compression)) + ".exr");
+    write_raw_exr(path, tall, seed++);
+    expect_same_as_oiio(path, "openexr");
+  }
   // Each 32-bit channel of the mixed file alone (half channels before it in the line block).
   const std::unique_ptr<kiln::ImageReader> reader = kiln::open_image(tmp / "plain3.exr", "test image");
   const kiln::ImageHeader& h = reader->header();
@@ -543,6 +554,31 @@ TEST(ImageRead, BrokenFilesGiveCleanErrors) {
   fs::resize_file(tmp / "t.png", fs::file_size(tmp / "t.png") / 2);
   EXPECT_TRUE(contains(error_of([&] { load(tmp / "t.png"); }), "is truncated or corrupt"));
 
+  {  // a zip line block whose stream is damaged (the file's size unchanged): a smooth image, so that
+     // every block is stored compressed
+    const Imath::Box2i window(Imath::V2i(0, 0), Imath::V2i(63, 63));
+    Imf::Header header(window, window);
+    header.compression() = Imf::ZIP_COMPRESSION;
+    header.channels().insert("Y", Imf::Channel(Imf::FLOAT));
+    std::vector<float> plane(64 * 64);
+    for (std::size_t k = 0; k < plane.size(); ++k) plane[k] = 0.01f * float(k % 64) + 0.02f * float(k / 64);
+    {
+      Imf::OutputFile out((tmp / "z.exr").c_str(), header);
+      Imf::FrameBuffer frame;
+      frame.insert("Y", Imf::Slice::Make(Imf::FLOAT, plane.data(), window));
+      out.setFrameBuffer(frame);
+      out.writePixels(64);
+    }
+    std::fstream f(tmp / "z.exr", std::ios::in | std::ios::out | std::ios::binary);
+    const auto size = fs::file_size(tmp / "z.exr");
+    ASSERT_LT(size, 64u * 64u * 4u) << "the blocks are compressed";
+    f.seekp(std::streamoff(size - 40));
+    const std::string junk(16, '\x5a');
+    f.write(junk.data(), std::streamsize(junk.size()));
+    f.close();
+    const std::string m = error_of([&] { load(tmp / "z.exr"); });
+    EXPECT_TRUE(contains(m, "is truncated or corrupt")) << m;
+  }
   for (int layout = 0; layout < 3; ++layout) {  // scanline, tiled, uncompressed scanline
     RawExr e;
     e.channels = {{"Y", Imf::FLOAT}};
