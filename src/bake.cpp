@@ -704,7 +704,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
   for (const fs::path& f : record.files()) result.files_read.push_back(f.string());
   if (!request.depfile_path.empty()) write_depfile(request.depfile_path, output_paths(request), record.files());
   result.seconds = seconds_since(start);
-  report_progress("done", 1.0);
+  if (progress) progress("done", 1.0);  // every output is written: too late to cancel (exit 130 means none was)
   return result;
 }
 

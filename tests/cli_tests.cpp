@@ -421,12 +421,15 @@ TEST(Cli, KilledBakeLeavesNothing) {
   const int code = wait_exit(pid);
   const auto after = tmp.entries();
   EXPECT_FALSE(has_temporary(after)) << "a temporary file was left behind";
-  if (code == 128 + SIGKILL) {
-    EXPECT_EQ(after, std::vector<std::string>{"h.png"});
-  } else {  // finished before the kill: the output must be complete
-    EXPECT_EQ(code, kOk);
+  EXPECT_TRUE(code == 128 + SIGKILL || code == kOk) << "exit code " << code;
+  // Killed before the output was committed: no output; after it (the process still ending, or done):
+  // the whole output. Never a part of one.
+  if (after != std::vector<std::string>{"h.png"}) {
     EXPECT_EQ(after, (std::vector<std::string>{"h.png", "n.exr"}));
     EXPECT_EQ(read_image(tmp / "n.exr").width, 2048);
+  }
+  if (code == kOk) {
+    EXPECT_EQ(after, (std::vector<std::string>{"h.png", "n.exr"}));
   }
 }
 
@@ -441,8 +444,13 @@ TEST(Cli, InterruptedBakeExits130AndLeavesNothing) {
   const auto after = tmp.entries();
   EXPECT_TRUE(code == kCancelled || code == kOk) << "exit code " << code;
   EXPECT_FALSE(has_temporary(after)) << "a temporary file was left behind";
+  // Cancelled: no output; a signal after the output was committed is too late to cancel: exit 0 and the
+  // whole output.
   if (code == kCancelled) {
     EXPECT_EQ(after, std::vector<std::string>{"h.png"});
+  } else {
+    EXPECT_EQ(after, (std::vector<std::string>{"h.png", "n.exr"}));
+    EXPECT_EQ(read_image(tmp / "n.exr").width, 2048);
   }
 }
 
