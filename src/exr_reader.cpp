@@ -1,6 +1,8 @@
 // exr_reader: OpenEXR images as data through the OpenEXR library (scanline or tiled, the first part,
 // its top level), channels in OpenImageIO 2.4's order so that `--height-channel first` and error
-// messages list them as they did when OpenImageIO read EXR for kiln.
+// messages list them as they did when OpenImageIO read EXR for kiln. Uncompressed, zip and zips
+// scanlines are read as their line blocks (OpenEXR's rawPixelData), zip blocks decompressed here by
+// libdeflate on every core; the rest through OpenEXR's readPixels.
 #include <ImfChannelList.h>
 #include <ImfFloatAttribute.h>
 #include <ImfFrameBuffer.h>
