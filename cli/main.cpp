@@ -471,8 +471,8 @@ int main(int argc, char** argv) {
                  kiln::Compression::dwaa, kiln::Compression::dwab}, "EXR compression")
       ->group("Outputs");
   bake->add_option("--zip-level", request.zip_level,
-                   "zlib level of zip and zips EXR compression: 1 fastest (a 4096^2 half map: 0.6 s against "
-                   "0.9 s, 20 % larger) .. 9 smallest (12 s, 14 % smaller); docs/cli.md")
+                   "deflate level of zip and zips EXR compression (libdeflate): 1 fastest (a 4096^2 half map: "
+                   "0.26 s against 0.31 s, 4 % larger) .. 9 smallest (4.2 s, 13 % smaller); docs/cli.md")
       ->check(CLI::Range(1, 9))
       ->capture_default_str()
       ->group("Outputs");
