@@ -602,12 +602,13 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
   };
   SolidAtlasResult result;
   result.checked = solid.pattern_id != KILN_PATTERN_USER && job.check;
-  if (result.checked) result.checks.reserve(records_per_row * std::size_t(job.height / E + 1));
+  const int stride = solid_check_stride(job.width, job.height);
+  if (result.checked) result.checks.reserve(kMaxSolidChecks);
   pass.on_texels = [&](const TexelSpan& span) {
-    if (!result.checked || span.y % E != 0) return;
+    if (!result.checked || span.y % stride != 0) return;
     const std::size_t lattice_row = std::size_t(span.y / E - (span.band_y0 + E - 1) / E);  // in the band
     const float* row = span.tail + lattice_row * records_per_row * KILN_SOLID_CHECK_FLOATS;
-    for (int x = (span.x0 + E - 1) / E * E; x < span.x0 + span.count; x += E) {
+    for (int x = (span.x0 + stride - 1) / stride * stride; x < span.x0 + span.count; x += stride) {
       const float* t = row + std::size_t(x / E) * KILN_SOLID_CHECK_FLOATS;
       if (!(t[6] > 0.0f)) continue;
       result.checks.push_back({{double(t[0]) + double(t[3]), double(t[1]) + double(t[4]), double(t[2]) + double(t[5])},
@@ -625,6 +626,14 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
   std::vector<FrameMap> maps = rasterize_and_shade(context, triangles, options, {&pass, 1});
   result.map = std::move(maps.front());
   return result;
+}
+
+int solid_check_stride(int width, int height) {
+  constexpr std::size_t E = KILN_SOLID_CHECK_EVERY;
+  const std::size_t columns = (std::size_t(width) + E - 1) / E, rows = (std::size_t(height) + E - 1) / E;
+  std::size_t step = 1;
+  while (((columns + step - 1) / step) * ((rows + step - 1) / step) > kMaxSolidChecks) ++step;
+  return int(E * step);
 }
 
 std::optional<OutputReport::ValueError> solid_atlas_error(const ResolvedSolid& solid, const SolidAtlasResult& atlas) {

@@ -119,6 +119,9 @@ struct SolidAtlasJob {
   TexelVector* prepared_map = nullptr;  // FrameOptions::prepared_map (prepare_solid_map)
 };
 
+// The most check points an atlas keeps (SolidAtlasResult::checks): larger atlases check a sparser lattice.
+inline constexpr std::size_t kMaxSolidChecks = std::size_t(1) << 18;
+
 // A texel of the check lattice as the device wrote it: its first covered sample's point and value.
 struct SolidCheckPoint {
   glm::dvec3 point;
@@ -127,8 +130,9 @@ struct SolidCheckPoint {
 
 struct SolidAtlasResult {
   FrameMap map;  // 1 + channels floats a texel: the mask, then the output's channels (compute/solid_layout.h)
-  // The covered texels of the KILN_SOLID_CHECK_EVERY lattice (none for user patterns or without
-  // job.check), for solid_atlas_error: collected while the bands run, checked after them (on another
+  // The covered texels of the KILN_SOLID_CHECK_EVERY lattice, or of every k-th of its rows and columns
+  // where it has more than kMaxSolidChecks texels (none for user patterns or without job.check), for
+  // solid_atlas_error: collected while the bands run, checked after them (on another
   // core while the file is written), so that the device never waits for the CPU reference.
   std::vector<SolidCheckPoint> checks;
   bool checked = false;  // the pattern has a CPU reference and job.check was set
@@ -136,6 +140,11 @@ struct SolidAtlasResult {
 
 // Throws Failure.
 SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& job);
+
+// The texels between checked ones along each axis of a width x height atlas: KILN_SOLID_CHECK_EVERY
+// times the smallest k that keeps the checked lattice to kMaxSolidChecks texels (a 2048^2 atlas checks
+// every 7th, 85k; 16384^2 every 35th, 220k, not 5.5M: 219 MB and ~1 s of CPU).
+int solid_check_stride(int width, int height);
 
 // The device's values at `atlas.checks` against kiln's CPU evaluation in double; absent when the atlas
 // was not checked (a user pattern).

@@ -50,6 +50,25 @@ TEST(SolidCpu, KilnsEvaluationMatchesTheReference) {
   }
 }
 
+// The atlas's check lattice: every 7th texel up to kMaxSolidChecks of them, a sparser one beyond.
+TEST(SolidCpu, CheckLatticeStaysBounded) {
+  EXPECT_EQ(solid_check_stride(64, 50), KILN_SOLID_CHECK_EVERY);
+  EXPECT_EQ(solid_check_stride(2048, 2048), KILN_SOLID_CHECK_EVERY);
+  EXPECT_EQ(solid_check_stride(3584, 3584), KILN_SOLID_CHECK_EVERY);  // 512^2 = kMaxSolidChecks exactly
+  EXPECT_EQ(solid_check_stride(3585, 3584), 2 * KILN_SOLID_CHECK_EVERY);
+  EXPECT_EQ(solid_check_stride(4096, 4096), 2 * KILN_SOLID_CHECK_EVERY);
+  EXPECT_EQ(solid_check_stride(16384, 16384), 5 * KILN_SOLID_CHECK_EVERY);
+  EXPECT_EQ(solid_check_stride(32768, 1), 1 * KILN_SOLID_CHECK_EVERY);  // 4682 texels in one row
+  for (int side : {1, 100, 3585, 5000, 16384, 32768}) {
+    const std::size_t stride = std::size_t(solid_check_stride(side, side));
+    const std::size_t per_axis = (std::size_t(side) + stride - 1) / stride;
+    EXPECT_LE(per_axis * per_axis, kMaxSolidChecks) << side;
+    if (stride > KILN_SOLID_CHECK_EVERY) {  // sparser only as far as it must be
+      EXPECT_GT(per_axis * per_axis, kMaxSolidChecks / 4) << side;
+    }
+  }
+}
+
 TEST(SolidCpu, ColourTables) {
   SolidOptions o;
   o.pattern = "ramp";
