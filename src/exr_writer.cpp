@@ -156,6 +156,21 @@ void zip_predict(const unsigned char* in, std::size_t n, unsigned char* out) {
   }
 }
 
+// One scanline as the file stores it: the file's channels in turn (`channels`, the layout's index of
+// each), each its `width` values of `channel_bytes`, from a row of interleaved texels.
+void pack_line(const char* row, const std::vector<std::size_t>& channels, std::size_t channel_bytes,
+               std::size_t texel_stride, std::size_t width, char* out) {
+  for (std::size_t c : channels) {
+    const char* in = row + c * channel_bytes;
+    if (channel_bytes == 4) {
+      for (std::size_t x = 0; x < width; ++x) std::memcpy(out + 4 * x, in + x * texel_stride, 4);
+    } else {
+      for (std::size_t x = 0; x < width; ++x) std::memcpy(out + 2 * x, in + x * texel_stride, 2);
+    }
+    out += channel_bytes * width;
+  }
+}
+
 // One thread's share of a batch of zip chunks: its compressor and scratch.
 struct ZipWorker {
   libdeflate_compressor* compressor = nullptr;
@@ -196,6 +211,10 @@ struct ExrWriter::State {
   int chunk_lines = 1;
   std::vector<unsigned char> batch;  // batch_capacity lines as the file stores them
   int batch_y0 = 0, batch_lines = 0, batch_capacity = 0;
+  // A batch line not packed yet: its row in the caller's texels (valid during that write call only,
+  // which packs what it leaves behind), packed by the worker that compresses its chunk.
+  std::vector<const char*> line_source;
+  std::size_t source_channel_bytes = 0, source_texel_stride = 0;
   std::vector<ZipChunk> chunks;
   std::vector<std::unique_ptr<ZipWorker>> workers;
 
@@ -273,6 +292,7 @@ void ExrWriter::start_core(const std::filesystem::path& destination, const std::
   s.batch_capacity =
       s.chunk_lines * int(std::clamp<std::size_t>(layout.zip_batch_bytes / chunk_bytes, 1, image_chunks));
   s.batch.resize(std::size_t(s.batch_capacity) * s.line.size());
+  s.line_source.assign(std::size_t(s.batch_capacity), nullptr);
   const unsigned threads = std::clamp(std::thread::hardware_concurrency(), 1u, 16u);
   for (unsigned t = 0; t < threads; ++t) {
     auto worker = std::make_unique<ZipWorker>();
@@ -299,10 +319,15 @@ void ExrWriter::flush_zip_batch() {
   }
   const std::size_t threads = std::min(s.workers.size(), count);
   for (std::size_t t = 0; t < threads; ++t) s.workers[t]->predicted.resize(largest);
-  auto compress = [&s, count, threads](std::size_t t) {
+  auto compress = [&s, count, threads, line](std::size_t t) {
     ZipWorker& w = *s.workers[t];
+    const std::size_t width = std::size_t(s.layout.width);
     for (std::size_t i = t; i < count; i += threads) {
       ZipChunk& c = s.chunks[i];
+      for (std::size_t l = c.offset / line; l < (c.offset + c.size) / line; ++l)
+        if (s.line_source[l])
+          pack_line(s.line_source[l], s.file_channels, s.source_channel_bytes, s.source_texel_stride, width,
+                    reinterpret_cast<char*>(s.batch.data()) + l * line);
       zip_predict(s.batch.data() + c.offset, c.size, w.predicted.data());
       const std::size_t n =
           libdeflate_zlib_compress(w.compressor, w.predicted.data(), c.size, c.stored.data(), c.stored.size());
@@ -321,6 +346,7 @@ void ExrWriter::flush_zip_batch() {
     write_chunk(s.batch_y0 + int(i) * s.chunk_lines, raw ? s.batch.data() + c.offset : c.stored.data(),
                 raw ? c.size : c.stored.size());
   }
+  std::fill(s.line_source.begin(), s.line_source.end(), nullptr);
   s.batch_y0 += s.batch_lines;
   s.batch_lines = 0;
 }
@@ -430,24 +456,27 @@ void ExrWriter::write_core_rows(int y0, int rows, const char* data, std::size_t 
   const std::size_t width = std::size_t(s.layout.width);
   if (channel_bytes * width * s.file_channels.size() != s.line.size())
     fail(ErrorCode::internal, s.file.destination().string(), "EXR rows of another pixel type than the file's");
-  for (int r = 0; r < rows; ++r) {
-    const char* row = data + std::size_t(r) * row_stride;
-    char* out = s.zip ? reinterpret_cast<char*>(s.batch.data()) + std::size_t(s.batch_lines) * s.line.size()
-                      : s.line.data();
-    for (std::size_t c : s.file_channels) {
-      const char* in = row + c * channel_bytes;
-      if (channel_bytes == 4) {
-        for (std::size_t x = 0; x < width; ++x) std::memcpy(out + 4 * x, in + x * texel_stride, 4);
-      } else {
-        for (std::size_t x = 0; x < width; ++x) std::memcpy(out + 2 * x, in + x * texel_stride, 2);
-      }
-      out += channel_bytes * width;
-    }
-    if (!s.zip) {
+  if (!s.zip) {
+    for (int r = 0; r < rows; ++r) {
+      pack_line(data + std::size_t(r) * row_stride, s.file_channels, channel_bytes, texel_stride, width, s.line.data());
       write_chunk(y0 + r, s.line.data(), s.line.size());
-    } else if (++s.batch_lines == s.batch_capacity) {
-      flush_zip_batch();
     }
+    return;
+  }
+  // Zip: the rows are packed by the workers, a batch at a time, while they are the caller's; a batch
+  // that this call leaves unfinished (not full, the image not at its end) is packed here.
+  s.source_channel_bytes = channel_bytes;
+  s.source_texel_stride = texel_stride;
+  for (int r = 0; r < rows; ++r) {
+    s.line_source[std::size_t(s.batch_lines)] = data + std::size_t(r) * row_stride;
+    if (++s.batch_lines == s.batch_capacity || y0 + r + 1 == s.layout.height) flush_zip_batch();
+  }
+  for (int l = 0; l < s.batch_lines; ++l) {
+    const char*& source = s.line_source[std::size_t(l)];
+    if (!source) continue;
+    pack_line(source, s.file_channels, channel_bytes, texel_stride, width,
+              reinterpret_cast<char*>(s.batch.data()) + std::size_t(l) * s.line.size());
+    source = nullptr;
   }
 }
 
