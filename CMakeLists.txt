@@ -28,7 +28,7 @@ find_package(TinyGLTF CONFIG REQUIRED)  # NOTES.md: the target is TinyGLTF::Tiny
 find_package(tomlplusplus CONFIG REQUIRED)  # recipes (src/recipe.cpp)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
-pkg_check_modules(DEFLATE REQUIRED IMPORTED_TARGET libdeflate)  # EXR zip/zips chunks (src/exr_writer.cpp)
+pkg_check_modules(DEFLATE REQUIRED IMPORTED_TARGET libdeflate)  # EXR zip/zips chunks (src/exr_zip.cpp)
 
 # NOTES.md: Debian's OpenImageIO config names a non-existent /usr/include/opencv4.
 get_target_property(_oiio_includes OpenImageIO::OpenImageIO INTERFACE_INCLUDE_DIRECTORIES)
@@ -98,6 +98,7 @@ add_library(kiln_core STATIC
   src/compare.cpp
   src/exr_reader.cpp
   src/exr_writer.cpp
+  src/exr_zip.cpp
   src/half_bits.cpp
   src/frames_output.cpp
   src/gltf_scene.cpp

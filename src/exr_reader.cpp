@@ -20,10 +20,10 @@
 #include <cctype>
 #include <cstring>
 #include <stdexcept>
-#include <thread>
 #include <vector>
 
 #include "exr_writer.h"
+#include "exr_zip.h"
 #include "failure.h"
 #include "image_read.h"
 
@@ -97,26 +97,6 @@ const char* type_name(Imf::PixelType t) {
     case Imf::FLOAT: return "float";
     default: return "unknown";
   }
-}
-
-// A zip or zips chunk's pixel bytes from what the file stores (the inverse of the writer's zip_predict,
-// src/exr_writer.cpp): a zlib stream, or the bytes themselves when the chunk holds its unpacked size;
-// then each byte plus the one before minus 128 (modulo 256), and the even-indexed bytes taken from the
-// first half, the odd-indexed from the second. False when the stream is not that.
-bool unzip_chunk(libdeflate_decompressor* d, const char* stored, std::size_t stored_size, unsigned char* scratch,
-                 unsigned char* out, std::size_t size) {
-  if (stored_size == size) {
-    std::memcpy(out, stored, size);
-    return true;
-  }
-  std::size_t got = 0;
-  if (libdeflate_zlib_decompress(d, stored, stored_size, scratch, size, &got) != LIBDEFLATE_SUCCESS || got != size)
-    return false;
-  for (std::size_t i = 1; i < size; ++i) scratch[i] = static_cast<unsigned char>(scratch[i - 1] + scratch[i] - 128);
-  const std::size_t half = (size + 1) / 2;
-  for (std::size_t i = 0; i < half; ++i) out[2 * i] = scratch[i];
-  for (std::size_t i = 0; i < size / 2; ++i) out[2 * i + 1] = scratch[half + i];
-  return true;
 }
 
 // Decompressors and scratch, one set a thread.
@@ -271,13 +251,17 @@ class ExrImageReader final : public ImageReader {
     const int first_chunk = y0 / chunk_lines_, end_chunk = (y0 + rows - 1) / chunk_lines_ + 1;
     const std::size_t chunk_bytes = line_bytes_ * std::size_t(chunk_lines_);
     const int batch = int(std::max<std::size_t>(1, (std::size_t(4) << 20) / chunk_bytes));
-    const std::size_t threads = std::clamp<std::size_t>(std::thread::hardware_concurrency(), 1, 16);
+    const std::size_t threads = zip_threads();
     while (unzippers_.size() < threads) unzippers_.push_back(std::make_unique<Unzipper>());
-    std::vector<std::vector<char>> stored(static_cast<std::size_t>(batch));
-    std::vector<unsigned char> lines(std::size_t(batch) * chunk_bytes);
+    // Kept across calls: banded callers read a batch a call.
+    std::vector<std::vector<char>>& stored = zip_stored_;
+    std::vector<unsigned char>& lines = zip_lines_;
+    if (stored.size() < std::size_t(batch)) stored.resize(std::size_t(batch));
+    if (lines.size() < std::size_t(batch) * chunk_bytes) lines.resize(std::size_t(batch) * chunk_bytes);
+    std::vector<std::size_t> sizes(static_cast<std::size_t>(batch));
+    std::vector<char> ok(static_cast<std::size_t>(batch));
     for (int c0 = first_chunk; c0 < end_chunk; c0 += batch) {
       const int count = std::min(batch, end_chunk - c0);
-      std::vector<std::size_t> sizes(static_cast<std::size_t>(count));
       for (int k = 0; k < count; ++k) {  // the file is read here, in order
         const int chunk_y = (c0 + k) * chunk_lines_;
         const char* data = nullptr;
@@ -290,19 +274,13 @@ class ExrImageReader final : public ImageReader {
         stored[std::size_t(k)].assign(data, data + size);
       }
       for (std::size_t t = 0; t < threads; ++t) unzippers_[t]->scratch.resize(chunk_bytes);
-      std::vector<char> ok(static_cast<std::size_t>(count), 0);
-      auto unzip = [&](std::size_t t) {
+      const std::size_t used = std::min<std::size_t>(threads, std::size_t(count));
+      run_on_threads(used, [&](std::size_t t) {
         Unzipper& u = *unzippers_[t];
-        for (std::size_t k = t; k < std::size_t(count); k += threads)
-          ok[k] = unzip_chunk(u.decompressor, stored[k].data(), stored[k].size(), u.scratch.data(),
-                              lines.data() + k * chunk_bytes, sizes[k]);
-      };
-      {
-        std::vector<std::jthread> helpers;
-        for (std::size_t t = 1; t < std::min<std::size_t>(threads, std::size_t(count)); ++t)
-          helpers.emplace_back(unzip, t);
-        unzip(0);
-      }
+        for (std::size_t k = t; k < std::size_t(count); k += used)
+          ok[k] = zip_unpack(u.decompressor, stored[k].data(), stored[k].size(), u.scratch.data(),
+                             lines.data() + k * chunk_bytes, sizes[k]);
+      });
       for (int k = 0; k < count; ++k)
         if (!ok[std::size_t(k)])
           throw std::runtime_error("line block " + std::to_string((c0 + k) * chunk_lines_) + " does not decompress");
@@ -342,6 +320,8 @@ class ExrImageReader final : public ImageReader {
   std::size_t line_bytes_ = 0;             // a line block's pixel bytes
   int chunk_lines_ = 0;                    // zip 16, zips 1 (read_zip_rows), else 0
   std::vector<std::unique_ptr<Unzipper>> unzippers_;
+  std::vector<std::vector<char>> zip_stored_;  // a batch's line blocks as the file stores them
+  std::vector<unsigned char> zip_lines_;       // the batch's lines decompressed
 };
 
 }  // namespace

@@ -29,6 +29,7 @@
 
 #include "failure.h"
 #include "half_bits.h"
+#include "exr_zip.h"
 #include "output_file.h"
 
 namespace kiln {
@@ -139,23 +140,6 @@ void configure_exr_threads() {
 
 namespace {
 
-// OpenEXR's zip and zips chunk encoding (the file format's, as OpenEXR defines it): the chunk's bytes
-// reordered, the even-indexed ones first, then the odd-indexed ones; each byte but the first replaced by
-// its difference to the one before plus 128, modulo 256; the result compressed as a zlib stream. A chunk
-// whose stream is not smaller than its bytes is stored as they are (readers take a chunk of its
-// unpacked size as uncompressed).
-void zip_predict(const unsigned char* in, std::size_t n, unsigned char* out) {
-  const std::size_t half = (n + 1) / 2;
-  for (std::size_t i = 0; i < half; ++i) out[i] = in[2 * i];
-  for (std::size_t i = 0; i < n / 2; ++i) out[half + i] = in[2 * i + 1];
-  unsigned char previous = n ? out[0] : 0;
-  for (std::size_t i = 1; i < n; ++i) {
-    const unsigned char current = out[i];
-    out[i] = static_cast<unsigned char>(current - previous + 128);
-    previous = current;
-  }
-}
-
 // One scanline as the file stores it: the file's channels in turn (`channels`, the layout's index of
 // each), each its `width` values of `channel_bytes`, from a row of interleaved texels.
 void pack_line(const char* row, const std::vector<std::size_t>& channels, std::size_t channel_bytes,
@@ -186,7 +170,8 @@ struct ZipWorker {
 // A zip chunk: where its bytes are in the batch, and what the file stores for it.
 struct ZipChunk {
   std::size_t offset = 0, size = 0;
-  std::vector<unsigned char> stored;  // the zlib stream, or empty: store the raw bytes
+  std::vector<unsigned char> buffer;  // room for the zlib stream (kept across batches: grown, never cleared)
+  std::size_t stored = 0;             // the stream's bytes in `buffer`, or 0: store the raw bytes
 };
 
 }  // namespace
@@ -293,8 +278,7 @@ void ExrWriter::start_core(const std::filesystem::path& destination, const std::
       s.chunk_lines * int(std::clamp<std::size_t>(layout.zip_batch_bytes / chunk_bytes, 1, image_chunks));
   s.batch.resize(std::size_t(s.batch_capacity) * s.line.size());
   s.line_source.assign(std::size_t(s.batch_capacity), nullptr);
-  const unsigned threads = std::clamp(std::thread::hardware_concurrency(), 1u, 16u);
-  for (unsigned t = 0; t < threads; ++t) {
+  for (std::size_t t = 0; t < zip_threads(); ++t) {
     auto worker = std::make_unique<ZipWorker>();
     worker->compressor = libdeflate_alloc_compressor(std::clamp(layout.zip_level, 1, 9));
     if (!worker->compressor) fail(ErrorCode::output, name, "cannot allocate a zip compressor");
@@ -314,7 +298,8 @@ void ExrWriter::flush_zip_batch() {
     ZipChunk& c = s.chunks[i];
     c.offset = i * std::size_t(s.chunk_lines) * line;
     c.size = std::size_t(std::min(s.chunk_lines, s.batch_lines - int(i) * s.chunk_lines)) * line;
-    c.stored.resize(libdeflate_zlib_compress_bound(s.workers.front()->compressor, c.size));
+    const std::size_t bound = libdeflate_zlib_compress_bound(s.workers.front()->compressor, c.size);
+    if (c.buffer.size() < bound) c.buffer.resize(bound);
     largest = std::max(largest, c.size);
   }
   const std::size_t threads = std::min(s.workers.size(), count);
@@ -330,21 +315,16 @@ void ExrWriter::flush_zip_batch() {
                     reinterpret_cast<char*>(s.batch.data()) + l * line);
       zip_predict(s.batch.data() + c.offset, c.size, w.predicted.data());
       const std::size_t n =
-          libdeflate_zlib_compress(w.compressor, w.predicted.data(), c.size, c.stored.data(), c.stored.size());
-      c.stored.resize(n > 0 && n < c.size ? n : 0);  // shrinks: no allocation
+          libdeflate_zlib_compress(w.compressor, w.predicted.data(), c.size, c.buffer.data(), c.buffer.size());
+      c.stored = n > 0 && n < c.size ? n : 0;
     }
   };
-  {
-    std::vector<std::jthread> helpers;
-    helpers.reserve(threads - 1);
-    for (std::size_t t = 1; t < threads; ++t) helpers.emplace_back(compress, t);
-    compress(0);
-  }
+  run_on_threads(threads, compress);
   for (std::size_t i = 0; i < count; ++i) {
     const ZipChunk& c = s.chunks[i];
-    const bool raw = c.stored.empty();
-    write_chunk(s.batch_y0 + int(i) * s.chunk_lines, raw ? s.batch.data() + c.offset : c.stored.data(),
-                raw ? c.size : c.stored.size());
+    const bool raw = c.stored == 0;
+    write_chunk(s.batch_y0 + int(i) * s.chunk_lines, raw ? s.batch.data() + c.offset : c.buffer.data(),
+                raw ? c.size : c.stored);
   }
   std::fill(s.line_source.begin(), s.line_source.end(), nullptr);
   s.batch_y0 += s.batch_lines;

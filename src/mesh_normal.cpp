@@ -289,9 +289,7 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
 
 TexelVector prepare_normal_map(int width, int height, bool want_os, bool compact) {
   const int floats = map_texel_floats(want_os ? KILN_MN_MAP_FLOATS_OS : KILN_MN_MAP_FLOATS_TS, compact);
-  TexelVector map(std::size_t(width) * std::size_t(height) * std::size_t(floats));
-  std::memset(map.data(), 0, map.size() * sizeof(float));  // the first touch, here
-  return map;
+  return touched_texels(std::size_t(width) * std::size_t(height) * std::size_t(floats));
 }
 
 void extract_rgb(const FrameMap& map, int first, StoredFormat format, int y0, int rows, std::vector<std::uint8_t>& out) {

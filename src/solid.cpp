@@ -830,9 +830,7 @@ int atlas_height(const BakeRequest& r) { return r.output_height ? r.output_heigh
 
 TexelVector prepare_solid_map(const BakeRequest& request, const ResolvedSolid& solid) {
   const std::size_t texels = std::size_t(atlas_width(request)) * std::size_t(atlas_height(request));
-  TexelVector map(texels * std::size_t(1 + solid.channels));
-  std::memset(map.data(), 0, map.size() * sizeof(float));  // the first touch, here
-  return map;
+  return touched_texels(texels * std::size_t(1 + solid.channels));
 }
 
 SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& request, const ResolvedSolid& solid,

@@ -62,6 +62,12 @@ void ZeroedAllocator<T>::free_zeroed(void* p, std::size_t bytes) noexcept {
 
 template struct ZeroedAllocator<float>;
 
+TexelVector touched_texels(std::size_t count) {
+  TexelVector texels(count);
+  std::memset(texels.data(), 0, texels.size() * sizeof(float));  // the first touch, here
+  return texels;
+}
+
 namespace {
 
 using Clock = std::chrono::steady_clock;

@@ -60,6 +60,10 @@ struct ZeroedAllocator {
 
 using TexelVector = std::vector<float, ZeroedAllocator<float>>;
 
+// `count` zeroed floats already touched (their page faults taken here): memory for
+// FrameOptions::prepared_map, made on a thread that would otherwise wait.
+TexelVector touched_texels(std::size_t count);
+
 struct FrameOptions {
   int width = 1024, height = 1024;  // texels, 1..32768 each
   int samples = 1;                  // 1, 4, 9, 16: a sqrt(N) x sqrt(N) grid of sub-texel points
