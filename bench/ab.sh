@@ -7,7 +7,7 @@
 #                                                   grid's device time (the first "uv raster" row)
 #   bench/ab.sh N bake "BAKE ARGS" KILN_A KILN_B ...  `kiln bake --force BAKE ARGS --report`: the device
 #                                                   seconds of the stage that ran on the device
-#                                                   (mesh_normal, uv_raster, solid or volume)
+#                                                   (mesh_normal, uv_raster, solid, volume or height_normal)
 # AB_FRESH=PATH removes PATH (the bake's output) before each bake, so that no run pays for freeing the
 # previous run's file inside rename. Keep a copy of the older executable (e.g. cp build/release/kiln /some/dir/kiln-old) before rebuilding.
 set -euo pipefail
@@ -31,7 +31,7 @@ for _ in $(seq "$n"); do
       end=$(date +%s.%N)
       device=$(python3 -c 'import json, sys
 j = json.load(open(sys.argv[1]))
-print(next(s["device_seconds"] for s in j["stages"] if s["ran"] and s["name"] in ("mesh_normal", "uv_raster", "solid", "volume")))' "$work/report.json")
+print(next(s["device_seconds"] for s in j["stages"] if s["ran"] and s["name"] in ("mesh_normal", "uv_raster", "solid", "volume", "height_normal")))' "$work/report.json")
     fi
     [[ "$mode" == frames ]] && end=$(date +%s.%N)
     echo "$k $device $(echo "$end - $start" | bc -l)" >> "$work/runs.txt"

@@ -67,9 +67,7 @@ struct Slot {
   VkDescriptorSet set = VK_NULL_HANDLE;
   VkCommandBuffer commands = VK_NULL_HANDLE;
   VkFence fence = VK_NULL_HANDLE;
-  VkQueryPool queries = VK_NULL_HANDLE;
   int band = -1;       // the band it holds, -1 when free
-  int tiles = 0;       // tiles recorded (two timestamps each)
 };
 
 // Hands finished bands to the sink on its own thread, in order, and frees their slots.
@@ -357,18 +355,18 @@ HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormal
     s.set = context.allocate_descriptor_set(pipeline, resources);
     s.commands = context.allocate_command_buffer();
     s.fence = context.create_fence(false);
-    s.queries = context.create_timestamp_pool(std::uint32_t(2 * max_tiles_per_band));
   }
+  SubmissionClock clock(context, std::uint32_t(plan.bands.size()), std::uint32_t(2 * max_tiles_per_band));
 
   HeightNormalStats stats;
   stats.bands = int(plan.bands.size());
   const float scale_u = job.height_scale * float(height.width) / filter_denominator(job.filter);
   const float scale_v = job.height_scale * float(height.height) / filter_denominator(job.filter);
 
-  auto record = [&](Slot& s, const Band& band) {
+  auto record = [&](Slot& s, const Band& band, std::uint32_t b) {
     VkCommandBuffer cb = s.commands;
     begin_commands(cb);
-    if (s.queries) vkCmdResetQueryPool(cb, s.queries, 0, std::uint32_t(2 * band.tiles.size()));
+    clock.record_reset(cb, b);
     std::size_t upload_texels = 0;
     for (const Tile& t : band.tiles) upload_texels += std::size_t(t.source_width) * std::size_t(t.source_height);
     record_upload(cb, s.heights, upload_texels * sizeof(float));
@@ -397,17 +395,14 @@ HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormal
       push.output_pitch = out_w;
       source_offset += std::size_t(t.source_width) * std::size_t(t.source_height);
       vkCmdPushConstants(cb, pipeline.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof push, &push);
-      if (s.queries)
-        vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, s.queries, std::uint32_t(2 * ti));
+      clock.record_stamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, b, std::uint32_t(2 * ti));
       const int columns = resample ? t.width : (t.width + KILN_COLUMNS_PER_INVOCATION - 1) / KILN_COLUMNS_PER_INVOCATION;
       vkCmdDispatch(cb, std::uint32_t((columns + KILN_WORKGROUP_X - 1) / KILN_WORKGROUP_X),
                     std::uint32_t((t.height + KILN_STRIP_ROWS - 1) / KILN_STRIP_ROWS), 1);
-      if (s.queries)
-        vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, s.queries, std::uint32_t(2 * ti + 1));
+      clock.record_stamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, b, std::uint32_t(2 * ti + 1));
     }
     record_to_host(cb, s.normals, std::size_t(band.height) * std::size_t(out_w) * texel_bytes);
     VulkanContext::check(vkEndCommandBuffer(cb), "vkEndCommandBuffer");
-    s.tiles = int(band.tiles.size());
   };
 
   BandWriter writer(sink, job.format);
@@ -418,9 +413,6 @@ HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormal
   auto hand_over = [&](std::size_t b) {
     Slot& s = slots[b % slots_used];
     context.wait(s.fence);
-    if (s.queries)
-      for (int ti = 0; ti < s.tiles; ++ti)
-        device_seconds += context.timestamp_seconds(s.queries, std::uint32_t(2 * ti), std::uint32_t(2 * ti + 1));
     context.invalidate(s.normals.host);
     writer.push(&s, plan.bands[b].y0, plan.bands[b].height, row_stride);
   };
@@ -436,9 +428,10 @@ HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormal
       upload += std::size_t(t.source_width) * std::size_t(t.source_height);
     }
     context.flush(s.heights.host);
-    record(s, band);
+    record(s, band, std::uint32_t(b));
     s.band = int(b);
     context.submit(s.commands, s.fence);
+    clock.submitted(std::uint32_t(b));
     stats.tiles += int(band.tiles.size());
     if (b > 0) hand_over(b - 1);
     if (progress && !progress("height_normal", double(b + 1) / double(plan.bands.size() + 1))) {
@@ -448,6 +441,9 @@ HeightNormalStats bake_height_normals(VulkanContext& context, const HeightNormal
   }
   hand_over(plan.bands.size() - 1);
   writer.finish();
+  for (std::uint32_t b : clock.submissions())
+    for (std::size_t ti = 0; ti < plan.bands[b].tiles.size(); ++ti)
+      device_seconds += clock.seconds(b, std::uint32_t(2 * ti), std::uint32_t(2 * ti + 1));
 
   stats.file_loss = writer.histogram().stats();
   stats.device_seconds = context.has_timestamps() ? device_seconds : -1.0;

@@ -446,7 +446,6 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
     VkDescriptorSet set = VK_NULL_HANDLE;
     VkCommandBuffer cb = VK_NULL_HANDLE;
     VkFence fence = VK_NULL_HANDLE;
-    VkQueryPool queries = VK_NULL_HANDLE;
     int z0 = 0, slices = 0;
   };
   const bool staged = wants_staging(device);
@@ -458,8 +457,8 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
     s.set = context.allocate_descriptor_set(pipeline, resources);
     s.cb = context.allocate_command_buffer();
     s.fence = context.create_fence(false);
-    if (context.has_timestamps()) s.queries = context.create_timestamp_pool(2);
   }
+  SubmissionClock clock(context, std::uint32_t(chunks), 2);
 
   SolidVolumeStats stats;
   stats.chunks = chunks;
@@ -473,7 +472,6 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
   auto finish = [&](Slot& s) {
     context.wait(s.fence);
     context.invalidate(s.out.host);
-    if (s.queries) device_seconds += context.timestamp_seconds(s.queries, 0, 1);
     const float* voxels = static_cast<const float*>(s.out.host.mapped);
     if (solid.pattern_id != KILN_PATTERN_USER) {
       const std::uint64_t first = std::uint64_t(s.z0) * std::uint64_t(nx) * std::uint64_t(ny);
@@ -493,10 +491,8 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
     s.z0 = c * slices_per_chunk;
     s.slices = std::min(slices_per_chunk, nz - s.z0);
     begin_commands(s.cb);
-    if (s.queries) {
-      vkCmdResetQueryPool(s.cb, s.queries, 0, 2);
-      vkCmdWriteTimestamp(s.cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, s.queries, 0);
-    }
+    clock.record_reset(s.cb, std::uint32_t(c));
+    clock.record_stamp(s.cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, std::uint32_t(c), 0);
     vkCmdBindPipeline(s.cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.pipeline);
     vkCmdBindDescriptorSets(s.cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout, 0, 1, &s.set, 0, nullptr);
     gpu::SolidVolumePush push{};
@@ -510,15 +506,17 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
     const std::uint32_t groups_y = std::uint32_t((ny + KILN_SOLID_VOLUME_GROUP - 1) / KILN_SOLID_VOLUME_GROUP);
     const int layers = columns ? (s.slices + KILN_SOLID_COLUMN - 1) / KILN_SOLID_COLUMN : s.slices;
     vkCmdDispatch(s.cb, groups_x, groups_y, std::uint32_t(layers));
-    if (s.queries) vkCmdWriteTimestamp(s.cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, s.queries, 1);
+    clock.record_stamp(s.cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, std::uint32_t(c), 1);
     record_to_host(s.cb, s.out, slice_bytes * std::size_t(s.slices));
     VulkanContext::check(vkEndCommandBuffer(s.cb), "vkEndCommandBuffer");
     vkResetFences(context.device(), 1, &s.fence);
     context.submit(s.cb, s.fence);
+    clock.submitted(std::uint32_t(c));
     // The device computes chunk c while the previous chunk is checked and written.
     if (c > 0) finish(slots[std::size_t(c - 1) % slots_used]);
   }
   finish(slots[std::size_t(chunks - 1) % slots_used]);
+  for (std::uint32_t c : clock.submissions()) device_seconds += clock.seconds(c, 0, 1);
 
   for (Slot& s : slots) {
     context.free(s.set);

@@ -20,6 +20,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <optional>
 #include <string>
 
 #include <sys/mman.h>
@@ -296,7 +297,6 @@ struct RasterSlot {
   bool sets_stale = true;  // a buffer was (re)created since the descriptor sets were written
   VkCommandBuffer commands = VK_NULL_HANDLE;
   VkFence fence = VK_NULL_HANDLE;
-  VkQueryPool queries = VK_NULL_HANDLE;  // before coverage, after coverage, after shading
   int band = -1;  // the band it holds, -1 when free
   int y0 = 0;
   std::vector<TileEntry> entries;
@@ -373,6 +373,8 @@ class Rasterizer {
   std::vector<std::int32_t> local_of_, stamp_;  // band-local triangle numbers (gather)
   std::vector<std::int32_t> locals_;
   std::vector<ListItem> lists_;
+  // Three timestamps a band: before coverage, after coverage, after shading.
+  std::optional<SubmissionClock> clock_;
   double device_seconds_ = 0.0, coverage_seconds_ = 0.0, shading_seconds_ = 0.0;
   std::uint64_t covered_ = 0;
   std::vector<char> partial_tiles_;  // dispatched tiles with a background texel (finish), for padding
@@ -556,7 +558,8 @@ void Rasterizer::record(RasterSlot& s, int band_rows) {
   const std::size_t entry_texels = s.entries.size() * KILN_RASTER_ENTRY_TEXELS;
   const std::size_t setup_texels = locals_.size() * KILN_RASTER_SETUP_TEXELS;
   const std::size_t input_bytes = (entry_texels + setup_texels) * kTexelBytes + lists_.size() * sizeof(ListItem);
-  if (s.queries) vkCmdResetQueryPool(cb, s.queries, 0, 3);
+  const std::uint32_t band = std::uint32_t(s.band);
+  clock_->record_reset(cb, band);
   record_upload(cb, s.input, input_bytes);
   for (PassSlot& ps : s.passes) {
     if (ps.attribute_used > 0) record_upload(cb, ps.attributes, ps.attribute_used * kTexelBytes);
@@ -583,7 +586,7 @@ void Rasterizer::record(RasterSlot& s, int band_rows) {
       vkCmdDispatch(cb, std::uint32_t(groups_x), std::uint32_t(groups), std::uint32_t(count));
     }
   };
-  if (s.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, s.queries, 0);
+  clock_->record_stamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, band, 0);
   if (!fused_) {
     dispatch_tiles(coverage_, s.coverage_set);
     // The owner map is complete before any shading pass reads it (and, in the next band, the previous
@@ -591,9 +594,9 @@ void Rasterizer::record(RasterSlot& s, int band_rows) {
     record_memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
                           VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
   }
-  if (s.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, s.queries, 1);
+  clock_->record_stamp(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, band, 1);
   for (std::size_t k = 0; k < passes_.size(); ++k) dispatch_tiles(shading_[k], s.passes[k].set);
-  if (s.queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, s.queries, 2);
+  clock_->record_stamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, band, 2);
   for (std::size_t k = 0; k < passes_.size(); ++k)
     record_to_host(cb, s.passes[k].output, output_floats(passes_[k], band_rows) * sizeof(float));
   VulkanContext::check(vkEndCommandBuffer(cb), "vkEndCommandBuffer");
@@ -602,10 +605,6 @@ void Rasterizer::record(RasterSlot& s, int band_rows) {
 // Waits for the slot's band and copies its dispatched tiles into every pass's map (the rest stays zero).
 void Rasterizer::finish(RasterSlot& s, std::vector<FrameMap>& maps) {
   context_.wait(s.fence);
-  if (s.queries) {
-    coverage_seconds_ += context_.timestamp_seconds(s.queries, 0, 1);
-    shading_seconds_ += context_.timestamp_seconds(s.queries, 1, 2);
-  }
   const std::size_t W = std::size_t(o_.width);
   for (std::size_t k = 0; k < passes_.size(); ++k) {
     context_.invalidate(s.passes[k].output.host);
@@ -725,8 +724,8 @@ std::vector<FrameMap> Rasterizer::run() {
                                   VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
       s.commands = context_.allocate_command_buffer();
       s.fence = context_.create_fence(false);
-      s.queries = context_.create_timestamp_pool(3);
     }
+    clock_.emplace(context_, std::uint32_t(bands_), 3);
     // Band b is gathered while band b - 1 computes; band b - 2's slot is copied out first.
     for (int b = 0; b < bands_; ++b) {
       RasterSlot& s = slots_[std::size_t(b) % slots_used];
@@ -738,10 +737,15 @@ std::vector<FrameMap> Rasterizer::run() {
       }
       record(s, std::min(H, (b + 1) * band_rows_) - b * band_rows_);
       context_.submit(s.commands, s.fence);
+      clock_->submitted(std::uint32_t(b));
     }
     for (int b = std::max(0, bands_ - int(slots_used)); b < bands_; ++b) {
       RasterSlot& s = slots_[std::size_t(b) % slots_used];
       if (s.band >= 0) finish(s, maps);
+    }
+    for (std::uint32_t b : clock_->submissions()) {
+      coverage_seconds_ += clock_->seconds(b, 0, 1);
+      shading_seconds_ += clock_->seconds(b, 1, 2);
     }
   }
   stats.covered_texels = covered_;

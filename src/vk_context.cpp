@@ -601,6 +601,24 @@ double VulkanContext::timestamp_seconds(VkQueryPool pool, std::uint32_t first, s
   return static_cast<double>(stamps[1] - stamps[0]) * timestamp_period_ns_ * 1e-9;
 }
 
+SubmissionClock::SubmissionClock(VulkanContext& context, std::uint32_t submissions, std::uint32_t per_submission)
+    : context_(&context), per_(per_submission) {
+  if (submissions > 0 && per_submission > 0) pool_ = context.create_timestamp_pool(submissions * per_submission);
+}
+
+void SubmissionClock::record_reset(VkCommandBuffer commands, std::uint32_t k) const {
+  if (pool_) vkCmdResetQueryPool(commands, pool_, k * per_, per_);
+}
+
+void SubmissionClock::record_stamp(VkCommandBuffer commands, VkPipelineStageFlagBits stage, std::uint32_t k,
+                                   std::uint32_t i) const {
+  if (pool_) vkCmdWriteTimestamp(commands, stage, pool_, k * per_ + i);
+}
+
+double SubmissionClock::seconds(std::uint32_t k, std::uint32_t i, std::uint32_t j) const {
+  return context_->timestamp_seconds(pool_, k * per_ + i, k * per_ + j);
+}
+
 void SharedBuffer::create(VulkanContext& context, VkDeviceSize bytes, bool staged, bool upload,
                           VkBufferUsageFlags shader_usage) {
   const VkBufferUsageFlags transfer = upload ? VK_BUFFER_USAGE_TRANSFER_SRC_BIT : VK_BUFFER_USAGE_TRANSFER_DST_BIT;

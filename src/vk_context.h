@@ -157,6 +157,33 @@ class VulkanContext {
                                                       const VkDebugUtilsMessengerCallbackDataEXT*, void*);
 };
 
+// The timestamps of a pipelined loop's submissions, read once its last submission is done. A query read
+// on lavapipe takes the queue's lock, so reading submission k's while k + 1 runs waits for k + 1 to end,
+// and the device then idles while the host does its work for k before it can submit k + 2
+// (docs/benchmarks.md, "Timestamps read after the loop").
+class SubmissionClock {
+ public:
+  // `per_submission` timestamps for each of `submissions` submissions; none when the device has none.
+  SubmissionClock(VulkanContext& context, std::uint32_t submissions, std::uint32_t per_submission);
+  explicit operator bool() const { return pool_ != VK_NULL_HANDLE; }
+  // Recorded into submission k's command buffer: the reset of its queries (before any stamp), stamp i.
+  void record_reset(VkCommandBuffer commands, std::uint32_t k) const;
+  void record_stamp(VkCommandBuffer commands, VkPipelineStageFlagBits stage, std::uint32_t k, std::uint32_t i) const;
+  // Submission k was submitted: its stamps will be written.
+  void submitted(std::uint32_t k) {
+    if (pool_) submitted_.push_back(k);
+  }
+  const std::vector<std::uint32_t>& submissions() const { return submitted_; }
+  // Seconds from stamp i to stamp j of submission k; only once k is done (the loop's end).
+  double seconds(std::uint32_t k, std::uint32_t i, std::uint32_t j) const;
+
+ private:
+  VulkanContext* context_;
+  VkQueryPool pool_ = VK_NULL_HANDLE;
+  std::uint32_t per_ = 0;
+  std::vector<std::uint32_t> submitted_;
+};
+
 // A buffer a shader uses and the host fills or reads. On a CPU or integrated device the shader uses the
 // host-visible buffer itself (copies would only add memory traffic); a discrete or virtual GPU gets a
 // device-local twin, and record_upload() / record_to_host() copy between the two.
