@@ -157,6 +157,11 @@ bool covers_all(const ListItem& item, std::int64_t x0, std::int64_t x1, std::int
 // per entry of `codes`, two to a float, the rest of the texel's last float zero.
 void pack_codes(const std::vector<MapCode>& codes, const float* from, std::size_t floats, std::size_t count, float* to,
                 std::size_t kept) {
+  // Four halves filling two floats (a tangent-space normal map and its mask): one conversion a texel.
+  if (codes.size() == 4 && kept == 2 && std::ranges::all_of(codes, [](MapCode c) { return c == MapCode::half; })) {
+    half_bits(from, floats, 4, count, reinterpret_cast<std::uint16_t*>(to));
+    return;
+  }
   for (std::size_t x = 0; x < count; ++x, from += floats, to += kept) {
     std::uint16_t packed[2 * kMaxPassFloats] = {};
     for (std::size_t c = 0; c < codes.size(); ++c) {

@@ -93,6 +93,21 @@ TEST(HalfBits, MatchImathOnEveryKindOfValue) {
   half_bits(texels, 4, 3, 2, out);
   for (int i = 0; i < 2; ++i)
     for (int c = 0; c < 3; ++c) EXPECT_EQ(out[3 * i + c], Imath::half(texels[4 * i + c]).bits()) << i << " " << c;
+  // Every value again through the forms that convert eight or four at a time: dense (with a tail that is
+  // not a multiple of eight), and texels of four channels at a stride of seven floats.
+  values.resize(values.size() / 8 * 8 + 5);
+  std::vector<std::uint16_t> dense(values.size());
+  half_bits(values.data(), 1, 1, values.size(), dense.data());
+  const std::size_t count = values.size() / 7;
+  std::vector<std::uint16_t> four(4 * count);
+  half_bits(values.data(), 7, 4, count, four.data());
+  wrong = 0;
+  for (std::size_t i = 0; i < values.size(); ++i)
+    if (dense[i] != Imath::half(values[i]).bits() && ++wrong <= 5) ADD_FAILURE() << "dense " << values[i];
+  for (std::size_t i = 0; i < count; ++i)
+    for (std::size_t c = 0; c < 4; ++c)
+      if (four[4 * i + c] != Imath::half(values[7 * i + c]).bits() && ++wrong <= 5) ADD_FAILURE() << "four " << values[7 * i + c];
+  EXPECT_EQ(wrong, 0);
 }
 
 TEST(Hash, FileAndBytesAgreeAndDiffer) {
