@@ -327,6 +327,27 @@ TEST_F(UvRaster, SmallAtlasDispatchesFewTiles) {
   expect_matches(map, ref::rasterize(atlas, 512, 512, 1), 1e-4, "atlas");
 }
 
+// The device's figures come from timestamps read after the last band (SubmissionClock): with bands of
+// 8 rows over an atlas whose one island spans a few of them, most bands are never submitted, and only
+// the submitted ones are read (reading an unwritten query would wait forever).
+TEST_F(UvRaster, DeviceSecondsSumTheSubmittedBands) {
+  std::vector<RasterTriangle> island;
+  add_grid(island, wavy_surface(), 0.30, 0.40, 0.55, 0.52, 4, 3);
+  FrameOptions o;
+  o.width = 256;
+  o.height = 256;
+  o.max_tile = 8;
+  o.padding = 0;
+  o.max_band_texels = 8 * 256;
+  const FrameMap map = bake(island, o);
+  expect_matches(map, ref::rasterize(island, 256, 256, 1), 1e-4, "island in bands of 8 rows");
+  if (!context_->has_timestamps()) GTEST_SKIP() << "no timestamps on this device";
+  EXPECT_GT(map.stats.shading_seconds, 0.0);
+  EXPECT_GE(map.stats.coverage_seconds, 0.0);
+  EXPECT_NEAR(map.stats.device_seconds, map.stats.coverage_seconds + map.stats.shading_seconds, 1e-9);
+  EXPECT_LE(map.stats.device_seconds, map.stats.host_seconds);
+}
+
 TEST_F(UvRaster, FourSamplesGiveQuarterMasksAtBorders) {
   // A rotated square island: its borders cut texels at every fraction.
   std::vector<RasterTriangle> island;
