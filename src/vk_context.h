@@ -165,7 +165,6 @@ class SubmissionClock {
  public:
   // `per_submission` timestamps for each of `submissions` submissions; none when the device has none.
   SubmissionClock(VulkanContext& context, std::uint32_t submissions, std::uint32_t per_submission);
-  explicit operator bool() const { return pool_ != VK_NULL_HANDLE; }
   // Recorded into submission k's command buffer: the reset of its queries (before any stamp), stamp i.
   void record_reset(VkCommandBuffer commands, std::uint32_t k) const;
   void record_stamp(VkCommandBuffer commands, VkPipelineStageFlagBits stage, std::uint32_t k, std::uint32_t i) const;

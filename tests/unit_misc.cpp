@@ -95,7 +95,7 @@ TEST(HalfBits, MatchImathOnEveryKindOfValue) {
     for (int c = 0; c < 3; ++c) EXPECT_EQ(out[3 * i + c], Imath::half(texels[4 * i + c]).bits()) << i << " " << c;
   // Every value again through the forms that convert eight or four at a time: dense (with a tail that is
   // not a multiple of eight), and texels of four channels at a stride of seven floats.
-  values.resize(values.size() / 8 * 8 + 5);
+  values.resize(values.size() - values.size() % 8 - 3);  // a tail of five after the runs of eight
   std::vector<std::uint16_t> dense(values.size());
   half_bits(values.data(), 1, 1, values.size(), dense.data());
   const std::size_t count = values.size() / 7;
