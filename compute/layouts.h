@@ -93,7 +93,8 @@ KILN_STRUCT HeightNormalPush {
 // KILN_RASTER_FLIPPED when the snapped UV triangle is clockwise in (x right, y down) texel space;
 // KILN_RASTER_SMALL when every edge function over the triangle's texel box fits int32, so that the
 // shader can skip the 64-bit products (almost every triangle of a real mesh; on a GPU: lavapipe runs both
-// sides of an `if`, docs/benchmarks.md, "Uncompressed writes, fewer drivers, blocks of voxels").
+// sides of an `if`, docs/benchmarks.md, "Uncompressed writes, fewer drivers, blocks of voxels", so there
+// only KILN_SPEC_ALL_SMALL removes them).
 #define KILN_RASTER_FLIPPED 8
 #define KILN_RASTER_SMALL 16
 // Specialization constant of the coverage pass and of every shading pass: sqrt(samples), so that sample
@@ -102,6 +103,11 @@ KILN_STRUCT HeightNormalPush {
 // Specialization constant of every shading pass: 1 when the pass finds its owners itself (a bake with a
 // single pass: no coverage pass, no owner map), 0 when it reads the coverage pass's owner map.
 #define KILN_SPEC_FUSED_COVERAGE 100
+// Specialization constant of the coverage pass and of every shading pass: 1 when every triangle of the
+// bake that covers a sample has KILN_RASTER_SMALL, so that the edge functions' 64-bit path is not in the
+// code at all (lavapipe runs both sides of the `small` test: at 4096² s4 that path was ~15 % of the mesh
+// normal pass). The same values either way: the small path is the one those triangles take.
+#define KILN_SPEC_ALL_SMALL 101
 // The largest dispatch-grid z: a band with more non-empty tiles is dispatched in several pieces.
 #define KILN_RASTER_MAX_ENTRIES_PER_DISPATCH 65535
 // The owner map (binding 2, an r32i texel buffer): per band, element ((y - band_y0) * width + x) * S^2 + q

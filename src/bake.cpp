@@ -213,21 +213,56 @@ EarlySizes early_sizes(const BakeRequest& request) {
   return s;
 }
 
+// The mesh, handed from the thread that reads it to the one that prepares the pipelines (whose
+// KILN_SPEC_ALL_SMALL depends on its UVs): null when no mesh is read. Given at most once; `give` again is a
+// no-op, so that the reader can give null on any way out and the preparing thread never waits forever.
+class SceneHandoff {
+ public:
+  void give(const Scene* scene) {
+    if (given_) return;
+    given_ = true;
+    promise_.set_value(scene);
+  }
+  std::shared_future<const Scene*> future() const { return future_; }
+
+ private:
+  std::promise<const Scene*> promise_;
+  std::shared_future<const Scene*> future_ = promise_.get_future().share();
+  bool given_ = false;
+};
+
+// Every triangle of the scene small at a width x height raster (uv_triangles_small, primitive by primitive).
+bool scene_uvs_small(const Scene& scene, int width, int height) {
+  return std::all_of(scene.primitives.begin(), scene.primitives.end(), [&](const ScenePrimitive& p) {
+    return uv_triangles_small(p.uvs, p.indices, width, height);
+  });
+}
+
+// The size of --frames and --solid (their default 1024 when --size is not given).
+int raster_width(const BakeRequest& r) { return r.output_width ? r.output_width : 1024; }
+int raster_height(const BakeRequest& r) { return r.output_height ? r.output_height : 1024; }
+
 // What a device thread compiles while the inputs are read: the pipelines this bake will most likely use
-// (a guess from the request and early_sizes; a bake that turns out otherwise compiles its own later).
+// (a guess from the request, early_sizes and the mesh's UVs once `scene` is given; a bake that turns out
+// otherwise compiles its own later).
 void prepare_pipelines(VulkanContext& context, const BakeRequest& request, const EarlySizes& sizes, bool mesh_normals,
-                       const ResolvedSolid* solid) {
+                       const ResolvedSolid* solid, const std::shared_future<const Scene*>& scene) {
+  // KILN_SPEC_ALL_SMALL as the rasterizer will decide it; mesh normals with no mesh bake the unit quad.
+  auto all_small = [&](int width, int height) {
+    if (const Scene* s = scene.get()) return scene_uvs_small(*s, width, height);
+    return scene_uvs_small(unit_quad_scene(), width, height);
+  };
   if (solid && !request.solid_path.empty()) {  // the atlas pass, as bake_solid_atlas makes it
     ShadingPass atlas;
     atlas.shader = ShaderId::solid;
     if (solid->pattern_id == KILN_PATTERN_USER) atlas.spirv = solid->user.atlas;
     atlas.constants = solid_constants(*solid);
-    shading_pipeline(context, atlas, request.samples);
+    shading_pipeline(context, atlas, request.samples, true, all_small(raster_width(request), raster_height(request)));
   }
   if (!request.frames_path.empty()) {
     ShadingPass frames;
     frames.shader = ShaderId::uv_raster_frames;
-    shading_pipeline(context, frames, request.samples);
+    shading_pipeline(context, frames, request.samples, true, all_small(raster_width(request), raster_height(request)));
   }
   if (mesh_normals && sizes.width > 0 && sizes.height > 0) {
     MeshNormalJob guess = mesh_normal_options(request);  // as write_mesh_normal_maps bakes, with the sizes
@@ -237,7 +272,7 @@ void prepare_pipelines(VulkanContext& context, const BakeRequest& request, const
     guess.height.scale = request.invert_height ? -double(request.height_scale) : double(request.height_scale);
     guess.width = sizes.width;
     guess.height_texels = sizes.height;
-    prepare_mesh_normal_pipeline(context, guess);
+    prepare_mesh_normal_pipeline(context, guess, all_small(sizes.width, sizes.height));
   }
 }
 
@@ -306,18 +341,26 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
   const bool normals_asked = !request.normal_ts_path.empty() || !request.normal_os_path.empty();
   const bool mesh_normals = normals_asked && !uses_unit_quad_stage(request);
   const EarlySizes sizes = mesh_normals ? early_sizes(request) : EarlySizes{};
+  SceneHandoff handoff;
   std::future<std::unique_ptr<VulkanContext>> early_device;
   const bool needs_device =
       std::any_of(plan.begin(), plan.end(), [](const PlannedStage& p) { return p.name == "device" && p.run; });
   if (!shared && needs_device && !(normals_asked && uses_unit_quad_stage(request)))
-    early_device = std::async(std::launch::async, [&request, sizes, mesh_normals, solid = solid ? &*solid : nullptr] {
+    early_device = std::async(std::launch::async, [&request, sizes, mesh_normals, solid = solid ? &*solid : nullptr,
+                                                   scene_given = handoff.future()] {
       std::unique_ptr<VulkanContext> created = VulkanContext::create({request.device, request.validate});
       try {
-        prepare_pipelines(*created, request, sizes, mesh_normals, solid);
+        prepare_pipelines(*created, request, sizes, mesh_normals, solid, scene_given);
       } catch (const std::exception&) {  // only a guess: the stage that needs the pipeline reports it
       }
       return created;
     });
+  // Declared after early_device, so destroyed first: on any way out the preparing thread gets its answer
+  // before early_device's destructor waits for that thread.
+  struct GiveOnExit {
+    SceneHandoff& handoff;
+    ~GiveOnExit() { handoff.give(nullptr); }
+  } give_on_exit{handoff};
   auto device = [&]() -> VulkanContext& {
     if (shared && active && !turn.owns_lock()) turn = std::unique_lock<std::mutex>(shared->turn);
     if (!active) {
@@ -359,6 +402,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     scene_options.uv_set = request.uv_set;
     scene_options.node = request.node;
     scene = load_scene(request.mesh_path, scene_options);
+    handoff.give(&*scene);
     stage("mesh").seconds = seconds_since(t);
     InputReport in;
     in.role = "mesh";
@@ -415,6 +459,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
       result.outputs.push_back(out.output);
     }
   }
+  handoff.give(scene ? &*scene : nullptr);  // before any other stage waits for the device thread
   if (!request.volume_path.empty()) {  // --volume: the pattern at voxel centres, no mesh (src/solid.cpp)
     VulkanContext& vk = device();
     report_progress("volume", 0.0);

@@ -176,11 +176,11 @@ std::vector<SpecializationConstant> mesh_normal_constants(const MeshNormalJob& j
 
 }  // namespace
 
-void prepare_mesh_normal_pipeline(VulkanContext& context, const MeshNormalJob& job) {
+void prepare_mesh_normal_pipeline(VulkanContext& context, const MeshNormalJob& job, bool all_small) {
   ShadingPass pass;
   pass.shader = ShaderId::mesh_normal;
   pass.constants = mesh_normal_constants(job);
-  shading_pipeline(context, pass, job.samples);
+  shading_pipeline(context, pass, job.samples, true, all_small);
 }
 
 Scene unit_quad_scene() {

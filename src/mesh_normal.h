@@ -71,8 +71,9 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
 
 // Compiles (and leaves in `context`) the pipeline bake_mesh_normals will use for a job with these
 // options, sizes and samples (its scene and frames are not read): for another thread to run while the
-// inputs are read. A job that differs needs its own pipeline, made then.
-void prepare_mesh_normal_pipeline(VulkanContext& context, const MeshNormalJob& job);
+// inputs are read. all_small: uv_triangles_small of the scene at the job's size (the rasterizer's
+// KILN_SPEC_ALL_SMALL). A job that differs needs its own pipeline, made then.
+void prepare_mesh_normal_pipeline(VulkanContext& context, const MeshNormalJob& job, bool all_small);
 
 // The unit quad (docs/conventions.md) as a one-primitive scene, for bakes without a mesh that need the
 // mesh stage (analytic heights, the wide filters, object-space maps, supersampling).

@@ -211,6 +211,14 @@ bool all_finite(std::span<const float> values) {
   fail(ErrorCode::input, "", "triangle " + std::to_string(index) + " " + what);
 }
 
+// Whether every edge function of a triangle whose snapped corners span [x_min, x_max] x [y_min, y_max]
+// (1/768 texel) fits int32 over its texel box: samples of the box lie within (x_min - 768, x_max + 768),
+// so |E| < 2 * rx * ry (layouts.h, KILN_RASTER_SMALL).
+bool small_box(std::int64_t x_min, std::int64_t x_max, std::int64_t y_min, std::int64_t y_max) {
+  const std::int64_t rx = x_max - x_min + KILN_RASTER_SUBPIXELS, ry = y_max - y_min + KILN_RASTER_SUBPIXELS;
+  return rx < (std::int64_t(1) << 31) && ry < (std::int64_t(1) << 31) && 2 * rx * ry < (std::int64_t(1) << 31);
+}
+
 // Snaps triangle `index` (docs/conventions.md: corners to the nearest 1/768 texel, halves away from zero)
 // and derives its setup. Returns false when it covers no sample: outside the texture, or zero snapped
 // area.
@@ -276,10 +284,7 @@ bool setup_triangle(const RasterTriangle& t, std::size_t index, int width, int h
   box[3] = std::int32_t(std::clamp<std::int64_t>(floor_div(y_max, KILN_RASTER_SUBPIXELS), 0, height - 1));
   // Signed, so that the barycentrics E_k / 2A of an inside sample are >= 0 either way round.
   out.inverse_double_area = float(1.0 / double(double_area));
-  // Samples of the box lie within (x_min - 768, x_max + 768), so |E| < 2 * rx * ry (layouts.h).
-  const std::int64_t rx = x_max - x_min + KILN_RASTER_SUBPIXELS, ry = y_max - y_min + KILN_RASTER_SUBPIXELS;
-  if (rx < (std::int64_t(1) << 31) && ry < (std::int64_t(1) << 31) && 2 * rx * ry < (std::int64_t(1) << 31))
-    out.flags |= KILN_RASTER_SMALL;
+  if (small_box(x_min, x_max, y_min, y_max)) out.flags |= KILN_RASTER_SMALL;
   return true;
 }
 
@@ -365,6 +370,7 @@ class Rasterizer {
   ComputePipeline coverage_{}, jfa_{}, pad_columns_{}, pad_rows_{};
   std::vector<ComputePipeline> shading_;
   bool fused_ = false;  // one shading pass that finds its owners itself: no coverage pass
+  bool all_small_ = true;  // every triangle with a setup is KILN_RASTER_SMALL (KILN_SPEC_ALL_SMALL)
 
   std::vector<TriangleSetup> setups_;   // per triangle (valid or not)
   std::vector<TexelBox> boxes_;
@@ -417,6 +423,7 @@ void Rasterizer::bin() {
   pairs.reserve(triangles_.size() * 4);
   for (std::size_t i = 0; i < triangles_.size(); ++i) {
     if (!setup_triangle(triangles_[i], i, W, H, setups_[i], boxes_[i])) continue;
+    if (!(setups_[i].flags & KILN_RASTER_SMALL)) all_small_ = false;
     for_each_tile(i, [&](std::size_t bin) {
       ++bin_first_[bin + 1];
       pairs.emplace_back(std::int32_t(i), std::uint32_t(bin));
@@ -708,12 +715,14 @@ std::vector<FrameMap> Rasterizer::run() {
   if (stats.tiles_dispatched > 0 && !passes_.empty()) {
     const VkDescriptorType coverage_bindings[] = {VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER,
                                                   VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER};
-    const SpecializationConstant samples{KILN_SPEC_SAMPLES_PER_AXIS, std::uint32_t(samples_per_axis_)};
+    const SpecializationConstant coverage_constants[] = {
+        {KILN_SPEC_SAMPLES_PER_AXIS, std::uint32_t(samples_per_axis_)}, {KILN_SPEC_ALL_SMALL, all_small_ ? 1u : 0u}};
     fused_ = o_.fuse_coverage && passes_.size() == 1;
     if (!fused_)
       coverage_ = context_.create_compute_pipeline(shader_code(ShaderId::uv_raster), coverage_bindings,
-                                                   sizeof(gpu::UvRasterPush), {&samples, 1});
-    for (const ShadingPass& pass : passes_) shading_.push_back(shading_pipeline(context_, pass, o_.samples, fused_));
+                                                   sizeof(gpu::UvRasterPush), coverage_constants);
+    for (const ShadingPass& pass : passes_)
+      shading_.push_back(shading_pipeline(context_, pass, o_.samples, fused_, all_small_));
     const std::size_t slots_used = std::min<std::size_t>(kSlots, std::size_t(bands_));
     const std::size_t band_texels = std::size_t(band_rows_) * std::size_t(W);
     for (std::size_t i = 0; i < slots_used; ++i) {
@@ -783,6 +792,7 @@ std::vector<FrameMap> Rasterizer::run() {
   stats.coverage_seconds = timed ? coverage_seconds_ : -1.0;
   stats.shading_seconds = timed ? shading_seconds_ : -1.0;
   stats.fused_coverage = fused_;
+  stats.all_small = all_small_;
   for (FrameMap& map : maps) map.stats = stats;
   return maps;
 }
@@ -1114,7 +1124,8 @@ ShadingPass frames_pass(std::span<const RasterTriangle> triangles) {
   return pass;
 }
 
-ComputePipeline shading_pipeline(VulkanContext& context, const ShadingPass& pass, int samples, bool fused) {
+ComputePipeline shading_pipeline(VulkanContext& context, const ShadingPass& pass, int samples, bool fused,
+                                 bool all_small) {
   static constexpr VkDescriptorType bindings[] = {
       VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER,
       VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
@@ -1122,8 +1133,40 @@ ComputePipeline shading_pipeline(VulkanContext& context, const ShadingPass& pass
   std::vector<SpecializationConstant> constants = pass.constants;
   constants.push_back({KILN_SPEC_SAMPLES_PER_AXIS, std::uint32_t(std::lround(std::sqrt(double(samples))))});
   constants.push_back({KILN_SPEC_FUSED_COVERAGE, fused ? 1u : 0u});
+  constants.push_back({KILN_SPEC_ALL_SMALL, all_small ? 1u : 0u});
   const std::span<const std::uint32_t> code = pass.spirv.empty() ? shader_code(pass.shader) : pass.spirv;
   return context.create_compute_pipeline(code, bindings, sizeof(gpu::UvRasterPush), constants);
+}
+
+bool uv_triangles_small(std::span<const glm::dvec2> uvs, std::span<const std::uint32_t> indices, int width,
+                        int height) {
+  const double size[2] = {double(width), double(height)};
+  for (std::size_t c = 0; c + 2 < indices.size(); c += 3) {
+    std::int64_t corner[3][2];
+    double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
+    for (int k = 0; k < 3; ++k) {
+      if (indices[c + std::size_t(k)] >= uvs.size()) return false;
+      const glm::dvec2 uv = uvs[indices[c + std::size_t(k)]];
+      for (int a = 0; a < 2; ++a) {
+        const float u = float(uv[a]);  // as world_triangles stores it
+        if (!std::isfinite(u)) return false;
+        lo[a] = std::min(lo[a], double(u) * size[a]);
+        hi[a] = std::max(hi[a], double(u) * size[a]);
+        const double x = double(u) * size[a] * KILN_RASTER_SUBPIXELS;
+        if (std::fabs(x) >= double(KILN_RASTER_COORD_LIMIT) - 1.0) return false;
+        corner[k][a] = std::llround(x);
+      }
+    }
+    // What setup_triangle skips: no overlap with the texture, zero snapped area.
+    if (hi[0] <= 0 || hi[1] <= 0 || lo[0] >= size[0] || lo[1] >= size[1]) continue;
+    if ((corner[2][0] - corner[1][0]) * (corner[0][1] - corner[1][1]) ==
+        (corner[2][1] - corner[1][1]) * (corner[0][0] - corner[1][0]))
+      continue;
+    const auto [x_min, x_max] = std::minmax({corner[0][0], corner[1][0], corner[2][0]});
+    const auto [y_min, y_max] = std::minmax({corner[0][1], corner[1][1], corner[2][1]});
+    if (!small_box(x_min, x_max, y_min, y_max)) return false;
+  }
+  return true;
 }
 
 FrameMap bake_frames(VulkanContext& context, std::span<const RasterTriangle> triangles, const FrameOptions& options) {

@@ -18,6 +18,8 @@
 #include <span>
 #include <vector>
 
+#include <glm/vec2.hpp>
+
 #include "shaders.h"
 #include "vk_context.h"
 
@@ -90,6 +92,7 @@ struct FrameStats {
   double coverage_seconds = -1;      //   of which the coverage pass (0 when fused)
   double shading_seconds = -1;       //   and the shading passes (the rest is padding)
   bool fused_coverage = false;       // the single shading pass found its owners itself
+  bool all_small = false;            // every triangle's edge functions fit int32 (KILN_SPEC_ALL_SMALL)
   double host_seconds = 0;           // wall time of the call
 };
 
@@ -185,7 +188,17 @@ ShadingPass frames_pass(std::span<const RasterTriangle> triangles);
 // The compute pipeline rasterize_and_shade uses for `pass` at `samples` (fused: the pass finds its own
 // owners, as a single pass does by default), created now and kept by the context, so that a bake can
 // have it compiled on another thread while it reads its inputs.
-ComputePipeline shading_pipeline(VulkanContext& context, const ShadingPass& pass, int samples, bool fused = true);
+// all_small: every triangle with a setup is KILN_RASTER_SMALL (KILN_SPEC_ALL_SMALL; rasterize_and_shade
+// decides it from the setups, a caller preparing the pipeline ahead from uv_triangles_small).
+ComputePipeline shading_pipeline(VulkanContext& context, const ShadingPass& pass, int samples, bool fused = true,
+                                 bool all_small = false);
+
+// Whether every triangle (indices, three a triangle, into uvs) that a width x height raster would set up
+// has the small edge functions: the same snapping and test as the rasterizer's own setup, from the UVs
+// alone (they reach the rasterizer as floats), so that a pipeline prepared from it is the one the bake
+// uses. False for an index or UV the rasterizer would refuse.
+bool uv_triangles_small(std::span<const glm::dvec2> uvs, std::span<const std::uint32_t> indices, int width,
+                        int height);
 
 // rasterize_and_shade with the frames pass alone.
 FrameMap bake_frames(VulkanContext& context, std::span<const RasterTriangle> triangles, const FrameOptions& options);

@@ -348,6 +348,53 @@ TEST_F(UvRaster, DeviceSecondsSumTheSubmittedBands) {
   EXPECT_LE(map.stats.device_seconds, map.stats.host_seconds);
 }
 
+// KILN_SPEC_ALL_SMALL: the rasterizer drops the edge functions' 64-bit path when every triangle is small,
+// and uv_triangles_small predicts that decision from the UVs alone (bake.cpp prepares the pipeline with
+// it). Both ways the texels match the reference (small grids here; the random soups and the unit quad at
+// 512² above take the 64-bit path).
+TEST_F(UvRaster, AllSmallIsPredictedFromTheUvs) {
+  struct Case {
+    std::vector<RasterTriangle> triangles;
+    int size;
+    bool small;
+  };
+  std::vector<Case> cases;
+  {
+    std::vector<RasterTriangle> grid;
+    add_grid(grid, wavy_surface(), 0.1, 0.1, 0.9, 0.9, 12, 12);  // cells of ~27 texels at 512²
+    cases.push_back({grid, 512, true});
+    cases.push_back({grid, 1024, false});  // cells of ~68 texels: 2 rx ry passes 2^31
+  }
+  cases.push_back({unit_quad(), 32, true});
+  cases.push_back({unit_quad(), 64, false});
+  {
+    std::vector<RasterTriangle> outside = unit_quad();  // a big triangle entirely off the texture
+    for (auto& c : outside[0].uv) c[0] += 3.0f;
+    std::vector<RasterTriangle> grid;
+    add_grid(grid, wavy_surface(), 0.2, 0.2, 0.4, 0.4, 4, 4);
+    grid.push_back(outside[0]);
+    cases.push_back({grid, 256, true});
+  }
+  for (const Case& c : cases) {
+    std::vector<glm::dvec2> uvs;
+    std::vector<std::uint32_t> indices;
+    for (const RasterTriangle& t : c.triangles)
+      for (int k = 0; k < 3; ++k) {
+        indices.push_back(std::uint32_t(uvs.size()));
+        uvs.push_back({t.uv[k][0], t.uv[k][1]});
+      }
+    const std::string what = std::to_string(c.triangles.size()) + " triangles at " + std::to_string(c.size);
+    EXPECT_EQ(uv_triangles_small(uvs, indices, c.size, c.size), c.small) << what;
+    FrameOptions o;
+    o.width = o.height = c.size;
+    o.padding = 0;
+    o.samples = 4;
+    const FrameMap map = bake(c.triangles, o);
+    EXPECT_EQ(map.stats.all_small, c.small) << what;
+    expect_matches(map, ref::rasterize(c.triangles, c.size, c.size, 4), 1e-4, what);
+  }
+}
+
 TEST_F(UvRaster, FourSamplesGiveQuarterMasksAtBorders) {
   // A rotated square island: its borders cut texels at every fraction.
   std::vector<RasterTriangle> island;

@@ -6,6 +6,8 @@
 #define KILN_RASTER_SETUP_GLSL
 
 layout(constant_id = KILN_SPEC_SAMPLES_PER_AXIS) const int S = 1;
+// 1: every triangle of the bake is small (layouts.h, KILN_SPEC_ALL_SMALL): the 64-bit path is dropped.
+layout(constant_id = KILN_SPEC_ALL_SMALL) const int ALL_SMALL = 0;
 const int SAMPLES = S * S;
 // Sample a of an axis sits at (a + 0.5) / S texel: FIRST + a * STEP in 1/768 texel, exactly for S <= 4.
 const int STEP = KILN_RASTER_SUBPIXELS / S;
@@ -38,7 +40,7 @@ RasterSetup unpack_setup(ivec4 c01, ivec4 c2f) {
 // Whether cross(to - from, point - from) > 0, or == 0 where `tie`. Every factor is a difference of
 // coordinates in [-2^30, 2^30), so it fits int32, and the products fit int64.
 bool edge_inside(ivec2 from, ivec2 to, ivec2 point, bool small, bool tie) {
-  if (small) {
+  if (ALL_SMALL != 0 || small) {
     int e = (to.x - from.x) * (point.y - from.y) - (to.y - from.y) * (point.x - from.x);
     return e > 0 || (e == 0 && tie);
   }
@@ -78,7 +80,7 @@ bool covers(InsideTest t, ivec2 point) {
 
 // The same edge function as a float (for barycentrics), rounded once from its exact value.
 float edge_value(ivec2 from, ivec2 to, ivec2 point, bool small) {
-  if (small) return float((to.x - from.x) * (point.y - from.y) - (to.y - from.y) * (point.x - from.x));
+  if (ALL_SMALL != 0 || small) return float((to.x - from.x) * (point.y - from.y) - (to.y - from.y) * (point.x - from.x));
   int hi1, lo1, hi2, lo2;
   imulExtended(to.x - from.x, point.y - from.y, hi1, lo1);
   imulExtended(to.y - from.y, point.x - from.x, hi2, lo2);
