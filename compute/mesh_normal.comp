@@ -84,7 +84,8 @@ void main() {
   const vec2 to_height = vec2(TO_HEIGHT_X, TO_HEIGHT_Y);
   bool estimate = texel.y % KILN_MN_ESTIMATE_ROWS == 0;
 
-  vec3 ts_sum = vec3(0.0), ts_ref_sum = vec3(0.0), ts_true_sum = vec3(0.0);
+  vec3 ts_sum = vec3(0.0), ts_true_sum = vec3(0.0);
+  float discretization = -1.0;
   vec3 os_sum = vec3(0.0), os_true_sum = vec3(0.0);
   vec3 t_mean = vec3(0.0), b_mean = vec3(0.0), n_mean = vec3(0.0);
   int covered = 0, flags = 0, loaded = -1;
@@ -167,11 +168,12 @@ void main() {
     ts_sum += t;
     if (WANT_OS != 0)
       os_sum += normalize_or(vec3(dot(o0, bumped), dot(o1, bumped), dot(o2, bumped)), vec3(0.0, 0.0, 1.0));
-    if (estimate) {
-      vec3 bumped_ref, t_ref;
+    // The filter's discretization at sample 0 (when covered): the angle between its bumped normal and
+    // the reference stencil's (docs/conventions.md). Only the unrolled loop's first copy has this code.
+    if (estimate && q == 0) {
+      vec3 bumped_ref;
       bump_normal(n, pu, pv, d.zw, bumped_ref);
-      to_tangent_space(T, B, N, bumped_ref, t_ref);
-      ts_ref_sum += t_ref;
+      discretization = angle_between(bumped, bumped_ref);
     }
     if (ANALYTIC != KILN_ANALYTIC_NONE) {
       vec3 bumped_true, t_true;
@@ -209,7 +211,6 @@ void main() {
   vec3 ts_decoded = decode_normal_unnormalized(ts_value, ENCODING, Y_DOWN != 0);
   vec3 world = M * ts;
   float ts_loss = angle_between(world, M * ts_decoded);
-  float discretization = estimate ? angle_between(world, M * normalize_or(ts_ref_sum, vec3(0.0, 0.0, 1.0))) : -1.0;
 
   vec3 os_stored = vec3(0.0), os_decoded = vec3(0.0);
   float os_loss = 0.0;

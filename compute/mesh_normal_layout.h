@@ -67,9 +67,9 @@
 #define KILN_MN_OS_CHANNEL 4
 #define KILN_MN_MAP_FLOATS_TS 4
 #define KILN_MN_MAP_FLOATS_OS 7
-// The discretization estimate is evaluated on every KILN_MN_ESTIMATE_ROWS-th row (a whole subgroup
-// row of a tile takes the branch or none does, so a GPU skips it on the other rows; lavapipe runs its
-// arithmetic on every row, masked, and saves only the masked lanes' stores and selects).
+// The discretization estimate is evaluated on every KILN_MN_ESTIMATE_ROWS-th row, at each texel's sample
+// 0 (a whole subgroup row of a tile takes the branch or none does, so a GPU skips it on the other rows;
+// lavapipe runs its arithmetic on every row, masked, so it is kept to one sample of the unrolled loop).
 #define KILN_MN_ESTIMATE_ROWS 4
 #define KILN_MN_SPEC_WANT_OS 7   // 0: no object-space output: its work is skipped
 #define KILN_MN_FLAG_SINGULAR_BUMP 1   // some sample kept the smooth normal: the bump determinant vanished
