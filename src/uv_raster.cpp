@@ -222,37 +222,56 @@ bool small_box(std::int64_t x_min, std::int64_t x_max, std::int64_t y_min, std::
 // Snaps triangle `index` (docs/conventions.md: corners to the nearest 1/768 texel, halves away from zero)
 // and derives its setup. Returns false when it covers no sample: outside the texture, or zero snapped
 // area.
-bool setup_triangle(const RasterTriangle& t, std::size_t index, int width, int height, TriangleSetup& out,
-                    TexelBox& box) {
-  if (!all_finite({&t.uv[0][0], 6})) bad_triangle(index, "has a non-finite UV; fix the mesh's TEXCOORD");
+// A finite UV triangle's corners snapped to 1/768 texel (docs/conventions.md: the nearest, halves away from
+// zero): `outside` when its box misses the texture (it covers no sample), `too_far` when it overlaps the
+// texture but corner `far` lies beyond the range kiln rasterizes exactly. Shared by the setup and by
+// uv_triangles_small, so that the prediction is the setup's decision.
+enum class Snap { ok, outside, too_far };
+Snap snap_corners(const float (&uv)[3][2], int width, int height, std::int64_t (&corner)[3][2], int& far) {
   // Every sample point lies strictly inside (0, W) x (0, H) texels, at least 1/8 texel from the border.
   double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
   const double size[2] = {double(width), double(height)};
   for (int c = 0; c < 3; ++c)
     for (int a = 0; a < 2; ++a) {
-      lo[a] = std::min(lo[a], double(t.uv[c][a]) * size[a]);
-      hi[a] = std::max(hi[a], double(t.uv[c][a]) * size[a]);
+      lo[a] = std::min(lo[a], double(uv[c][a]) * size[a]);
+      hi[a] = std::max(hi[a], double(uv[c][a]) * size[a]);
     }
-  if (hi[0] <= 0 || hi[1] <= 0 || lo[0] >= size[0] || lo[1] >= size[1]) return false;
-
+  if (hi[0] <= 0 || hi[1] <= 0 || lo[0] >= size[0] || lo[1] >= size[1]) return Snap::outside;
   // The product is exact in double (24 + 15 + 10 bits), so the snapped value is a function of the UV alone.
-  std::int64_t corner[3][2];
   for (int c = 0; c < 3; ++c)
     for (int a = 0; a < 2; ++a) {
-      const double x = double(t.uv[c][a]) * size[a] * KILN_RASTER_SUBPIXELS;
-      if (std::fabs(x) >= double(KILN_RASTER_COORD_LIMIT) - 1.0)
-        bad_triangle(index, "overlaps the texture but its corner " + std::to_string(c) + " lies more than " +
-                                std::to_string(KILN_RASTER_COORD_LIMIT / KILN_RASTER_SUBPIXELS) +
-                                " texels outside it; kiln rasterizes exactly only UVs within that range");
+      const double x = double(uv[c][a]) * size[a] * KILN_RASTER_SUBPIXELS;
+      if (std::fabs(x) >= double(KILN_RASTER_COORD_LIMIT) - 1.0) {
+        far = c;
+        return Snap::too_far;
+      }
       corner[c][a] = std::llround(x);
     }
+  return Snap::ok;
+}
+
+// Twice the signed area in (x right, y down): the sum of the three edge functions at any point.
+std::int64_t double_area_of(const std::int64_t (&corner)[3][2]) {
+  return (corner[2][0] - corner[1][0]) * (corner[0][1] - corner[1][1]) -
+         (corner[2][1] - corner[1][1]) * (corner[0][0] - corner[1][0]);
+}
+
+bool setup_triangle(const RasterTriangle& t, std::size_t index, int width, int height, TriangleSetup& out,
+                    TexelBox& box) {
+  if (!all_finite({&t.uv[0][0], 6})) bad_triangle(index, "has a non-finite UV; fix the mesh's TEXCOORD");
+  std::int64_t corner[3][2];
+  int far = 0;
+  const Snap snap = snap_corners(t.uv, width, height, corner, far);
+  if (snap == Snap::outside) return false;
+  if (snap == Snap::too_far)
+    bad_triangle(index, "overlaps the texture but its corner " + std::to_string(far) + " lies more than " +
+                            std::to_string(KILN_RASTER_COORD_LIMIT / KILN_RASTER_SUBPIXELS) +
+                            " texels outside it; kiln rasterizes exactly only UVs within that range");
   if (!all_finite({&t.position[0][0], 9}) || !all_finite({&t.normal[0][0], 9}) ||
       !all_finite({&t.tangent[0][0], 12}))
     bad_triangle(index, "has a non-finite position, normal or tangent");
 
-  // Twice the signed area in (x right, y down): the sum of the three edge functions at any point.
-  const std::int64_t double_area = (corner[2][0] - corner[1][0]) * (corner[0][1] - corner[1][1]) -
-                                   (corner[2][1] - corner[1][1]) * (corner[0][0] - corner[1][0]);
+  const std::int64_t double_area = double_area_of(corner);
   if (double_area == 0) return false;  // docs/conventions.md: zero UV area covers nothing
   const bool flipped = double_area < 0;
 
@@ -1140,28 +1159,20 @@ ComputePipeline shading_pipeline(VulkanContext& context, const ShadingPass& pass
 
 bool uv_triangles_small(std::span<const glm::dvec2> uvs, std::span<const std::uint32_t> indices, int width,
                         int height) {
-  const double size[2] = {double(width), double(height)};
   for (std::size_t c = 0; c + 2 < indices.size(); c += 3) {
-    std::int64_t corner[3][2];
-    double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
+    float uv[3][2];
     for (int k = 0; k < 3; ++k) {
       if (indices[c + std::size_t(k)] >= uvs.size()) return false;
-      const glm::dvec2 uv = uvs[indices[c + std::size_t(k)]];
-      for (int a = 0; a < 2; ++a) {
-        const float u = float(uv[a]);  // as world_triangles stores it
-        if (!std::isfinite(u)) return false;
-        lo[a] = std::min(lo[a], double(u) * size[a]);
-        hi[a] = std::max(hi[a], double(u) * size[a]);
-        const double x = double(u) * size[a] * KILN_RASTER_SUBPIXELS;
-        if (std::fabs(x) >= double(KILN_RASTER_COORD_LIMIT) - 1.0) return false;
-        corner[k][a] = std::llround(x);
-      }
+      uv[k][0] = float(uvs[indices[c + std::size_t(k)]].x);  // as world_triangles stores them
+      uv[k][1] = float(uvs[indices[c + std::size_t(k)]].y);
     }
+    if (!all_finite({&uv[0][0], 6})) return false;
+    std::int64_t corner[3][2];
+    int far = 0;
+    const Snap snap = snap_corners(uv, width, height, corner, far);
+    if (snap == Snap::too_far) return false;
     // What setup_triangle skips: no overlap with the texture, zero snapped area.
-    if (hi[0] <= 0 || hi[1] <= 0 || lo[0] >= size[0] || lo[1] >= size[1]) continue;
-    if ((corner[2][0] - corner[1][0]) * (corner[0][1] - corner[1][1]) ==
-        (corner[2][1] - corner[1][1]) * (corner[0][0] - corner[1][0]))
-      continue;
+    if (snap == Snap::outside || double_area_of(corner) == 0) continue;
     const auto [x_min, x_max] = std::minmax({corner[0][0], corner[1][0], corner[2][0]});
     const auto [y_min, y_max] = std::minmax({corner[0][1], corner[1][1], corner[2][1]});
     if (!small_box(x_min, x_max, y_min, y_max)) return false;
