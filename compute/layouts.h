@@ -91,7 +91,8 @@ KILN_STRUCT HeightNormalPush {
 #define KILN_FRAME_TEXELS 3
 // Setup flags: bit k set when a sample exactly on edge k (opposite corner k) is inside (top-left rule);
 // KILN_RASTER_FLIPPED when the snapped UV triangle is clockwise in (x right, y down) texel space;
-// KILN_RASTER_SMALL when every edge function over the triangle's texel box fits int32, so that the
+// KILN_RASTER_SMALL when every edge function fits int32 at every sample of the tiles the triangle is
+// listed in (its texel box and a tile around it: src/uv_raster.cpp, small_box), so that the
 // shader can skip the 64-bit products (almost every triangle of a real mesh; on a GPU: lavapipe runs both
 // sides of an `if`, docs/benchmarks.md, "Uncompressed writes, fewer drivers, blocks of voxels", so there
 // only KILN_SPEC_ALL_SMALL removes them).

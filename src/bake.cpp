@@ -231,10 +231,11 @@ class SceneHandoff {
   bool given_ = false;
 };
 
-// Every triangle of the scene small at a width x height raster (uv_triangles_small, primitive by primitive).
+// Every triangle of the scene small at a width x height raster of the bakes' tiles (uv_triangles_small,
+// primitive by primitive).
 bool scene_uvs_small(const Scene& scene, int width, int height) {
   return std::all_of(scene.primitives.begin(), scene.primitives.end(), [&](const ScenePrimitive& p) {
-    return uv_triangles_small(p.uvs, p.indices, width, height);
+    return uv_triangles_small(p.uvs, p.indices, width, height, FrameOptions{}.max_tile);
   });
 }
 

@@ -212,10 +212,15 @@ bool all_finite(std::span<const float> values) {
 }
 
 // Whether every edge function of a triangle whose snapped corners span [x_min, x_max] x [y_min, y_max]
-// (1/768 texel) fits int32 over its texel box: samples of the box lie within (x_min - 768, x_max + 768),
-// so |E| < 2 * rx * ry (layouts.h, KILN_RASTER_SMALL).
-bool small_box(std::int64_t x_min, std::int64_t x_max, std::int64_t y_min, std::int64_t y_max) {
-  const std::int64_t rx = x_max - x_min + KILN_RASTER_SUBPIXELS, ry = y_max - y_min + KILN_RASTER_SUBPIXELS;
+// (1/768 texel) fits int32 at every sample the device evaluates it at. The coverage walk tests every
+// sample of each tile whose list holds the triangle, and those tiles (`tile` texels a side) overlap its
+// texel box, so the samples lie within (x_min - 768 tile, x_max + 768 tile): each product of an edge
+// function is below rx * ry and the function below 2 * rx * ry (layouts.h, KILN_RASTER_SMALL). A margin
+// of one texel, the box alone, let a long sliver's edges wrap a tile away from it (the raster test
+// LongSliversCoverOnlyTheirTexels).
+bool small_box(std::int64_t x_min, std::int64_t x_max, std::int64_t y_min, std::int64_t y_max, int tile) {
+  const std::int64_t margin = std::int64_t(tile) * KILN_RASTER_SUBPIXELS;
+  const std::int64_t rx = x_max - x_min + margin, ry = y_max - y_min + margin;
   return rx < (std::int64_t(1) << 31) && ry < (std::int64_t(1) << 31) && 2 * rx * ry < (std::int64_t(1) << 31);
 }
 
@@ -256,7 +261,7 @@ std::int64_t double_area_of(const std::int64_t (&corner)[3][2]) {
          (corner[2][1] - corner[1][1]) * (corner[0][0] - corner[1][0]);
 }
 
-bool setup_triangle(const RasterTriangle& t, std::size_t index, int width, int height, TriangleSetup& out,
+bool setup_triangle(const RasterTriangle& t, std::size_t index, int width, int height, int tile, TriangleSetup& out,
                     TexelBox& box) {
   if (!all_finite({&t.uv[0][0], 6})) bad_triangle(index, "has a non-finite UV; fix the mesh's TEXCOORD");
   std::int64_t corner[3][2];
@@ -303,7 +308,7 @@ bool setup_triangle(const RasterTriangle& t, std::size_t index, int width, int h
   box[3] = std::int32_t(std::clamp<std::int64_t>(floor_div(y_max, KILN_RASTER_SUBPIXELS), 0, height - 1));
   // Signed, so that the barycentrics E_k / 2A of an inside sample are >= 0 either way round.
   out.inverse_double_area = float(1.0 / double(double_area));
-  if (small_box(x_min, x_max, y_min, y_max)) out.flags |= KILN_RASTER_SMALL;
+  if (small_box(x_min, x_max, y_min, y_max, tile)) out.flags |= KILN_RASTER_SMALL;
   return true;
 }
 
@@ -441,7 +446,7 @@ void Rasterizer::bin() {
   std::vector<std::pair<std::int32_t, std::uint32_t>> pairs;
   pairs.reserve(triangles_.size() * 4);
   for (std::size_t i = 0; i < triangles_.size(); ++i) {
-    if (!setup_triangle(triangles_[i], i, W, H, setups_[i], boxes_[i])) continue;
+    if (!setup_triangle(triangles_[i], i, W, H, o_.max_tile, setups_[i], boxes_[i])) continue;
     if (!(setups_[i].flags & KILN_RASTER_SMALL)) all_small_ = false;
     for_each_tile(i, [&](std::size_t bin) {
       ++bin_first_[bin + 1];
@@ -1158,7 +1163,7 @@ ComputePipeline shading_pipeline(VulkanContext& context, const ShadingPass& pass
 }
 
 bool uv_triangles_small(std::span<const glm::dvec2> uvs, std::span<const std::uint32_t> indices, int width,
-                        int height) {
+                        int height, int max_tile) {
   for (std::size_t c = 0; c + 2 < indices.size(); c += 3) {
     float uv[3][2];
     for (int k = 0; k < 3; ++k) {
@@ -1175,7 +1180,7 @@ bool uv_triangles_small(std::span<const glm::dvec2> uvs, std::span<const std::ui
     if (snap == Snap::outside || double_area_of(corner) == 0) continue;
     const auto [x_min, x_max] = std::minmax({corner[0][0], corner[1][0], corner[2][0]});
     const auto [y_min, y_max] = std::minmax({corner[0][1], corner[1][1], corner[2][1]});
-    if (!small_box(x_min, x_max, y_min, y_max)) return false;
+    if (!small_box(x_min, x_max, y_min, y_max, max_tile)) return false;
   }
   return true;
 }

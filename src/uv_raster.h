@@ -193,12 +193,13 @@ ShadingPass frames_pass(std::span<const RasterTriangle> triangles);
 ComputePipeline shading_pipeline(VulkanContext& context, const ShadingPass& pass, int samples, bool fused = true,
                                  bool all_small = false);
 
-// Whether every triangle (indices, three a triangle, into uvs) that a width x height raster would set up
-// has the small edge functions: the same snapping and test as the rasterizer's own setup, from the UVs
-// alone (they reach the rasterizer as floats), so that a pipeline prepared from it is the one the bake
-// uses. False for an index or UV the rasterizer would refuse.
+// Whether every triangle (indices, three a triangle, into uvs) that a width x height raster of
+// max_tile-texel tiles (FrameOptions::max_tile) would set up has the small edge functions: the same
+// snapping and test as the rasterizer's own setup, from the UVs alone (they reach the rasterizer as
+// floats), so that a pipeline prepared from it is the one the bake uses. False for an index or UV the
+// rasterizer would refuse.
 bool uv_triangles_small(std::span<const glm::dvec2> uvs, std::span<const std::uint32_t> indices, int width,
-                        int height);
+                        int height, int max_tile);
 
 // rasterize_and_shade with the frames pass alone.
 FrameMap bake_frames(VulkanContext& context, std::span<const RasterTriangle> triangles, const FrameOptions& options);

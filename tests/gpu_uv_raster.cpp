@@ -384,7 +384,7 @@ TEST_F(UvRaster, AllSmallIsPredictedFromTheUvs) {
         uvs.push_back({t.uv[k][0], t.uv[k][1]});
       }
     const std::string what = std::to_string(c.triangles.size()) + " triangles at " + std::to_string(c.size);
-    EXPECT_EQ(uv_triangles_small(uvs, indices, c.size, c.size), c.small) << what;
+    EXPECT_EQ(uv_triangles_small(uvs, indices, c.size, c.size, FrameOptions{}.max_tile), c.small) << what;
     FrameOptions o;
     o.width = o.height = c.size;
     o.padding = 0;
@@ -392,6 +392,45 @@ TEST_F(UvRaster, AllSmallIsPredictedFromTheUvs) {
     const FrameMap map = bake(c.triangles, o);
     EXPECT_EQ(map.stats.all_small, c.small) << what;
     expect_matches(map, ref::rasterize(c.triangles, c.size, c.size, 4), 1e-4, what);
+  }
+}
+
+// A long, thin triangle is "small" (2 rx ry < 2^31 over its texel box: layouts.h, KILN_RASTER_SMALL)
+// while samples of the tiles its box overlaps lie up to a tile away from it, where the functions of
+// its long edges pass 2^31. This wedge (1/768-texel corners; 1432 texels long, 0.26 texel tall at its
+// base) covers the samples of row 24, so it is in the lists of tiles 24..31, and in int32 both of its
+// long edges wrap at samples of row 29 and would call them covered.
+TEST_F(UvRaster, LongSliversCoverOnlyTheirTexels) {
+  const Surface flat{[](double u, double v, float p[3], float n[3], float t[4]) {
+    p[0] = float(u), p[1] = float(1 - v), p[2] = 0;
+    n[0] = 0, n[1] = 0, n[2] = 1;
+    t[0] = 1, t[1] = 0, t[2] = 0, t[3] = 1;
+  }};
+  const int width = 4096, height = 64;
+  const double x0 = 100 * 768 + 192, y0 = 18716, h = 100, length = 1100000;  // 1/768 texel
+  const double su = 768.0 * width, sv = 768.0 * height;
+  const std::vector<RasterTriangle> wedge = {
+      triangle_on(flat, {{x0 / su, y0 / sv}, {(x0 + length) / su, (y0 + h) / sv}, {x0 / su, (y0 + 2 * h) / sv}})};
+  const std::vector<glm::dvec2> uvs = {{wedge[0].uv[0][0], wedge[0].uv[0][1]}, {wedge[0].uv[1][0], wedge[0].uv[1][1]},
+                                       {wedge[0].uv[2][0], wedge[0].uv[2][1]}};
+  EXPECT_FALSE(uv_triangles_small(uvs, std::vector<std::uint32_t>{0, 1, 2}, width, height, FrameOptions{}.max_tile));
+  for (int samples : {1, 16}) {  // at 16 samples, rows 16, 19 and 29 would have wrapped
+    FrameOptions o;
+    o.width = width;
+    o.height = height;
+    o.padding = 0;
+    o.samples = samples;
+    const FrameMap map = bake(wedge, o);
+    const std::string what = "wedge, samples " + std::to_string(samples);
+    // Not small once the tile around its box counts (with its texel box alone it was, and the samples of
+    // row 29 came out covered).
+    EXPECT_FALSE(map.stats.all_small) << what;
+    std::uint64_t inside = 0, outside = 0;  // texels of row 24, the only one the wedge reaches, and of others
+    for (int j = 0; j < height; ++j)
+      for (int i = 0; i < width; ++i) (j == 24 ? inside : outside) += texel_of(map, i, j)[kFrameMask] > 0;
+    EXPECT_GT(inside, samples == 1 ? 1000u : 50u) << what;
+    EXPECT_EQ(outside, 0u) << what;
+    expect_matches(map, ref::rasterize(wedge, width, height, samples), 1e-4, what);
   }
 }
 
