@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # ab.sh: two (or more) kiln executables run alternately, back to back, so that they see the same machine
 # (these VMs drift by tens of percent within minutes: docs/benchmarks.md, "One pass instead of two").
-# Prints, per executable, the minimum and median of the device seconds and the whole-process wall time.
+# Prints, per executable, the minimum and median of the device seconds and the whole-process wall time,
+# and for the second and later ones the median (and range) of their ratio to the first's run of the same
+# round, which the machine's drift mostly cancels out of.
 #
 #   bench/ab.sh N frames KILN_A KILN_B ...          `kiln bench --only frames`: the 4096², 100k-triangle
 #                                                   grid's device time (the first "uv raster" row)
@@ -40,11 +42,21 @@ done
 python3 - "$work/runs.txt" <<'PY'
 import collections, sys
 runs = collections.defaultdict(list)
+order = []
 for line in open(sys.argv[1]):
     k, device, wall = line.split()
+    if k not in runs: order.append(k)
     runs[k].append((float(device), float(wall)))
 med = lambda v: sorted(v)[len(v) // 2]
-for k, v in runs.items():
+base = runs[order[0]]
+for k in order:
+    v = runs[k]
     d, w = [r[0] for r in v], [r[1] for r in v]
-    print(f"{k}: device min {min(d):.3f} median {med(d):.3f} s; wall min {min(w):.3f} median {med(w):.3f} s ({len(v)} runs)")
+    line = f"{k}: device min {min(d):.3f} median {med(d):.3f} s; wall min {min(w):.3f} median {med(w):.3f} s ({len(v)} runs)"
+    if k != order[0]:
+        # Per round against the first executable's run of that round: the drift of the machine cancels.
+        rd = [a[0] / b[0] for a, b in zip(v, base)]
+        rw = [a[1] / b[1] for a, b in zip(v, base)]
+        line += f"; per round against the first: device x{med(rd):.3f} ({min(rd):.3f}..{max(rd):.3f}), wall x{med(rw):.3f} ({min(rw):.3f}..{max(rw):.3f})"
+    print(line)
 PY

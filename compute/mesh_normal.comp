@@ -102,14 +102,14 @@ void main() {
     if (tri != loaded) {
       s = triangle_setup(tri);
       int a = KILN_MN_ATTRIBUTE_TEXELS * tri;
-      N0 = imageLoad(attributes, a + KILN_MN_ATTR_NORMAL).xyz;
-      N1 = imageLoad(attributes, a + KILN_MN_ATTR_NORMAL + 1).xyz;
-      N2 = imageLoad(attributes, a + KILN_MN_ATTR_NORMAL + 2).xyz;
+      vec4 n0 = imageLoad(attributes, a + KILN_MN_ATTR_NORMAL_PU), n1 = imageLoad(attributes, a + KILN_MN_ATTR_NORMAL_PU + 1),
+           n2 = imageLoad(attributes, a + KILN_MN_ATTR_NORMAL_PU + 2);
+      N0 = n0.xyz, N1 = n1.xyz, N2 = n2.xyz;
+      pu = vec3(n0.w, n1.w, n2.w);
       vec4 t0 = imageLoad(attributes, a + KILN_MN_ATTR_TANGENT), t1 = imageLoad(attributes, a + KILN_MN_ATTR_TANGENT + 1),
            t2 = imageLoad(attributes, a + KILN_MN_ATTR_TANGENT + 2);
       T0 = t0.xyz, T1 = t1.xyz, T2 = t2.xyz;
       w3 = vec3(t0.w, t1.w, t2.w);
-      pu = imageLoad(attributes, a + KILN_MN_ATTR_PU).xyz;
       pv = imageLoad(attributes, a + KILN_MN_ATTR_PV).xyz;
       if (WANT_OS != 0) {
         o0 = imageLoad(attributes, a + KILN_MN_ATTR_OBJECT).xyz;

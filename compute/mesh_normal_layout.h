@@ -17,15 +17,16 @@
 #define KILN_MN_FORMAT_HALF 1   // the nearest half (ties to even); the texel holds the half's value
 #define KILN_MN_FORMAT_UNORM16 2  // round(clamp(x, 0, 1) * 65535); the texel holds the integer
 
-// Attributes of a triangle (rgba32f texels): the corners' world normals (xyz) and tangents (xyz, w),
-// then P_u and P_v (world, xyz), then the rows of the linear map from world to the primitive's own
-// coordinates for normals (the transpose of the node's linear part; xyz).
-#define KILN_MN_ATTR_NORMAL 0
+// Attributes of a triangle (rgba32f texels), packed so that the tangent-space pass loads 7 texels (on
+// lavapipe each load is a gather, and at 4 samples most texels' subgroups load a second triangle):
+// (N0.xyz, P_u.x) (N1.xyz, P_u.y) (N2.xyz, P_u.z), the corners' world normals and P_u; (T_k.xyz, w_k)
+// for k = 0..2, the tangents; (P_v.xyz, 0); then the rows of the linear map from world to the
+// primitive's own coordinates for normals (the transpose of the node's linear part; xyz).
+#define KILN_MN_ATTR_NORMAL_PU 0
 #define KILN_MN_ATTR_TANGENT 3
-#define KILN_MN_ATTR_PU 6
-#define KILN_MN_ATTR_PV 7
-#define KILN_MN_ATTR_OBJECT 8
-#define KILN_MN_ATTRIBUTE_TEXELS 11
+#define KILN_MN_ATTR_PV 6
+#define KILN_MN_ATTR_OBJECT 7
+#define KILN_MN_ATTRIBUTE_TEXELS 10
 
 // The extra input: the band's window of height derivatives (h_u, h_v, r_u, r_v per height texel,
 // row-major, src/height_derivatives.h). Its columns are KILN_MN_WINDOW_COL0 .. W_h + 1 (the whole

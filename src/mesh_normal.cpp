@@ -49,7 +49,6 @@ std::vector<Attributes> surface_attributes(const Scene& scene, std::span<const R
       const RasterTriangle& r = triangles[t];
       Attributes a{};
       for (int k = 0; k < 3; ++k) {
-        put(a, KILN_MN_ATTR_NORMAL + k, glm::dvec3(r.normal[k][0], r.normal[k][1], r.normal[k][2]));
         put(a, KILN_MN_ATTR_TANGENT + k, glm::dvec3(r.tangent[k][0], r.tangent[k][1], r.tangent[k][2]),
             r.tangent[k][3]);
       }
@@ -66,7 +65,8 @@ std::vector<Attributes> surface_attributes(const Scene& scene, std::span<const R
         pv = linear * ((e2 * d1.x - e1 * d2.x) / det);
       }
       if (det == 0.0 || glm::length(glm::cross(e1, e2)) == 0.0) ++degenerate;
-      put(a, KILN_MN_ATTR_PU, pu);
+      for (int k = 0; k < 3; ++k)
+        put(a, KILN_MN_ATTR_NORMAL_PU + k, glm::dvec3(r.normal[k][0], r.normal[k][1], r.normal[k][2]), pu[k]);
       put(a, KILN_MN_ATTR_PV, pv);
       for (int k = 0; k < 3; ++k) put(a, KILN_MN_ATTR_OBJECT + k, glm::dvec3(to_object[0][k], to_object[1][k], to_object[2][k]));
       out.push_back(a);
