@@ -85,8 +85,10 @@ KILN_STRUCT HeightNormalPush {
 #define KILN_RASTER_ENTRY_TEXELS 2
 #define KILN_RASTER_SETUP_TEXELS 2
 #define KILN_RASTER_LIST_TEXELS 2
-// The frames pass's attributes per triangle, rgba32f texels: P0 P1 P2 N0 N1 N2 T0 T1 T2.
+// The frames pass's attributes per triangle, rgba32f texels: P0 P1 P2 N0 N1 N2 T0 T1 T2, with |1 / 2A|
+// (ShadingPass::inverse_area_float) in P0's w.
 #define KILN_RASTER_ATTRIBUTE_TEXELS 9
+#define KILN_RASTER_ATTR_INVERSE_AREA_FLOAT 3
 // A frames texel is 12 floats, three vec4: (P.xyz, N.x) (N.yz, T.xy) (T.zw, mask, 0).
 #define KILN_FRAME_TEXELS 3
 // Setup flags: bit k set when a sample exactly on edge k (opposite corner k) is inside (top-left rule);

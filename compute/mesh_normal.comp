@@ -92,6 +92,7 @@ void main() {
   RasterSetup s;
   vec3 N0, N1, N2, T0, T1, T2, pu, pv, o0, o1, o2;
   vec3 w3;  // the corners' tangent signs
+  float abs_inverse_area;  // |1 / 2A| (owner_barycentrics)
   // ALIGNED with S > 1: the 3 x 3 window texels around the texel, loaded at its first covered sample
   // (9 loads where the samples' bilinear lookups would make 4 S^2).
   vec4 around[9];
@@ -100,7 +101,7 @@ void main() {
     int tri = sample_owner(index, q);
     if (tri < 0) continue;
     if (tri != loaded) {
-      s = triangle_setup(tri);
+      if (!WALK_EDGES) s = triangle_setup(tri);
       int a = KILN_MN_ATTRIBUTE_TEXELS * tri;
       vec4 n0 = imageLoad(attributes, a + KILN_MN_ATTR_NORMAL_PU), n1 = imageLoad(attributes, a + KILN_MN_ATTR_NORMAL_PU + 1),
            n2 = imageLoad(attributes, a + KILN_MN_ATTR_NORMAL_PU + 2);
@@ -110,7 +111,9 @@ void main() {
            t2 = imageLoad(attributes, a + KILN_MN_ATTR_TANGENT + 2);
       T0 = t0.xyz, T1 = t1.xyz, T2 = t2.xyz;
       w3 = vec3(t0.w, t1.w, t2.w);
-      pv = imageLoad(attributes, a + KILN_MN_ATTR_PV).xyz;
+      vec4 pv_area = imageLoad(attributes, a + KILN_MN_ATTR_PV);
+      pv = pv_area.xyz;
+      abs_inverse_area = pv_area.w;
       if (WANT_OS != 0) {
         o0 = imageLoad(attributes, a + KILN_MN_ATTR_OBJECT).xyz;
         o1 = imageLoad(attributes, a + KILN_MN_ATTR_OBJECT + 1).xyz;
@@ -118,7 +121,7 @@ void main() {
       }
       loaded = tri;
     }
-    vec3 b = barycentrics(s, sample_point(texel, q));
+    vec3 b = owner_barycentrics(s, abs_inverse_area, texel, q);
     // The frame as the engine interpolates it (docs/conventions.md): not normalized.
     vec3 N = b.x * N0 + b.y * N1 + b.z * N2;
     vec3 T = b.x * T0 + b.y * T1 + b.z * T2;

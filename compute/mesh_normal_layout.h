@@ -20,11 +20,13 @@
 // Attributes of a triangle (rgba32f texels), packed so that the tangent-space pass loads 7 texels (on
 // lavapipe each load is a gather, and at 4 samples most texels' subgroups load a second triangle):
 // (N0.xyz, P_u.x) (N1.xyz, P_u.y) (N2.xyz, P_u.z), the corners' world normals and P_u; (T_k.xyz, w_k)
-// for k = 0..2, the tangents; (P_v.xyz, 0); then the rows of the linear map from world to the
-// primitive's own coordinates for normals (the transpose of the node's linear part; xyz).
+// for k = 0..2, the tangents; (P_v.xyz, |1 / 2A|), |1 / 2A| of the snapped UV triangle set by the
+// rasterizer (ShadingPass::inverse_area_float, for owner_barycentrics); then the rows of the linear map
+// from world to the primitive's own coordinates for normals (the transpose of the node's linear part; xyz).
 #define KILN_MN_ATTR_NORMAL_PU 0
 #define KILN_MN_ATTR_TANGENT 3
 #define KILN_MN_ATTR_PV 6
+#define KILN_MN_ATTR_INVERSE_AREA_FLOAT (4 * KILN_MN_ATTR_PV + 3)
 #define KILN_MN_ATTR_OBJECT 7
 #define KILN_MN_ATTRIBUTE_TEXELS 10
 

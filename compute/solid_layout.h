@@ -60,12 +60,14 @@
 
 // Triangle attributes of the atlas pass (rgba32f texels): the pattern-space point of corner 0 as float
 // hi and lo parts (hi + lo = the double value to 2^-48 relative), then the edges from corner 0 to
-// corners 1 and 2 (pattern space, float: small numbers lose nothing that matters).
+// corners 1 and 2 (pattern space, float: small numbers lose nothing that matters); |1 / 2A| of the
+// snapped UV triangle in the first texel's w (ShadingPass::inverse_area_float).
 #define KILN_SOLID_ATTR_ANCHOR_HI 0
 #define KILN_SOLID_ATTR_ANCHOR_LO 1
 #define KILN_SOLID_ATTR_EDGE1 2
 #define KILN_SOLID_ATTR_EDGE2 3
 #define KILN_SOLID_ATTRIBUTE_TEXELS 4
+#define KILN_SOLID_ATTR_INVERSE_AREA_FLOAT 3
 
 // The volume shader: workgroups of 8 x 8 voxels of one slice of the chunk, dispatched as
 // Nx x Ny x slices; output float[] of `channels` per voxel in the file's order. With

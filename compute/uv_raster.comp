@@ -41,7 +41,8 @@ void main() {
   bool in_tile = local_texel.x < rect.z && local_texel.y < rect.w;
   ivec2 texel = rect.xy + local_texel;
   int owner[SAMPLES];
-  tile_owners(entry, texel, in_tile, owner);
+  ivec3 edges[SAMPLES];  // not asked for
+  tile_owners(entry, texel, in_tile, false, owner, edges);
   if (!in_tile) return;
   int index = SAMPLES * ((texel.y - p.band_y0) * p.width + texel.x);
   for (int q = 0; q < SAMPLES; ++q) imageStore(owners, index + q, ivec4(owner[q]));

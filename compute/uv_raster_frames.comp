@@ -31,21 +31,24 @@ void main() {
   int covered = 0, negative_w = 0;
   int loaded = -1;
   RasterSetup s;
+  float abs_inverse_area;  // |1 / 2A| (owner_barycentrics)
   vec3 P0, P1, P2, N0, N1, N2;
   vec4 T0, T1, T2;
   for (int q = 0; q < SAMPLES; ++q) {
     int tri = sample_owner(index, q);
     if (tri < 0) continue;
     if (tri != loaded) {
-      s = triangle_setup(tri);
+      if (!WALK_EDGES) s = triangle_setup(tri);
       int a = KILN_RASTER_ATTRIBUTE_TEXELS * tri;
-      P0 = imageLoad(attributes, a).xyz, P1 = imageLoad(attributes, a + 1).xyz, P2 = imageLoad(attributes, a + 2).xyz;
+      vec4 p0 = imageLoad(attributes, a);
+      P0 = p0.xyz, abs_inverse_area = p0.w;
+      P1 = imageLoad(attributes, a + 1).xyz, P2 = imageLoad(attributes, a + 2).xyz;
       N0 = imageLoad(attributes, a + 3).xyz, N1 = imageLoad(attributes, a + 4).xyz,
       N2 = imageLoad(attributes, a + 5).xyz;
       T0 = imageLoad(attributes, a + 6), T1 = imageLoad(attributes, a + 7), T2 = imageLoad(attributes, a + 8);
       loaded = tri;
     }
-    vec3 b = barycentrics(s, sample_point(texel, q));
+    vec3 b = owner_barycentrics(s, abs_inverse_area, texel, q);
     // The corner with the largest barycentric (the lowest on ties) gives the fallbacks and, where the
     // corners' w disagree, the sample's w.
     int major = (b.x >= b.y && b.x >= b.z) ? 0 : (b.y >= b.z ? 1 : 2);

@@ -212,6 +212,7 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
   pass.constants = mesh_normal_constants(job);
   pass.output_floats = job.want_os ? KILN_MN_OUTPUT_FLOATS : KILN_MN_OUTPUT_FLOATS_TS;
   pass.attribute_texels = KILN_MN_ATTRIBUTE_TEXELS;
+  pass.inverse_area_float = KILN_MN_ATTR_INVERSE_AREA_FLOAT;
   pass.fill_attributes = [&attributes](std::size_t triangle, float (*texels)[4]) {
     std::memcpy(texels, attributes[triangle].data(), sizeof(Attributes));
   };
@@ -274,6 +275,7 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
   options.padding = job.padding;
   options.max_band_texels = job.max_band_texels;
   options.prepared_map = job.prepared_map;
+  options.fuse_coverage = job.fuse_coverage;
   std::vector<FrameMap> maps = rasterize_and_shade(context, triangles, options, {&pass, 1});
   result.map = std::move(maps.front());
   stats.raster = result.map.stats;

@@ -40,6 +40,9 @@ struct MeshNormalJob {
   // The map in 16-bit codes (FrameMap::codes: half bits, or the integer of a unorm16 value), half the
   // memory of floats: for outputs that are all half or unorm16 (the stored values are exact then).
   bool compact_map = false;
+  // FrameOptions::fuse_coverage: false runs the coverage pass and takes barycentrics from the setups
+  // (tests: the same bits as the walk's edge functions).
+  bool fuse_coverage = true;
 };
 
 // Zeroed, touched memory for the map of a width x height bake (FrameOptions::prepared_map), for a thread

@@ -586,6 +586,7 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
   pass.constants = solid_constants(solid);
   pass.output_floats = 1 + solid.channels;  // the mask and the output's channels, as the map keeps them
   pass.attribute_texels = KILN_SOLID_ATTRIBUTE_TEXELS;
+  pass.inverse_area_float = KILN_SOLID_ATTR_INVERSE_AREA_FLOAT;
   pass.fill_attributes = [&attributes](std::size_t triangle, float (*texels)[4]) {
     std::memcpy(texels, attributes[triangle].texels, sizeof(Attributes));
   };

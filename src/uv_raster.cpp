@@ -102,7 +102,7 @@ using TexelBox = std::array<std::int32_t, 4>;
 // the coverage pass needs two loads and no other record per triangle it tries.
 struct ListItem {
   std::int32_t corners[6];
-  std::int32_t flags;     // tie bits of the oriented edges 0..2, KILN_RASTER_SMALL
+  std::int32_t flags;     // tie bits of the oriented edges 0..2, KILN_RASTER_SMALL, KILN_RASTER_FLIPPED
   std::int32_t triangle;  // band-local
 };
 static_assert(sizeof(ListItem) == KILN_RASTER_LIST_TEXELS * kTexelBytes);
@@ -118,7 +118,7 @@ ListItem list_item(const TriangleSetup& setup, std::int32_t local) {
     item.corners[2 * c + 1] = setup.corners[2 * order[c] + 1];
   }
   const int tie[3] = {setup.flags & 1, (setup.flags >> (flipped ? 2 : 1)) & 1, (setup.flags >> (flipped ? 1 : 2)) & 1};
-  item.flags = tie[0] | (tie[1] << 1) | (tie[2] << 2) | (setup.flags & KILN_RASTER_SMALL);
+  item.flags = tie[0] | (tie[1] << 1) | (tie[2] << 2) | (setup.flags & (KILN_RASTER_SMALL | KILN_RASTER_FLIPPED));
   item.triangle = local;
   return item;
 }
@@ -545,6 +545,8 @@ void Rasterizer::gather(RasterSlot& s, int band) {
       std::memset(texels, 0, ps.attribute_used * kTexelBytes);
       for (std::int32_t tri : locals_) {
         pass.fill_attributes(std::size_t(tri), texels);
+        if (pass.inverse_area_float >= 0)
+          texels[pass.inverse_area_float / 4][pass.inverse_area_float % 4] = std::fabs(setups_[tri].inverse_double_area);
         texels += pass.attribute_texels;
       }
       context_.flush(ps.attributes.host);
@@ -1097,6 +1099,8 @@ void validate(std::span<const ShadingPass> passes) {
     if (p.attribute_texels < 0 || p.attribute_texels > kMaxPassFloats)
       bad("attribute texels " + std::to_string(p.attribute_texels) + " is out of range 0.." + std::to_string(kMaxPassFloats));
     if (p.attribute_texels > 0 && !p.fill_attributes) bad("has attribute texels but no fill_attributes");
+    if (p.inverse_area_float < -1 || p.inverse_area_float >= 4 * p.attribute_texels)
+      bad("inverse area float " + std::to_string(p.inverse_area_float) + " lies outside its attributes");
     if (bool(p.extra_texels) != bool(p.fill_extra)) bad("needs both extra_texels and fill_extra, or neither");
     if (p.map_floats < 0 || p.map_floats > p.output_floats)
       bad("map floats " + std::to_string(p.map_floats) + " is out of range 0.." + std::to_string(p.output_floats));
@@ -1136,6 +1140,7 @@ ShadingPass frames_pass(std::span<const RasterTriangle> triangles) {
   pass.shader = ShaderId::uv_raster_frames;
   pass.output_floats = kFrameFloats;
   pass.attribute_texels = KILN_RASTER_ATTRIBUTE_TEXELS;
+  pass.inverse_area_float = KILN_RASTER_ATTR_INVERSE_AREA_FLOAT;
   pass.mask_channel = kFrameMask;
   pass.fill_attributes = [triangles](std::size_t triangle, float (*texels)[4]) {
     const RasterTriangle& t = triangles[triangle];

@@ -140,6 +140,11 @@ struct ShadingPass {
   // Fills the attribute texels of global triangle `triangle` (only triangles of the band are asked;
   // `texels` points at attribute_texels zeroed texels of mapped memory). Called from the calling thread.
   std::function<void(std::size_t triangle, float (*texels)[4])> fill_attributes;
+  // Which float of a triangle's attributes (texel * 4 + component) the rasterizer sets, after
+  // fill_attributes, to |1 / 2A| of its snapped UV triangle, for owner_barycentrics
+  // (compute/common/shading_pass.glsl): a pass that declares it reads no setup when the bake is fused
+  // and every triangle small. -1: none (the pass loads setups).
+  int inverse_area_float = -1;
   // Optional per-band input at binding 4 (an rgba32f texel buffer): its size in texels for image rows
   // [y0, y1) and a filler writing them. Both empty: binding 4 is a 1-texel dummy.
   std::function<std::size_t(int y0, int y1)> extra_texels;

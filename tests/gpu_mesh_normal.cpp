@@ -86,8 +86,11 @@ class MeshNormalTest : public test::DeviceTest {
     job.bitangent = o.bitangent;
     job.max_band_texels = band_texels;
     job.aligned_window = aligned_window;
+    job.fuse_coverage = fuse_coverage_;
     return bake_mesh_normals(*context_, job);
   }
+
+  bool fuse_coverage_ = true;  // MeshNormalJob::fuse_coverage of run()
 
 };
 
@@ -187,6 +190,33 @@ TEST_F(MeshNormalTest, AlignedWindowGivesTheSameBits) {
     EXPECT_EQ(aligned.stats.discretization.mean_deg, general.stats.discretization.mean_deg);
     EXPECT_GT(aligned.stats.covered_texels, 1000u);
   }
+}
+
+// The fused pass takes its barycentrics from the coverage walk's edge functions and the rasterizer's
+// |1 / 2A| (every triangle small); with the coverage pass it loads the setups: the same bits, on a
+// sphere and on a torus whose mirrored half has clockwise UV triangles.
+TEST_F(MeshNormalTest, WalkEdgesGiveTheSetupsBarycentrics) {
+  const Scene sphere = test::uv_sphere(12, 7, glm::dmat4(1.0)), torus = test::mirrored_torus(16, 8);
+  const HeightField heights = test::random_heights(53, 41, 11);
+  for (const Scene* scene : {&sphere, &torus})
+    for (int samples : {1, 4}) {
+      const std::vector<PrimitiveFrames> frames = corner_frames(*scene, true);
+      nref::Options o;
+      o.width = 53;
+      o.height = 41;
+      o.samples = samples;
+      o.height_scale = 0.02;
+      fuse_coverage_ = true;
+      const MeshNormalMap fused = run(*scene, frames, &heights, std::nullopt, o, StoredFormat::float32, 53 * 8);
+      fuse_coverage_ = false;
+      const MeshNormalMap separate = run(*scene, frames, &heights, std::nullopt, o, StoredFormat::float32, 53 * 8);
+      const std::string what = scene->file + ", samples " + std::to_string(samples);
+      EXPECT_TRUE(fused.stats.raster.all_small) << what;
+      EXPECT_TRUE(fused.map.texels == separate.map.texels) << what;
+      EXPECT_EQ(fused.stats.ts_loss.mean_deg, separate.stats.ts_loss.mean_deg) << what;
+      EXPECT_GT(fused.stats.covered_texels, 1000u) << what;
+    }
+  fuse_coverage_ = true;
 }
 
 // One right triangle whose UVs span [0, extent] in the texture's top-left corner: most of the atlas's

@@ -10,12 +10,17 @@
 
 // owner[q]: the band-local triangle owning sample q of `texel` in tile entry `entry`, or
 // KILN_RASTER_NO_OWNER. An invocation outside its tile (!inside) loads nothing but the list's header.
-void tile_owners(int entry, ivec2 texel, bool inside, out int owner[SAMPLES]) {
+// With `want_edges` (every triangle small), edges[q] gets the owner's three edge functions at sample q in
+// the order and sign of its own corners' barycentrics (E_k / 2A = edges[q][k] / |2A|, raster_setup.glsl):
+// the walk computed them for its test, so a shading pass needs no setup for its barycentrics.
+void tile_owners(int entry, ivec2 texel, bool inside, bool want_edges, out int owner[SAMPLES], out ivec3 edges[SAMPLES]) {
   ivec4 list = imageLoad(records, p.entry_offset + KILN_RASTER_ENTRY_TEXELS * entry + 1);  // first count
   const uint all_samples = (1u << SAMPLES) - 1u;
   uint remaining = inside ? all_samples : 0u;
   for (int q = 0; q < SAMPLES; ++q) owner[q] = KILN_RASTER_NO_OWNER;
-  if (list.z != 0 && inside) {  // the first triangle covers the whole tile (src/uv_raster.cpp, gather)
+  // The full tile's shortcut skips the tests whose edge functions `want_edges` keeps (its first triangle
+  // then owns every sample after one turn of the walk: the same owners).
+  if (!want_edges && list.z != 0 && inside) {  // the first triangle covers the whole tile (src/uv_raster.cpp, gather)
     int first = imageLoad(records, p.list_offset + KILN_RASTER_LIST_TEXELS * list.x + 1).w;
     for (int q = 0; q < SAMPLES; ++q) owner[q] = first;
     return;
@@ -32,9 +37,20 @@ void tile_owners(int entry, ivec2 texel, bool inside, out int owner[SAMPLES]) {
     t.tie0 = (c2f.z & 1) != 0;
     t.tie1 = (c2f.z & 2) != 0;
     t.tie2 = (c2f.z & 4) != 0;
+    bool flipped = (c2f.z & KILN_RASTER_FLIPPED) != 0;
     for (int q = 0; q < SAMPLES; ++q) {
       if ((remaining & (1u << q)) == 0u) continue;
-      if (covers(t, sample_point(texel, q))) {
+      bool covered;
+      if (want_edges) {
+        // A clockwise triangle's test runs (c0, c2, c1): its edges 1 and 2 are the corners' 2 and 1,
+        // negated, and so is its area: the quotients are the same.
+        ivec3 e;
+        covered = covers_small(t, sample_point(texel, q), e);
+        if (covered) edges[q] = flipped ? e.xzy : e;
+      } else {
+        covered = covers(t, sample_point(texel, q));
+      }
+      if (covered) {
         owner[q] = c2f.w;
         remaining &= ~(1u << q);
       }

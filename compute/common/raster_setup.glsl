@@ -78,6 +78,15 @@ bool covers(InsideTest t, ivec2 point) {
          edge_inside(t.c0, t.c1, point, t.small, t.tie2);
 }
 
+// covers() for a small triangle (every edge function fits int32), also giving the three edge functions
+// at `point` in the test's order (meaningful where it covers).
+bool covers_small(InsideTest t, ivec2 point, out ivec3 e) {
+  e = ivec3((t.c2.x - t.c1.x) * (point.y - t.c1.y) - (t.c2.y - t.c1.y) * (point.x - t.c1.x),
+            (t.c0.x - t.c2.x) * (point.y - t.c2.y) - (t.c0.y - t.c2.y) * (point.x - t.c2.x),
+            (t.c1.x - t.c0.x) * (point.y - t.c0.y) - (t.c1.y - t.c0.y) * (point.x - t.c0.x));
+  return (e.x > 0 || (e.x == 0 && t.tie0)) && (e.y > 0 || (e.y == 0 && t.tie1)) && (e.z > 0 || (e.z == 0 && t.tie2));
+}
+
 // The same edge function as a float (for barycentrics), rounded once from its exact value.
 float edge_value(ivec2 from, ivec2 to, ivec2 point, bool small) {
   if (ALL_SMALL != 0 || small) return float((to.x - from.x) * (point.y - from.y) - (to.y - from.y) * (point.x - from.x));

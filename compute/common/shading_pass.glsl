@@ -30,7 +30,12 @@ layout(push_constant) uniform Push { UvRasterPush p; };
 // 1: no coverage pass ran; this pass finds each texel's owners itself (common/coverage.glsl, the same
 // walk, so the same owners) and never reads the owner map.
 layout(constant_id = KILN_SPEC_FUSED_COVERAGE) const int FUSED_COVERAGE = 0;
+// Fused, with every triangle small: the walk keeps each sample's edge functions, and owner_barycentrics
+// takes them with the owner's |1 / 2A| from the pass's attributes (ShadingPass::inverse_area_float)
+// instead of loading its setup (two loads a sample on lavapipe, where both sides of an `if` run).
+const bool WALK_EDGES = FUSED_COVERAGE != 0 && ALL_SMALL != 0;
 int g_owners[SAMPLES];
+ivec3 g_edges[SAMPLES];
 
 // This invocation's texel (image coordinates) and its index in the band's outputs, (y - band_y0) *
 // width + x; false for invocations outside their tile.
@@ -41,7 +46,7 @@ bool shading_texel(out ivec2 texel, out int index) {
   texel = rect.xy + local_texel;
   index = (texel.y - p.band_y0) * p.width + texel.x;
   bool inside = local_texel.x < rect.z && local_texel.y < rect.w;
-  if (FUSED_COVERAGE != 0 && inside) tile_owners(entry, texel, true, g_owners);
+  if (FUSED_COVERAGE != 0 && inside) tile_owners(entry, texel, true, WALK_EDGES, g_owners, g_edges);
   return inside;
 }
 
@@ -53,6 +58,14 @@ int sample_owner(int index, int q) {
 RasterSetup triangle_setup(int tri) {
   int setup = p.setup_offset + KILN_RASTER_SETUP_TEXELS * tri;
   return unpack_setup(imageLoad(records, setup), imageLoad(records, setup + 1));
+}
+
+// The barycentrics of sample q of `texel` in its owner: from the walk's edge functions and the owner's
+// |1 / 2A| (abs_inverse_double_area) when WALK_EDGES, else from the owner's setup `s` (triangle_setup,
+// not loaded when WALK_EDGES). The same bits either way: float(E_k) * (1 / 2A), signs cancelling.
+vec3 owner_barycentrics(RasterSetup s, float abs_inverse_double_area, ivec2 texel, int q) {
+  if (WALK_EDGES) return vec3(g_edges[q]) * abs_inverse_double_area;
+  return barycentrics(s, sample_point(texel, q));
 }
 
 #endif

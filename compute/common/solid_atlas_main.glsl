@@ -30,21 +30,24 @@ void main() {
   vec3 first_hi = vec3(0.0), first_lo = vec3(0.0);
   int covered = 0, loaded = -1;
   RasterSetup s;
+  float abs_inverse_area = 0.0;  // |1 / 2A| (owner_barycentrics)
   dvec3 anchor = dvec3(0.0);
   vec3 e1 = vec3(0.0), e2 = vec3(0.0);
   for (int q = 0; q < SAMPLES; ++q) {
     int tri = sample_owner(index, q);
     if (tri < 0) continue;
     if (tri != loaded) {
-      s = triangle_setup(tri);
+      if (!WALK_EDGES) s = triangle_setup(tri);
       int a = KILN_SOLID_ATTRIBUTE_TEXELS * tri;
-      anchor = dvec3(imageLoad(attributes, a + KILN_SOLID_ATTR_ANCHOR_HI).xyz) +
+      vec4 anchor_hi = imageLoad(attributes, a + KILN_SOLID_ATTR_ANCHOR_HI);
+      abs_inverse_area = anchor_hi.w;
+      anchor = dvec3(anchor_hi.xyz) +
                dvec3(imageLoad(attributes, a + KILN_SOLID_ATTR_ANCHOR_LO).xyz);
       e1 = imageLoad(attributes, a + KILN_SOLID_ATTR_EDGE1).xyz;
       e2 = imageLoad(attributes, a + KILN_SOLID_ATTR_EDGE2).xyz;
       loaded = tri;
     }
-    vec3 b = barycentrics(s, sample_point(texel, q));
+    vec3 b = owner_barycentrics(s, abs_inverse_area, texel, q);
     dvec3 p = anchor + dvec3(b.y * e1 + b.z * e2);
     vec4 value = kiln_solid_output(kiln_pattern_value(p));
     if (covered == 0) {
