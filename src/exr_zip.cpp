@@ -9,15 +9,16 @@
 namespace kiln {
 
 void zip_predict(const unsigned char* in, std::size_t n, unsigned char* out) {
-  const std::size_t half = (n + 1) / 2;
-  for (std::size_t i = 0; i < half; ++i) out[i] = in[2 * i];
-  for (std::size_t i = 0; i < n / 2; ++i) out[half + i] = in[2 * i + 1];
-  unsigned char previous = n ? out[0] : 0;
-  for (std::size_t i = 1; i < n; ++i) {
-    const unsigned char current = out[i];
-    out[i] = static_cast<unsigned char>(current - previous + 128);
-    previous = current;
-  }
+  // The even bytes, then the odd ones, each the difference to the byte before it in that order + 128
+  // (mod 256), written straight from `in` so that the loops vectorize: byte i of the reordered block
+  // is in[2 i] for i < half and in[2 (i - half) + 1] after.
+  if (n == 0) return;
+  const std::size_t half = (n + 1) / 2, odd = n / 2;
+  out[0] = in[0];
+  for (std::size_t i = 1; i < half; ++i) out[i] = static_cast<unsigned char>(in[2 * i] - in[2 * i - 2] + 128);
+  if (odd == 0) return;
+  out[half] = static_cast<unsigned char>(in[1] - in[2 * (half - 1)] + 128);
+  for (std::size_t i = 1; i < odd; ++i) out[half + i] = static_cast<unsigned char>(in[2 * i + 1] - in[2 * i - 1] + 128);
 }
 
 bool zip_unpack(libdeflate_decompressor* d, const void* stored, std::size_t stored_size, unsigned char* scratch,
