@@ -6,9 +6,10 @@
 //   for (int q = 0; q < SAMPLES; ++q) {
 //     int tri = sample_owner(index, q);                 // band-local, -1 = not covered
 //     if (tri < 0) continue;
-//     RasterSetup s = triangle_setup(tri);
-//     vec3 b = barycentrics(s, sample_point(texel, q));
-//     ... imageLoad(attributes, ATTRIBUTE_TEXELS * tri + k) ...
+//     RasterSetup s;
+//     if (!WALK_EDGES) s = triangle_setup(tri);       // the walk's edge functions serve instead
+//     ... imageLoad(attributes, ATTRIBUTE_TEXELS * tri + k) ..., among them |1 / 2A| (inverse_area_float)
+//     vec3 b = owner_barycentrics(s, abs_inverse_area, texel, q);
 //   }
 //   ... write output[index * OUTPUT_FLOATS + c], every texel of the tile, covered or not ...
 #ifndef KILN_SHADING_PASS_GLSL
