@@ -18,7 +18,7 @@
 #define KILN_MN_FORMAT_UNORM16 2  // round(clamp(x, 0, 1) * 65535); the texel holds the integer
 
 // Attributes of a triangle (rgba32f texels), packed so that the tangent-space pass loads 7 texels (on
-// lavapipe each load is a gather, and at 4 samples most texels' subgroups load a second triangle):
+// lavapipe each load is a gather, issued at every sample: both sides of the reload's `if` run):
 // (N0.xyz, P_u.x) (N1.xyz, P_u.y) (N2.xyz, P_u.z), the corners' world normals and P_u; (T_k.xyz, w_k)
 // for k = 0..2, the tangents; (P_v.xyz, |1 / 2A|), |1 / 2A| of the snapped UV triangle set by the
 // rasterizer (ShadingPass::inverse_area_float, for owner_barycentrics); then the rows of the linear map
