@@ -1,7 +1,7 @@
 // raster_setup: the exact integer geometry of UV rasterization shared by the coverage pass and every
 // shading pass (docs/conventions.md, "UV rasterization and frames"; layouts.h for the records): sample
 // points in 1/768 texel, a triangle's setup record, exact edge tests with the top-left rule, and
-// barycentrics rounded once from the exact edge functions. Include after layouts.h.
+// barycentrics from the exact edge functions, each rounded to float (edge_value). Include after layouts.h.
 #ifndef KILN_RASTER_SETUP_GLSL
 #define KILN_RASTER_SETUP_GLSL
 
@@ -87,7 +87,9 @@ bool covers_small(InsideTest t, ivec2 point, out ivec3 e) {
   return (e.x > 0 || (e.x == 0 && t.tie0)) && (e.y > 0 || (e.y == 0 && t.tie1)) && (e.z > 0 || (e.z == 0 && t.tie2));
 }
 
-// The same edge function as a float (for barycentrics), rounded once from its exact value.
+// The same edge function as a float (for barycentrics): rounded once from its exact value where |E| < 2^32
+// (every triangle below ~3600 texels of area), and beyond that from its high and low words in two
+// roundings (within one float ulp of the exact value's rounding).
 float edge_value(ivec2 from, ivec2 to, ivec2 point, bool small) {
   if (ALL_SMALL != 0 || small) return float((to.x - from.x) * (point.y - from.y) - (to.y - from.y) * (point.x - from.x));
   int hi1, lo1, hi2, lo2;
