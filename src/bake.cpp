@@ -253,17 +253,20 @@ void prepare_pipelines(VulkanContext& context, const BakeRequest& request, const
     if (const Scene* s = scene.get()) return scene_uvs_small(*s, width, height);
     return scene_uvs_small(unit_quad_scene(), width, height);
   };
-  if (solid && !request.solid_path.empty()) {  // the atlas pass, as bake_solid_atlas makes it
+  const bool atlas_asked = solid && !request.solid_path.empty(), frames_asked = !request.frames_path.empty();
+  // --solid and --frames share the raster size: one scan of the UVs for both.
+  const bool raster_small = (atlas_asked || frames_asked) && all_small(raster_width(request), raster_height(request));
+  if (atlas_asked) {  // the atlas pass, as bake_solid_atlas makes it
     ShadingPass atlas;
     atlas.shader = ShaderId::solid;
     if (solid->pattern_id == KILN_PATTERN_USER) atlas.spirv = solid->user.atlas;
     atlas.constants = solid_constants(*solid);
-    shading_pipeline(context, atlas, request.samples, true, all_small(raster_width(request), raster_height(request)));
+    shading_pipeline(context, atlas, request.samples, true, raster_small);
   }
-  if (!request.frames_path.empty()) {
+  if (frames_asked) {
     ShadingPass frames;
     frames.shader = ShaderId::uv_raster_frames;
-    shading_pipeline(context, frames, request.samples, true, all_small(raster_width(request), raster_height(request)));
+    shading_pipeline(context, frames, request.samples, true, raster_small);
   }
   if (mesh_normals && sizes.width > 0 && sizes.height > 0) {
     MeshNormalJob guess = mesh_normal_options(request);  // as write_mesh_normal_maps bakes, with the sizes
