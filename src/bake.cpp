@@ -315,6 +315,9 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     }
   }
   ScopedBakeRecord record(request);  // every file read from here on is noted and hashed
+  // Every output (and the depfile) finishes under a hidden name and is renamed into place at the end:
+  // a bake that fails or is cancelled after one of its outputs leaves the older files as they were.
+  ScopedCommit outputs;
   if (!request.solid_path.empty() || !request.volume_path.empty()) {
     std::vector<SolidTarget> targets;
     if (!request.solid_path.empty()) targets.push_back(SolidTarget::atlas);
@@ -598,13 +601,12 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
           "--mesh-out asked for; no normalTexture: glTF decodes tangent-space maps as unorm, +Y up, vertex "
           "bitangent, and this bake used other options";
     }
-    write_mesh_with_tangents(*scene, frames, request.mesh_out_path, texture ? &*texture : nullptr);
+    const std::uint64_t bytes = write_mesh_with_tangents(*scene, frames, request.mesh_out_path, texture ? &*texture : nullptr);
     write_mesh.seconds = seconds_since(t);
     OutputReport out;
     out.role = "mesh";
     out.path = request.mesh_out_path.string();
-    std::error_code ec;
-    out.bytes = std::filesystem::file_size(request.mesh_out_path, ec);
+    out.bytes = bytes;
     result.outputs.push_back(out);
   }
   if (active && (!shared || turn.owns_lock()))
@@ -752,8 +754,10 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
   for (OutputReport& o : result.outputs) o.record = record.written_record(o.path);
   for (const fs::path& f : record.files()) result.files_read.push_back(f.string());
   if (!request.depfile_path.empty()) write_depfile(request.depfile_path, output_paths(request), record.files());
+  report_progress("commit", 0.0);  // the last moment to cancel: nothing is replaced yet
+  outputs.commit();
   result.seconds = seconds_since(start);
-  if (progress) progress("done", 1.0);  // every output is written: too late to cancel (exit 130 means none was)
+  if (progress) progress("done", 1.0);  // every output is in place: too late to cancel (exit 130 means none was)
   return result;
 }
 

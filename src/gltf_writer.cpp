@@ -219,8 +219,8 @@ fs::path normal_texture_path(const fs::path& destination, const NormalTexture& t
   return destination.parent_path() / name;
 }
 
-void write_mesh_with_tangents(const Scene& scene, const std::vector<PrimitiveFrames>& frames,
-                              const fs::path& destination, const NormalTexture* normal_texture) {
+std::uint64_t write_mesh_with_tangents(const Scene& scene, const std::vector<PrimitiveFrames>& frames,
+                                       const fs::path& destination, const NormalTexture* normal_texture) {
   if (!scene.asset) fail(ErrorCode::internal, "", "the scene has no document to write");
   tinygltf::Model model = scene.asset->model;  // a copy: the scene stays as read
   if (model.buffers.empty()) model.buffers.emplace_back();
@@ -341,14 +341,16 @@ void write_mesh_with_tangents(const Scene& scene, const std::vector<PrimitiveFra
   OutputFile file(destination);
   file.write_at(0, text.data(), text.size());
   // PNG first: a reader that sees the new .gltf finds its image. Only a failure between the two renames
-  // (or a kill there) leaves the new PNG beside the old .gltf; a failure of the second removes it.
+  // (or a kill there) leaves the new PNG beside the old .gltf; a failure of the second removes it. In a
+  // ScopedCommit both renames wait for the scope, in this order, and a failure leaves the old files.
   if (sibling) sibling->commit();
   try {
     file.commit();
   } catch (const Failure&) {
-    if (sibling) fs::remove(sibling_path, ec);
+    if (sibling && !ScopedCommit::active()) fs::remove(sibling_path, ec);
     throw;
   }
+  return file.size();
 }
 
 }  // namespace kiln

@@ -35,10 +35,10 @@ struct NormalTexture {
 // material. A .glb embeds the PNG (a buffer view, mimeType image/png); a .gltf references a sibling
 // file, written completely before either file is renamed into place, the PNG first. Throws
 // Failure(ErrorCode::output), or ErrorCode::usage when the sibling's name is taken by an image of the
-// asset or is not a plain file name.
-void write_mesh_with_tangents(const Scene& scene, const std::vector<PrimitiveFrames>& frames,
-                              const std::filesystem::path& destination,
-                              const NormalTexture* normal_texture = nullptr);
+// asset or is not a plain file name. Returns the size of the .gltf or .glb in bytes.
+std::uint64_t write_mesh_with_tangents(const Scene& scene, const std::vector<PrimitiveFrames>& frames,
+                                       const std::filesystem::path& destination,
+                                       const NormalTexture* normal_texture = nullptr);
 
 // The sibling PNG a .gltf `destination` would reference: `texture.file_name` in its folder, or
 // "<stem>_normal.png" there.

@@ -32,7 +32,34 @@ fs::path temporary_name(const fs::path& destination) {
   return folder_of(destination) / ("." + destination.filename().string() + suffix);
 }
 
+thread_local ScopedCommit* active_commit = nullptr;
+
 }  // namespace
+
+ScopedCommit::ScopedCommit() : previous_(active_commit) { active_commit = this; }
+
+ScopedCommit::~ScopedCommit() {
+  active_commit = previous_;
+  for (const Finished& f : finished_) {
+    std::error_code ec;
+    fs::remove(f.hidden, ec);
+  }
+}
+
+bool ScopedCommit::active() { return active_commit != nullptr; }
+
+void ScopedCommit::commit() {
+  active_commit = previous_;  // files finished from here on are their own
+  std::vector<Finished> files = std::move(finished_);
+  finished_.clear();
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    if (std::rename(files[i].hidden.c_str(), files[i].destination.c_str()) == 0) continue;
+    const int error = errno;
+    finished_.assign(files.begin() + std::ptrdiff_t(i), files.end());  // removed by the destructor
+    fail(ErrorCode::output, files[i].destination.string(),
+         "cannot rename the finished file into place (" + errno_text(error) + ")");
+  }
+}
 
 void check_output_location(const fs::path& destination) {
   const std::string name = destination.string();
@@ -113,6 +140,12 @@ void OutputFile::commit() {
     fail(ErrorCode::output, name, "closing the finished file failed (" + errno_text(errno) + ")");
   }
   fd_ = -1;
+  if (active_commit) {  // renamed when the scope commits
+    active_commit->finished_.push_back({named_temporary_, destination_});
+    named_temporary_.clear();
+    committed_ = true;
+    return;
+  }
   if (std::rename(named_temporary_.c_str(), destination_.c_str()) != 0)
     fail(ErrorCode::output, name, "cannot rename the finished file into place (" + errno_text(errno) + ")");
   named_temporary_.clear();

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 namespace kiln {
 
@@ -20,7 +21,8 @@ class OutputFile {
 
   // Writes `size` bytes at `offset`; throws Failure(ErrorCode::output) on a short write.
   void write_at(std::uint64_t offset, const void* data, std::size_t size);
-  // Makes the file visible under its destination name, replacing any older file.
+  // Makes the file visible under its destination name, replacing any older file; inside a ScopedCommit,
+  // when the scope commits.
   void commit();
 
   const std::filesystem::path& destination() const { return destination_; }
@@ -34,6 +36,33 @@ class OutputFile {
   int fd_ = -1;
   std::uint64_t size_ = 0;
   bool committed_ = false;
+};
+
+// While one is in scope on a thread, OutputFile::commit() on that thread finishes its file under a
+// hidden name beside the destination and leaves the rename to the scope: commit() renames them all, in
+// the order they finished; a scope left without it (a failure, a cancel) removes them. So a bake with
+// several outputs replaces all of them or none (but for a kill between two of the last renames).
+// Scopes nest: an inner one holds its own files.
+class ScopedCommit {
+ public:
+  ScopedCommit();
+  ~ScopedCommit();  // without commit(): every file finished in the scope is removed
+  ScopedCommit(const ScopedCommit&) = delete;
+  ScopedCommit& operator=(const ScopedCommit&) = delete;
+
+  // Renames every file finished in the scope into place, in order. Throws Failure(ErrorCode::output)
+  // naming the file that could not be renamed (those before it are in place, those after removed).
+  void commit();
+  // Whether a scope is open on this thread (OutputFile::commit() leaves the rename to it).
+  static bool active();
+
+ private:
+  friend class OutputFile;
+  struct Finished {
+    std::filesystem::path hidden, destination;
+  };
+  std::vector<Finished> finished_;
+  ScopedCommit* previous_ = nullptr;
 };
 
 // Checks, before any work, that `destination` could be created: its folder exists, is a folder

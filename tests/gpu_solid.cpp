@@ -445,6 +445,39 @@ TEST_F(SolidTest, ObjectSpaceAndTransformPinThePattern) {
   EXPECT_LT(worst, 1e-5);
 }
 
+// A bake cancelled after its first output (the atlas) is finished replaces none of its outputs: the
+// files finish under hidden names and are renamed together at the end (ScopedCommit).
+TEST_F(SolidTest, ACancelledBakeReplacesNoneOfItsOutputs) {
+  test::TempDir dir;
+  const auto mesh = quad_at(dir, 0.5);
+  ASSERT_TRUE(write_file_atomically(dir / "s.exr", "old atlas"));
+  ASSERT_TRUE(write_file_atomically(dir / "v.exr", "old volume"));
+  const std::vector<std::string> before = dir.entries();
+  BakeRequest r;
+  r.mesh_path = mesh;
+  r.solid_path = dir / "s.exr";
+  r.volume_path = dir / "v.exr";
+  r.volume_resolution = {8, 8, 4};
+  r.output_width = r.output_height = 32;
+  bool atlas_done = false;
+  auto result = bake(r, [&](std::string_view stage, double) {
+    if (stage == "volume") atlas_done = true;  // the atlas stage ran (and wrote) before the volume's
+    return stage != "volume";
+  });
+  ASSERT_FALSE(result);
+  EXPECT_EQ(result.error().code, ErrorCode::cancelled);
+  EXPECT_TRUE(atlas_done);
+  EXPECT_EQ(dir.entries(), before);  // nothing new, no temporary left
+  EXPECT_EQ(test::read_file(dir / "s.exr"), "old atlas");
+  EXPECT_EQ(test::read_file(dir / "v.exr"), "old volume");
+  // Uncancelled, both are replaced.
+  auto done = bake(r);
+  ASSERT_TRUE(done) << done.error().describe();
+  EXPECT_EQ(dir.entries(), before);
+  EXPECT_NE(test::read_file(dir / "s.exr"), "old atlas");
+  EXPECT_NE(test::read_file(dir / "v.exr"), "old volume");
+}
+
 TEST_F(SolidTest, BakesAreDeterministic) {
   test::TempDir dir;
   const auto mesh = quad_at(dir, 123.25);

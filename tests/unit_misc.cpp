@@ -314,6 +314,44 @@ TEST(VulkanDrivers, SkippedOnlyWithoutRenderNodesAndNoChoiceMade) {
   }
 }
 
+// A ScopedCommit holds its files' renames: none is in place until commit(), all are after it, in order;
+// a scope left without commit() removes them and leaves the older files.
+TEST(ScopedCommit, AllOrNothing) {
+  test::TempDir dir;
+  ASSERT_TRUE(write_file_atomically(dir / "a.exr", "old a"));
+  ASSERT_TRUE(write_file_atomically(dir / "b.exr", "old b"));
+  {
+    ScopedCommit scope;
+    EXPECT_TRUE(ScopedCommit::active());
+    for (const char* name : {"a.exr", "b.exr"}) {
+      OutputFile f(dir / name);
+      f.write_at(0, "new", 3);
+      f.commit();
+      EXPECT_EQ(f.size(), 3u);
+    }
+    EXPECT_EQ(test::read_file(dir / "a.exr"), "old a");  // finished, not in place
+    EXPECT_EQ(test::read_file(dir / "b.exr"), "old b");
+    EXPECT_EQ(dir.entries().size(), 4u);  // the two hidden finished files beside them
+  }  // a failure: no commit()
+  EXPECT_FALSE(ScopedCommit::active());
+  EXPECT_EQ(dir.entries(), (std::vector<std::string>{"a.exr", "b.exr"}));
+  EXPECT_EQ(test::read_file(dir / "a.exr"), "old a");
+  EXPECT_EQ(test::read_file(dir / "b.exr"), "old b");
+  {
+    ScopedCommit scope;
+    for (const char* name : {"a.exr", "c.exr"}) {
+      OutputFile f(dir / name);
+      f.write_at(0, name, 5);
+      f.commit();
+    }
+    scope.commit();
+    EXPECT_FALSE(ScopedCommit::active());
+  }
+  EXPECT_EQ(dir.entries(), (std::vector<std::string>{"a.exr", "b.exr", "c.exr"}));
+  EXPECT_EQ(test::read_file(dir / "a.exr"), "a.exr");
+  EXPECT_EQ(test::read_file(dir / "c.exr"), "c.exr");
+}
+
 TEST(OutputFile, MissingFolderIsAnOutputError) {
   test::TempDir dir;
   try {
