@@ -34,30 +34,63 @@ fs::path temporary_name(const fs::path& destination) {
 
 thread_local ScopedCommit* active_commit = nullptr;
 
+// A finished file's data (`fd`: unnamed, or at `named_temporary` where the file system lacks
+// O_TMPFILE) made visible as `destination`: linked under a hidden name, closed, then renamed over the
+// destination in one step. Closes `fd` either way; a failure removes the hidden file.
+void place(int fd, const fs::path& named_temporary, const fs::path& destination) {
+  const std::string name = destination.string();
+  fs::path hidden = named_temporary;
+  auto give_up = [&](const std::string& what) {
+    const int error = errno;
+    if (fd >= 0) ::close(fd);
+    std::error_code ec;
+    if (!hidden.empty()) fs::remove(hidden, ec);
+    fail(ErrorCode::output, name, what + " (" + errno_text(error) + ")");
+  };
+  if (hidden.empty()) {
+    hidden = temporary_name(destination);
+    const std::string proc = "/proc/self/fd/" + std::to_string(fd);
+    if (::linkat(AT_FDCWD, proc.c_str(), AT_FDCWD, hidden.c_str(), AT_SYMLINK_FOLLOW) != 0) {
+      hidden.clear();
+      give_up("cannot link the finished file into its folder");
+    }
+  }
+  const int closed = ::close(fd);
+  fd = -1;
+  if (closed != 0) give_up("closing the finished file failed");
+  if (std::rename(hidden.c_str(), destination.c_str()) != 0) give_up("cannot rename the finished file into place");
+}
+
+// A finished file that will not be placed: its data dropped.
+void discard_finished(ScopedCommit::Finished& f) {
+  if (f.fd >= 0) ::close(f.fd);
+  f.fd = -1;
+  std::error_code ec;
+  if (!f.named_temporary.empty()) fs::remove(f.named_temporary, ec);
+}
+
 }  // namespace
 
 ScopedCommit::ScopedCommit() : previous_(active_commit) { active_commit = this; }
 
 ScopedCommit::~ScopedCommit() {
-  active_commit = previous_;
-  for (const Finished& f : finished_) {
-    std::error_code ec;
-    fs::remove(f.hidden, ec);
-  }
+  if (active_commit == this) active_commit = previous_;
+  for (Finished& f : finished_) discard_finished(f);
 }
 
 bool ScopedCommit::active() { return active_commit != nullptr; }
 
 void ScopedCommit::commit() {
-  active_commit = previous_;  // files finished from here on are their own
+  if (active_commit == this) active_commit = previous_;  // files finished from here on are their own
   std::vector<Finished> files = std::move(finished_);
   finished_.clear();
   for (std::size_t i = 0; i < files.size(); ++i) {
-    if (std::rename(files[i].hidden.c_str(), files[i].destination.c_str()) == 0) continue;
-    const int error = errno;
-    finished_.assign(files.begin() + std::ptrdiff_t(i), files.end());  // removed by the destructor
-    fail(ErrorCode::output, files[i].destination.string(),
-         "cannot rename the finished file into place (" + errno_text(error) + ")");
+    try {
+      place(files[i].fd, files[i].named_temporary, files[i].destination);
+    } catch (const Failure&) {
+      finished_.assign(files.begin() + std::ptrdiff_t(i + 1), files.end());  // discarded by the destructor
+      throw;
+    }
   }
 }
 
@@ -126,28 +159,16 @@ void OutputFile::write_at(std::uint64_t offset, const void* data, std::size_t si
 }
 
 void OutputFile::commit() {
-  const std::string name = destination_.string();
-  if (named_temporary_.empty()) {
-    // Link the unnamed file under a hidden name, then rename it over the destination in one step.
-    fs::path hidden = temporary_name(destination_);
-    std::string proc = "/proc/self/fd/" + std::to_string(fd_);
-    if (::linkat(AT_FDCWD, proc.c_str(), AT_FDCWD, hidden.c_str(), AT_SYMLINK_FOLLOW) != 0)
-      fail(ErrorCode::output, name, "cannot link the finished file into its folder (" + errno_text(errno) + ")");
-    named_temporary_ = hidden;
-  }
-  if (::close(fd_) != 0) {
+  if (active_commit) {  // placed when the scope commits; until then the data keeps no name
+    active_commit->finished_.push_back({fd_, named_temporary_, destination_});
     fd_ = -1;
-    fail(ErrorCode::output, name, "closing the finished file failed (" + errno_text(errno) + ")");
-  }
-  fd_ = -1;
-  if (active_commit) {  // renamed when the scope commits
-    active_commit->finished_.push_back({named_temporary_, destination_});
     named_temporary_.clear();
     committed_ = true;
     return;
   }
-  if (std::rename(named_temporary_.c_str(), destination_.c_str()) != 0)
-    fail(ErrorCode::output, name, "cannot rename the finished file into place (" + errno_text(errno) + ")");
+  const int fd = fd_;
+  fd_ = -1;
+  place(fd, named_temporary_, destination_);
   named_temporary_.clear();
   committed_ = true;
 }

@@ -38,11 +38,11 @@ class OutputFile {
   bool committed_ = false;
 };
 
-// While one is in scope on a thread, OutputFile::commit() on that thread finishes its file under a
-// hidden name beside the destination and leaves the rename to the scope: commit() renames them all, in
-// the order they finished; a scope left without it (a failure, a cancel) removes them. So a bake with
-// several outputs replaces all of them or none (but for a kill between two of the last renames).
-// Scopes nest: an inner one holds its own files.
+// While one is in scope on a thread, OutputFile::commit() on that thread leaves its finished file to the
+// scope, still unnamed: commit() puts them all in place, in the order they finished; a scope left without
+// it (a failure, a cancel) drops them. So a bake with several outputs replaces all of them or none (but
+// for a kill between two of the final renames), and a killed process leaves no file behind. Scopes nest:
+// an inner one holds its own files.
 class ScopedCommit {
  public:
   ScopedCommit();
@@ -50,17 +50,20 @@ class ScopedCommit {
   ScopedCommit(const ScopedCommit&) = delete;
   ScopedCommit& operator=(const ScopedCommit&) = delete;
 
-  // Renames every file finished in the scope into place, in order. Throws Failure(ErrorCode::output)
-  // naming the file that could not be renamed (those before it are in place, those after removed).
+  // Puts every file finished in the scope in place, in order. Throws Failure(ErrorCode::output) naming
+  // the file that could not be placed (those before it are in place, those after dropped).
   void commit();
   // Whether a scope is open on this thread (OutputFile::commit() leaves the rename to it).
   static bool active();
 
+  struct Finished {
+    int fd = -1;                              // the data (unnamed: O_TMPFILE)
+    std::filesystem::path named_temporary;    // or where it is, without O_TMPFILE
+    std::filesystem::path destination;
+  };
+
  private:
   friend class OutputFile;
-  struct Finished {
-    std::filesystem::path hidden, destination;
-  };
   std::vector<Finished> finished_;
   ScopedCommit* previous_ = nullptr;
 };

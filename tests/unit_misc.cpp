@@ -331,7 +331,7 @@ TEST(ScopedCommit, AllOrNothing) {
     }
     EXPECT_EQ(test::read_file(dir / "a.exr"), "old a");  // finished, not in place
     EXPECT_EQ(test::read_file(dir / "b.exr"), "old b");
-    EXPECT_EQ(dir.entries().size(), 4u);  // the two hidden finished files beside them
+    EXPECT_EQ(dir.entries().size(), 2u);  // finished files have no name until the scope commits
   }  // a failure: no commit()
   EXPECT_FALSE(ScopedCommit::active());
   EXPECT_EQ(dir.entries(), (std::vector<std::string>{"a.exr", "b.exr"}));
