@@ -262,7 +262,10 @@ class ExrImageReader final : public ImageReader {
     std::vector<char> ok(static_cast<std::size_t>(batch));
     for (int c0 = first_chunk; c0 < end_chunk; c0 += batch) {
       const int count = std::min(batch, end_chunk - c0);
-      for (int k = 0; k < count; ++k) {  // the file is read here, in order
+      // The previous call's last block, when this call starts in it: decompressed then, copied now.
+      const bool carried = c0 == first_chunk && carry_chunk_ == c0;
+      if (carried) std::memcpy(lines.data(), carry_.data(), chunk_bytes);
+      for (int k = carried ? 1 : 0; k < count; ++k) {  // the file is read here, in order
         const int chunk_y = (c0 + k) * chunk_lines_;
         const char* data = nullptr;
         int size = 0;
@@ -278,14 +281,20 @@ class ExrImageReader final : public ImageReader {
       run_on_threads(used, [&](std::size_t t) {
         Unzipper& u = *unzippers_[t];
         for (std::size_t k = t; k < std::size_t(count); k += used)
-          ok[k] = zip_unpack(u.decompressor, stored[k].data(), stored[k].size(), u.scratch.data(),
-                             lines.data() + k * chunk_bytes, sizes[k]);
+          ok[k] = (carried && k == 0) || zip_unpack(u.decompressor, stored[k].data(), stored[k].size(), u.scratch.data(),
+                                                    lines.data() + k * chunk_bytes, sizes[k]);
       });
       for (int k = 0; k < count; ++k)
         if (!ok[std::size_t(k)])
           throw std::runtime_error("line block " + std::to_string((c0 + k) * chunk_lines_) + " does not decompress");
       const int line_first = std::max(y0, c0 * chunk_lines_);
       const int line_end = std::min(y0 + rows, (c0 + count) * chunk_lines_);
+      if (c0 + count == end_chunk && line_end < std::min(header_.height, end_chunk * chunk_lines_)) {
+        // This call ends inside its last block: a banded caller's next call starts there.
+        carry_.assign(lines.begin() + std::ptrdiff_t(std::size_t(count - 1) * chunk_bytes),
+                      lines.begin() + std::ptrdiff_t(std::size_t(count) * chunk_bytes));
+        carry_chunk_ = end_chunk - 1;
+      }
       for (int y = line_first; y < line_end; ++y) {
         const unsigned char* line = lines.data() + std::size_t(y - c0 * chunk_lines_) * line_bytes_;
         float* row = out + std::size_t(y - y0) * width * n;
@@ -322,6 +331,10 @@ class ExrImageReader final : public ImageReader {
   std::vector<std::unique_ptr<Unzipper>> unzippers_;
   std::vector<std::vector<char>> zip_stored_;  // a batch's line blocks as the file stores them
   std::vector<unsigned char> zip_lines_;       // the batch's lines decompressed
+  // The last line block of a call that ended inside it, decompressed (a banded caller's next call
+  // starts in it), and its index; -1: none.
+  std::vector<unsigned char> carry_;
+  int carry_chunk_ = -1;
 };
 
 }  // namespace

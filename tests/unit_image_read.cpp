@@ -282,6 +282,17 @@ void expect_same_as_oiio(const fs::path& path, const std::string& format) {
   for (std::size_t t = 0; t < std::size_t(h.width) * std::size_t(h.height); ++t)
     for (int c = first; c < last; ++c) expected.push_back(all[t * std::size_t(n) + std::size_t(c)]);
   expect_bitwise_equal(part, expected, "channels in bands");
+  // Then from the same EXR reader (a zip file's reader keeps the block a call ended in): rows out of
+  // order, one channel. (PNG readers take rows in order only.)
+  if (format != "openexr") return;
+  for (int y0 : {std::min(5, h.height - 1), 0, h.height / 2}) {
+    const int rows = std::min(19, h.height - y0);
+    std::vector<float> again(std::size_t(rows) * std::size_t(h.width)), want;
+    banded->read_rows(y0, rows, 0, 1, again.data());
+    for (std::size_t t = std::size_t(y0) * std::size_t(h.width); t < std::size_t(y0 + rows) * std::size_t(h.width); ++t)
+      want.push_back(all[t * std::size_t(n)]);
+    expect_bitwise_equal(again, want, "rows " + std::to_string(y0) + ".. of channel 0");
+  }
 }
 
 std::string error_of(const std::function<void()>& body) {
