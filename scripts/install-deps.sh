@@ -13,7 +13,7 @@ packages=(
   libcli11-dev nlohmann-json3-dev libgtest-dev libxxhash-dev libtomlplusplus-dev libdeflate-dev
   openimageio-tools
 )
-[ "${1:-}" = "--bench" ] && packages+=(python3 python3-matplotlib)
+[ "${1:-}" = "--bench" ] && packages+=(python3 python3-matplotlib valgrind)
 
 # The Khronos glTF-Validator (npm) checks the meshes kiln writes; Node.js from Debian when none is here.
 command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
