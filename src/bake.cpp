@@ -315,8 +315,8 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     }
   }
   ScopedBakeRecord record(request);  // every file read from here on is noted and hashed
-  // Every output (and the depfile) finishes under a hidden name and is renamed into place at the end:
-  // a bake that fails or is cancelled after one of its outputs leaves the older files as they were.
+  // Every output (and the depfile) stays an unnamed file until the end, when all are put in place
+  // together: a bake that fails or is cancelled after one of its outputs leaves the older files as they were.
   ScopedCommit outputs;
   if (!request.solid_path.empty() || !request.volume_path.empty()) {
     std::vector<SolidTarget> targets;
@@ -601,7 +601,8 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
           "--mesh-out asked for; no normalTexture: glTF decodes tangent-space maps as unorm, +Y up, vertex "
           "bitangent, and this bake used other options";
     }
-    const std::uint64_t bytes = write_mesh_with_tangents(*scene, frames, request.mesh_out_path, texture ? &*texture : nullptr);
+    const std::uint64_t bytes =
+        write_mesh_with_tangents(*scene, frames, request.mesh_out_path, texture ? &*texture : nullptr);
     write_mesh.seconds = seconds_since(t);
     OutputReport out;
     out.role = "mesh";

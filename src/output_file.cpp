@@ -40,25 +40,24 @@ thread_local ScopedCommit* active_commit = nullptr;
 void place(int fd, const fs::path& named_temporary, const fs::path& destination) {
   const std::string name = destination.string();
   fs::path hidden = named_temporary;
-  auto give_up = [&](const std::string& what) {
-    const int error = errno;
+  auto give_up = [&](const std::string& what, int error) {
     if (fd >= 0) ::close(fd);
     std::error_code ec;
     if (!hidden.empty()) fs::remove(hidden, ec);
     fail(ErrorCode::output, name, what + " (" + errno_text(error) + ")");
   };
   if (hidden.empty()) {
-    hidden = temporary_name(destination);
+    const fs::path linked = temporary_name(destination);
     const std::string proc = "/proc/self/fd/" + std::to_string(fd);
-    if (::linkat(AT_FDCWD, proc.c_str(), AT_FDCWD, hidden.c_str(), AT_SYMLINK_FOLLOW) != 0) {
-      hidden.clear();
-      give_up("cannot link the finished file into its folder");
-    }
+    if (::linkat(AT_FDCWD, proc.c_str(), AT_FDCWD, linked.c_str(), AT_SYMLINK_FOLLOW) != 0)
+      give_up("cannot link the finished file into its folder", errno);
+    hidden = linked;
   }
   const int closed = ::close(fd);
+  const int close_error = errno;
   fd = -1;
-  if (closed != 0) give_up("closing the finished file failed");
-  if (std::rename(hidden.c_str(), destination.c_str()) != 0) give_up("cannot rename the finished file into place");
+  if (closed != 0) give_up("closing the finished file failed", close_error);
+  if (std::rename(hidden.c_str(), destination.c_str()) != 0) give_up("cannot rename the finished file into place", errno);
 }
 
 // A finished file that will not be placed: its data dropped.
