@@ -446,7 +446,7 @@ TEST_F(SolidTest, ObjectSpaceAndTransformPinThePattern) {
 }
 
 // A bake cancelled after its first output (the atlas) is finished replaces none of its outputs: the
-// files finish under hidden names and are renamed together at the end (ScopedCommit).
+// finished files stay unnamed until the bake's end, when all are put in place (ScopedCommit).
 TEST_F(SolidTest, ACancelledBakeReplacesNoneOfItsOutputs) {
   test::TempDir dir;
   const auto mesh = quad_at(dir, 0.5);
