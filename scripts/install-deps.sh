@@ -2,7 +2,8 @@
 # Installs the Debian 12 packages kiln needs that are not installed yet (apt-get; sudo when not root).
 # Every dependency is a Debian package; nothing is downloaded from elsewhere.
 #   scripts/install-deps.sh          what building, testing and baking need
-#   scripts/install-deps.sh --bench  also what `kiln bench` draws its Pareto plots with (matplotlib)
+#   scripts/install-deps.sh --bench  also what `kiln bench` draws its Pareto plots with (matplotlib) and
+#                                    what bench/instructions.sh counts with (valgrind)
 set -euo pipefail
 
 packages=(
