@@ -60,12 +60,16 @@ void place(int fd, const fs::path& named_temporary, const fs::path& destination)
   if (std::rename(hidden.c_str(), destination.c_str()) != 0) give_up("cannot rename the finished file into place", errno);
 }
 
-// A finished file that will not be placed: its data dropped.
-void discard_finished(ScopedCommit::Finished& f) {
-  if (f.fd >= 0) ::close(f.fd);
-  f.fd = -1;
-  std::error_code ec;
-  if (!f.named_temporary.empty()) fs::remove(f.named_temporary, ec);
+// A file's data that will not be placed, dropped: its descriptor closed (an unnamed file vanishes), its
+// named temporary (without O_TMPFILE) removed.
+void drop(int& fd, fs::path& named_temporary) {
+  if (fd >= 0) ::close(fd);
+  fd = -1;
+  if (!named_temporary.empty()) {
+    std::error_code ec;
+    fs::remove(named_temporary, ec);
+    named_temporary.clear();
+  }
 }
 
 }  // namespace
@@ -74,7 +78,7 @@ ScopedCommit::ScopedCommit() : previous_(active_commit) { active_commit = this; 
 
 ScopedCommit::~ScopedCommit() {
   if (active_commit == this) active_commit = previous_;
-  for (Finished& f : finished_) discard_finished(f);
+  for (Finished& f : finished_) drop(f.fd, f.named_temporary);
 }
 
 bool ScopedCommit::active() { return active_commit != nullptr; }
@@ -132,15 +136,7 @@ OutputFile::~OutputFile() {
   if (!committed_) discard();
 }
 
-void OutputFile::discard() {
-  if (fd_ >= 0) ::close(fd_);
-  fd_ = -1;
-  if (!named_temporary_.empty()) {
-    std::error_code ec;
-    fs::remove(named_temporary_, ec);
-    named_temporary_.clear();
-  }
-}
+void OutputFile::discard() { drop(fd_, named_temporary_); }
 
 void OutputFile::write_at(std::uint64_t offset, const void* data, std::size_t size) {
   const char* bytes = static_cast<const char*>(data);

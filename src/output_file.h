@@ -46,7 +46,7 @@ class OutputFile {
 class ScopedCommit {
  public:
   ScopedCommit();
-  ~ScopedCommit();  // without commit(): every file finished in the scope is removed
+  ~ScopedCommit();  // without commit(): every file finished in the scope is dropped
   ScopedCommit(const ScopedCommit&) = delete;
   ScopedCommit& operator=(const ScopedCommit&) = delete;
 
