@@ -471,8 +471,9 @@ int main(int argc, char** argv) {
                  kiln::Compression::dwaa, kiln::Compression::dwab}, "EXR compression")
       ->group("Outputs");
   bake->add_option("--zip-level", request.zip_level,
-                   "deflate level of zip and zips EXR compression (libdeflate): 1 fastest (a 4096^2 half map: "
-                   "0.26 s against 0.31 s, 4 % larger) .. 9 smallest (4.2 s, 13 % smaller); docs/cli.md")
+                   "deflate level of zip and zips EXR compression (libdeflate): 1 fastest, about the size of "
+                   "OpenEXR's own default (a 4096^2 half map: 0.23 s) .. 4 (0.42 s, 3 % smaller) .. 9 smallest "
+                   "(5.5 s, 15 % smaller); docs/cli.md")
       ->check(CLI::Range(1, 9))
       ->capture_default_str()
       ->group("Outputs");

@@ -123,7 +123,7 @@ struct BakeRequest {
   int output_height = 0;                     //   the derivatives bilinearly at each texel centre
   PixelFormat format = PixelFormat::half;
   Compression compression = Compression::zip;
-  int zip_level = 4;  // zlib level of zip and zips EXR compression: 1 fastest .. 9 smallest (OpenEXR's 4)
+  int zip_level = 1;  // deflate level of zip and zips EXR compression: 1 fastest .. 9 smallest (docs/cli.md)
 
   // The bake.
   float height_scale = 0.05f;   // world units per unit of h (the unit quad is 1 wide); range (-1e6, 1e6)
