@@ -5,6 +5,7 @@
 // tangent frame an engine decodes with and in the primitive's own coordinates; per texel the
 // normalized mean of the covered samples, rounded as the file stores it, with its error figures.
 #extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
 
 #include "layouts.h"
 #include "mesh_normal_layout.h"
@@ -97,7 +98,9 @@ void main() {
   // (9 loads where the samples' bilinear lookups would make 4 S^2).
   vec4 around[9];
   bool loaded_around = false;
-  for (int q = 0; q < SAMPLES; ++q) {
+  // Unrolled: a pass reading the owner map indexes no array with q, and NIR would keep the loop
+  // (3x the instructions: docs/benchmarks.md, "Instructions are not time here").
+  [[unroll]] for (int q = 0; q < SAMPLES; ++q) {
     int tri = sample_owner(index, q);
     if (tri < 0) continue;
     if (tri != loaded) {

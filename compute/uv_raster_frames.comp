@@ -3,6 +3,7 @@
 // (uv_raster.comp), the mean world position, the normalized mean shading normal and tangent, and the
 // covered fraction of its samples (docs/conventions.md, "UV rasterization and frames").
 #extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
 
 #include "layouts.h"
 #include "common/shading_pass.glsl"
@@ -34,7 +35,9 @@ void main() {
   float abs_inverse_area;  // |1 / 2A| (owner_barycentrics)
   vec3 P0, P1, P2, N0, N1, N2;
   vec4 T0, T1, T2;
-  for (int q = 0; q < SAMPLES; ++q) {
+  // Unrolled: a pass reading the owner map indexes no array with q, and NIR would keep the loop
+  // (3x the instructions: docs/benchmarks.md, "Instructions are not time here").
+  [[unroll]] for (int q = 0; q < SAMPLES; ++q) {
     int tri = sample_owner(index, q);
     if (tri < 0) continue;
     if (tri != loaded) {
