@@ -99,7 +99,7 @@ void main() {
   vec4 around[9];
   bool loaded_around = false;
   // Unrolled: a pass reading the owner map indexes no array with q, and NIR would keep the loop
-  // (3x the instructions: docs/benchmarks.md, "Instructions are not time here").
+  // (3x the instructions: docs/benchmarks.md, "Deflate level 1 by default; the walk is cheap in time").
   [[unroll]] for (int q = 0; q < SAMPLES; ++q) {
     int tri = sample_owner(index, q);
     if (tri < 0) continue;

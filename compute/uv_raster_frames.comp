@@ -36,7 +36,7 @@ void main() {
   vec3 P0, P1, P2, N0, N1, N2;
   vec4 T0, T1, T2;
   // Unrolled: a pass reading the owner map indexes no array with q, and NIR would keep the loop
-  // (3x the instructions: docs/benchmarks.md, "Instructions are not time here").
+  // (3x the instructions: docs/benchmarks.md, "Deflate level 1 by default; the walk is cheap in time").
   [[unroll]] for (int q = 0; q < SAMPLES; ++q) {
     int tri = sample_owner(index, q);
     if (tri < 0) continue;
