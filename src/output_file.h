@@ -56,14 +56,13 @@ class ScopedCommit {
   // Whether a scope is open on this thread (OutputFile::commit() leaves the rename to it).
   static bool active();
 
+ private:
+  friend class OutputFile;
   struct Finished {
     int fd = -1;                              // the data (unnamed: O_TMPFILE)
     std::filesystem::path named_temporary;    // or where it is, without O_TMPFILE
     std::filesystem::path destination;
   };
-
- private:
-  friend class OutputFile;
   std::vector<Finished> finished_;
   ScopedCommit* previous_ = nullptr;
 };
