@@ -45,12 +45,14 @@
 // The atlas pass's output: 1 + channels floats a texel (KILN_SOLID_SPEC_CHANNELS: 1, 3 or 4), exactly
 // the texel of the map and of the file: 0 the mask (covered fraction), then the mean over covered samples
 // of the output's channels (a scalar pattern without a table: its value). After the band's texels (the
-// pass's tail, at float band_rows * width * (1 + channels)), a check record of KILN_SOLID_CHECK_FLOATS
-// for each texel whose x and y are multiples of KILN_SOLID_CHECK_EVERY (the lattice the host checks
-// against its double-precision reference), record (y / E - ceil(band_y0 / E)) * ceil(width / E) + x / E
-// for E = KILN_SOLID_CHECK_EVERY:
-//   0-2 and 3-5: the first covered sample's point (the pattern's coordinates) as float hi + lo parts,
-//   6 1 when the texel has a covered sample (else 0, and the rest unset), 7-10 that sample's RGBA.
+// pass's tail, at float band_rows * width * (1 + channels) rounded up to a multiple of 4: src/uv_raster.h
+// shading_tail_start), a check record of KILN_SOLID_CHECK_FLOATS for each texel whose x and y are
+// multiples of KILN_SOLID_CHECK_EVERY (the lattice the host checks against its double-precision
+// reference), record (y / E - ceil(band_y0 / E)) * ceil(width / E) + x / E for E = KILN_SOLID_CHECK_EVERY,
+// three vec4s:
+//   0-2 and 4-6: the first covered sample's point (the pattern's coordinates) as float hi + lo parts,
+//   3 1 when the texel has a covered sample (else 0, and the rest unset), 7-10 that sample's output
+//   channels (only the first `channels` written), 11 unused.
 // Every texel of a dispatched tile writes its value (and, on the lattice, its record); the host reads
 // only those.
 #define KILN_SOLID_CHECK_EVERY 7

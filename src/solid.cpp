@@ -609,9 +609,11 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
     const float* row = span.tail + lattice_row * records_per_row * KILN_SOLID_CHECK_FLOATS;
     for (int x = (span.x0 + stride - 1) / stride * stride; x < span.x0 + span.count; x += stride) {
       const float* t = row + std::size_t(x / E) * KILN_SOLID_CHECK_FLOATS;
-      if (!(t[6] > 0.0f)) continue;
-      result.checks.push_back({{double(t[0]) + double(t[3]), double(t[1]) + double(t[4]), double(t[2]) + double(t[5])},
-                               {t[7], t[8], t[9], t[10]}});
+      if (!(t[3] > 0.0f)) continue;
+      const std::size_t channels = std::size_t(solid.channels);  // the record holds only these (t[7]...)
+      std::array<float, 4> value{};
+      std::copy_n(t + 7, channels, value.begin());
+      result.checks.push_back({{double(t[0]) + double(t[4]), double(t[1]) + double(t[5]), double(t[2]) + double(t[6])}, value});
     }
   };
 

@@ -374,8 +374,8 @@ class Rasterizer {
   void pad(std::vector<FrameMap>& maps);
   // The floats of `pass`'s output buffer for a band of `rows` rows: its texels, then its tail.
   std::size_t output_floats(const ShadingPass& pass, int rows) const {
-    return std::size_t(rows) * std::size_t(o_.width) * std::size_t(pass.output_floats) +
-           (pass.tail_floats ? pass.tail_floats(rows) : 0);
+    const std::size_t texels = std::size_t(rows) * std::size_t(o_.width) * std::size_t(pass.output_floats);
+    return pass.tail_floats ? shading_tail_start(texels) + pass.tail_floats(rows) : texels;
   }
   // The first and last sample coordinate (1/768 texel) of texels [t0, t1) along an axis
   // (shading_pass.glsl's sample_point).
@@ -654,7 +654,7 @@ void Rasterizer::finish(RasterSlot& s, std::vector<FrameMap>& maps) {
     TexelSpan span;
     span.band_y0 = s.y0;
     span.band_rows = rows;
-    span.tail = passes_[k].tail_floats ? band + std::size_t(rows) * W * floats : nullptr;
+    span.tail = passes_[k].tail_floats ? band + shading_tail_start(std::size_t(rows) * W * floats) : nullptr;
     for (const TileEntry& e : s.entries)
       for (int y = e.y0; y < e.y0 + e.height; ++y) {
         const float* from = band + (std::size_t(y - s.y0) * W + std::size_t(e.x0)) * floats;

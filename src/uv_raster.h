@@ -116,6 +116,11 @@ enum class MapCode : std::uint8_t { half, integer };
 // The floats of a map texel that keeps `kept` values: one each, or with codes two to a float.
 constexpr int map_texel_floats(int kept, bool codes) { return codes ? (kept + 1) / 2 : kept; }
 
+// Where a shading pass's tail starts in its output (ShadingPass::tail_floats): after the band's
+// `texel_floats` floats of texels, rounded up to a multiple of 4 (a vec4; compute/common/solid_atlas_main.glsl
+// rounds alike).
+constexpr std::size_t shading_tail_start(std::size_t texel_floats) { return (texel_floats + 3) / 4 * 4; }
+
 // A span of dispatched texels as a shading pass wrote them (ShadingPass::on_texels).
 struct TexelSpan {
   int y = 0, x0 = 0, count = 0;    // texels [x0, x0 + count) of image row y
@@ -164,7 +169,8 @@ struct ShadingPass {
   std::vector<float> background;
   // Optional floats after the band's texels in its output buffer, for a band of `rows` rows: data the
   // pass writes for a few texels only (on a lattice, say), which reaches only `on_texels`. The shader
-  // finds it at float p.band_rows * p.width * output_floats of its output. Empty: none.
+  // finds it at float shading_tail_start(p.band_rows * p.width * output_floats) of its output (a 16-byte
+  // boundary, so that it may store vec4s there). Empty: none.
   std::function<std::size_t(int rows)> tail_floats;
   // Called, when set, with the full output of every dispatched texel span before padding, bands in
   // increasing order, from the calling thread: for statistics of covered texels without keeping them.

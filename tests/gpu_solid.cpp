@@ -367,53 +367,66 @@ TEST_F(SolidTest, AtlasSamplesAverageThePattern) {
 }
 
 // The device's check records (a lattice of every KILN_SOLID_CHECK_EVERY-th texel, in a tail after each
-// band's texels) reach the CPU check whole: every lattice texel once, at its own point, whatever rows the
-// bands start at; and the bands change no texel.
+// band's texels, at a 16-byte boundary) reach the CPU check whole: every lattice texel once, at its own
+// point, whatever rows the bands start at, for texels of 2, 4 and 5 floats (1, 3 and 4 channels) and an
+// odd width (so that a band's texels end off the boundary); and the bands change no texel.
 TEST_F(SolidTest, AtlasCheckCoversTheLatticeInEveryBand) {
   test::TempDir dir;
   const Scene scene = load_scene(quad_at(dir, 1e3), {});
-  SolidOptions o;
-  o.pattern = "marble";
-  o.colors = "marble";  // three channels
-  o.frequency = 4;
-  const ResolvedSolid s = resolve_solid(o, {});
-  ASSERT_EQ(s.channels, 3);
-  const int W = 64, H = 50;
-  const std::size_t lattice = std::size_t((W + 6) / 7) * std::size_t((H + 6) / 7);
-  TexelVector one_band;
-  for (const std::int64_t band_texels : {std::int64_t(0), std::int64_t(W) * 10, std::int64_t(W) * 3}) {
-    SolidAtlasJob job;
-    job.scene = &scene;
-    job.solid = &s;
-    job.width = W;
-    job.height = H;
-    job.padding = 0;
-    job.max_band_texels = band_texels;
-    const SolidAtlasResult r = bake_solid_atlas(*context_, job);
-    ASSERT_EQ(r.map.floats_per_texel, 4);
-    ASSERT_EQ(r.checks.size(), lattice) << "bands of " << band_texels / W << " rows";
-    std::vector<int> seen(std::size_t(W) * H, 0);
-    for (const SolidCheckPoint& c : r.checks) {
-      // The texel whose centre the point is: the anchor in double plus float offsets along the edges,
-      // within 1e-6 of it (a texel is 1/64).
-      const int i = int(std::lround((c.point.x - 1e3) * W - 0.5)), j = int(std::lround((1e3 + 1 - c.point.y) * H - 0.5));
-      ASSERT_TRUE(i >= 0 && i < W && j >= 0 && j < H);
-      EXPECT_NEAR(c.point.x, 1e3 + (i + 0.5) / W, 1e-6);
-      EXPECT_NEAR(c.point.y, 1e3 + 1 - (j + 0.5) / H, 1e-6);
-      EXPECT_TRUE(i % 7 == 0 && j % 7 == 0) << "texel " << i << "," << j << " is not on the lattice";
-      EXPECT_EQ(++seen[std::size_t(j) * W + std::size_t(i)], 1) << "texel " << i << "," << j << " twice";
-      const float* t = r.map.texels.data() + (std::size_t(j) * W + std::size_t(i)) * 4;
-      for (int k = 0; k < 3; ++k) EXPECT_EQ(c.value[std::size_t(k)], t[1 + k]) << "texel " << i << "," << j;
-    }
-    const std::optional<OutputReport::ValueError> error = solid_atlas_error(s, r);
-    ASSERT_TRUE(error.has_value());
-    EXPECT_EQ(error->count, 3 * lattice);
-    EXPECT_LT(error->max_abs, 2e-3);
-    if (band_texels == 0) {
-      one_band = r.map.texels;
-    } else {
-      ASSERT_EQ(r.map.texels.size(), one_band.size());
-      EXPECT_EQ(std::memcmp(r.map.texels.data(), one_band.data(), one_band.size() * sizeof(float)), 0);
+  const auto rgba_file = dir.path() / "rgba_table.txt";
+  std::ofstream(rgba_file) << "0.0 1 0 0 0\n0.25 0 1 0 0.5\n1.0 0 0 1 1\n";
+  struct Case {
+    const char* pattern;
+    std::string colors;
+    int channels, width;
+  };
+  for (const Case& k : {Case{"marble", "marble", 3, 64}, Case{"turbulence", "", 1, 61}, Case{"ramp", rgba_file.string(), 4, 61}}) {
+    SCOPED_TRACE(k.pattern);
+    SolidOptions o;
+    o.pattern = k.pattern;
+    o.colors = k.colors;
+    o.frequency = 4;
+    const ResolvedSolid s = resolve_solid(o, {});
+    ASSERT_EQ(s.channels, k.channels);
+    const int W = k.width, H = 50;
+    const std::size_t floats = 1 + std::size_t(k.channels);
+    const std::size_t lattice = std::size_t((W + 6) / 7) * std::size_t((H + 6) / 7);
+    TexelVector one_band;
+    for (const std::int64_t band_texels : {std::int64_t(0), std::int64_t(W) * 10, std::int64_t(W) * 3}) {
+      SolidAtlasJob job;
+      job.scene = &scene;
+      job.solid = &s;
+      job.width = W;
+      job.height = H;
+      job.padding = 0;
+      job.max_band_texels = band_texels;
+      const SolidAtlasResult r = bake_solid_atlas(*context_, job);
+      ASSERT_EQ(std::size_t(r.map.floats_per_texel), floats);
+      ASSERT_EQ(r.checks.size(), lattice) << "bands of " << band_texels / W << " rows";
+      std::vector<int> seen(std::size_t(W) * H, 0);
+      for (const SolidCheckPoint& c : r.checks) {
+        // The texel whose centre the point is: the anchor in double plus float offsets along the edges,
+        // within 1e-6 of it (a texel is 1/64).
+        const int i = int(std::lround((c.point.x - 1e3) * W - 0.5)), j = int(std::lround((1e3 + 1 - c.point.y) * H - 0.5));
+        ASSERT_TRUE(i >= 0 && i < W && j >= 0 && j < H);
+        EXPECT_NEAR(c.point.x, 1e3 + (i + 0.5) / W, 1e-6);
+        EXPECT_NEAR(c.point.y, 1e3 + 1 - (j + 0.5) / H, 1e-6);
+        EXPECT_TRUE(i % 7 == 0 && j % 7 == 0) << "texel " << i << "," << j << " is not on the lattice";
+        EXPECT_EQ(++seen[std::size_t(j) * W + std::size_t(i)], 1) << "texel " << i << "," << j << " twice";
+        const float* t = r.map.texels.data() + (std::size_t(j) * W + std::size_t(i)) * floats;
+        for (int ch = 0; ch < k.channels; ++ch)
+          EXPECT_EQ(c.value[std::size_t(ch)], t[1 + ch]) << "texel " << i << "," << j << " channel " << ch;
+      }
+      const std::optional<OutputReport::ValueError> error = solid_atlas_error(s, r);
+      ASSERT_TRUE(error.has_value());
+      EXPECT_EQ(error->count, std::size_t(k.channels) * lattice);
+      EXPECT_LT(error->max_abs, 2e-3);
+      if (band_texels == 0) {
+        one_band = r.map.texels;
+      } else {
+        ASSERT_EQ(r.map.texels.size(), one_band.size());
+        EXPECT_EQ(std::memcmp(r.map.texels.data(), one_band.data(), one_band.size() * sizeof(float)), 0);
+      }
     }
   }
 }

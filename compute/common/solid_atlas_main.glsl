@@ -11,6 +11,11 @@
 #include "common/shading_pass.glsl"
 
 layout(set = 0, binding = KILN_SHADING_BINDING_OUTPUT, std430) writeonly buffer Solid { float solid[]; };
+// The same buffer as pairs and quads of floats. lavapipe stores a vector in one pass over a subgroup's
+// lanes and each scalar in a pass of its own, whether any lane is active or not (both sides of an `if`
+// run): so a texel of 2 or 4 floats is one store, and a check record 2 or 3.
+layout(set = 0, binding = KILN_SHADING_BINDING_OUTPUT, std430) writeonly buffer SolidPairs { vec2 solid_pairs[]; };
+layout(set = 0, binding = KILN_SHADING_BINDING_OUTPUT, std430) writeonly buffer SolidQuads { vec4 solid_quads[]; };
 layout(constant_id = KILN_SOLID_SPEC_CHANNELS) const int kiln_channels = 1;
 #define KILN_NOISE_TABLE extra
 #define KILN_SOLID_TABLE(k) imageLoad(extra, KILN_NOISE_TABLE_TEXELS + (k))
@@ -60,30 +65,27 @@ void main() {
   }
   float mask = float(covered) / float(SAMPLES);
   vec4 value = covered > 0 ? sum / float(covered) : vec4(0.0);
-  solid[out_index] = mask;
-  solid[out_index + 1] = value.x;
-  if (kiln_channels > 1) {
+  if (floats == 2) {
+    solid_pairs[index] = vec2(mask, value.x);
+  } else if (floats == 4) {
+    solid_quads[index] = vec4(mask, value.xyz);
+  } else {
+    solid[out_index] = mask;
+    solid[out_index + 1] = value.x;
     solid[out_index + 2] = value.y;
     solid[out_index + 3] = value.z;
+    solid[out_index + 4] = value.w;
   }
-  if (kiln_channels > 3) solid[out_index + 4] = value.w;
-  // The check record only where the host reads it (stores cost per access on lavapipe).
+  // The check record only where the host reads it (each store costs at every texel on lavapipe, hence
+  // vec4s), at the tail's 16-byte boundary (src/uv_raster.h shading_tail_start).
   const int E = KILN_SOLID_CHECK_EVERY;
   if (texel.x % E == 0 && texel.y % E == 0) {
     int lattice_row = texel.y / E - (p.band_y0 + E - 1) / E;  // in the band
-    int record = p.band_rows * p.width * floats +
-                 KILN_SOLID_CHECK_FLOATS * (lattice_row * ((p.width + E - 1) / E) + texel.x / E);
-    solid[record] = first_hi.x;
-    solid[record + 1] = first_hi.y;
-    solid[record + 2] = first_hi.z;
-    solid[record + 3] = first_lo.x;
-    solid[record + 4] = first_lo.y;
-    solid[record + 5] = first_lo.z;
-    solid[record + 6] = covered > 0 ? 1.0 : 0.0;
-    solid[record + 7] = first.x;
-    solid[record + 8] = first.y;
-    solid[record + 9] = first.z;
-    solid[record + 10] = first.w;
+    int tail_quads = (p.band_rows * p.width * floats + 3) / 4;
+    int record = tail_quads + (KILN_SOLID_CHECK_FLOATS / 4) * (lattice_row * ((p.width + E - 1) / E) + texel.x / E);
+    solid_quads[record] = vec4(first_hi, covered > 0 ? 1.0 : 0.0);
+    solid_quads[record + 1] = vec4(first_lo, first.x);
+    if (kiln_channels > 1) solid_quads[record + 2] = vec4(first.yzw, 0.0);
   }
 }
 
