@@ -3,7 +3,8 @@
 #   1. 6-octave marble samples/s: a 256^3 volume's device time (timestamps) -> samples per second
 #   2. a 256^3 6-octave marble volume, float uncompressed EXR: device seconds and whole process
 #   3. a 2048^2 atlas of 6-octave turbulence on a UV sphere vs Blender 3.4's Emit bake of a Noise Texture
-#      (detail 6), both float uncompressed EXR, whole processes (wall and CPU seconds)
+#      (detail 6), both float uncompressed EXR, whole processes (wall and CPU seconds), and the same atlas
+#      bake with the cheapest pattern (ramp): the floor under any pattern
 # Each kiln figure is the fastest of 3 runs after one that fills Mesa's shader cache (wall, CPU and
 # device time each their own minimum); Blender's the fastest of 2.
 #
@@ -24,7 +25,7 @@ while [[ $# -gt 0 ]]; do
     --no-blender) with_blender=0; shift ;;
     --out) out="$2"; shift 2 ;;
     --kiln) kiln="$2"; shift 2 ;;
-    -h|--help) sed -n '2,10p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,11p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "error: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -73,15 +74,24 @@ if [[ ! -f "$sphere" ]]; then
 fi
 # The fastest run by wall time, with its CPU time.
 fastest() { sort -g | head -n 1; }
-kilns=""
-for run in cold $(seq "$runs"); do
-  rm -f "$out/kiln_turbulence.exr"  # every timed run writes a new file, as Blender's below
-  t=$(timed "$kiln" bake --force --mesh "$sphere" --solid "$out/kiln_turbulence.exr" --pattern turbulence --frequency 4 \
-      --octaves 6 --size "$size" --format float --compression none --padding 0 --report "$out/atlas.json" --quiet)
-  [[ $run == cold ]] || kilns+="$t"$'\n'
-done
-tk=$(printf '%s' "$kilns" | fastest)
+# "WALL CPU" of the fastest of `runs` atlas bakes of pattern $1 (more options after it), after a cold one.
+atlas() {
+  local pattern="$1" kilns="" run t
+  shift
+  for run in cold $(seq "$runs"); do
+    rm -f "$out/kiln_$pattern.exr"  # every timed run writes a new file, as Blender's below
+    t=$(timed "$kiln" bake --force --mesh "$sphere" --solid "$out/kiln_$pattern.exr" --pattern "$pattern" "$@" \
+        --size "$size" --format float --compression none --padding 0 --report "$out/atlas.json" --quiet)
+    [[ $run == cold ]] || kilns+="$t"$'\n'
+  done
+  printf '%s' "$kilns" | fastest
+}
+tk=$(atlas turbulence --frequency 4 --octaves 6)
 echo "kiln atlas ${size}^2 turbulence, 6 octaves, float uncompressed EXR (fastest of $runs): $tk (wall CPU seconds)"
+# The same bake with the cheapest pattern (one multiply and a floor a sample): what the process, the
+# device, the raster and the write cost before any noise.
+tf=$(atlas ramp)
+echo "kiln atlas ${size}^2 ramp (the floor: the cheapest pattern), same options (fastest of $runs): $tf (wall CPU seconds)"
 if [[ $with_blender == 1 ]]; then
   blenders=""
   for run in 1 2; do
@@ -92,6 +102,7 @@ if [[ $with_blender == 1 ]]; then
   done
   tb=$(printf '%s' "$blenders" | fastest)
   echo "Blender 3.4 Emit bake of Noise Texture detail 6, ${size}^2, 1 sample, float uncompressed EXR (fastest of 2): $tb (wall CPU seconds)"
-  awk -v k="$tk" -v b="$tb" 'BEGIN { split(k, a, " "); split(b, c, " ");
-    printf "kiln is %.1fx faster (wall), %.1fx (CPU)\n", c[1] / a[1], c[2] / a[2] }'
+  awk -v k="$tk" -v b="$tb" -v f="$tf" 'BEGIN { split(k, a, " "); split(b, c, " "); split(f, r, " ");
+    printf "kiln is %.1fx faster (wall), %.1fx (CPU); 20x would be %.3f s wall, the ramp floor is %.1fx\n",
+           c[1] / a[1], c[2] / a[2], c[1] / 20, c[1] / r[1] }'
 fi
