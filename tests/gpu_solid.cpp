@@ -406,7 +406,7 @@ TEST_F(SolidTest, AtlasCheckCoversTheLatticeInEveryBand) {
       std::vector<int> seen(std::size_t(W) * H, 0);
       for (const SolidCheckPoint& c : r.checks) {
         // The texel whose centre the point is: the anchor in double plus float offsets along the edges,
-        // within 1e-6 of it (a texel is 1/64).
+        // within 1e-6 of it (a texel is 1/W).
         const int i = int(std::lround((c.point.x - 1e3) * W - 0.5)), j = int(std::lround((1e3 + 1 - c.point.y) * H - 0.5));
         ASSERT_TRUE(i >= 0 && i < W && j >= 0 && j < H);
         EXPECT_NEAR(c.point.x, 1e3 + (i + 0.5) / W, 1e-6);

@@ -11,9 +11,10 @@
 #include "common/shading_pass.glsl"
 
 layout(set = 0, binding = KILN_SHADING_BINDING_OUTPUT, std430) writeonly buffer Solid { float solid[]; };
-// The same buffer as pairs and quads of floats. lavapipe stores a vector in one pass over a subgroup's
-// lanes and each scalar in a pass of its own, whether any lane is active or not (both sides of an `if`
-// run): so a texel of 2 or 4 floats is one store, and a check record 2 or 3.
+// The same buffer as pairs and quads of floats (variables of one binding alias, all storage buffers, as
+// Vulkan allows). lavapipe stores a vector in one pass over a subgroup's lanes and each scalar in a pass
+// of its own, whether any lane is active or not (both sides of an `if` run): so a texel of 2 or 4 floats
+// is one store, and a check record 2 or 3 (docs/benchmarks.md, "A store is a pass over the lanes").
 layout(set = 0, binding = KILN_SHADING_BINDING_OUTPUT, std430) writeonly buffer SolidPairs { vec2 solid_pairs[]; };
 layout(set = 0, binding = KILN_SHADING_BINDING_OUTPUT, std430) writeonly buffer SolidQuads { vec4 solid_quads[]; };
 layout(constant_id = KILN_SOLID_SPEC_CHANNELS) const int kiln_channels = 1;
