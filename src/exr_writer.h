@@ -29,7 +29,7 @@ struct ExrLayout {
   std::vector<std::string> channels;  // e.g. {"R", "G", "B"}
   PixelFormat format = PixelFormat::half;
   Compression compression = Compression::zip;
-  int zip_level = 1;  // deflate level for zip and zips, 1..9 (libdeflate's; its 1 is about OpenEXR's zlib 4 in size)
+  int zip_level = kDefaultZipLevel;  // deflate level for zip and zips, 1..9 (libdeflate's)
   std::vector<ExrAttribute> attributes;  // kiln:* header attributes (docs/conventions.md)
   // zip and zips: about this many bytes of whole chunks are compressed at once (at least one chunk).
   std::size_t zip_batch_bytes = std::size_t(4) << 20;

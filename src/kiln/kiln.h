@@ -92,6 +92,10 @@ struct SolidOptions {
   std::array<double, 16> transform = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
 };
 
+// The default deflate level of zip and zips EXR compression (libdeflate's level 1 writes files about the
+// size of OpenEXR's own default, zlib level 4, in half the time of its level 4: docs/cli.md).
+inline constexpr int kDefaultZipLevel = 1;
+
 struct BakeRequest {
   // Inputs. A height map (exactly one of height_path / height_field) for normal maps; a mesh for
   // tangents (--mesh-out).
@@ -123,7 +127,7 @@ struct BakeRequest {
   int output_height = 0;                     //   the derivatives bilinearly at each texel centre
   PixelFormat format = PixelFormat::half;
   Compression compression = Compression::zip;
-  int zip_level = 1;  // deflate level of zip and zips EXR compression: 1 fastest .. 9 smallest (docs/cli.md)
+  int zip_level = kDefaultZipLevel;  // deflate level of zip and zips EXR compression: 1 fastest .. 9 smallest
 
   // The bake.
   float height_scale = 0.05f;   // world units per unit of h (the unit quad is 1 wide); range (-1e6, 1e6)
