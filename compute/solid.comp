@@ -2,6 +2,7 @@
 // solid: the solid-texture shading pass of a mesh's atlas with a built-in pattern
 // (common/solid_atlas_main.glsl; docs/conventions.md, "Solid textures").
 #extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
 
 #include "solid_layout.h"
 #include "common/solid_params.glsl"

@@ -9,11 +9,17 @@
 // (taken modulo 256, the noise's period) and r, rho in [0, 1); then octave i's coordinate is
 // 2^i S + Phi + (2^i r + rho), whose first two terms are integers (exact in int arithmetic modulo 256)
 // and whose last is small enough for float: its rounding, 2^(i - 24), is weighted by 2^-i.
+// The octave loop is unrolled (kiln_octaves is a specialization constant): each octave's table loads
+// depend only on the point, so the core can start the next octave's loads while this one's arithmetic
+// runs; in a loop an octave's ~500 instructions keep them out of reach of out-of-order execution. On
+// lavapipe the 2048² 6-octave turbulence atlas's device time x0.886, a marble atlas at --samples 4
+// x0.737; the pipeline's creation (NIR unrolls it) costs ~5 ms more (docs/benchmarks.md, "Octaves
+// unrolled").
 float kiln_turbulence_d(dvec3 p, double g) {
   vec3 r, rho;
   ivec3 s_cell = kiln_lattice(g * p, r), phase_cell = kiln_lattice(kiln_phase_d(), rho);
   float sum = 0.0, scale = 1.0, weight = 1.0;
-  for (int i = 1; i <= kiln_octaves; ++i) {
+  [[unroll]] for (int i = 1; i <= kiln_octaves; ++i) {
     scale *= 2.0;
     weight *= 0.5;
     vec3 t = scale * r + rho;
