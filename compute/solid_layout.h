@@ -25,6 +25,8 @@
 #define KILN_SOLID_SPEC_COLUMNS 17      // volume: 1: an invocation evaluates KILN_SOLID_COLUMN voxels along z
 #define KILN_SOLID_SPEC_BLOCK_OCTAVES 18 // volume columns: bit I - 1: octave I moves less than one cell over
                                         //   KILN_SOLID_COLUMN_BLOCK points (common/solid_pattern.glsl)
+#define KILN_SOLID_SPEC_WINDOW_OCTAVES 19 // volume columns: bit I - 1: octave I moves at most one cell a point
+                                         //   (and is no block octave): its gradients loaded once a block
 #define KILN_SOLID_SPEC_FREQUENCY 20    // f: 20 low word, 21 high word
 #define KILN_SOLID_SPEC_NOISE_FREQ 22   // g
 #define KILN_SOLID_SPEC_AMPLITUDE 24    // A
@@ -33,8 +35,9 @@
 #define KILN_SOLID_SPEC_STEP 46         // volume: the steps along i, j, k (46..51, 52..57, 58..63)
 
 // The pattern's table input (atlas: the extra input, binding KILN_SHADING_BINDING_EXTRA; volume:
-// binding 1), rgba32f texels: Perlin's permutation precomposed (common/noise.glsl: 512 pair texels, then
-// 256 x 256 quad texels, integers packed into their first channels), then the colour table: up to KILN_SOLID_MAX_COLORS entries, each two texels
+// binding 1), rgba32f texels: Perlin's permutation precomposed (common/noise.glsl: 512 pair texels, their
+// second channels the window words, then 256 x 256 quad texels, integers packed into their first
+// channels), then the colour table: up to KILN_SOLID_MAX_COLORS entries, each two texels
 // (position, 0, 0, 0), (r, g, b, a).
 #define KILN_NOISE_PAIRS 0
 #define KILN_NOISE_QUADS 512
@@ -77,10 +80,13 @@
 // invocation evaluates a column of up to KILN_SOLID_COLUMN voxels along z instead (Nx x Ny x
 // ceil(slices / 64)): they share each octave's lattice column (common/solid_pattern.glsl,
 // kiln_builtin_column), and an octave that moves less than one cell over KILN_SOLID_COLUMN_BLOCK voxels
-// (KILN_SOLID_SPEC_BLOCK_OCTAVES) blends its cell's layers once per block of that many voxels.
+// (KILN_SOLID_SPEC_BLOCK_OCTAVES) blends its cell's layers once per block of that many voxels; one that
+// moves at most a cell a voxel (KILN_SOLID_SPEC_WINDOW_OCTAVES) loads the gradients of the
+// KILN_SOLID_WINDOW_LAYERS layers a block can reach once per block.
 #define KILN_SOLID_VOLUME_GROUP 8
 #define KILN_SOLID_COLUMN 64
 #define KILN_SOLID_COLUMN_BLOCK 3
+#define KILN_SOLID_WINDOW_LAYERS (KILN_SOLID_COLUMN_BLOCK + 2)
 
 #ifdef __cplusplus
 namespace kiln::gpu {

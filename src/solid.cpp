@@ -345,8 +345,14 @@ std::vector<float> table_texels(const ResolvedSolid& s) {
     constexpr int renamed[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 0, 9, 1, 11};
     return renamed[hash & 15];
   };
-  for (int i = 0; i < 512; ++i)
+  // Channel y of the pair texels: the window word of i, G(p[i + k]) << 4 k for k < KILN_SOLID_WINDOW_LAYERS
+  // (20 bits: exact in float).
+  for (int i = 0; i < 512; ++i) {
     t[4 * std::size_t(KILN_NOISE_PAIRS + i)] = float(gradient(kPerm[i & 255]) + 16 * gradient(kPerm[(i + 1) & 255]));
+    int window = 0;
+    for (int k = 0; k < KILN_SOLID_WINDOW_LAYERS; ++k) window |= gradient(kPerm[(i + k) & 255]) << (4 * k);
+    t[4 * std::size_t(KILN_NOISE_PAIRS + i) + 1] = float(window);
+  }
   auto p2 = [](int x, int y) { return kPerm[(kPerm[x & 255] + y) & 255]; };  // p[p[x] + y], p doubled
   for (int x = 0; x < 256; ++x)
     for (int y = 0; y < 256; ++y) {
@@ -423,6 +429,17 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
         block_octaves |= 1u << (octave - 1);
   }
   constants.push_back({KILN_SOLID_SPEC_BLOCK_OCTAVES, block_octaves});
+  // The other octaves that move at most one cell a point: over a block, whose cells then lie within
+  // KILN_SOLID_COLUMN_BLOCK + 1 of its first (the points' rounding moves a cell boundary by far less than
+  // a cell), a window of KILN_SOLID_WINDOW_LAYERS layers' gradients holds every layer the block blends.
+  std::uint32_t window_octaves = 0;
+  if (columns) {
+    const double g = solid.pattern_id == KILN_PATTERN_MARBLE ? solid.options.noise_frequency : solid.options.frequency;
+    for (int octave = 1; octave <= solid.options.octaves; ++octave)
+      if (!(block_octaves & (1u << (octave - 1))) && std::ldexp(std::fabs(g * step_z.z), octave) <= 1.0)
+        window_octaves |= 1u << (octave - 1);
+  }
+  constants.push_back({KILN_SOLID_SPEC_WINDOW_OCTAVES, window_octaves});
   for (int a = 0; a < 3; ++a) {
     push_double(constants, KILN_SOLID_SPEC_ORIGIN + 2 * std::uint32_t(a), origin[a]);
     push_double(constants, KILN_SOLID_SPEC_STEP + 2 * std::uint32_t(a), step_x[a]);
@@ -464,6 +481,7 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
   stats.chunks = chunks;
   stats.columns = columns;
   stats.block_octaves = block_octaves;
+  stats.window_octaves = window_octaves;
   double device_seconds = 0.0;
   ValueErrorAccumulator error;
   const std::uint64_t total = std::uint64_t(nx) * std::uint64_t(ny) * std::uint64_t(nz);
@@ -820,7 +838,11 @@ SolidOutcome write_solid_volume(VulkanContext& context, const BakeRequest& reque
                    (stats.block_octaves ? " (" + std::to_string(std::popcount(stats.block_octaves)) +
                                               " octave(s) blended once per " + std::to_string(KILN_SOLID_COLUMN_BLOCK) +
                                               " voxels)"
-                                        : "");
+                                        : "") +
+                   (stats.window_octaves ? " (" + std::to_string(std::popcount(stats.window_octaves)) +
+                                               " octave(s) with gradients loaded once per " +
+                                               std::to_string(KILN_SOLID_COLUMN_BLOCK) + " voxels)"
+                                         : "");
   return outcome;
 }
 

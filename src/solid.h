@@ -94,6 +94,7 @@ struct SolidVolumeStats {
   int chunks = 0;
   bool columns = false;  // columns of KILN_SOLID_COLUMN voxels along z shared their lattice lookups
   std::uint32_t block_octaves = 0;  // of the columns, bit I - 1: octave I blended once a block of points
+  std::uint32_t window_octaves = 0;  // bit I - 1: octave I's gradients loaded once a block (blended a point)
   OutputReport::ValueError error;
 };
 

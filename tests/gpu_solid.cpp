@@ -244,8 +244,10 @@ TEST_F(SolidTest, VolumeFileLayoutSlicesStackedTopToBottom) {
 TEST_F(SolidTest, VolumeColumnsAgreeWithTheVoxelByVoxelPath) {
   // Turbulence and marble run down columns of up to 64 voxels along z (solid_layout.h): the same lattice
   // cells and gradients as voxel by voxel, the z-layers blended in another order (float rounding only);
-  // the coarse octaves blended once per block of voxels (common/solid_pattern.glsl). 150 slices: two
-  // whole columns and a short one; far from the origin too; z running backwards.
+  // the coarse octaves blended once per block of voxels, the next ones' gradients loaded once per block
+  // (common/solid_pattern.glsl). 150 slices: two whole columns and a short one; far from the origin
+  // too; z running backwards; z from 6.5 to 9.5, where marble's octave 5 (32 cells a unit, a window
+  // octave) wraps from cell 255 to 0 at z = 8.
   struct Case {
     const char* name;
     PatternParams k;
@@ -255,7 +257,7 @@ TEST_F(SolidTest, VolumeColumnsAgreeWithTheVoxelByVoxelPath) {
                         {"turbulence", {2.3, 1, 1, {0, 0, 0}, 7, true}}};
   for (const Case& c : cases) {
     const ResolvedSolid s = resolve(c.name, c.k);
-    for (double offset : {0.0, 1e6, -1.0}) {
+    for (double offset : {0.0, 1e6, -1.0, 6.5}) {
       std::array<double, 6> bounds = {offset, offset, offset, offset + 2, offset + 1.5, offset + 3};
       if (offset < 0) std::swap(bounds[2], bounds[5]);  // z from -1 + 3 down to -1
       SolidVolumeStats by_columns, by_voxels;
@@ -265,6 +267,8 @@ TEST_F(SolidTest, VolumeColumnsAgreeWithTheVoxelByVoxelPath) {
       EXPECT_FALSE(by_voxels.columns);
       // 2^I g |step z| 3 < 1: marble (g 1, step 0.02) octaves 1-4, turbulence (g 1.7, 2.3) 1-3 and 1-2.
       EXPECT_EQ(by_columns.block_octaves, c.k.f == 4 ? 0xfu : c.k.f < 2 ? 0x7u : 0x3u) << c.name;
+      // 2^I g |step z| <= 1 (and no block octave): marble 5, turbulence 4 (g 1.7) and 3-4 (g 2.3).
+      EXPECT_EQ(by_columns.window_octaves, c.k.f == 4 ? 0x10u : c.k.f < 2 ? 0x8u : 0xcu) << c.name;
       ASSERT_EQ(a.size(), b.size());
       double worst = 0;
       for (std::size_t i = 0; i < a.size(); ++i) worst = std::max(worst, double(std::fabs(a[i] - b[i])));

@@ -76,7 +76,13 @@ float kiln_builtin_pattern(dvec3 p) {
 // block, 2^I g |step z| KILN_SOLID_COLUMN_BLOCK < 1) blends once a block, the layers of the cell of the
 // block's last point; the points of the block lie in that cell or in the previous block's last point's
 // (the cells, computed alike for every point, are monotonic along the column), so each picks one of
-// the two. The other octaves blend at every point. The values are those of the blend at every point.
+// the two. An octave whose bit is set in kiln_window_octaves instead (it moves at most one cell a point,
+// 2^I g |step z| <= 1) blends at every point but loads once a block: the window words of the block's
+// lowest cell c (kiln_window: the gradient indices of layers c .. c + KILN_SOLID_WINDOW_LAYERS - 1, for
+// each of the column's four hashes) hold both layers of every cell the block's points reach (at most
+// KILN_SOLID_COLUMN_BLOCK cells above c; the float rounding of a point's z shifts a cell boundary by far
+// less than a cell). The other octaves blend and load at every point. The values are those of the
+// blend at every point.
 //
 // The per-octave state lives in arrays that the unrolled octave loops index by constants. (Writing
 // each octave out by a macro made the shader ~10x larger; lavapipe translates the whole SPIR-V at every
@@ -85,6 +91,10 @@ void kiln_column_store(int slice, float value);  // the including shader's: the 
 
 const int KILN_MAX_OCTAVES = 16;  // --octaves' range
 layout(constant_id = KILN_SOLID_SPEC_BLOCK_OCTAVES) const uint kiln_block_octaves = 0u;
+layout(constant_id = KILN_SOLID_SPEC_WINDOW_OCTAVES) const uint kiln_window_octaves = 0u;
+
+// The window word of pair texel i: G(p[i + k]) in bits 4 k .. 4 k + 3, k < KILN_SOLID_WINDOW_LAYERS.
+int kiln_window(int i) { return int(imageLoad(KILN_NOISE_TABLE, KILN_NOISE_PAIRS + i).y); }
 
 // The built-in pattern (turbulence or marble: the host asks for no other) at the points
 // (xy, base_z + (z_offset + k + 0.5) step_z) for k in [first, end), each handed to kiln_column_store(k).
@@ -101,6 +111,8 @@ void kiln_builtin_column(dvec2 xy, double base_z, double step_z, int z_offset, i
   KilnColumn column[KILN_MAX_OCTAVES];
   int current[KILN_MAX_OCTAVES];  // the z cell whose layers `layers` holds (-1: none yet)
   vec4 layers[KILN_MAX_OCTAVES], previous[KILN_MAX_OCTAVES];
+  ivec4 windows[KILN_MAX_OCTAVES];  // window octaves: the block's window words at AA AB BA BB
+  int window_base[KILN_MAX_OCTAVES];  //   and the z cell of their first layer
   float scale = 1.0;
   [[unroll]] for (int i = 1; i <= kiln_octaves; ++i) {
     scale *= 2.0;
@@ -115,6 +127,12 @@ void kiln_builtin_column(dvec2 xy, double base_z, double step_z, int z_offset, i
     int block_end = block == first ? first + 1 : min(block + KILN_SOLID_COLUMN_BLOCK, end);
     float r_last;
     int s_last = kiln_lattice(g * (base_z + (double(z_offset + block_end - 1) + 0.5LF) * step_z), r_last);
+    // A window octave's cells over the block lie in [c, c + KILN_SOLID_COLUMN_BLOCK] for the lowest, c:
+    // the first point's cell going up z, the last one's going down.
+    float r_base = r_last;
+    int s_base = s_last;
+    if (kiln_window_octaves != 0u && step_z > 0.0LF)
+      s_base = kiln_lattice(g * (base_z + (double(z_offset + block) + 0.5LF) * step_z), r_base);
     scale = 1.0;
     [[unroll]] for (int i = 1; i <= kiln_octaves; ++i) {
       scale *= 2.0;
@@ -124,6 +142,12 @@ void kiln_builtin_column(dvec2 xy, double base_z, double step_z, int z_offset, i
         previous[i - 1] = layers[i - 1];
         layers[i - 1] = kiln_column_layers(column[i - 1], c_z);
         current[i - 1] = c_z;
+      } else if ((kiln_window_octaves & (1u << (i - 1))) != 0u) {
+        float t_z = scale * r_base + rho.z;
+        int c_z = ((s_base << i) + phase_cell.z + int(floor(t_z))) & 255;
+        ivec4 h = column[i - 1].hashes + c_z;
+        windows[i - 1] = ivec4(kiln_window(h.x), kiln_window(h.y), kiln_window(h.z), kiln_window(h.w));
+        window_base[i - 1] = c_z;
       }
     }
     for (int slice = block; slice < block_end; ++slice) {
@@ -141,6 +165,12 @@ void kiln_builtin_column(dvec2 xy, double base_z, double step_z, int z_offset, i
         vec4 l;
         if ((kiln_block_octaves & (1u << (i - 1))) != 0u) {
           l = c_z == current[i - 1] ? layers[i - 1] : previous[i - 1];
+        } else if ((kiln_window_octaves & (1u << (i - 1))) != 0u) {
+          // Layers c_z and c_z + 1 are the window's k and k + 1, counted modulo 256 (the cells wrap;
+          // lavapipe takes a shift count modulo 32, which would hide a missing modulo, a GPU need not).
+          int k = 4 * ((c_z - window_base[i - 1]) & 255);
+          ivec4 w = windows[i - 1];
+          l = vec4(kiln_column_layer(column[i - 1], (w >> k) & 15), kiln_column_layer(column[i - 1], (w >> (k + 4)) & 15));
         } else {
           if (c_z != current[i - 1]) {
             layers[i - 1] = kiln_column_layers(column[i - 1], c_z);
