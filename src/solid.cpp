@@ -429,9 +429,9 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
         block_octaves |= 1u << (octave - 1);
   }
   constants.push_back({KILN_SOLID_SPEC_BLOCK_OCTAVES, block_octaves});
-  // The other octaves that move at most one cell a point: over a block, whose cells then lie within
-  // KILN_SOLID_COLUMN_BLOCK + 1 of its first (the points' rounding moves a cell boundary by far less than
-  // a cell), a window of KILN_SOLID_WINDOW_LAYERS layers' gradients holds every layer the block blends.
+  // The other octaves that move at most one cell a point: the cells of a block's points then lie within
+  // KILN_SOLID_COLUMN_BLOCK above the lowest (the points' rounding moves a cell boundary by far less than
+  // a cell), so a window of KILN_SOLID_WINDOW_LAYERS layers' gradients holds every layer the block blends.
   std::uint32_t window_octaves = 0;
   if (columns) {
     const double g = solid.pattern_id == KILN_PATTERN_MARBLE ? solid.options.noise_frequency : solid.options.frequency;

@@ -128,7 +128,8 @@ void kiln_builtin_column(dvec2 xy, double base_z, double step_z, int z_offset, i
     float r_last;
     int s_last = kiln_lattice(g * (base_z + (double(z_offset + block_end - 1) + 0.5LF) * step_z), r_last);
     // A window octave's cells over the block lie in [c, c + KILN_SOLID_COLUMN_BLOCK] for the lowest, c:
-    // the first point's cell going up z, the last one's going down.
+    // the first point's cell going up z, the last one's going down, computed by the same expressions as
+    // each point's cell below (so the same value).
     float r_base = r_last;
     int s_base = s_last;
     if (kiln_window_octaves != 0u && step_z > 0.0LF)
