@@ -33,6 +33,9 @@
 #define KILN_SOLID_SPEC_PHASE 26        // phi: x 26/27, y 28/29, z 30/31
 #define KILN_SOLID_SPEC_ORIGIN 40       // volume: M (x0, y0, z0) (40..45; common/solid_volume_main.glsl)
 #define KILN_SOLID_SPEC_STEP 46         // volume: the steps along i, j, k (46..51, 52..57, 58..63)
+#define KILN_SOLID_SPEC_UNROLL_OCTAVES 32  // 1: turbulence's octave loop unrolled (src/solid.h
+                                           //   solid_unrolls_octaves: octaves x samples <= the limit)
+#define KILN_SOLID_UNROLL_LIMIT 24
 
 // The pattern's table input (atlas: the extra input, binding KILN_SHADING_BINDING_EXTRA; volume:
 // binding 1), rgba32f texels: Perlin's permutation precomposed (common/noise.glsl: 512 pair texels, their

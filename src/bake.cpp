@@ -260,7 +260,7 @@ void prepare_pipelines(VulkanContext& context, const BakeRequest& request, const
     ShadingPass atlas;
     atlas.shader = ShaderId::solid;
     if (solid->pattern_id == KILN_PATTERN_USER) atlas.spirv = solid->user.atlas;
-    atlas.constants = solid_constants(*solid);
+    atlas.constants = solid_constants(*solid, solid_unrolls_octaves(solid->options.octaves, request.samples));
     shading_pipeline(context, atlas, request.samples, true, raster_small);
   }
   if (frames_asked) {

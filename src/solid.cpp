@@ -313,7 +313,11 @@ ResolvedSolid resolve_solid(const SolidOptions& o, std::span<const SolidTarget> 
   return s;
 }
 
-std::vector<SpecializationConstant> solid_constants(const ResolvedSolid& s) {
+bool solid_unrolls_octaves(int octaves, int samples) {
+  return std::int64_t(octaves) * std::int64_t(samples) <= KILN_SOLID_UNROLL_LIMIT;
+}
+
+std::vector<SpecializationConstant> solid_constants(const ResolvedSolid& s, bool unroll_octaves) {
   std::vector<SpecializationConstant> c = {
       {KILN_SOLID_SPEC_PATTERN, std::uint32_t(s.pattern_id)},
       {KILN_SOLID_SPEC_OCTAVES, std::uint32_t(s.options.octaves)},
@@ -322,6 +326,7 @@ std::vector<SpecializationConstant> solid_constants(const ResolvedSolid& s) {
       {KILN_SOLID_SPEC_SIGNED, s.signed_value ? 1u : 0u},
       {KILN_SOLID_SPEC_RGBA, s.user.rgba ? 1u : 0u},
       {KILN_SOLID_SPEC_CHANNELS, std::uint32_t(s.channels)},
+      {KILN_SOLID_SPEC_UNROLL_OCTAVES, unroll_octaves ? 1u : 0u},
   };
   push_double(c, KILN_SOLID_SPEC_FREQUENCY, s.options.frequency);
   push_double(c, KILN_SOLID_SPEC_NOISE_FREQ, s.options.noise_frequency);
@@ -411,7 +416,7 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
   const glm::dvec3 step_x = linear * glm::dvec3((b[3] - b[0]) / nx, 0, 0);
   const glm::dvec3 step_y = linear * glm::dvec3(0, (b[4] - b[1]) / ny, 0);
   const glm::dvec3 step_z = linear * glm::dvec3(0, 0, (b[5] - b[2]) / nz);
-  std::vector<SpecializationConstant> constants = solid_constants(solid);
+  std::vector<SpecializationConstant> constants = solid_constants(solid, solid_unrolls_octaves(solid.options.octaves, 1));
   // Columns along z (compute/solid_layout.h) where the voxels of a column share x and y exactly.
   const bool columns = job.columns &&
                        (solid.pattern_id == KILN_PATTERN_TURBULENCE || solid.pattern_id == KILN_PATTERN_MARBLE) &&
@@ -601,7 +606,8 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
   ShadingPass pass;
   pass.shader = ShaderId::solid;
   if (solid.pattern_id == KILN_PATTERN_USER) pass.spirv = solid.user.atlas;
-  pass.constants = solid_constants(solid);
+  pass.constants = solid_constants(solid, job.unroll_octaves < 0 ? solid_unrolls_octaves(solid.options.octaves, job.samples)
+                                                                 : job.unroll_octaves != 0);
   pass.output_floats = 1 + solid.channels;  // the mask and the output's channels, as the map keeps them
   pass.attribute_texels = KILN_SOLID_ATTRIBUTE_TEXELS;
   pass.inverse_area_float = KILN_SOLID_ATTR_INVERSE_AREA_FLOAT;

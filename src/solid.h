@@ -60,8 +60,17 @@ std::vector<ColorEntry> builtin_color_table(const std::string& name);
 // Parses a colour-table file's text (docs/conventions.md, "Colour tables"). Throws Failure(input).
 std::vector<ColorEntry> parse_color_table(const std::string& text, const std::string& file, bool& has_alpha);
 
-// The specialization constants of a resolved pattern (compute/solid_layout.h).
-std::vector<SpecializationConstant> solid_constants(const ResolvedSolid& solid);
+// Whether the shader unrolls turbulence's octave loop for `octaves` octaves at `samples` points a texel
+// (a volume's voxel: 1): when octaves x samples <= KILN_SOLID_UNROLL_LIMIT. Unrolled, an octave's table
+// loads start while the one before computes (the 2048² 6-octave atlas ~x0.89 of the device time, a
+// 4-sample marble atlas ~x0.74), but every sample of the unrolled sample loop holds all the octaves, and
+// the driver's first compile of the pipeline grows with their product (lavapipe: 6 octaves at 16 samples
+// 7.5 s instead of 0.4 s): docs/benchmarks.md, "Octaves unrolled".
+bool solid_unrolls_octaves(int octaves, int samples);
+
+// The specialization constants of a resolved pattern (compute/solid_layout.h), its octave loop unrolled
+// or not (solid_unrolls_octaves).
+std::vector<SpecializationConstant> solid_constants(const ResolvedSolid& solid, bool unroll_octaves);
 
 // kiln's own CPU evaluation in double of what the device stores at point p (after the transform): the
 // raw value in [0] (no table) or the table's RGBA. Not defined for user patterns.
@@ -117,6 +126,7 @@ struct SolidAtlasJob {
   int padding = 16;
   std::int64_t max_band_texels = 0;
   bool check = true;  // texels on the KILN_SOLID_CHECK_EVERY lattice are checked against the CPU
+  int unroll_octaves = -1;  // -1: solid_unrolls_octaves(octaves, samples); 0 or 1 forces it (tests)
   TexelVector* prepared_map = nullptr;  // FrameOptions::prepared_map (prepare_solid_map)
 };
 

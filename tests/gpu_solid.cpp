@@ -370,6 +370,47 @@ TEST_F(SolidTest, AtlasSamplesAverageThePattern) {
   EXPECT_LT(worst, 1e-4);
 }
 
+// The octave loop unrolled or not (solid_unrolls_octaves decides by octaves x samples): the same
+// operations, so the same bits, for turbulence (--abs) and marble with a colour table, one and four
+// samples a texel; and the decision at its limit.
+TEST_F(SolidTest, UnrolledOctavesGiveTheSameTexels) {
+  EXPECT_TRUE(solid_unrolls_octaves(16, 1));
+  EXPECT_TRUE(solid_unrolls_octaves(6, 4));
+  EXPECT_FALSE(solid_unrolls_octaves(7, 4));
+  EXPECT_FALSE(solid_unrolls_octaves(3, 9));
+  test::TempDir dir;
+  const Scene scene = load_scene(quad_at(dir, 1e3), {});
+  struct Case {
+    const char* pattern;
+    PatternParams k;
+    const char* colors;
+    int samples;
+  };
+  const Case cases[] = {{"turbulence", {5, 1, 1, {0.1, 0.2, 0.3}, 7, true}, "", 1},
+                        {"marble", {4, 2, 3, {0, 0, 0}, 6, false}, "marble", 4}};
+  for (const Case& c : cases) {
+    const ResolvedSolid s = resolve(c.pattern, c.k, c.colors);
+    std::vector<float> texels[2];
+    for (int unroll = 0; unroll < 2; ++unroll) {
+      SolidAtlasJob job;
+      job.scene = &scene;
+      job.solid = &s;
+      job.width = job.height = 48;
+      job.samples = c.samples;
+      job.padding = 0;
+      job.unroll_octaves = unroll;
+      const SolidAtlasResult r = bake_solid_atlas(*context_, job);
+      texels[unroll].assign(r.map.texels.begin(), r.map.texels.end());
+      const std::optional<OutputReport::ValueError> error = solid_atlas_error(s, r);
+      ASSERT_TRUE(error.has_value()) << c.pattern;
+      EXPECT_LT(error->max_abs, 2e-3) << c.pattern;  // and right: against the CPU reference
+      EXPECT_GT(error->count, 0u);
+    }
+    ASSERT_EQ(texels[0].size(), texels[1].size());
+    EXPECT_EQ(0, std::memcmp(texels[0].data(), texels[1].data(), texels[0].size() * sizeof(float))) << c.pattern;
+  }
+}
+
 // The device's check records (a lattice of every KILN_SOLID_CHECK_EVERY-th texel, in a tail after each
 // band's texels, at a 16-byte boundary) reach the CPU check whole: every lattice texel once, at its own
 // point, whatever rows the bands start at, for texels of 2, 4 and 5 floats (1, 3 and 4 channels) and an

@@ -4,29 +4,43 @@
 #ifndef KILN_SOLID_PATTERN_GLSL
 #define KILN_SOLID_PATTERN_GLSL
 
+// Octave i of turbulence (1-based, scale 2^i; the split of kiln_turbulence_d): noise or |noise|.
+float kiln_turbulence_octave(int i, float scale, ivec3 s_cell, ivec3 phase_cell, vec3 r, vec3 rho) {
+  vec3 t = scale * r + rho;
+  vec3 t_floor = floor(t);
+  ivec3 c = ((s_cell << i) + phase_cell + ivec3(t_floor)) & 255;
+  float n = kiln_noise_cell(c, t - t_floor);
+  return kiln_abs != 0 ? abs(n) : n;
+}
+
 // turbulence(p) = sum_{i=1..octaves} 2^-i noise(2^i g p + phi); |noise| with --abs.
 // The double work is done once, not per octave: g p = S + r and phi = Phi + rho with S, Phi integers
 // (taken modulo 256, the noise's period) and r, rho in [0, 1); then octave i's coordinate is
 // 2^i S + Phi + (2^i r + rho), whose first two terms are integers (exact in int arithmetic modulo 256)
 // and whose last is small enough for float: its rounding, 2^(i - 24), is weighted by 2^-i.
-// The octave loop is unrolled (kiln_octaves is a specialization constant): each octave's table loads
-// depend only on the point, so the core can start the next octave's loads while this one's arithmetic
-// runs; in a loop an octave's ~500 instructions keep them out of reach of out-of-order execution. On
-// lavapipe the 2048² 6-octave turbulence atlas's device time x0.886, a marble atlas at --samples 4
-// x0.737; the pipeline's creation (NIR unrolls it) costs ~5 ms more (docs/benchmarks.md, "Octaves
-// unrolled").
+// The octave loop is unrolled where the host says so (KILN_SOLID_SPEC_UNROLL_OCTAVES: octaves x samples
+// small enough, src/solid.h solid_unrolls_octaves): each octave's table loads depend only on the point,
+// so the core can start the next octave's loads while this one's arithmetic runs, where in a loop an
+// octave's ~500 instructions keep them out of the reach of out-of-order execution (docs/benchmarks.md,
+// "Octaves unrolled"). The same operations either way.
+layout(constant_id = KILN_SOLID_SPEC_UNROLL_OCTAVES) const int kiln_unroll_octaves = 0;
+
 float kiln_turbulence_d(dvec3 p, double g) {
   vec3 r, rho;
   ivec3 s_cell = kiln_lattice(g * p, r), phase_cell = kiln_lattice(kiln_phase_d(), rho);
   float sum = 0.0, scale = 1.0, weight = 1.0;
-  [[unroll]] for (int i = 1; i <= kiln_octaves; ++i) {
-    scale *= 2.0;
-    weight *= 0.5;
-    vec3 t = scale * r + rho;
-    vec3 t_floor = floor(t);
-    ivec3 c = ((s_cell << i) + phase_cell + ivec3(t_floor)) & 255;
-    float n = kiln_noise_cell(c, t - t_floor);
-    sum += weight * (kiln_abs != 0 ? abs(n) : n);
+  if (kiln_unroll_octaves != 0) {
+    [[unroll]] for (int i = 1; i <= kiln_octaves; ++i) {
+      scale *= 2.0;
+      weight *= 0.5;
+      sum += weight * kiln_turbulence_octave(i, scale, s_cell, phase_cell, r, rho);
+    }
+  } else {
+    for (int i = 1; i <= kiln_octaves; ++i) {
+      scale *= 2.0;
+      weight *= 0.5;
+      sum += weight * kiln_turbulence_octave(i, scale, s_cell, phase_cell, r, rho);
+    }
   }
   return sum;
 }

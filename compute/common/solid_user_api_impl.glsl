@@ -12,7 +12,7 @@ int kiln_octave_count() { return kiln_octaves; }
 float turbulence(vec3 p) {
   float sum = 0.0, scale = kiln_noise_frequency(), weight = 1.0;
   vec3 phase = kiln_phase();
-  [[unroll]] for (int i = 1; i <= kiln_octaves; ++i) {  // as kiln_turbulence_d's (solid_pattern.glsl)
+  for (int i = 1; i <= kiln_octaves; ++i) {
     scale *= 2.0;
     weight *= 0.5;
     float n = noise(scale * p + phase);
