@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # solid.sh: solid-texture benchmarks (docs/benchmarks.md, "Solid textures"), each a whole kiln process:
-#   1. 6-octave marble samples/s: a 256^3 volume's device time (timestamps) -> samples per second
+#   0. the machine's yardstick: a 256^3 volume of one octave of noise, samples per second
+#   1. 6-octave marble samples/s: a 256^3 volume's device time (timestamps) -> samples per second, and
+#      as a fraction of the yardstick's
 #   2. a 256^3 6-octave marble volume, float uncompressed EXR: device seconds and whole process
 #   3. a 2048^2 atlas of 6-octave turbulence on a UV sphere vs Blender 3.4's Emit bake of a Noise Texture
 #      (detail 6), both float uncompressed EXR, whole processes (wall and CPU seconds), and the same atlas
@@ -42,7 +44,11 @@ timed() {
 }
 json() { python3 -c "import json,sys; r=json.load(open(sys.argv[1])); print(eval(sys.argv[2]))" "$@"; }
 
-echo "machine: $(nproc) cores, $("$kiln" devices | sed -n 1p), load $(cut -d' ' -f1-3 /proc/loadavg)"
+# The CPU under lavapipe: its family and model name the microarchitecture where a VM's model name does
+# not (AMD family 23 model 1 is Zen 1, with 128-bit AVX2 units: about half a later core's llvmpipe speed).
+cpu=$(awk -F': *' '/^model name/ && !n { n = $2 } /^cpu family/ && !f { f = $2 } /^model\t/ && !m { m = $2 }
+  END { printf "%s (family %s model %s)", n, f, m }' /proc/cpuinfo)
+echo "machine: $(nproc) cores of $cpu, $("$kiln" devices | sed -n 1p), load $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "Mesa shader cache: ${MESA_SHADER_CACHE_DIR:-default} (warm after the first run of each pattern)"
 
 # The fastest of `runs` timed runs (after one that compiles the pipeline into Mesa's cache): this VM's
@@ -51,21 +57,31 @@ echo "Mesa shader cache: ${MESA_SHADER_CACHE_DIR:-default} (warm after the first
 runs=3
 min_of() { tr ' ' '\n' | sort -g | head -n 1; }
 
+# 0-2: volumes over [0, 4]^3 of pattern "$@": sets dev (fastest device seconds), wall, cpu, err.
+volume() {
+  local devs="" walls="" cpus="" run t
+  for run in cold $(seq "$runs"); do
+    rm -f "$out/volume.exr"
+    t=$(timed "$kiln" bake --force --volume "$out/volume.exr" --volume-res "$res" --bounds 0,0,0,4,4,4 "$@" \
+        --format float --compression none --report "$out/volume.json" --quiet)
+    [[ $run == cold ]] && continue
+    devs+=" $(json "$out/volume.json" "[s for s in r['stages'] if s['name']=='volume'][0]['device_seconds']")"
+    walls+=" ${t% *}"; cpus+=" ${t#* }"
+  done
+  dev=$(echo $devs | min_of); wall=$(echo $walls | min_of); cpu=$(echo $cpus | min_of)
+  err=$(json "$out/volume.json" "r['outputs'][0]['error']['max_abs']")
+}
+# 0: the machine's yardstick, one octave of noise (the issue puts its 50 M samples/s marble target beside
+# "one octave of noise runs at about 280 M samples/s there": a target of 0.18 of that rate).
+volume --pattern noise --frequency 4
+noise_rate=$(awk -v d="$dev" -v n="$res" 'BEGIN { printf "%.1f", n * n * n / d / 1e6 }')
+awk -v d="$dev" -v n="$res" -v k="$runs" -v q="$noise_rate" -v e="$err" 'BEGIN {
+  printf "noise %d^3, 1 octave (fastest of %d): device %.3f s = %s M samples/s (the issue'"'"'s machine: about 280); max |err| %s\n", n, k, d, q, e }'
 # 1 + 2: the marble volume.
-devs=""; walls=""; cpus=""
-for run in cold $(seq "$runs"); do
-  rm -f "$out/marble.exr"
-  t=$(timed "$kiln" bake --force --volume "$out/marble.exr" --volume-res "$res" --bounds 0,0,0,4,4,4 --pattern marble \
-      --frequency 4 --amplitude 3 --octaves 6 --format float --compression none --report "$out/marble.json" --quiet)
-  [[ $run == cold ]] && continue
-  devs+=" $(json "$out/marble.json" "[s for s in r['stages'] if s['name']=='volume'][0]['device_seconds']")"
-  walls+=" ${t% *}"; cpus+=" ${t#* }"
-done
-dev=$(echo $devs | min_of)
-err=$(json "$out/marble.json" "r['outputs'][0]['error']['max_abs']")
-awk -v d="$dev" -v n="$res" -v w="$(echo $walls | min_of)" -v c="$(echo $cpus | min_of)" -v e="$err" -v k="$runs" 'BEGIN {
-  printf "marble %d^3, 6 octaves (fastest of %d): device %.3f s = %.1f M samples/s; whole process %s s wall, %s s CPU; max |err| %s\n",
-         n, k, d, n * n * n / d / 1e6, w, c, e }'
+volume --pattern marble --frequency 4 --amplitude 3 --octaves 6
+awk -v d="$dev" -v n="$res" -v w="$wall" -v c="$cpu" -v e="$err" -v k="$runs" -v q="$noise_rate" 'BEGIN {
+  printf "marble %d^3, 6 octaves (fastest of %d): device %.3f s = %.1f M samples/s, %.2f of the noise rate (the target: 50 / 280 = 0.18); whole process %s s wall, %s s CPU; max |err| %s\n",
+         n, k, d, n * n * n / d / 1e6, n * n * n / d / 1e6 / q, w, c, e }'
 
 # 3: the atlas against Blender.
 sphere="$out/sphere.glb"

@@ -1048,68 +1048,138 @@ class Bench {
       }
   }
 
-  void describe_machine(VulkanContext& context) {
-    result_.machine = context.device_info().name + " (" + context.device_info().driver_info + "), " +
-                      std::to_string(std::thread::hardware_concurrency()) + " CPU threads";
+  // The CPU under the device (lavapipe's speed is the CPU's): /proc/cpuinfo's model name, family and
+  // model (which name the microarchitecture where a VM's model name does not: AMD family 23 model 1 is
+  // Zen 1, whose AVX2 units are 128 bits wide, half the speed of later cores' for llvmpipe's 256-bit
+  // code) and the widest SIMD it reports. Empty where there is no /proc/cpuinfo.
+  static std::string describe_cpu() {
+    std::ifstream in("/proc/cpuinfo");
+    std::string line, name, family, model, simd;
+    const auto value = [&line] {
+      const std::size_t start = line.find_first_not_of(" \t", line.find(':') + 1);
+      return line.find(':') == std::string::npos || start == std::string::npos ? std::string() : line.substr(start);
+    };
+    while (std::getline(in, line)) {
+      if (line.empty()) break;  // the first processor's block is enough
+      if (line.starts_with("model name")) name = value();
+      else if (line.starts_with("cpu family")) family = value();
+      else if (line.starts_with("model\t") || line.starts_with("model ")) model = value();
+      else if (line.starts_with("flags")) {
+        const std::string flags = " " + value() + " ";
+        simd = flags.find(" avx512f ") != std::string::npos ? "avx512f"
+               : flags.find(" avx2 ") != std::string::npos ? "avx2"
+               : "sse";
+      }
+    }
+    if (name.empty()) return {};
+    std::string out = name;
+    if (!family.empty()) out += " (family " + family + " model " + model + ", " + simd + ")";
+    return out;
   }
 
-  // Solid textures (docs/benchmarks.md, "Solid textures"): a res^3 volume of 6-octave marble (frequency 4,
-  // amplitude 3, over a box of side 4) at offsets 0 and 1e6 on every axis, each a whole `kiln bake --volume`
-  // process writing float uncompressed EXR, run twice (the first fills Mesa's shader cache: the pipeline's
-  // constants differ per offset); the second is reported. Samples/s from the volume stage's device
-  // timestamps; the error is the report's, the device against kiln's double CPU evaluation on its checked
-  // voxels (tests/gpu_solid.cpp holds the targets against an independent reference).
-  void solid_volume(int res) {
-    for (double offset : {0.0, 1e6}) {
-      const fs::path out = options_.work_dir / "marble.exr", report = options_.work_dir / "marble.json";
-      std::string bounds;
-      for (int i = 0; i < 6; ++i) bounds += (i ? "," : "") + std::to_string(offset + (i < 3 ? 0.0 : 4.0));
-      std::vector<std::string> args = {options_.kiln_exe.string(), "bake", "--force", "--volume", out.string(), "--volume-res",
-                                       std::to_string(res), "--bounds", bounds, "--pattern", "marble", "--frequency",
-                                       "4", "--amplitude", "3", "--octaves", "6", "--format", "float", "--compression",
-                                       "none", "--report", report.string(), "--quiet"};
-      if (!options_.device.empty()) args.insert(args.end(), {"--device", options_.device});
-      // A warm-up (Mesa's shader cache, the page cache), then the best of 3 by device time: this VM's
-      // speed drifts by tens of percent within minutes (docs/benchmarks.md).
-      ProcessResult r;
-      double device = -1;
-      nlohmann::json j;
-      for (int run = 0; run < 4; ++run) {
-        const ProcessResult this_run = run_process(args);
-        if (this_run.status != 0) fail(ErrorCode::internal, out.string(), "the benchmark volume bake failed");
-        if (run == 0) continue;
-        std::ifstream in(report);
-        nlohmann::json this_report = nlohmann::json::parse(in);
-        double this_device = -1;
-        for (const auto& st : this_report["stages"])
-          if (st["name"] == "volume" && st.contains("device_seconds")) this_device = st["device_seconds"];
-        if (device < 0 || (this_device >= 0 && this_device < device)) {
-          device = this_device;
-          r = this_run;
-          j = std::move(this_report);
-        }
+  void describe_machine(VulkanContext& context) {
+    const std::string cpu = describe_cpu();
+    result_.machine = context.device_info().name + " (" + context.device_info().driver_info + "), " +
+                      std::to_string(std::thread::hardware_concurrency()) + " CPU threads" + (cpu.empty() ? "" : " of " + cpu);
+  }
+
+  // One whole `kiln bake --volume` process of a res^3 volume over the box [offset, offset + 4]^3 writing float
+  // uncompressed EXR, run 4 times: the first fills Mesa's shader cache (the pipeline's constants differ per
+  // pattern and offset), the best of the other 3 by the volume stage's device time (timestamps) is kept:
+  // this VM's speed drifts by tens of percent within minutes (docs/benchmarks.md).
+  struct VolumeRun {
+    ProcessResult process;
+    double device = -1;
+    nlohmann::json report;
+  };
+  VolumeRun volume_run(int res, double offset, const std::vector<std::string>& pattern) {
+    const fs::path out = options_.work_dir / "volume.exr", report = options_.work_dir / "volume.json";
+    std::string bounds;
+    for (int i = 0; i < 6; ++i) bounds += (i ? "," : "") + std::to_string(offset + (i < 3 ? 0.0 : 4.0));
+    std::vector<std::string> args = {options_.kiln_exe.string(), "bake", "--force", "--volume", out.string(), "--volume-res",
+                                     std::to_string(res), "--bounds", bounds};
+    args.insert(args.end(), pattern.begin(), pattern.end());
+    args.insert(args.end(), {"--format", "float", "--compression", "none", "--report", report.string(), "--quiet"});
+    if (!options_.device.empty()) args.insert(args.end(), {"--device", options_.device});
+    VolumeRun best;
+    for (int run = 0; run < 4; ++run) {
+      const ProcessResult this_run = run_process(args);
+      if (this_run.status != 0) fail(ErrorCode::internal, out.string(), "the benchmark volume bake failed");
+      if (run == 0) continue;
+      std::ifstream in(report);
+      nlohmann::json this_report = nlohmann::json::parse(in);
+      double this_device = -1;
+      for (const auto& st : this_report["stages"])
+        if (st["name"] == "volume" && st.contains("device_seconds")) this_device = st["device_seconds"];
+      if (best.device < 0 || (this_device >= 0 && this_device < best.device)) {
+        best.device = this_device;
+        best.process = this_run;
+        best.report = std::move(this_report);
       }
-      const nlohmann::json& e = j["outputs"][0]["error"];
-      const double samples = double(res) * res * res;
-      // The load average says how far the wall and device times are to be trusted on shared cores.
-      std::string load = "?";
-      std::ifstream("/proc/loadavg") >> load;
-      char note[420];
+    }
+    return best;
+  }
+
+  // Solid textures (docs/benchmarks.md, "Solid textures"): first the machine's own yardstick, a res^3
+  // volume of one octave of noise (the issue states its 50 M samples/s marble target beside "one octave
+  // of noise runs at about 280 M samples/s there"), then a res^3 volume of 6-octave marble (frequency 4,
+  // amplitude 3) at offsets 0 and 1e6 on every axis. Samples/s from the volume stage's device timestamps;
+  // the marble rows also give their rate as a fraction of the noise row's, a figure that travels between
+  // machines better than samples/s (the target's is 50 / 280 = 0.18). The error is the report's, the
+  // device against kiln's double CPU evaluation on its checked voxels (tests/gpu_solid.cpp holds the
+  // targets against an independent reference).
+  void solid_volume(int res) {
+    const double samples = double(res) * res * res;
+    // The load average says how far the wall and device times are to be trusted on shared cores.
+    const auto load = [] {
+      std::string l = "?";
+      std::ifstream("/proc/loadavg") >> l;
+      return l;
+    };
+    const VolumeRun noise = volume_run(res, 0.0, {"--pattern", "noise", "--frequency", "4"});
+    const double noise_rate = noise.device > 0 ? samples / noise.device * 1e-6 : 0.0;
+    {
+      const nlohmann::json& e = noise.report["outputs"][0]["error"];
+      char note[320];
+      std::snprintf(note, sizeof note,
+                    "device %.3f s, best of 3: the machine's yardstick for the marble rows (the issue's machine: about 280 M "
+                    "samples/s); whole process %.2f s wall, %.2f s CPU; |device - double CPU| max %.2e over %llu voxels; load "
+                    "average %s",
+                    noise.device, noise.process.seconds, noise.process.cpu_seconds, e["max_abs"].get<double>(),
+                    static_cast<unsigned long long>(e["values"].get<std::uint64_t>()), load().c_str());
+      BenchRow row;
+      row.name = "solid: noise volume, 1 octave";
+      row.config = std::to_string(res) + "^3 float, offset 0";
+      row.seconds = noise.process.seconds;
+      row.mtexel_per_s = noise_rate;
+      row.peak_rss_mib = noise.process.peak_rss_mib;
+      row.cpu_seconds = noise.process.cpu_seconds;
+      row.compute_seconds = noise.device;
+      row.note = note;
+      add(row);
+    }
+    for (double offset : {0.0, 1e6}) {
+      const VolumeRun marble = volume_run(
+          res, offset, {"--pattern", "marble", "--frequency", "4", "--amplitude", "3", "--octaves", "6"});
+      const nlohmann::json& e = marble.report["outputs"][0]["error"];
+      const double rate = marble.device > 0 ? samples / marble.device * 1e-6 : 0.0;
+      char note[480];
       std::snprintf(note, sizeof note,
                     "device %.3f s, best of 3 (target <= 1 s at 256^3); whole process %.2f s wall, %.2f s CPU; |device - double CPU| "
-                    "max %.2e mean %.2e over %llu voxels (targets %s); M samples/s from device timestamps (target >= 50); "
-                    "load average %s",
-                    device, r.seconds, r.cpu_seconds, e["max_abs"].get<double>(), e["mean_abs"].get<double>(),
-                    static_cast<unsigned long long>(e["values"].get<std::uint64_t>()),
-                    offset == 0.0 ? "2e-4 at 0" : "2e-3 far from the origin", load.c_str());
+                    "max %.2e mean %.2e over %llu voxels (targets %s); M samples/s from device timestamps (target >= 50), "
+                    "%.2f of the 1-octave noise row's (target's 50 / 280 = 0.18); load average %s",
+                    marble.device, marble.process.seconds, marble.process.cpu_seconds, e["max_abs"].get<double>(),
+                    e["mean_abs"].get<double>(), static_cast<unsigned long long>(e["values"].get<std::uint64_t>()),
+                    offset == 0.0 ? "2e-4 at 0" : "2e-3 far from the origin", noise_rate > 0 ? rate / noise_rate : 0.0,
+                    load().c_str());
       BenchRow row;
       row.name = "solid: marble volume, 6 octaves";
       row.config = std::to_string(res) + "^3 float, offset " + (offset == 0.0 ? std::string("0") : std::string("1e6"));
-      row.seconds = r.seconds;
-      row.mtexel_per_s = device > 0 ? samples / device * 1e-6 : 0.0;
-      row.peak_rss_mib = r.peak_rss_mib;
-      row.cpu_seconds = r.cpu_seconds;
-      row.compute_seconds = device;
+      row.seconds = marble.process.seconds;
+      row.mtexel_per_s = rate;
+      row.peak_rss_mib = marble.process.peak_rss_mib;
+      row.cpu_seconds = marble.process.cpu_seconds;
+      row.compute_seconds = marble.device;
       row.note = note;
       add(row);
     }

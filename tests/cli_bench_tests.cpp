@@ -6,6 +6,8 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <string>
 
 #include <nlohmann/json.hpp>
 
@@ -48,6 +50,14 @@ TEST(CliBench, WritesItsResultsAndJudgesAgainstAFormerRun) {
   std::ifstream in(tmp / "a" / "bench.json");
   const nlohmann::json j = nlohmann::json::parse(in);
   ASSERT_EQ(j["rows"].size(), 1u) << "--only tangents runs one section of one row";
+  // The machine names the device and, where /proc/cpuinfo says, the CPU under it (lavapipe's speed).
+  const std::string machine = j["machine"];
+  EXPECT_TRUE(contains(machine, "CPU threads")) << machine;
+  std::ifstream cpuinfo("/proc/cpuinfo");
+  const std::string info((std::istreambuf_iterator<char>(cpuinfo)), std::istreambuf_iterator<char>());
+  if (contains(info, "cpu family")) {
+    EXPECT_TRUE(contains(machine, " (family ")) << machine;
+  }
   const nlohmann::json& row = j["rows"][0];
   EXPECT_EQ(row["tool"], "kiln");
   EXPECT_GT(row["seconds"].get<double>(), 0.0);
