@@ -27,6 +27,7 @@
                                         //   KILN_SOLID_COLUMN_BLOCK points (common/solid_pattern.glsl)
 #define KILN_SOLID_SPEC_WINDOW_OCTAVES 19 // volume columns: bit I - 1: octave I moves at most one cell a point
                                          //   (and is no block octave): its gradients loaded once a block
+// The volume's parameters (the atlas pushes them instead: SolidAtlasParams below):
 #define KILN_SOLID_SPEC_FREQUENCY 20    // f: 20 low word, 21 high word
 #define KILN_SOLID_SPEC_NOISE_FREQ 22   // g
 #define KILN_SOLID_SPEC_AMPLITUDE 24    // A
@@ -36,6 +37,7 @@
 #define KILN_SOLID_SPEC_UNROLL_OCTAVES 32  // 1: turbulence's octave loop unrolled (src/solid.h
                                            //   solid_unrolls_octaves: octaves x samples <= the limit)
 #define KILN_SOLID_UNROLL_LIMIT 24
+#define KILN_SOLID_SPEC_PHASE_ZERO 33  // atlas: 1: --phase is 0,0,0 (its pushed values unread)
 
 // The pattern's table input (atlas: the extra input, binding KILN_SHADING_BINDING_EXTRA; volume:
 // binding 1), rgba32f texels: Perlin's permutation precomposed (common/noise.glsl: 512 pair texels, their
@@ -100,6 +102,19 @@ struct SolidVolumePush {
   std::int32_t pad[3];
 };
 static_assert(sizeof(SolidVolumePush) == 32, "push constant layout must match GLSL std430");
+
+// The atlas pass's own push constants (after UvRasterPush: ShadingPass::push_words), the pattern's
+// doubles. Pushed, not specialization constants, so that a new --frequency, --noise-frequency,
+// --amplitude or --phase uses the pipeline already in the driver's cache (docs/benchmarks.md,
+// "Parameters pushed"). The phase's lattice split (floor modulo 256 and fraction, as common/noise.glsl
+// kiln_lattice does it) is the host's, once, not every sample's.
+struct SolidAtlasParams {
+  double frequency, noise_frequency, amplitude;
+  double phase[3];
+  std::int32_t phase_cell[3];
+  float phase_fraction[3];
+};
+static_assert(sizeof(SolidAtlasParams) == 72, "push constant layout must match GLSL std430");
 }  // namespace kiln::gpu
 #else
 struct SolidVolumePush {
@@ -107,6 +122,12 @@ struct SolidVolumePush {
   int z0;
   int slices;
   int pad0, pad1, pad2;
+};
+struct SolidAtlasParams {
+  double frequency, noise_frequency, amplitude;
+  double phase_x, phase_y, phase_z;
+  int phase_cell_x, phase_cell_y, phase_cell_z;
+  float phase_fraction_x, phase_fraction_y, phase_fraction_z;
 };
 #endif
 

@@ -257,11 +257,7 @@ void prepare_pipelines(VulkanContext& context, const BakeRequest& request, const
   // --solid and --frames share the raster size: one scan of the UVs for both.
   const bool raster_small = (atlas_asked || frames_asked) && all_small(raster_width(request), raster_height(request));
   if (atlas_asked) {  // the atlas pass, as bake_solid_atlas makes it
-    ShadingPass atlas;
-    atlas.shader = ShaderId::solid;
-    if (solid->pattern_id == KILN_PATTERN_USER) atlas.spirv = solid->user.atlas;
-    atlas.constants = solid_constants(*solid, solid_unrolls_octaves(solid->options.octaves, request.samples));
-    shading_pipeline(context, atlas, request.samples, true, raster_small);
+    shading_pipeline(context, solid_atlas_shading(*solid, request.samples), request.samples, true, raster_small);
   }
   if (frames_asked) {
     ShadingPass frames;

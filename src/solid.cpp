@@ -328,11 +328,33 @@ std::vector<SpecializationConstant> solid_constants(const ResolvedSolid& s, bool
       {KILN_SOLID_SPEC_CHANNELS, std::uint32_t(s.channels)},
       {KILN_SOLID_SPEC_UNROLL_OCTAVES, unroll_octaves ? 1u : 0u},
   };
+  return c;
+}
+
+void add_solid_parameter_constants(std::vector<SpecializationConstant>& c, const ResolvedSolid& s) {
   push_double(c, KILN_SOLID_SPEC_FREQUENCY, s.options.frequency);
   push_double(c, KILN_SOLID_SPEC_NOISE_FREQ, s.options.noise_frequency);
   push_double(c, KILN_SOLID_SPEC_AMPLITUDE, s.options.amplitude);
   for (int a = 0; a < 3; ++a) push_double(c, KILN_SOLID_SPEC_PHASE + 2 * std::uint32_t(a), s.options.phase[std::size_t(a)]);
-  return c;
+}
+
+ShadingPass solid_atlas_shading(const ResolvedSolid& s, int samples, int unroll_octaves) {
+  ShadingPass pass;
+  pass.shader = ShaderId::solid;
+  if (s.pattern_id == KILN_PATTERN_USER) pass.spirv = s.user.atlas;
+  pass.constants = solid_constants(s, unroll_octaves < 0 ? solid_unrolls_octaves(s.options.octaves, samples) : unroll_octaves != 0);
+  gpu::SolidAtlasParams params{s.options.frequency, s.options.noise_frequency, s.options.amplitude,
+                               {s.options.phase[0], s.options.phase[1], s.options.phase[2]}, {}, {}};
+  for (std::size_t a = 0; a < 3; ++a) {  // common/noise.glsl kiln_lattice, the same operations
+    const double fl = std::floor(params.phase[a]);
+    params.phase_fraction[a] = float(params.phase[a] - fl);
+    params.phase_cell[a] = std::int32_t(fl - 256.0 * std::floor(fl * (1.0 / 256.0)));
+  }
+  const bool phase_zero = s.options.phase[0] == 0.0 && s.options.phase[1] == 0.0 && s.options.phase[2] == 0.0;
+  pass.constants.push_back({KILN_SOLID_SPEC_PHASE_ZERO, phase_zero ? 1u : 0u});
+  pass.push_words.resize(sizeof params / 4);
+  std::memcpy(pass.push_words.data(), &params, sizeof params);
+  return pass;
 }
 
 namespace {
@@ -417,6 +439,7 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
   const glm::dvec3 step_y = linear * glm::dvec3(0, (b[4] - b[1]) / ny, 0);
   const glm::dvec3 step_z = linear * glm::dvec3(0, 0, (b[5] - b[2]) / nz);
   std::vector<SpecializationConstant> constants = solid_constants(solid, solid_unrolls_octaves(solid.options.octaves, 1));
+  add_solid_parameter_constants(constants, solid);
   // Columns along z (compute/solid_layout.h) where the voxels of a column share x and y exactly.
   const bool columns = job.columns &&
                        (solid.pattern_id == KILN_PATTERN_TURBULENCE || solid.pattern_id == KILN_PATTERN_MARBLE) &&
@@ -603,11 +626,7 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
   }
 
   const std::vector<float> table = table_texels(solid);
-  ShadingPass pass;
-  pass.shader = ShaderId::solid;
-  if (solid.pattern_id == KILN_PATTERN_USER) pass.spirv = solid.user.atlas;
-  pass.constants = solid_constants(solid, job.unroll_octaves < 0 ? solid_unrolls_octaves(solid.options.octaves, job.samples)
-                                                                 : job.unroll_octaves != 0);
+  ShadingPass pass = solid_atlas_shading(solid, job.samples, job.unroll_octaves);
   pass.output_floats = 1 + solid.channels;  // the mask and the output's channels, as the map keeps them
   pass.attribute_texels = KILN_SOLID_ATTRIBUTE_TEXELS;
   pass.inverse_area_float = KILN_SOLID_ATTR_INVERSE_AREA_FLOAT;

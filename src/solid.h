@@ -68,9 +68,16 @@ std::vector<ColorEntry> parse_color_table(const std::string& text, const std::st
 // 7.5 s instead of 0.4 s): docs/benchmarks.md, "Octaves unrolled".
 bool solid_unrolls_octaves(int octaves, int samples);
 
-// The specialization constants of a resolved pattern (compute/solid_layout.h), its octave loop unrolled
-// or not (solid_unrolls_octaves).
+// The specialization constants of a resolved pattern (compute/solid_layout.h): what the pattern is and
+// the shape of its work, its octave loop unrolled or not (solid_unrolls_octaves), not its parameters.
 std::vector<SpecializationConstant> solid_constants(const ResolvedSolid& solid, bool unroll_octaves);
+// The pattern's parameters (f, g, A, phi) as the volume's specialization constants (its column plan is
+// specialized on f and the voxel steps anyway).
+void add_solid_parameter_constants(std::vector<SpecializationConstant>& constants, const ResolvedSolid& solid);
+// The atlas shading pass's shader, specialization constants and push words (gpu::SolidAtlasParams), for
+// `samples` points a texel; unroll_octaves -1: as solid_unrolls_octaves says, else 0 or 1. The bake and
+// the pipeline prepared while the inputs are read both take it from here, so they are the same pipeline.
+ShadingPass solid_atlas_shading(const ResolvedSolid& solid, int samples, int unroll_octaves = -1);
 
 // kiln's own CPU evaluation in double of what the device stores at point p (after the transform): the
 // raw value in [0] (no table) or the table's RGBA. Not defined for user patterns.

@@ -614,9 +614,13 @@ void Rasterizer::record(RasterSlot& s, int band_rows) {
   // Tiles write disjoint texels and only read the input: no barriers between one pass's dispatches.
   const int groups = (std::min(o_.max_tile, std::max(band_rows, 1)) + KILN_RASTER_GROUP - 1) / KILN_RASTER_GROUP;
   const int groups_x = (o_.max_tile + KILN_RASTER_GROUP - 1) / KILN_RASTER_GROUP;
-  auto dispatch_tiles = [&](const ComputePipeline& pipeline, VkDescriptorSet set) {
+  auto dispatch_tiles = [&](const ComputePipeline& pipeline, VkDescriptorSet set, std::span<const std::uint32_t> words) {
     vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.pipeline);
     vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout, 0, 1, &set, 0, nullptr);
+    // The pass's own words stay set while the loop below pushes the header for each dispatch.
+    if (!words.empty())
+      vkCmdPushConstants(cb, pipeline.layout, VK_SHADER_STAGE_COMPUTE_BIT, sizeof push, std::uint32_t(words.size_bytes()),
+                         words.data());
     for (std::size_t first = 0; first < s.entries.size(); first += KILN_RASTER_MAX_ENTRIES_PER_DISPATCH) {
       push.first_entry = std::int32_t(first);
       vkCmdPushConstants(cb, pipeline.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof push, &push);
@@ -626,14 +630,14 @@ void Rasterizer::record(RasterSlot& s, int band_rows) {
   };
   clock_->record_stamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, band, 0);
   if (!fused_) {
-    dispatch_tiles(coverage_, s.coverage_set);
+    dispatch_tiles(coverage_, s.coverage_set, {});
     // The owner map is complete before any shading pass reads it (and, in the next band, the previous
     // band's shading has read it before coverage overwrites it: each band is its own submission).
     record_memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
                           VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
   }
   clock_->record_stamp(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, band, 1);
-  for (std::size_t k = 0; k < passes_.size(); ++k) dispatch_tiles(shading_[k], s.passes[k].set);
+  for (std::size_t k = 0; k < passes_.size(); ++k) dispatch_tiles(shading_[k], s.passes[k].set, passes_[k].push_words);
   clock_->record_stamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, band, 2);
   for (std::size_t k = 0; k < passes_.size(); ++k)
     record_to_host(cb, s.passes[k].output, output_floats(passes_[k], band_rows) * sizeof(float));
@@ -1164,7 +1168,11 @@ ComputePipeline shading_pipeline(VulkanContext& context, const ShadingPass& pass
   constants.push_back({KILN_SPEC_FUSED_COVERAGE, fused ? 1u : 0u});
   constants.push_back({KILN_SPEC_ALL_SMALL, all_small ? 1u : 0u});
   const std::span<const std::uint32_t> code = pass.spirv.empty() ? shader_code(pass.shader) : pass.spirv;
-  return context.create_compute_pipeline(code, bindings, sizeof(gpu::UvRasterPush), constants);
+  if (pass.push_words.size() > kMaxShadingPushWords)
+    fail(ErrorCode::usage, "", "a shading pass has " + std::to_string(pass.push_words.size()) + " push words, more than " +
+                                   std::to_string(kMaxShadingPushWords));
+  return context.create_compute_pipeline(code, bindings,
+                                         std::uint32_t(sizeof(gpu::UvRasterPush) + pass.push_words.size() * 4), constants);
 }
 
 bool uv_triangles_small(std::span<const glm::dvec2> uvs, std::span<const std::uint32_t> indices, int width,

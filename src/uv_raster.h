@@ -129,6 +129,10 @@ struct TexelSpan {
   const float* tail = nullptr;     // the band's tail (ShadingPass::tail_floats), nullptr without one
 };
 
+// The most push words a shading pass may have of its own: 32 bytes of header + 96 = the 128 bytes of push
+// constants every Vulkan device has.
+inline constexpr std::size_t kMaxShadingPushWords = 24;
+
 // A shading pass: a compute shader run once per texel of the dispatched tiles after the coverage pass,
 // reading each sample's owner triangle and writing `output_floats` floats per texel. The shader's
 // bindings, push constants and helpers are those of compute/common/shading_pass.glsl (layouts.h,
@@ -140,6 +144,11 @@ struct ShadingPass {
   std::span<const std::uint32_t> spirv;
   // Specialization constants besides KILN_SPEC_SAMPLES_PER_AXIS (id 0, set by the stage): use ids >= 1.
   std::vector<SpecializationConstant> constants;
+  // The pass's own push constants, after UvRasterPush (from byte sizeof(UvRasterPush); the shader
+  // declares them with KILN_SHADING_PUSH_TAIL, compute/common/shading_pass.glsl), at most
+  // kMaxShadingPushWords: values that change from bake to bake and would, as specialization constants,
+  // make every new value a new pipeline (the driver's first compile of it).
+  std::vector<std::uint32_t> push_words;
   int output_floats = 12;     // floats per texel of its result (the stride of binding 3), 1..64
   int attribute_texels = 9;   // rgba32f texels per triangle at binding 1 (0: none)
   // Fills the attribute texels of global triangle `triangle` (only triangles of the band are asked;

@@ -411,6 +411,47 @@ TEST_F(SolidTest, UnrolledOctavesGiveTheSameTexels) {
   }
 }
 
+// The atlas's parameters (--frequency, --noise-frequency, --amplitude, --phase) are push constants: a
+// bake with new values compiles no pipeline (after the first non-zero phase: a zero phase is its own
+// pipeline, which folds it away), and each bake is right for its values, against the CPU reference.
+TEST_F(SolidTest, AtlasParametersArePushedNotCompiled) {
+  test::TempDir dir;
+  const Scene scene = load_scene(quad_at(dir, 1e3), {});
+  const auto bake = [&](const ResolvedSolid& s) {
+    SolidAtlasJob job;
+    job.scene = &scene;
+    job.solid = &s;
+    job.width = job.height = 40;
+    job.padding = 0;
+    const SolidAtlasResult r = bake_solid_atlas(*context_, job);
+    const std::optional<OutputReport::ValueError> error = solid_atlas_error(s, r);
+    EXPECT_TRUE(error.has_value());
+    if (error) {
+      EXPECT_LT(error->max_abs, 2e-3);
+      EXPECT_GT(error->count, 0u);
+    }
+    return std::vector<float>(r.map.texels.begin(), r.map.texels.end());
+  };
+  for (const char* name : {"turbulence", "marble", "wood", "noise"}) {
+    const PatternParams first{4, 1, 3, {0.5, 0.25, 0.125}, 5, false};
+    const std::vector<float> a = bake(resolve(name, first));
+    const std::size_t pipelines = context_->pipelines_created();
+    const PatternParams others[] = {{5, 1, 3, {0.5, 0.25, 0.125}, 5, false},
+                                    {4, 2.5, 3, {0.5, 0.25, 0.125}, 5, false},
+                                    {4, 1, 0.75, {0.5, 0.25, 0.125}, 5, false},
+                                    {4, 1, 3, {-7.5, 300.25, 1e4}, 5, false}};
+    // noise and turbulence read f and phi only; marble and wood g and A too (docs/conventions.md).
+    const bool reads_g_and_a = std::string(name) == "marble" || std::string(name) == "wood";
+    for (const PatternParams& k : others) {
+      const std::vector<float> b = bake(resolve(name, k));
+      if (reads_g_and_a || (k.g == first.g && k.A == first.A)) {
+        EXPECT_NE(0, std::memcmp(a.data(), b.data(), a.size() * sizeof(float))) << name << ": the new value reached the shader";
+      }
+    }
+    EXPECT_EQ(context_->pipelines_created(), pipelines) << name << ": new parameter values compiled a pipeline";
+  }
+}
+
 // The device's check records (a lattice of every KILN_SOLID_CHECK_EVERY-th texel, in a tail after each
 // band's texels, at a 16-byte boundary) reach the CPU check whole: every lattice texel once, at its own
 // point, whatever rows the bands start at, for texels of 2, 4 and 5 floats (1, 3 and 4 channels) and an

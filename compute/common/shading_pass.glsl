@@ -27,7 +27,16 @@ layout(set = 0, binding = KILN_SHADING_BINDING_ATTRIBUTES, rgba32f) uniform read
 layout(set = 0, binding = KILN_SHADING_BINDING_OWNERS, r32i) uniform readonly iimageBuffer owners;
 layout(set = 0, binding = KILN_SHADING_BINDING_EXTRA, rgba32f) uniform readonly imageBuffer extra;
 
+// A pass with push words of its own (ShadingPass::push_words) defines KILN_SHADING_PUSH_TAIL, the members
+// that follow the header, before including this.
+#ifdef KILN_SHADING_PUSH_TAIL
+layout(push_constant) uniform Push {
+  UvRasterPush p;
+  KILN_SHADING_PUSH_TAIL;
+};
+#else
 layout(push_constant) uniform Push { UvRasterPush p; };
+#endif
 
 #include "common/coverage.glsl"
 

@@ -4,6 +4,12 @@
 #ifndef KILN_SOLID_PATTERN_GLSL
 #define KILN_SOLID_PATTERN_GLSL
 
+// The phase's lattice split, phi = Phi + rho (kiln_turbulence_d). The atlas pass has it from the host
+// (KILN_PHASE_LATTICE_GIVEN); where phi is a specialization constant the driver folds this.
+#ifndef KILN_PHASE_LATTICE_GIVEN
+ivec3 kiln_phase_lattice(out vec3 rho) { return kiln_lattice(kiln_phase_d(), rho); }
+#endif
+
 // Octave i of turbulence (1-based, scale 2^i; the split of kiln_turbulence_d): noise or |noise|.
 float kiln_turbulence_octave(int i, float scale, ivec3 s_cell, ivec3 phase_cell, vec3 r, vec3 rho) {
   vec3 t = scale * r + rho;
@@ -27,7 +33,7 @@ layout(constant_id = KILN_SOLID_SPEC_UNROLL_OCTAVES) const int kiln_unroll_octav
 
 float kiln_turbulence_d(dvec3 p, double g) {
   vec3 r, rho;
-  ivec3 s_cell = kiln_lattice(g * p, r), phase_cell = kiln_lattice(kiln_phase_d(), rho);
+  ivec3 s_cell = kiln_lattice(g * p, r), phase_cell = kiln_phase_lattice(rho);
   float sum = 0.0, scale = 1.0, weight = 1.0;
   if (kiln_unroll_octaves != 0) {
     [[unroll]] for (int i = 1; i <= kiln_octaves; ++i) {
@@ -121,7 +127,7 @@ void kiln_builtin_column(dvec2 xy, double base_z, double step_z, int z_offset, i
   vec2 r_xy;
   vec3 rho;
   ivec2 s_xy_cell = kiln_lattice(g * xy, r_xy);
-  ivec3 phase_cell = kiln_lattice(kiln_phase_d(), rho);
+  ivec3 phase_cell = kiln_phase_lattice(rho);
   KilnColumn column[KILN_MAX_OCTAVES];
   int current[KILN_MAX_OCTAVES];  // the z cell whose layers `layers` holds (-1: none yet)
   vec4 layers[KILN_MAX_OCTAVES], previous[KILN_MAX_OCTAVES];
