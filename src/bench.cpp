@@ -1120,6 +1120,21 @@ class Bench {
     return best;
   }
 
+  // A row of a volume run: M samples/s in the Mtexel/s column, the device time as the compute seconds.
+  void add_volume_row(const std::string& name, const std::string& config, const VolumeRun& run, double rate,
+                      const std::string& note) {
+    BenchRow row;
+    row.name = name;
+    row.config = config;
+    row.seconds = run.process.seconds;
+    row.mtexel_per_s = rate;
+    row.peak_rss_mib = run.process.peak_rss_mib;
+    row.cpu_seconds = run.process.cpu_seconds;
+    row.compute_seconds = run.device;
+    row.note = note;
+    add(row);
+  }
+
   // Solid textures (docs/benchmarks.md, "Solid textures"): first the machine's own yardstick, a res^3
   // volume of one octave of noise (the issue states its 50 M samples/s marble target beside "one octave
   // of noise runs at about 280 M samples/s there"), then a res^3 volume of 6-octave marble (frequency 4,
@@ -1147,16 +1162,7 @@ class Bench {
                     "average %s",
                     noise.device, noise.process.seconds, noise.process.cpu_seconds, e["max_abs"].get<double>(),
                     static_cast<unsigned long long>(e["values"].get<std::uint64_t>()), load().c_str());
-      BenchRow row;
-      row.name = "solid: noise volume, 1 octave";
-      row.config = std::to_string(res) + "^3 float, offset 0";
-      row.seconds = noise.process.seconds;
-      row.mtexel_per_s = noise_rate;
-      row.peak_rss_mib = noise.process.peak_rss_mib;
-      row.cpu_seconds = noise.process.cpu_seconds;
-      row.compute_seconds = noise.device;
-      row.note = note;
-      add(row);
+      add_volume_row("solid: noise volume, 1 octave", std::to_string(res) + "^3 float, offset 0", noise, noise_rate, note);
     }
     for (double offset : {0.0, 1e6}) {
       const VolumeRun marble = volume_run(
@@ -1172,16 +1178,9 @@ class Bench {
                     e["mean_abs"].get<double>(), static_cast<unsigned long long>(e["values"].get<std::uint64_t>()),
                     offset == 0.0 ? "2e-4 at 0" : "2e-3 far from the origin", noise_rate > 0 ? rate / noise_rate : 0.0,
                     load().c_str());
-      BenchRow row;
-      row.name = "solid: marble volume, 6 octaves";
-      row.config = std::to_string(res) + "^3 float, offset " + (offset == 0.0 ? std::string("0") : std::string("1e6"));
-      row.seconds = marble.process.seconds;
-      row.mtexel_per_s = rate;
-      row.peak_rss_mib = marble.process.peak_rss_mib;
-      row.cpu_seconds = marble.process.cpu_seconds;
-      row.compute_seconds = marble.device;
-      row.note = note;
-      add(row);
+      add_volume_row("solid: marble volume, 6 octaves",
+                     std::to_string(res) + "^3 float, offset " + (offset == 0.0 ? std::string("0") : std::string("1e6")), marble,
+                     rate, note);
     }
   }
 
