@@ -226,6 +226,33 @@ TEST(Recipe, KeepGoingBakesTheRestAndTheExitCodeTellsTheFailure) {
   EXPECT_TRUE(fs::exists(dir / "assets/out/quad_nos.exr"));
 }
 
+// An asset build whose meshes each have their own pattern parameters: solid atlases at four frequencies,
+// amplitudes and phases compile the pipelines of one (the atlas pushes its parameters), as the recipe's
+// report counts them.
+TEST(Recipe, SolidAtlasesWithOtherParametersCompileNoMorePipelines) {
+  TempDir dir;
+  GltfBuilder::quad().write_glb(dir / "quad.glb");
+  const auto pipelines = [&](int bakes) {
+    std::ofstream recipe(dir / "recipe.toml");
+    recipe << "[defaults]\nmesh = \"quad.glb\"\npattern = \"marble\"\noctaves = 4\nsize = 32\n";
+    for (int i = 0; i < bakes; ++i)
+      recipe << "\n[[bake]]\nname = \"m" << i << "\"\nsolid = \"out/m" << i << ".exr\"\nfrequency = " << 2 + i
+             << "\namplitude = " << 1 + 0.5 * i << "\nphase = \"" << 0.25 + i << ",0.5,0.75\"\n";
+    recipe.close();
+    fs::remove_all(dir / "out");
+    fs::create_directories(dir / "out");
+    const std::string report = (dir / "r.json").string();
+    const CommandResult r = run_kiln({"bake", "--recipe", (dir / "recipe.toml").string(), "--report", report});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    const nlohmann::json j = parse_file(report);
+    EXPECT_EQ(j["bakes"].size(), std::size_t(bakes));
+    return j["pipelines_compiled"].get<int>();
+  };
+  const int one = pipelines(1);
+  EXPECT_GT(one, 0);
+  EXPECT_EQ(pipelines(4), one);
+}
+
 TEST(Recipe, EveryKeyIsAnOptionOfKilnBake) {
   const CommandResult r = run_kiln({"bake", "--help"});
   ASSERT_EQ(r.exit_code, 0);
