@@ -72,7 +72,7 @@ for i in range(1, n + 1):
         print(f"a{i:<6} {a[0]:.6f} {a[1]:.6f}            {b[0]:.6f} {b[1]:.6f}")
 print(f"largest difference between the two ways: {worst:.3g} deg")
 r = json.load(open(f"{work}/recipe.json"))
-print(f"recipe: device set-up {r['device_seconds']:.3f} s, {r['pipelines_compiled']} pipelines compiled for {n} bakes")
+print(f"recipe: device set-up {r['device_seconds']:.3f} s, {r['pipelines_compiled']} pipelines compiled in {r['pipeline_seconds']:.3f} s for {n} bakes")
 stages = {}
 for b in r["bakes"]:
     for s in b["report"]["stages"]:

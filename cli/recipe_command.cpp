@@ -85,10 +85,10 @@ int run_recipe_command(const RecipeCommand& c, int (*exit_code)(kiln::ErrorCode)
       std::printf("kiln: nothing to do: all %zu bakes are up to date (%.3f s)\n", total, result->seconds);
     else
       std::printf("kiln: %zu bakes: %zu baked, %zu up to date, %zu failed, %zu not run in %.2f s%s%s (device set-up "
-                  "%.3f s, %zu pipelines compiled)\n",
+                  "%.3f s, %zu pipelines compiled in %.3f s)\n",
                   total, counts[0], counts[1], counts[2], counts[3], result->seconds,
                   result->device.empty() ? "" : " on ", result->device.c_str(), result->device_seconds,
-                  result->pipelines_compiled);
+                  result->pipelines_compiled, result->pipeline_seconds);
   }
   const std::string json = kiln::recipe_report_json(*recipe, *result);
   if (c.report_path == "-") {

@@ -747,6 +747,14 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     result.outputs.push_back(out);
 
     for (std::string& m : quad_context.take_validation_messages()) result.validation_messages.push_back(std::move(m));
+    if (!shared) {
+      result.pipelines_created += quad_context.pipelines_created();
+      result.pipeline_seconds += quad_context.pipeline_seconds();
+    }
+  }
+  if (context) {  // this bake's own device (a shared one's pipelines are the recipe's to report)
+    result.pipelines_created += context->pipelines_created();
+    result.pipeline_seconds += context->pipeline_seconds();
   }
   for (OutputReport& o : result.outputs) o.record = record.written_record(o.path);
   for (const fs::path& f : record.files()) result.files_read.push_back(f.string());
@@ -778,6 +786,9 @@ std::expected<BakeResult, Error> bake(const BakeRequest& request, SharedDevice& 
 std::string device_name(const SharedDevice& device) { return device.context ? device.context->device_info().name : ""; }
 std::size_t pipelines_compiled(const SharedDevice& device) {
   return device.context ? device.context->pipelines_created() : 0;
+}
+double pipeline_seconds(const SharedDevice& device) {
+  return device.context ? device.context->pipeline_seconds() : 0.0;
 }
 double shared_device_seconds(const SharedDevice& device) { return device.setup_seconds; }
 

@@ -78,6 +78,7 @@ std::string depfile_escape(const std::string& path);
 // What a recipe's summary says about the device it shared (src/bake.cpp).
 std::string device_name(const SharedDevice& device);
 std::size_t pipelines_compiled(const SharedDevice& device);
+double pipeline_seconds(const SharedDevice& device);  // the driver's, creating them (VulkanContext)
 double shared_device_seconds(const SharedDevice& device);  // creating its context; 0 before
 
 }  // namespace kiln

@@ -505,6 +505,7 @@ std::expected<RecipeResult, Error> run_recipe(const Recipe& recipe, const Recipe
 
   result.device = device_name(device);
   result.pipelines_compiled = pipelines_compiled(device);
+  result.pipeline_seconds = pipeline_seconds(device);
   result.device_seconds = shared_device_seconds(device);
   result.seconds = seconds_since(start);
   if (!options.depfile.empty() && result.all_succeeded()) {
@@ -546,6 +547,7 @@ std::string recipe_report_json(const Recipe& recipe, const RecipeResult& result)
                             {"device", result.device},
                             {"device_seconds", result.device_seconds},
                             {"pipelines_compiled", result.pipelines_compiled},
+                            {"pipeline_seconds", result.pipeline_seconds},
                             {"bakes", bakes}};
   return j.dump(2) + "\n";
 }

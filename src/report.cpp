@@ -43,6 +43,8 @@ std::string report_json(const BakeResult& r) {
   j["status"] = "ok";
   j["command"] = r.command_line;
   j["device"] = device_json(r.device);
+  if (r.pipelines_created > 0)
+    j["pipelines"] = {{"created", r.pipelines_created}, {"seconds", r.pipeline_seconds}};
   j["devices_considered"] = nlohmann::json::array();
   for (const DeviceInfo& d : r.devices_considered) j["devices_considered"].push_back(device_json(d));
   j["inputs"] = nlohmann::json::array();

@@ -164,6 +164,9 @@ std::vector<std::uint32_t> compile_user_pattern(const std::string& name, const s
   if (!program.link(messages)) fail(ErrorCode::input, "", first_error(program.getInfoLog()));
   std::vector<std::uint32_t> spirv;
   glslang::SpvOptions options;
+  // Unoptimized, unlike the built-in shaders (cmake/KilnShaders.cmake -Os): SPIRV-Tools' optimizer saves
+  // lavapipe ~5 ms of pipeline creation for a user pattern's module but costs the host 40-60 ms at every
+  // bake (docs/benchmarks.md, "Optimized SPIR-V").
   options.disableOptimizer = true;
   glslang::GlslangToSpv(*program.getIntermediate(EShLangCompute), spirv, &options);
   if (spirv.empty()) fail(ErrorCode::internal, "", name + ": glslang produced no SPIR-V");

@@ -5,6 +5,7 @@
 #include <array>
 #include <cctype>
 #include <charconv>
+#include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -457,6 +458,7 @@ ComputePipeline VulkanContext::create_compute_pipeline(std::span<const std::uint
   layout.pPushConstantRanges = &range;
   check(vkCreatePipelineLayout(device_, &layout, nullptr, &p.layout), "vkCreatePipelineLayout");
 
+  const auto driver_start = std::chrono::steady_clock::now();
   VkShaderModuleCreateInfo module_info{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
   module_info.codeSize = spirv.size_bytes();
   module_info.pCode = spirv.data();
@@ -482,6 +484,7 @@ ComputePipeline VulkanContext::create_compute_pipeline(std::span<const std::uint
   vkDestroyShaderModule(device_, module, nullptr);
   check(r, "vkCreateComputePipelines");
   ++pipelines_created_;
+  pipeline_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - driver_start).count();
   pipelines_.emplace(std::move(key), p);
   return p;
 }

@@ -103,6 +103,10 @@ class VulkanContext {
                                           std::span<const SpecializationConstant> constants);
   void destroy(ComputePipeline& pipeline);
   std::size_t pipelines_created() const { return pipelines_created_; }  // driver pipelines, not memo hits
+  // Host seconds in the driver's vkCreateShaderModule and vkCreateComputePipelines over those pipelines:
+  // its translation of the SPIR-V, which it repeats at every creation whatever its shader cache holds
+  // (lavapipe compiles the machine code, or takes it from the cache, at the first dispatch).
+  double pipeline_seconds() const { return pipeline_seconds_; }
 
   VkDescriptorSet allocate_descriptor_set(const ComputePipeline& pipeline,
                                           std::span<const DescriptorResource> resources);
@@ -149,6 +153,7 @@ class VulkanContext {
 
   std::map<std::string, ComputePipeline> pipelines_;  // key: see create_compute_pipeline
   std::size_t pipelines_created_ = 0;
+  double pipeline_seconds_ = 0.0;
 
   std::mutex messages_mutex_;
   std::vector<std::string> messages_;

@@ -151,6 +151,8 @@ TEST(Recipe, BakesEveryEntryOnceThenOnlyWhatChanged) {
   EXPECT_EQ(j["bakes"][2]["report"]["options"]["samples"], 4);
   // One device for the three bakes, each pipeline compiled once: the two unit-quad bakes share one.
   EXPECT_GT(j["pipelines_compiled"].get<int>(), 0);
+  EXPECT_GT(j["pipeline_seconds"].get<double>(), 0.0);
+  EXPECT_FALSE(j["bakes"][0]["report"].contains("pipelines"));  // the recipe's device's, reported once above
 
   const CommandResult again = run_kiln({"bake", "--recipe", recipe, "--report", report});
   ASSERT_EQ(again.exit_code, 0) << again.err;

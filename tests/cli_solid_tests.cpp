@@ -90,6 +90,10 @@ TEST(CliSolid, VolumeHeaderAndReport) {
   EXPECT_EQ(o["channels"], "Y");
   EXPECT_LT(o["error"]["max_abs"].get<double>(), 1e-3);  // against the CPU evaluation, stored as half
   EXPECT_EQ(o["error"]["values"].get<int>(), 512);
+  // One pipeline (the volume's), and the driver's time creating it: a part of the bake's.
+  EXPECT_EQ(j["pipelines"]["created"].get<int>(), 1);
+  EXPECT_GT(j["pipelines"]["seconds"].get<double>(), 0.0);
+  EXPECT_LT(j["pipelines"]["seconds"].get<double>(), j["seconds"].get<double>());
   for (const auto& s : j["stages"]) {
     if (s["name"] == "mesh") {
       EXPECT_FALSE(s["ran"].get<bool>());

@@ -259,6 +259,10 @@ struct BakeResult {
   std::vector<std::string> validation_messages;  // empty unless validation found problems
   int tiles = 0;
   int bands = 0;
+  // The driver pipelines this bake's own device created and the host seconds the driver took to
+  // create them (VulkanContext::pipeline_seconds); both 0 for a bake on a shared device (a recipe's).
+  std::size_t pipelines_created = 0;
+  double pipeline_seconds = 0.0;
   double seconds = 0.0;          // whole bake, host wall time
   std::string options_json;      // the options that shaped the result, as a JSON object
   std::string command_line;

@@ -60,6 +60,7 @@ struct RecipeResult {
   double device_seconds = 0.0;           // creating the one Vulkan device (0 when no bake needed it)
   std::string device;                    // its name ("" when none was created)
   std::size_t pipelines_compiled = 0;    // compute pipelines the driver created for all the bakes
+  double pipeline_seconds = 0.0;         // host seconds the driver took to create them
   bool all_succeeded() const;
 };
 
