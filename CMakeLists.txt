@@ -69,7 +69,7 @@ add_custom_command(
           -P ${CMAKE_SOURCE_DIR}/cmake/KilnEmbedGlsl.cmake
   DEPENDS cmake/KilnEmbedGlsl.cmake compute/solid_user_head.glsl compute/solid_user_atlas_tail.glsl
           compute/solid_user_volume_tail.glsl compute/solid_layout.h compute/layouts.h compute/common/noise.glsl
-          compute/common/solid_pattern.glsl compute/common/solid_params.glsl compute/common/solid_params_spec.glsl
+          compute/common/solid_pattern.glsl compute/common/solid_params.glsl compute/common/solid_params_push.glsl
           compute/common/solid_user_api.glsl
           compute/common/solid_user_api_impl.glsl compute/common/solid_color.glsl
           compute/common/solid_atlas_main.glsl compute/common/solid_volume_main.glsl

@@ -27,17 +27,13 @@
                                         //   KILN_SOLID_COLUMN_BLOCK points (common/solid_pattern.glsl)
 #define KILN_SOLID_SPEC_WINDOW_OCTAVES 19 // volume columns: bit I - 1: octave I moves at most one cell a point
                                          //   (and is no block octave): its gradients loaded once a block
-// The volume's parameters (the atlas pushes them instead: SolidAtlasParams below):
-#define KILN_SOLID_SPEC_FREQUENCY 20    // f: 20 low word, 21 high word
-#define KILN_SOLID_SPEC_NOISE_FREQ 22   // g
-#define KILN_SOLID_SPEC_AMPLITUDE 24    // A
-#define KILN_SOLID_SPEC_PHASE 26        // phi: x 26/27, y 28/29, z 30/31
+// (The pattern's parameters f, g, A and phi are push constants: SolidParams below.)
 #define KILN_SOLID_SPEC_ORIGIN 40       // volume: M (x0, y0, z0) (40..45; common/solid_volume_main.glsl)
 #define KILN_SOLID_SPEC_STEP 46         // volume: the steps along i, j, k (46..51, 52..57, 58..63)
 #define KILN_SOLID_SPEC_UNROLL_OCTAVES 32  // 1: turbulence's octave loop unrolled (src/solid.h
                                            //   solid_unrolls_octaves: octaves x samples <= the limit)
 #define KILN_SOLID_UNROLL_LIMIT 24
-#define KILN_SOLID_SPEC_PHASE_ZERO 33  // atlas: 1: --phase is 0,0,0 (its pushed values unread)
+#define KILN_SOLID_SPEC_PHASE_ZERO 33  // 1: --phase is 0,0,0 (its pushed values unread)
 
 // The pattern's table input (atlas: the extra input, binding KILN_SHADING_BINDING_EXTRA; volume:
 // binding 1), rgba32f texels: Perlin's permutation precomposed (common/noise.glsl: 512 pair texels, their
@@ -103,18 +99,24 @@ struct SolidVolumePush {
 };
 static_assert(sizeof(SolidVolumePush) == 32, "push constant layout must match GLSL std430");
 
-// The atlas pass's own push constants (after UvRasterPush: ShadingPass::push_words), the pattern's
-// doubles. Pushed, not specialization constants, so that a new --frequency, --noise-frequency,
-// --amplitude or --phase uses the pipeline already in the driver's cache (docs/benchmarks.md,
-// "Parameters pushed"). The phase's lattice split (floor modulo 256 and fraction, as common/noise.glsl
-// kiln_lattice does it) is the host's, once, not every sample's.
-struct SolidAtlasParams {
+// The pattern's parameters, pushed after the pass's own push constants (the atlas: after UvRasterPush,
+// ShadingPass::push_words; the volume: after SolidVolumePush): not specialization constants, so that a
+// new --frequency, --noise-frequency, --amplitude or --phase uses the pipeline already in the driver's
+// cache (docs/benchmarks.md, "Parameters pushed"). The phase's lattice split (floor modulo 256 and
+// fraction, as common/noise.glsl kiln_lattice does it) is the host's, once, not every sample's.
+struct SolidParams {
   double frequency, noise_frequency, amplitude;
   double phase[3];
   std::int32_t phase_cell[3];
   float phase_fraction[3];
 };
-static_assert(sizeof(SolidAtlasParams) == 72, "push constant layout must match GLSL std430");
+static_assert(sizeof(SolidParams) == 72, "push constant layout must match GLSL std430");
+// The volume's push constants: its own, then the pattern's (104 bytes, within the 128 every device has).
+struct SolidVolumePushAll {
+  SolidVolumePush volume;
+  SolidParams params;
+};
+static_assert(sizeof(SolidVolumePushAll) == 104, "push constant layout must match GLSL std430");
 }  // namespace kiln::gpu
 #else
 struct SolidVolumePush {
@@ -123,7 +125,7 @@ struct SolidVolumePush {
   int slices;
   int pad0, pad1, pad2;
 };
-struct SolidAtlasParams {
+struct SolidParams {
   double frequency, noise_frequency, amplitude;
   double phase_x, phase_y, phase_z;
   int phase_cell_x, phase_cell_y, phase_cell_z;

@@ -6,7 +6,6 @@
 
 #include "solid_layout.h"
 #include "common/solid_params.glsl"
-#include "common/solid_params_spec.glsl"
 #define KILN_VOLUME_COLUMNS
 #include "common/solid_volume_main.glsl"
 #include "common/solid_pattern.glsl"

@@ -331,11 +331,17 @@ std::vector<SpecializationConstant> solid_constants(const ResolvedSolid& s, bool
   return c;
 }
 
-void add_solid_parameter_constants(std::vector<SpecializationConstant>& c, const ResolvedSolid& s) {
-  push_double(c, KILN_SOLID_SPEC_FREQUENCY, s.options.frequency);
-  push_double(c, KILN_SOLID_SPEC_NOISE_FREQ, s.options.noise_frequency);
-  push_double(c, KILN_SOLID_SPEC_AMPLITUDE, s.options.amplitude);
-  for (int a = 0; a < 3; ++a) push_double(c, KILN_SOLID_SPEC_PHASE + 2 * std::uint32_t(a), s.options.phase[std::size_t(a)]);
+gpu::SolidParams solid_params(const ResolvedSolid& s, std::vector<SpecializationConstant>& constants) {
+  gpu::SolidParams params{s.options.frequency, s.options.noise_frequency, s.options.amplitude,
+                          {s.options.phase[0], s.options.phase[1], s.options.phase[2]}, {}, {}};
+  for (std::size_t a = 0; a < 3; ++a) {  // common/noise.glsl kiln_lattice, the same operations
+    const double fl = std::floor(params.phase[a]);
+    params.phase_fraction[a] = float(params.phase[a] - fl);
+    params.phase_cell[a] = std::int32_t(fl - 256.0 * std::floor(fl * (1.0 / 256.0)));
+  }
+  const bool phase_zero = s.options.phase[0] == 0.0 && s.options.phase[1] == 0.0 && s.options.phase[2] == 0.0;
+  constants.push_back({KILN_SOLID_SPEC_PHASE_ZERO, phase_zero ? 1u : 0u});
+  return params;
 }
 
 ShadingPass solid_atlas_shading(const ResolvedSolid& s, int samples, int unroll_octaves) {
@@ -343,15 +349,7 @@ ShadingPass solid_atlas_shading(const ResolvedSolid& s, int samples, int unroll_
   pass.shader = ShaderId::solid;
   if (s.pattern_id == KILN_PATTERN_USER) pass.spirv = s.user.atlas;
   pass.constants = solid_constants(s, unroll_octaves < 0 ? solid_unrolls_octaves(s.options.octaves, samples) : unroll_octaves != 0);
-  gpu::SolidAtlasParams params{s.options.frequency, s.options.noise_frequency, s.options.amplitude,
-                               {s.options.phase[0], s.options.phase[1], s.options.phase[2]}, {}, {}};
-  for (std::size_t a = 0; a < 3; ++a) {  // common/noise.glsl kiln_lattice, the same operations
-    const double fl = std::floor(params.phase[a]);
-    params.phase_fraction[a] = float(params.phase[a] - fl);
-    params.phase_cell[a] = std::int32_t(fl - 256.0 * std::floor(fl * (1.0 / 256.0)));
-  }
-  const bool phase_zero = s.options.phase[0] == 0.0 && s.options.phase[1] == 0.0 && s.options.phase[2] == 0.0;
-  pass.constants.push_back({KILN_SOLID_SPEC_PHASE_ZERO, phase_zero ? 1u : 0u});
+  const gpu::SolidParams params = solid_params(s, pass.constants);
   pass.push_words.resize(sizeof params / 4);
   std::memcpy(pass.push_words.data(), &params, sizeof params);
   return pass;
@@ -439,7 +437,7 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
   const glm::dvec3 step_y = linear * glm::dvec3(0, (b[4] - b[1]) / ny, 0);
   const glm::dvec3 step_z = linear * glm::dvec3(0, 0, (b[5] - b[2]) / nz);
   std::vector<SpecializationConstant> constants = solid_constants(solid, solid_unrolls_octaves(solid.options.octaves, 1));
-  add_solid_parameter_constants(constants, solid);
+  const gpu::SolidParams params = solid_params(solid, constants);
   // Columns along z (compute/solid_layout.h) where the voxels of a column share x and y exactly.
   const bool columns = job.columns &&
                        (solid.pattern_id == KILN_PATTERN_TURBULENCE || solid.pattern_id == KILN_PATTERN_MARBLE) &&
@@ -478,7 +476,7 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
   const std::span<const std::uint32_t> code =
       solid.pattern_id == KILN_PATTERN_USER ? std::span<const std::uint32_t>(solid.user.volume)
                                             : shader_code(ShaderId::solid_volume);
-  ComputePipeline pipeline = context.create_compute_pipeline(code, bindings, sizeof(gpu::SolidVolumePush), constants);
+  ComputePipeline pipeline = context.create_compute_pipeline(code, bindings, sizeof(gpu::SolidVolumePushAll), constants);
 
   const std::vector<float> table = table_texels(solid);
   Buffer table_buffer = context.create_buffer(table.size() * sizeof(float), VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT, true, false);
@@ -541,12 +539,13 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
     clock.record_stamp(s.cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, std::uint32_t(c), 0);
     vkCmdBindPipeline(s.cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.pipeline);
     vkCmdBindDescriptorSets(s.cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout, 0, 1, &s.set, 0, nullptr);
-    gpu::SolidVolumePush push{};
-    push.nx = nx;
-    push.ny = ny;
-    push.nz = nz;
-    push.z0 = s.z0;
-    push.slices = s.slices;
+    gpu::SolidVolumePushAll push{};
+    push.volume.nx = nx;
+    push.volume.ny = ny;
+    push.volume.nz = nz;
+    push.volume.z0 = s.z0;
+    push.volume.slices = s.slices;
+    push.params = params;
     vkCmdPushConstants(s.cb, pipeline.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof push, &push);
     const std::uint32_t groups_x = std::uint32_t((nx + KILN_SOLID_VOLUME_GROUP - 1) / KILN_SOLID_VOLUME_GROUP);
     const std::uint32_t groups_y = std::uint32_t((ny + KILN_SOLID_VOLUME_GROUP - 1) / KILN_SOLID_VOLUME_GROUP);

@@ -16,6 +16,7 @@
 
 #include "gltf_scene.h"
 #include "kiln/kiln.h"
+#include "solid_layout.h"
 #include "uv_raster.h"
 #include "vk_context.h"
 
@@ -71,10 +72,11 @@ bool solid_unrolls_octaves(int octaves, int samples);
 // The specialization constants of a resolved pattern (compute/solid_layout.h): what the pattern is and
 // the shape of its work, its octave loop unrolled or not (solid_unrolls_octaves), not its parameters.
 std::vector<SpecializationConstant> solid_constants(const ResolvedSolid& solid, bool unroll_octaves);
-// The pattern's parameters (f, g, A, phi) as the volume's specialization constants (its column plan is
-// specialized on f and the voxel steps anyway).
-void add_solid_parameter_constants(std::vector<SpecializationConstant>& constants, const ResolvedSolid& solid);
-// The atlas shading pass's shader, specialization constants and push words (gpu::SolidAtlasParams), for
+// The pattern's parameters (f, g, A, phi and the phase's lattice split) as the atlas pass and the volume
+// push them (compute/solid_layout.h gpu::SolidParams), and the specialization constant that says whether
+// the phase is zero (then the shader folds it away) for `constants`.
+gpu::SolidParams solid_params(const ResolvedSolid& solid, std::vector<SpecializationConstant>& constants);
+// The atlas shading pass's shader, specialization constants and push words (gpu::SolidParams), for
 // `samples` points a texel; unroll_octaves -1: as solid_unrolls_octaves says, else 0 or 1. The bake and
 // the pipeline prepared while the inputs are read both take it from here, so they are the same pipeline.
 ShadingPass solid_atlas_shading(const ResolvedSolid& solid, int samples, int unroll_octaves = -1);

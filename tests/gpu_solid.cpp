@@ -452,6 +452,44 @@ TEST_F(SolidTest, AtlasParametersArePushedNotCompiled) {
   }
 }
 
+// The volume pushes the pattern's parameters too: a new f, g, A or phase compiles no pipeline when the
+// column plan (specialized on g times the z step: which octaves blend or load once a block) stays the
+// same, and each volume is right against the double reference (docs/benchmarks.md, "Parameters pushed").
+TEST_F(SolidTest, VolumeParametersArePushedNotCompiled) {
+  const std::array<int, 3> n = {16, 16, 8};
+  const double side = 2.0, offset = 1e3;
+  const std::array<double, 6> bounds = {offset, offset, offset, offset + side, offset + side, offset + side};
+  for (const char* name : {"marble", "turbulence", "wood"}) {
+    SCOPED_TRACE(name);
+    const PatternParams first{4, 1, 3, {0.5, 0.25, 0.125}, 5, false};
+    SolidVolumeStats first_stats;
+    const std::vector<float> a = volume(resolve(name, first), n, bounds, 0, &first_stats);
+    const std::size_t pipelines = context_->pipelines_created();
+    // The same column plan for every one: g (marble, wood) or f (turbulence) moves by less than the
+    // margins of the octaves' thresholds.
+    const bool turbulence = std::string(name) == "turbulence";
+    const PatternParams others[] = {{turbulence ? 4.01 : 5.5, 1, 3, {0.5, 0.25, 0.125}, 5, false},
+                                    {4, turbulence ? 1 : 0.99, 3, {0.5, 0.25, 0.125}, 5, false},
+                                    {4, 1, 0.75, {0.5, 0.25, 0.125}, 5, false},
+                                    {4, 1, 3, {-7.5, 300.25, 1e4}, 5, false}};
+    for (const PatternParams& k : others) {
+      SolidVolumeStats stats;
+      const std::vector<float> b = volume(resolve(name, k), n, bounds, 0, &stats);
+      EXPECT_EQ(stats.block_octaves, first_stats.block_octaves);
+      EXPECT_EQ(stats.window_octaves, first_stats.window_octaves);
+      const Figure e = compare(b, name, k, offset, side);
+      EXPECT_LT(e.max, 2e-3) << "f " << k.f << " g " << k.g << " A " << k.A << " phase " << k.phase[0];
+      EXPECT_LT(stats.error.max_abs, 2e-3);
+      // Turbulence reads neither g nor A (docs/conventions.md): the same voxels when only they change.
+      if (!turbulence || k.f != first.f || k.phase != first.phase) {
+        EXPECT_NE(0, std::memcmp(a.data(), b.data(), a.size() * sizeof(float)))
+            << "the new value reached the shader: f " << k.f << " g " << k.g << " A " << k.A;
+      }
+    }
+    EXPECT_EQ(context_->pipelines_created(), pipelines) << "new parameter values compiled a pipeline";
+  }
+}
+
 // The device's check records (a lattice of every KILN_SOLID_CHECK_EVERY-th texel, in a tail after each
 // band's texels, at a 16-byte boundary) reach the CPU check whole: every lattice texel once, at its own
 // point, whatever rows the bands start at, for texels of 2, 4 and 5 floats (1, 3 and 4 channels) and an

@@ -8,29 +8,11 @@
 #define KILN_SOLID_ATLAS_MAIN_GLSL
 
 #include "layouts.h"
-// The pattern's parameters are push constants (compute/solid_layout.h SolidAtlasParams): a new value
+// The pattern's parameters are push constants (compute/solid_layout.h SolidParams): a new value
 // needs no new pipeline.
-#define KILN_SHADING_PUSH_TAIL SolidAtlasParams kiln_params
+#define KILN_SHADING_PUSH_TAIL SolidParams kiln_params
 #include "common/shading_pass.glsl"
-// Whether the phase is zero (--phase's default): then the driver folds it away, as it did when the
-// parameters were all specialization constants (pushed, turbulence's phase adds in six octaves cost 4 %
-// more shader instructions than constants: docs/benchmarks.md, "Parameters pushed").
-layout(constant_id = KILN_SOLID_SPEC_PHASE_ZERO) const int kiln_phase_zero = 0;
-double kiln_frequency_d() { return kiln_params.frequency; }
-double kiln_noise_frequency_d() { return kiln_params.noise_frequency; }
-double kiln_amplitude_d() { return kiln_params.amplitude; }
-dvec3 kiln_phase_d() {
-  return kiln_phase_zero != 0 ? dvec3(0.0LF) : dvec3(kiln_params.phase_x, kiln_params.phase_y, kiln_params.phase_z);
-}
-ivec3 kiln_phase_lattice(out vec3 rho) {
-  if (kiln_phase_zero != 0) {
-    rho = vec3(0.0);
-    return ivec3(0);
-  }
-  rho = vec3(kiln_params.phase_fraction_x, kiln_params.phase_fraction_y, kiln_params.phase_fraction_z);
-  return ivec3(kiln_params.phase_cell_x, kiln_params.phase_cell_y, kiln_params.phase_cell_z);
-}
-#define KILN_PHASE_LATTICE_GIVEN
+#include "common/solid_params_push.glsl"
 
 layout(set = 0, binding = KILN_SHADING_BINDING_OUTPUT, std430) writeonly buffer Solid { float solid[]; };
 // The same buffer as pairs and quads of floats (variables of one binding alias, all storage buffers, as

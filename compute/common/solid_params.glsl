@@ -1,6 +1,6 @@
 // solid_params: the pattern, specialization constants (compute/solid_layout.h), and the prototypes of
-// its parameters' doubles, which the shader's main file defines: the volume from specialization constants
-// (common/solid_params_spec.glsl), the atlas pass from its push constants (common/solid_atlas_main.glsl).
+// its parameters' doubles, which common/solid_params_push.glsl defines from the push constants of the
+// atlas pass and of the volume.
 // Declares no binding: it precedes a user pattern too.
 #ifndef KILN_SOLID_PARAMS_GLSL
 #define KILN_SOLID_PARAMS_GLSL

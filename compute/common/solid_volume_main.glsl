@@ -8,6 +8,14 @@
 layout(local_size_x = KILN_SOLID_VOLUME_GROUP, local_size_y = KILN_SOLID_VOLUME_GROUP, local_size_z = 1) in;
 
 layout(set = 0, binding = 0, std430) writeonly buffer Voxels { float voxels[]; };
+// The volume's own push constants, then the pattern's parameters (compute/solid_layout.h
+// SolidVolumePushAll): a new --frequency, --noise-frequency, --amplitude or --phase needs no new
+// pipeline unless it changes the column plan below.
+layout(push_constant) uniform Push {
+  SolidVolumePush v;
+  SolidParams kiln_params;
+};
+#include "common/solid_params_push.glsl"
 layout(set = 0, binding = 1, rgba32f) uniform readonly imageBuffer solid_table;
 #define KILN_NOISE_TABLE solid_table
 #define KILN_SOLID_TABLE(k) imageLoad(solid_table, KILN_NOISE_TABLE_TEXELS + (k))
@@ -18,8 +26,6 @@ layout(set = 0, binding = 1, rgba32f) uniform readonly imageBuffer solid_table;
 #endif
 
 vec4 kiln_pattern_value(dvec3 p);
-
-layout(push_constant) uniform Push { SolidVolumePush v; };
 
 layout(constant_id = KILN_SOLID_SPEC_CHANNELS) const int kiln_channels = 1;
 // The pattern-space point of voxel (i, j, k): origin + (i + 0.5) step_x + (j + 0.5) step_y + (k + 0.5) step_z,
