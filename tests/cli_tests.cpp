@@ -1,6 +1,7 @@
 // cli: the kiln executable's exit codes, messages and files (docs/cli.md). Every failure must exit with
 // its code, print `error: FILE: message`, and leave the output folder exactly as it was.
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <signal.h>
@@ -398,6 +399,10 @@ TEST(Cli, SuccessfulBakeIsDeterministic) {
   EXPECT_TRUE(contains(report, "\"status\": \"ok\"")) << report;
   EXPECT_TRUE(contains(report, "height_normal")) << report;
   EXPECT_TRUE(contains(report, "file_loss")) << report;
+  // The unit-quad stage's own device: its one pipeline and the driver's time creating it.
+  const nlohmann::json j = nlohmann::json::parse(report);
+  EXPECT_EQ(j["pipelines"]["created"].get<int>(), 1);
+  EXPECT_GT(j["pipelines"]["seconds"].get<double>(), 0.0);
 
   Image normals = read_image(tmp / "n.exr");
   EXPECT_EQ(normals.channels, 3);
