@@ -2,9 +2,9 @@
 # pipelines.sh: what creating the compute pipelines costs each kind of bake, per executable
 # (docs/benchmarks.md, "Optimized SPIR-V"). The driver translates a pipeline's SPIR-V at every creation,
 # in every process, whatever its shader cache holds; the report's `pipelines.seconds` is that host time.
-# Runs each bake (small sizes: the pipelines are the same at any size) ROUNDS times per executable, the
-# executables alternating, after one warm-up run each that fills Mesa's shader cache, and prints per bake
-# and executable the median pipeline seconds and the median whole-process wall seconds.
+# Runs each bake (small sizes: creating a pipeline costs about the same at any size) ROUNDS times per
+# executable, the executables alternating, after one warm-up run each that fills Mesa's shader cache, and
+# prints per bake and executable the median pipeline seconds and the median whole-process wall seconds.
 #
 #   bench/pipelines.sh [--rounds N] KILN [KILN ...]      (default: 5 rounds; KILN defaults to build/release/kiln)
 set -euo pipefail
