@@ -2,8 +2,9 @@
 # ${CMAKE_BINARY_DIR}/shaders, with a depfile so that editing an included GLSL file rebuilds it.
 # -Os runs SPIRV-Tools' optimizer (glslang-tools depends on spirv-tools): functions inlined, locals in
 # SSA form, dead code gone. A driver translates the SPIR-V at every pipeline creation, whether or not its
-# shader cache holds the machine code; lavapipe takes half the time over the optimized module (the solid
-# atlas pass 36 -> 17 ms, docs/benchmarks.md "Optimized SPIR-V").
+# shader cache holds the machine code; lavapipe takes a sixth to a half less time over the optimized
+# module (the solid atlas pass 36 -> 17 ms, the mesh normal pass 34 -> 26 ms: docs/benchmarks.md,
+# "Optimized SPIR-V").
 set(KILN_SHADER_HEADERS "")
 function(kiln_add_shader name source)
   cmake_parse_arguments(ARG "" "" "DEFINES" ${ARGN})
