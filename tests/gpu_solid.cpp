@@ -98,6 +98,17 @@ ResolvedSolid resolve(const std::string& pattern, const PatternParams& k, const 
   return resolve_solid(o, targets);
 }
 
+// An atlas job of `s` on `scene`, W x H texels, one sample, no padding: the tests set the rest.
+SolidAtlasJob atlas_job(const Scene& scene, const ResolvedSolid& s, int W, int H) {
+  SolidAtlasJob job;
+  job.scene = &scene;
+  job.solid = &s;
+  job.width = W;
+  job.height = H;
+  job.padding = 0;
+  return job;
+}
+
 const double kOffsets[] = {0.0, 1e3, 1e5, 1e6, 1e7};
 
 TEST_F(SolidTest, NoiseMatchesTheDoubleReferenceUpTo1e7FromTheOrigin) {
@@ -320,11 +331,7 @@ TEST_F(SolidTest, AtlasOfAMeshFarFromTheOrigin) {
     const ResolvedSolid s = resolve(name, k);
     for (double offset : kOffsets) {
       const Scene scene = load_scene(quad_at(dir, offset), {});
-      SolidAtlasJob job;
-      job.scene = &scene;
-      job.solid = &s;
-      job.width = job.height = W;
-      job.padding = 0;
+      SolidAtlasJob job = atlas_job(scene, s, W, W);
       const SolidAtlasResult r = bake_solid_atlas(*context_, job);
       Figure e;
       for (int j = 0; j < W; ++j)
@@ -349,12 +356,8 @@ TEST_F(SolidTest, AtlasSamplesAverageThePattern) {
   const Scene scene = load_scene(quad_at(dir, 1e5), {});
   const PatternParams k{9, 1, 1, {0, 0, 0}, 6, false};
   const ResolvedSolid s = resolve("turbulence", k);
-  SolidAtlasJob job;
-  job.scene = &scene;
-  job.solid = &s;
-  job.width = job.height = 32;
+  SolidAtlasJob job = atlas_job(scene, s, 32, 32);
   job.samples = 4;
-  job.padding = 0;
   const SolidAtlasResult r = bake_solid_atlas(*context_, job);
   double worst = 0;
   for (int j = 0; j < 32; ++j)
@@ -392,12 +395,8 @@ TEST_F(SolidTest, UnrolledOctavesGiveTheSameTexels) {
     const ResolvedSolid s = resolve(c.pattern, c.k, c.colors);
     std::vector<float> texels[2];
     for (int unroll = 0; unroll < 2; ++unroll) {
-      SolidAtlasJob job;
-      job.scene = &scene;
-      job.solid = &s;
-      job.width = job.height = 48;
+      SolidAtlasJob job = atlas_job(scene, s, 48, 48);
       job.samples = c.samples;
-      job.padding = 0;
       job.unroll_octaves = unroll;
       const SolidAtlasResult r = bake_solid_atlas(*context_, job);
       texels[unroll].assign(r.map.texels.begin(), r.map.texels.end());
@@ -418,11 +417,7 @@ TEST_F(SolidTest, AtlasParametersArePushedNotCompiled) {
   test::TempDir dir;
   const Scene scene = load_scene(quad_at(dir, 1e3), {});
   const auto bake = [&](const ResolvedSolid& s) {
-    SolidAtlasJob job;
-    job.scene = &scene;
-    job.solid = &s;
-    job.width = job.height = 40;
-    job.padding = 0;
+    const SolidAtlasJob job = atlas_job(scene, s, 40, 40);
     const SolidAtlasResult r = bake_solid_atlas(*context_, job);
     const std::optional<OutputReport::ValueError> error = solid_atlas_error(s, r);
     EXPECT_TRUE(error.has_value());
@@ -517,12 +512,7 @@ TEST_F(SolidTest, AtlasCheckCoversTheLatticeInEveryBand) {
     const std::size_t lattice = std::size_t((W + 6) / 7) * std::size_t((H + 6) / 7);
     TexelVector one_band;
     for (const std::int64_t band_texels : {std::int64_t(0), std::int64_t(W) * 10, std::int64_t(W) * 3}) {
-      SolidAtlasJob job;
-      job.scene = &scene;
-      job.solid = &s;
-      job.width = W;
-      job.height = H;
-      job.padding = 0;
+      SolidAtlasJob job = atlas_job(scene, s, W, H);
       job.max_band_texels = band_texels;
       const SolidAtlasResult r = bake_solid_atlas(*context_, job);
       ASSERT_EQ(std::size_t(r.map.floats_per_texel), floats);
@@ -566,11 +556,7 @@ TEST_F(SolidTest, ObjectSpaceAndTransformPinThePattern) {
   o.transform = {2, 0, 0, 10, 0, 2, 0, 20, 0, 0, 2, 30, 0, 0, 0, 1};  // scale 2, then translate (10, 20, 30)
   const ResolvedSolid s = resolve_solid(o, {});
   const Scene scene = load_scene(quad_at(dir, 1e6), {});
-  SolidAtlasJob job;
-  job.scene = &scene;
-  job.solid = &s;
-  job.width = job.height = 16;
-  job.padding = 0;
+  const SolidAtlasJob job = atlas_job(scene, s, 16, 16);
   const SolidAtlasResult r = bake_solid_atlas(*context_, job);
   double worst = 0;
   for (int j = 0; j < 16; ++j)

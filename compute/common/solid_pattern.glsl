@@ -4,12 +4,6 @@
 #ifndef KILN_SOLID_PATTERN_GLSL
 #define KILN_SOLID_PATTERN_GLSL
 
-// The phase's lattice split, phi = Phi + rho (kiln_turbulence_d). The atlas pass has it from the host
-// (KILN_PHASE_LATTICE_GIVEN); where phi is a specialization constant the driver folds this.
-#ifndef KILN_PHASE_LATTICE_GIVEN
-ivec3 kiln_phase_lattice(out vec3 rho) { return kiln_lattice(kiln_phase_d(), rho); }
-#endif
-
 // Octave i of turbulence (1-based, scale 2^i; the split of kiln_turbulence_d): noise or |noise|.
 float kiln_turbulence_octave(int i, float scale, ivec3 s_cell, ivec3 phase_cell, vec3 r, vec3 rho) {
   vec3 t = scale * r + rho;
