@@ -401,7 +401,8 @@ bool apply_solid_texts(const SolidTexts& texts, kiln::BakeRequest& request) {
 
 int main(int argc, char** argv) {
   kiln::skip_vulkan_drivers_without_devices();  // first: before any thread
-  CLI::App app{"kiln: bakes normal maps from height maps with Vulkan compute (docs/cli.md)", "kiln"};
+  CLI::App app{"kiln: bakes normal maps, tangent frames and solid textures from glTF meshes and height maps with Vulkan "
+                "compute (docs/cli.md)", "kiln"};
   app.require_subcommand(0, 1);
   bool show_version = false;
   app.add_flag("--version", show_version, "Print the versions of kiln, Vulkan, the device drivers, OpenImageIO, "
@@ -412,7 +413,8 @@ int main(int argc, char** argv) {
   std::string size_text;
   std::string report_path;
   bool quiet = false;
-  CLI::App* bake = app.add_subcommand("bake", "Bake normal maps, tangents and frames from a mesh and a height map");
+  CLI::App* bake = app.add_subcommand("bake", "Bake normal maps, tangents and frames from a mesh and a height map, "
+                                              "or a solid texture into a mesh's atlas or a volume");
   std::string height_text;
   bake->add_option("--height", height_text,
                    "Height map (EXR, PNG 8/16-bit, TIFF, ...), read as data; or analytic:NAME, a built-in field with "
