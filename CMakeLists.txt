@@ -65,10 +65,10 @@ set(KILN_SOLID_GLSL ${CMAKE_BINARY_DIR}/generated/solid_glsl.h)
 add_custom_command(
   OUTPUT ${KILN_SOLID_GLSL}
   COMMAND ${CMAKE_COMMAND} -DCOMPUTE_DIR=${CMAKE_SOURCE_DIR}/compute -DOUTPUT=${KILN_SOLID_GLSL}
-          -DENTRIES=user_head=solid_user_head.glsl,user_atlas_tail=solid_user_atlas_tail.glsl,user_volume_tail=solid_user_volume_tail.glsl
+          -DENTRIES=user_head=solid_user_head.glsl,user_atlas_tail=solid_user_atlas_tail.glsl,user_volume_tail=solid_user_volume_tail.glsl,user_check_tail=solid_user_check_tail.glsl
           -P ${CMAKE_SOURCE_DIR}/cmake/KilnEmbedGlsl.cmake
   DEPENDS cmake/KilnEmbedGlsl.cmake compute/solid_user_head.glsl compute/solid_user_atlas_tail.glsl
-          compute/solid_user_volume_tail.glsl compute/solid_layout.h compute/layouts.h compute/common/noise.glsl
+          compute/solid_user_volume_tail.glsl compute/solid_user_check_tail.glsl compute/solid_layout.h compute/layouts.h compute/common/noise.glsl
           compute/common/solid_pattern.glsl compute/common/solid_params.glsl compute/common/solid_params_push.glsl
           compute/common/solid_user_api.glsl
           compute/common/solid_user_api_impl.glsl compute/common/solid_color.glsl

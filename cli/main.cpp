@@ -686,6 +686,10 @@ int main(int argc, char** argv) {
                    size_text.c_str());
       return kExitUsage;
     }
+    if (w < 1 || h < 1) {  // 0 would read as "not given" (the height map's size) further on
+      std::fprintf(stderr, "error: --size %s: each side must be within [1, 32768]\n", size_text.c_str());
+      return kExitUsage;
+    }
     request.output_width = w;
     request.output_height = h;
   }

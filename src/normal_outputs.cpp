@@ -3,6 +3,7 @@
 
 #include <Imath/half.h>
 
+#include <charconv>
 #include <chrono>
 #include <cstring>
 #include <cmath>
@@ -27,6 +28,13 @@ bool is_png(const std::filesystem::path& p) {
 }
 
 constexpr int kWriteRows = 256;
+
+// The shortest decimal that reads back as `v` (a PNG's text attributes: 1e-07, not 0.000000).
+std::string shortest_decimal(double v) {
+  char text[32];
+  const auto [end, error] = std::to_chars(text, text + sizeof text, v);
+  return error == std::errc() ? std::string(text, end) : std::to_string(v);
+}
 
 struct Attribute {
   std::string name, value;
@@ -145,7 +153,7 @@ NormalOutcome write_mesh_normal_maps(VulkanContext& context, const BakeRequest& 
       {"kiln:bitangent", std::string(to_string(request.bitangent))},
       {"kiln:filter", std::string(to_string(request.filter))},
       {"kiln:wrap", std::string(to_string(request.wrap))},
-      {"kiln:heightScale", std::to_string(request.height_scale)},
+      {"kiln:heightScale", shortest_decimal(request.height_scale)},
       {"kiln:invertHeight", request.invert_height ? "1" : "0"},
       {"kiln:samples", std::to_string(request.samples)},
       {"kiln:padding", std::to_string(request.padding)},

@@ -5,6 +5,7 @@
 #include <png.h>
 
 #include <cerrno>
+#include <charconv>
 #include <csetjmp>
 #include <cstdio>
 #include <cstring>
@@ -68,6 +69,28 @@ bool guarded(PngReadStream& s, F&& call) {
   return true;
 }
 
+// PNG text has no numbers: kiln writes its numeric attributes (kiln:heightScale, kiln:samples, ...) as
+// text, as OpenImageIO does. The last attribute, when a kiln: one that reads whole as a number, gets a
+// float twin and, when the number is an integer, an int one: find() gives them as it gives an EXR's.
+void add_numeric_twins(std::vector<ImageAttribute>& attributes) {
+  const ImageAttribute a = attributes.back();
+  if (a.kind != ImageAttribute::Kind::string || !a.name.starts_with("kiln:") || a.text.empty()) return;
+  const char* first = a.text.data();
+  const char* last = first + a.text.size();
+  double number = 0.0;
+  if (const auto [end, error] = std::from_chars(first, last, number); error != std::errc() || end != last) return;
+  ImageAttribute twin = a;
+  twin.kind = ImageAttribute::Kind::float32;
+  twin.number = float(number);
+  attributes.push_back(twin);
+  int integer = 0;
+  if (const auto [end, error] = std::from_chars(first, last, integer); error == std::errc() && end == last) {
+    twin.kind = ImageAttribute::Kind::int32;
+    twin.integer = integer;
+    attributes.push_back(twin);
+  }
+}
+
 class PngImageReader final : public ImageReader {
  public:
   PngImageReader(const fs::path& path, std::string_view role) : name_(path.string()), role_(role) {
@@ -118,6 +141,7 @@ class PngImageReader final : public ImageReader {
       else if (a.name == "Title") a.name = "DocumentName";
       a.text = text[k].text ? std::string(text[k].text, text[k].text_length ? text[k].text_length : text[k].itxt_length) : "";
       header_.attributes.push_back(std::move(a));
+      add_numeric_twins(header_.attributes);
     }
   }
 

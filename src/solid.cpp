@@ -290,10 +290,10 @@ ResolvedSolid resolve_solid(const SolidOptions& o, std::span<const SolidTarget> 
     s.user.name = o.pattern;
     const std::string source = read_text_file(o.pattern, 1 << 20);
     if (const std::string why = check_user_pattern(o.pattern, source); !why.empty()) fail(ErrorCode::input, "", why);
-    s.user.rgba = source.find("vec4 pattern") != std::string::npos;
     for (SolidTarget t : targets) {
-      std::vector<std::uint32_t> code = compile_user_pattern(o.pattern, source, s.user.rgba, t);
-      (t == SolidTarget::atlas ? s.user.atlas : s.user.volume) = std::move(code);
+      UserPatternCode code = compile_user_pattern(o.pattern, source, t);
+      s.user.rgba = code.rgba;
+      (t == SolidTarget::atlas ? s.user.atlas : s.user.volume) = std::move(code.spirv);
     }
   }
   s.pattern_name = s.pattern_id == KILN_PATTERN_USER ? std::filesystem::path(o.pattern).filename().string() : o.pattern;

@@ -192,10 +192,15 @@ SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& reques
 // taken while the device starts on another thread, not during the bands.
 TexelVector prepare_solid_map(const BakeRequest& request, const ResolvedSolid& solid);
 
-// A user pattern: checks its text (no #version, #extension, layout, buffers, ...) and compiles it with
-// glslang for `target`. Throws Failure(ErrorCode::input) with "FILE:LINE: message".
-std::vector<std::uint32_t> compile_user_pattern(const std::string& name, const std::string& source, bool rgba,
-                                                SolidTarget target);
+// A user pattern compiled with glslang for `target`, once proven to read nothing but its argument
+// (src/solid_user.cpp): the module, and whether pattern() returns vec4 (else float). Throws
+// Failure(ErrorCode::input) with "FILE:LINE: message" or "FILE: message". Check the text first
+// (check_user_pattern): its messages are the clearer.
+struct UserPatternCode {
+  std::vector<std::uint32_t> spirv;
+  bool rgba = false;
+};
+UserPatternCode compile_user_pattern(const std::string& name, const std::string& source, SolidTarget target);
 // Why `source` may not be used as a pattern, as "FILE:LINE: message"; empty when it may.
 std::string check_user_pattern(const std::string& name, const std::string& source);
 

@@ -2,13 +2,28 @@
 // glslang library (the only run-time compilation in kiln, STYLE.md 4). The user's code sits between a
 // head that declares no binding (noise, turbulence, the parameters: compute/solid_user_head.glsl) and a
 // tail that declares the shader's bindings and main() (compute/solid_user_*_tail.glsl), so it can read
-// nothing but its argument: names declared after it are undeclared for it, and the words that could
-// declare or reach memory (layout, buffer, uniform, shared, images, gl_ built-ins, #extension, ...) are
-// refused before compiling. Macros it defines are #undef'd before the tail.
+// nothing but its argument. Three guards make sure of it (docs/conventions.md, "User patterns"):
+//   1. the source as the preprocessor reads it (continued lines joined, comments gone) is refused where
+//      it names what could declare or reach memory (layout, buffer, uniform, shared, images, gl_
+//      built-ins, #extension, token pasting, ...): the clear message for the usual mistake;
+//   2. the proof: the user's code compiled after the same head and before a tail of stubs that declares
+//      nothing (compute/solid_user_check_tail.glsl); that module's variables and instructions are the
+//      user's own or the stubs', so any variable but a function's or a private one, any instruction that
+//      reaches other invocations, and any function the user declares without defining it is refused;
+//   3. in the bake's module, kiln's code calls no function of the user's but pattern() (an overload the
+//      user defines must not capture a call of kiln's).
+// Macros the user defines are #undef'd before either tail.
 #include <glslang/Public/ResourceLimits.h>
 #include <glslang/Public/ShaderLang.h>
 #include <glslang/SPIRV/GlslangToSpv.h>
+#include <glslang/SPIRV/spirv.hpp>
+#include <pthread.h>
 
+#include <algorithm>
+#include <cstring>
+#include <exception>
+#include <functional>
+#include <map>
 #include <mutex>
 #include <regex>
 #include <set>
@@ -23,6 +38,33 @@ namespace {
 
 bool is_identifier_start(char c) { return std::isalpha(static_cast<unsigned char>(c)) || c == '_'; }
 bool is_identifier_char(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; }
+
+// The source with every backslash-newline removed, as GLSL's preprocessor does before anything else (a
+// continued line is one line, even inside a word or a comment); the removed newlines follow the joined
+// line, so that the lines after it keep their numbers.
+std::string join_continued_lines(const std::string& s) {
+  std::string out;
+  out.reserve(s.size());
+  int pending = 0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (s[i] == '\\') {
+      std::size_t j = i + 1;
+      if (j < s.size() && s[j] == '\r') ++j;
+      if (j < s.size() && s[j] == '\n') {
+        ++pending;
+        i = j;
+        continue;
+      }
+    }
+    out += s[i];
+    if (s[i] == '\n') {
+      out.append(std::size_t(pending), '\n');
+      pending = 0;
+    }
+  }
+  out.append(std::size_t(pending), '\n');
+  return out;
+}
 
 // The source with comments replaced by spaces (newlines kept, so lines stay where they were).
 std::string strip_comments(const std::string& s) {
@@ -57,10 +99,176 @@ bool refused_word(const std::string& w) {
   return std::regex_match(w, opaque);
 }
 
+// What the preprocessor reads of the user's source: its lines joined where continued, its comments gone.
+std::string preprocessor_view(const std::string& source) { return strip_comments(join_continued_lines(source)); }
+
+// The #undef of every macro the user's source defines (wherever it does: under an #if too).
+std::string undefine_user_macros(const std::string& source) {
+  std::string undefs = "\n";
+  static const std::regex define(R"(^[ \t]*#[ \t]*define[ \t]+([A-Za-z_][A-Za-z0-9_]*))");
+  std::istringstream lines(preprocessor_view(source));
+  std::string l;
+  std::smatch m;
+  while (std::getline(lines, l))
+    if (std::regex_search(l, m, define)) undefs += "#undef " + m[1].str() + "\n";
+  return undefs;
+}
+
+// A SPIR-V module's functions, their names (glslang's mangled ones: "pattern(vf3;"), the calls between
+// them, and what in it a user pattern must not contain: the first variable outside a function's or the
+// private storage, the first instruction that reaches other invocations, the first extended set but GLSL's.
+struct SpirvSummary {
+  std::map<std::uint32_t, std::string> function_names;      // OpFunction result id -> OpName
+  std::map<std::uint32_t, std::string> function_returns;    // OpFunction result id -> "float", "vec4", or ""
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> calls;  // caller, callee
+  std::string refused;                                         // why, or empty
+};
+
+std::string spirv_string(std::span<const std::uint32_t> words) {
+  std::string out;
+  for (std::uint32_t w : words)
+    for (int b = 0; b < 4; ++b) {
+      const char c = char((w >> (8 * b)) & 0xffu);
+      if (c == '\0') return out;
+      out += c;
+    }
+  return out;
+}
+
+bool reaches_other_invocations(std::uint32_t op) {
+  using namespace spv;
+  return op == OpControlBarrier || op == OpMemoryBarrier || (op >= OpAtomicLoad && op <= OpAtomicXor) ||
+         op == OpAtomicFlagTestAndSet || op == OpAtomicFlagClear || (op >= OpGroupAsyncCopy && op <= OpGroupSMax) ||
+         (op >= OpGroupNonUniformElect && op <= OpGroupNonUniformQuadSwap) ||
+         (op >= OpSubgroupBallotKHR && op <= OpSubgroupReadInvocationKHR) ||
+         (op >= OpGroupIAddNonUniformAMD && op <= OpGroupSMaxNonUniformAMD) || op == OpReadClockKHR ||
+         op == OpGroupNonUniformPartitionNV || op == OpBeginInvocationInterlockEXT ||
+         op == OpEndInvocationInterlockEXT || op == OpKill || op == OpTerminateInvocation ||
+         op == OpDemoteToHelperInvocation || op == OpConvertUToPtr ||
+         (op >= OpSubgroupShuffleINTEL && op <= OpSubgroupImageMediaBlockWriteINTEL);
+}
+
+// The most bytes of variables a pattern's invocation may hold (functions' and private ones, each counted
+// once): arrays of thousands of values are a mistake that costs lavapipe gigabytes and minutes to compile.
+constexpr std::uint64_t kMaxPatternVariableBytes = 64 * 1024;
+
+SpirvSummary summarize_spirv(std::span<const std::uint32_t> spirv) {
+  SpirvSummary s;
+  std::map<std::uint32_t, std::string> names;
+  std::map<std::uint32_t, std::uint64_t> type_bytes;  // sized types; a runtime array has none
+  std::map<std::uint32_t, std::uint32_t> pointee;     // pointer type -> the type it points to
+  std::map<std::uint32_t, std::uint64_t> constants;   // 32-bit integer constants (array lengths)
+  std::map<std::uint32_t, std::string> float_types;   // float and vec4 (of 32-bit floats) type ids
+  auto bytes_of = [&](std::uint32_t type) {
+    const auto found = type_bytes.find(type);
+    return found == type_bytes.end() ? std::uint64_t(0) : found->second;
+  };
+  std::uint64_t variable_bytes = 0;
+  std::uint32_t function = 0;
+  for (std::size_t i = 5; i < spirv.size();) {
+    const std::uint32_t op = spirv[i] & 0xffffu, count = spirv[i] >> 16;
+    if (count == 0 || i + count > spirv.size()) fail(ErrorCode::internal, "", "glslang produced malformed SPIR-V");
+    const std::span<const std::uint32_t> w = spirv.subspan(i, count);
+    auto capped = [](std::uint64_t v) { return std::min<std::uint64_t>(v, std::uint64_t(1) << 40); };
+    switch (op) {
+      case spv::OpName:
+        if (count >= 3) names[w[1]] = spirv_string(w.subspan(2));
+        break;
+      case spv::OpTypeBool: type_bytes[w[1]] = 4; break;
+      case spv::OpTypeInt:
+      case spv::OpTypeFloat:
+        if (count >= 3) type_bytes[w[1]] = w[2] / 8;
+        if (count >= 3 && op == spv::OpTypeFloat && w[2] == 32) float_types[w[1]] = "float";
+        break;
+      case spv::OpTypeVector:
+      case spv::OpTypeMatrix:
+        if (count >= 4) type_bytes[w[1]] = capped(bytes_of(w[2]) * w[3]);
+        if (count >= 4 && op == spv::OpTypeVector && w[3] == 4 && float_types[w[2]] == "float")
+          float_types[w[1]] = "vec4";
+        break;
+      case spv::OpTypeArray:
+        if (count >= 4) type_bytes[w[1]] = capped(bytes_of(w[2]) * constants[w[3]]);
+        break;
+      case spv::OpTypeStruct: {
+        std::uint64_t sum = 0;
+        for (std::uint32_t k = 2; k < count; ++k) sum = capped(sum + bytes_of(w[k]));
+        type_bytes[w[1]] = sum;
+        break;
+      }
+      case spv::OpTypePointer:
+        if (count >= 4) pointee[w[1]] = w[3];
+        break;
+      case spv::OpConstant:
+      case spv::OpSpecConstant:
+        if (count >= 4) constants[w[2]] = w[3];
+        break;
+      case spv::OpFunction:
+        if (count >= 3) s.function_names[w[2]] = names[w[2]], s.function_returns[w[2]] = float_types[w[1]], function = w[2];
+        break;
+      case spv::OpFunctionCall:
+        if (count >= 4) s.calls.emplace_back(function, w[3]);
+        break;
+      default: break;
+    }
+    if (s.refused.empty()) {
+      if (op == spv::OpVariable && count >= 4 && w[3] != spv::StorageClassFunction && w[3] != spv::StorageClassPrivate)
+        s.refused = "declares or reads memory outside its own variables (a SPIR-V variable of storage class " +
+                    std::to_string(w[3]) + "): a pattern reads nothing but its argument p";
+      else if (op == spv::OpVariable && count >= 4 &&
+               (variable_bytes = capped(variable_bytes + bytes_of(pointee[w[1]]))) > kMaxPatternVariableBytes)
+        s.refused = "holds at least " + std::to_string(variable_bytes) + " bytes of variables; at most " +
+                    std::to_string(kMaxPatternVariableBytes) + " are allowed (an array of thousands of values?)";
+      else if (op == spv::OpExtInstImport && count >= 3 && spirv_string(w.subspan(2)) != "GLSL.std.450")
+        s.refused = "uses the instruction set " + spirv_string(w.subspan(2)) + ": a pattern may use GLSL's";
+      else if (reaches_other_invocations(op))
+        s.refused = "reaches other invocations or the device (SPIR-V instruction " + std::to_string(op) +
+                    "): a pattern computes its value from p alone";
+    }
+    i += count;
+  }
+  return s;
+}
+
+// glslang's parser and its SPIR-V writer recurse once per operand of a long expression: a sum of 20000
+// terms overflows a thread's usual 8 MiB. The compiles run on a thread of their own with this stack (only
+// the pages touched are memory), and a pattern may expand to at most kMaxExpandedBytes.
+constexpr std::size_t kCompileStackBytes = std::size_t(256) << 20;
+constexpr std::size_t kMaxExpandedBytes = std::size_t(256) << 10;
+
+// Runs `work` on a thread with a stack of `bytes`, waits for it, and rethrows what it threw.
+void run_with_stack(std::size_t bytes, const std::function<void()>& work) {
+  struct Job {
+    const std::function<void()>* work;
+    std::exception_ptr thrown;
+  } job{&work, nullptr};
+  auto entry = [](void* arg) -> void* {
+    Job& j = *static_cast<Job*>(arg);
+    try {
+      (*j.work)();
+    } catch (...) {
+      j.thrown = std::current_exception();
+    }
+    return nullptr;
+  };
+  pthread_attr_t attributes;
+  pthread_t thread;
+  bool started = pthread_attr_init(&attributes) == 0 && pthread_attr_setstacksize(&attributes, bytes) == 0 &&
+                 pthread_create(&thread, &attributes, entry, &job) == 0;
+  pthread_attr_destroy(&attributes);
+  if (!started) {
+    work();  // no thread to be had: the caller's stack
+    return;
+  }
+  pthread_join(thread, nullptr);
+  if (job.thrown) std::rethrow_exception(job.thrown);
+}
+
+std::string plain_name(const std::string& mangled) { return mangled.substr(0, mangled.find('(')); }
+
 }  // namespace
 
 std::string check_user_pattern(const std::string& name, const std::string& source) {
-  const std::string code = strip_comments(source);
+  const std::string code = preprocessor_view(source);
   int line = 1;
   bool line_start = true;
   for (std::size_t i = 0; i < code.size();) {
@@ -90,6 +298,8 @@ std::string check_user_pattern(const std::string& name, const std::string& sourc
       continue;
     }
     line_start = false;
+    if (c == '#' && i + 1 < code.size() && code[i + 1] == '#')
+      return where + "'##' (token pasting) is not allowed in a pattern: write the names out";
     if (is_identifier_start(c)) {
       std::size_t k = i;
       while (k < code.size() && is_identifier_char(code[k])) ++k;
@@ -108,69 +318,141 @@ std::string check_user_pattern(const std::string& name, const std::string& sourc
   return {};
 }
 
-std::vector<std::uint32_t> compile_user_pattern(const std::string& name, const std::string& source, bool rgba,
-                                                SolidTarget target) {
-  (void)rgba;  // the tail's kiln_user_value overloads pick float or vec4
-  static std::once_flag init;
-  std::call_once(init, [] { glslang::InitializeProcess(); });
+namespace {
 
-  // Macros the user defined must not reach the tail.
-  std::string undefs = "\n";
-  static const std::regex define(R"(^[ \t]*#[ \t]*define[ \t]+([A-Za-z_][A-Za-z0-9_]*))");
-  {
-    std::istringstream lines(strip_comments(source));
-    std::string l;
-    std::smatch m;
-    while (std::getline(lines, l))
-      if (std::regex_search(l, m, define)) undefs += "#undef " + m[1].str() + "\n";
-  }
+// compile_user_pattern's work, on a thread with kCompileStackBytes of stack.
+UserPatternCode compile_on_this_thread(const std::string& name, const std::string& source, SolidTarget target) {
+  const std::string undefs = undefine_user_macros(source);  // the user's macros reach no tail
   // glslang inserts the preamble after the #version line, which must come first: a string of its own.
   const std::string version = "#version 460\n";
   const std::string preamble = kiln_glsl_user_head;
-  const std::string tail =
-      undefs + (target == SolidTarget::atlas ? kiln_glsl_user_atlas_tail : kiln_glsl_user_volume_tail);
   const std::string user = source + "\n";
-  const char* strings[] = {version.c_str(), user.c_str(), tail.c_str()};
-  const int lengths[] = {int(version.size()), int(user.size()), int(tail.size())};
-  const char* names[] = {"kiln-pattern-version", name.c_str(), "kiln-pattern-tail"};
-
-  glslang::TShader shader(EShLangCompute);
-  shader.setPreamble(preamble.c_str());
-  shader.setStringsWithLengthsAndNames(strings, lengths, names, 3);
-  shader.setEnvInput(glslang::EShSourceGlsl, EShLangCompute, glslang::EShClientVulkan, 100);
-  shader.setEnvClient(glslang::EShClientVulkan, glslang::EShTargetVulkan_1_2);
-  shader.setEnvTarget(glslang::EShTargetSpv, glslang::EShTargetSpv_1_5);
   const EShMessages messages = EShMessages(EShMsgSpvRules | EShMsgVulkanRules);
-  auto first_error = [&](const char* log) {
-    // "ERROR: FILE:LINE: message" -> "FILE:LINE: message" (the first error; glslang stops soon after).
-    std::istringstream lines(log);
-    std::string l;
-    while (std::getline(lines, l)) {
-      if (l.rfind("ERROR: ", 0) == 0) {
-        l = l.substr(7);
+  {  // A few lines of macros can expand to megabytes: measured, before glslang parses them.
+    const char* strings[] = {version.c_str(), user.c_str()};
+    const int lengths[] = {int(version.size()), int(user.size())};
+    const char* names[] = {"kiln-pattern-version", name.c_str()};
+    glslang::TShader shader(EShLangCompute);
+    shader.setStringsWithLengthsAndNames(strings, lengths, names, 2);
+    shader.setEnvInput(glslang::EShSourceGlsl, EShLangCompute, glslang::EShClientVulkan, 100);
+    shader.setEnvClient(glslang::EShClientVulkan, glslang::EShTargetVulkan_1_2);
+    shader.setEnvTarget(glslang::EShTargetSpv, glslang::EShTargetSpv_1_5);
+    glslang::TShader::ForbidIncluder includer;
+    std::string expanded;
+    if (shader.preprocess(GetDefaultResources(), 460, ENoProfile, false, false, messages, &expanded, includer) &&
+        expanded.size() > kMaxExpandedBytes)
+      fail(ErrorCode::input, "",
+           name + ": is " + std::to_string(expanded.size()) + " bytes once its macros are expanded; at most " +
+               std::to_string(kMaxExpandedBytes));
+  }
+  // The module of the user's code between the head and `tail` (whose name glslang's messages give).
+  auto compile = [&](const std::string& tail, const char* tail_name) {
+    const std::string after = undefs + tail;
+    const char* strings[] = {version.c_str(), user.c_str(), after.c_str()};
+    const int lengths[] = {int(version.size()), int(user.size()), int(after.size())};
+    const char* names[] = {"kiln-pattern-version", name.c_str(), tail_name};
+    auto first_error = [&](const char* log) {
+      // "ERROR: FILE:LINE: message" -> "FILE:LINE: message" (the first error; glslang stops soon after).
+      std::istringstream lines(log);
+      std::string l;
+      bool missing_body = false;
+      while (std::getline(lines, l)) {
         while (!l.empty() && (l.back() == ' ' || l.back() == '\r')) l.pop_back();
+        if (missing_body) {  // the function's mangled name, on the line after the message
+          while (!l.empty() && (l.front() == ' ' || l.front() == '\t')) l.erase(l.begin());
+          return name + ": calls " + plain_name(l) + "(), which it declares but does not define (a pattern may "
+                                                    "call its own functions, GLSL's, noise, turbulence and the "
+                                                    "kiln_ parameters)";
+        }
+        if (l.rfind("ERROR: ", 0) != 0) continue;
+        l = l.substr(7);
+        if (l.find("No function definition (body) found") != std::string::npos) {
+          missing_body = true;
+          continue;
+        }
         if (l.find(name + ":") == 0) return l;
-        if (l.find("kiln-pattern-tail") != std::string::npos)
-          return name + ": " + l + " (the pattern clashes with kiln's shader; check that it defines pattern() once "
-                                   "and no main())";
+        if (const std::size_t at = l.find(tail_name); at != std::string::npos) {
+          // "TAIL:LINE: message": the tail's line means nothing to the user.
+          std::string what = l.substr(at + std::strlen(tail_name));
+          static const std::regex line_prefix(R"(^:[0-9]+:\s*)");
+          what = std::regex_replace(what, line_prefix, "");
+          return name + ": after its last line: " + what +
+                 " (the pattern clashes with kiln's shader: check that it defines pattern() once, no main(), "
+                 "and no function of noise, turbulence or the kiln_ parameters, and closes every brace and #if)";
+        }
         return name + ": " + l;
       }
-    }
-    return name + ": " + std::string(log);
+      return name + ": " + std::string(log);
+    };
+    glslang::TShader shader(EShLangCompute);
+    shader.setPreamble(preamble.c_str());
+    shader.setStringsWithLengthsAndNames(strings, lengths, names, 3);
+    shader.setEnvInput(glslang::EShSourceGlsl, EShLangCompute, glslang::EShClientVulkan, 100);
+    shader.setEnvClient(glslang::EShClientVulkan, glslang::EShTargetVulkan_1_2);
+    shader.setEnvTarget(glslang::EShTargetSpv, glslang::EShTargetSpv_1_5);
+    if (!shader.parse(GetDefaultResources(), 460, false, messages))
+      fail(ErrorCode::input, "", first_error(shader.getInfoLog()));
+    glslang::TProgram program;
+    program.addShader(&shader);
+    if (!program.link(messages)) fail(ErrorCode::input, "", first_error(program.getInfoLog()));
+    std::vector<std::uint32_t> spirv;
+    glslang::SpvOptions options;
+    // Unoptimized, unlike the built-in shaders (cmake/KilnShaders.cmake -Os): SPIRV-Tools' optimizer saves
+    // lavapipe ~5 ms of pipeline creation for a user pattern's module but costs the host 40-60 ms at every
+    // bake (docs/benchmarks.md, "Optimized SPIR-V"). Function names kept: the guards below read them.
+    options.disableOptimizer = true;
+    glslang::GlslangToSpv(*program.getIntermediate(EShLangCompute), spirv, &options);
+    if (spirv.size() < 5) fail(ErrorCode::internal, "", name + ": glslang produced no SPIR-V");
+    return spirv;
   };
-  if (!shader.parse(GetDefaultResources(), 460, false, messages)) fail(ErrorCode::input, "", first_error(shader.getInfoLog()));
-  glslang::TProgram program;
-  program.addShader(&shader);
-  if (!program.link(messages)) fail(ErrorCode::input, "", first_error(program.getInfoLog()));
-  std::vector<std::uint32_t> spirv;
-  glslang::SpvOptions options;
-  // Unoptimized, unlike the built-in shaders (cmake/KilnShaders.cmake -Os): SPIRV-Tools' optimizer saves
-  // lavapipe ~5 ms of pipeline creation for a user pattern's module but costs the host 40-60 ms at every
-  // bake (docs/benchmarks.md, "Optimized SPIR-V").
-  options.disableOptimizer = true;
-  glslang::GlslangToSpv(*program.getIntermediate(EShLangCompute), spirv, &options);
-  if (spirv.empty()) fail(ErrorCode::internal, "", name + ": glslang produced no SPIR-V");
-  return spirv;
+
+  // Guard 2, the proof: alone with stubs, everything in the module but main() and the stubs is the user's.
+  const SpirvSummary alone = summarize_spirv(compile(kiln_glsl_user_check_tail, "kiln-pattern-check"));
+  if (!alone.refused.empty()) fail(ErrorCode::input, "", name + ": " + alone.refused);
+  static const std::set<std::string> stubs = {
+      "main(",          "noise(vf3;",      "turbulence(vf3;",      "kiln_frequency_d(", "kiln_noise_frequency_d(",
+      "kiln_amplitude_d(", "kiln_phase_d(", "kiln_frequency(",     "kiln_noise_frequency(", "kiln_amplitude(",
+      "kiln_phase(",    "kiln_octave_count(", "kiln_user_value(f1;", "kiln_user_value(vf4;"};
+  std::set<std::string> user_functions;
+  UserPatternCode code;
+  bool has_pattern = false;
+  for (const auto& [id, function] : alone.function_names) {
+    if (!stubs.contains(function)) user_functions.insert(function);
+    if (function != "pattern(vf3;") continue;
+    const std::string& returns = alone.function_returns.at(id);
+    if (returns != "float" && returns != "vec4")
+      fail(ErrorCode::input, "", name + ": pattern(vec3) must return float or vec4");
+    has_pattern = true;
+    code.rgba = returns == "vec4";
+  }
+  if (!has_pattern)
+    fail(ErrorCode::input, "", name + ": defines no pattern; write `float pattern(vec3 p)` or `vec4 pattern(vec3 p)`");
+
+  code.spirv =
+      compile(target == SolidTarget::atlas ? kiln_glsl_user_atlas_tail : kiln_glsl_user_volume_tail, "kiln-pattern-tail");
+  // Guard 3: kiln's functions call the user's pattern() and nothing else of the user's.
+  const SpirvSummary bake = summarize_spirv(code.spirv);
+  auto function_name = [&](std::uint32_t id) {
+    const auto found = bake.function_names.find(id);
+    return found == bake.function_names.end() ? std::string() : found->second;
+  };
+  for (const auto& [caller, callee] : bake.calls) {
+    const std::string to = function_name(callee);
+    if (user_functions.contains(to) && !user_functions.contains(function_name(caller)) && to != "pattern(vf3;")
+      fail(ErrorCode::input, "",
+           name + ": defines " + plain_name(to) + "(), which kiln's shader calls with these arguments: rename it");
+  }
+  return code;
+}
+
+}  // namespace
+
+UserPatternCode compile_user_pattern(const std::string& name, const std::string& source, SolidTarget target) {
+  static std::once_flag init;
+  std::call_once(init, [] { glslang::InitializeProcess(); });
+  UserPatternCode code;
+  run_with_stack(kCompileStackBytes, [&] { code = compile_on_this_thread(name, source, target); });
+  return code;
 }
 
 }  // namespace kiln

@@ -143,7 +143,7 @@ TEST(UserPattern, WordsThatReachMemoryAreRefusedWithTheirLine) {
 
 TEST(UserPattern, CompileErrorsNameTheUsersFileAndLine) {
   try {
-    compile_user_pattern("my_pattern.glsl", "float pattern(vec3 p) {\n  return undefined_thing + noise(p);\n}\n", false,
+    compile_user_pattern("my_pattern.glsl", "float pattern(vec3 p) {\n  return undefined_thing + noise(p);\n}\n",
                          SolidTarget::atlas);
     FAIL() << "compiled";
   } catch (const Failure& f) {
@@ -155,16 +155,80 @@ TEST(UserPattern, CompileErrorsNameTheUsersFileAndLine) {
     const std::string code = "float pattern(vec3 q) {\n\n  return float(" + std::string(name) + ");\n}\n";
     const std::string word = std::string(name).substr(0, std::string(name).find('.'));
     try {
-      compile_user_pattern("u.glsl", code, false, SolidTarget::volume);
-      compile_user_pattern("u.glsl", code, false, SolidTarget::atlas);
+      compile_user_pattern("u.glsl", code, SolidTarget::volume);
+      compile_user_pattern("u.glsl", code, SolidTarget::atlas);
       ADD_FAILURE() << name << " compiled";
     } catch (const Failure& f) {
       EXPECT_EQ(f.error().describe(), "u.glsl:3: '" + word + "' : undeclared identifier") << name;
     }
   }
-  EXPECT_FALSE(compile_user_pattern("ok.glsl", "#define K 2.0\nvec4 pattern(vec3 p) { return vec4(turbulence(K * p)); }\n",
-                                    true, SolidTarget::atlas)
-                   .empty());
+  const UserPatternCode ok = compile_user_pattern(
+      "ok.glsl", "#define K 2.0\nvec4 pattern(vec3 p) { return vec4(turbulence(K * p)); }\n", SolidTarget::atlas);
+  EXPECT_FALSE(ok.spirv.empty());
+  EXPECT_TRUE(ok.rgba);
+  // The return type is the compiled pattern's, not a word of the text.
+  EXPECT_FALSE(compile_user_pattern("f.glsl", "// not a vec4 pattern(vec3 p)\nfloat pattern(vec3 p) { return p.x; }\n",
+                                    SolidTarget::volume)
+                   .rgba);
+}
+
+TEST(UserPattern, ContinuedLinesAndTokenPastingCannotSpellARefusedWord) {
+  EXPECT_EQ(check_user_pattern("p.glsl", "lay\\\nout(binding = 0) buffer B { float x[]; };\nfloat pattern(vec3 p) { return 0.0; }"),
+            "p.glsl:1: 'layout' is not allowed in a pattern: a pattern reads nothing but its argument p");
+  EXPECT_EQ(check_user_pattern("p.glsl", "// a comment \\\nlayout\nfloat pattern(vec3 p) { return 0.0; }"), "")
+      << "a continued comment goes on over the next line";
+  EXPECT_EQ(check_user_pattern("p.glsl", "\n#define CAT(a, b) a##b\nfloat pattern(vec3 p) { return 0.0; }"),
+            "p.glsl:2: '##' (token pasting) is not allowed in a pattern: write the names out");
+}
+
+// What passes the words (compile_user_pattern alone, as if check_user_pattern had missed it) is refused
+// by the proof: the user's code compiled with stubs, its variables, instructions and calls read.
+TEST(UserPattern, TheProofRefusesMemoryInvocationsAndKilnsFunctions) {
+  auto refusal = [](const std::string& code, SolidTarget target = SolidTarget::volume) -> std::string {
+    try {
+      compile_user_pattern("u.glsl", code, target);
+      return "compiled";
+    } catch (const Failure& f) {
+      return f.error().describe();
+    }
+  };
+  const std::string memory = "u.glsl: declares or reads memory outside its own variables (a SPIR-V variable of storage class ";
+  EXPECT_EQ(refusal("layout(set = 0, binding = 0, std430) buffer B { float x[]; } b;\n"
+                    "float pattern(vec3 p) { return b.x[0]; }\n"),
+            memory + "12): a pattern reads nothing but its argument p");
+  EXPECT_EQ(refusal("float pattern(vec3 p) { return float(gl_GlobalInvocationID.x); }\n", SolidTarget::atlas),
+            memory + "1): a pattern reads nothing but its argument p");
+  EXPECT_EQ(refusal("shared float s;\nfloat pattern(vec3 p) { s = p.x; return s; }\n"),
+            memory + "4): a pattern reads nothing but its argument p");
+  EXPECT_EQ(refusal("float pattern(vec3 p) { barrier(); return p.x; }\n"),
+            "u.glsl: reaches other invocations or the device (SPIR-V instruction 224): a pattern computes its value from "
+            "p alone");
+  // A prototype of kiln's own function, which the bake's tail would define: its store.
+  EXPECT_EQ(refusal("void kiln_store_voxel(int slice, int j, int i, vec4 value);\n"
+                    "float pattern(vec3 p) { kiln_store_voxel(0, 0, 0, vec4(777.0)); return p.x; }\n"),
+            "u.glsl: calls kiln_store_voxel(), which it declares but does not define (a pattern may call its own "
+            "functions, GLSL's, noise, turbulence and the kiln_ parameters)");
+  // A function of the user's that kiln's code would call: an int pattern() (its float signature hidden
+  // from the words under #if 0) and the converter kiln calls with its value.
+  EXPECT_EQ(refusal("#if 0\nfloat pattern(vec3 p);\n#endif\nint pattern(vec3 p) { return 1; }\n"
+                    "vec4 kiln_user_value(int v) { return vec4(v); }\n"),
+            "u.glsl: pattern(vec3) must return float or vec4");
+  EXPECT_EQ(refusal("float pattern(vec3 p) { float a[100000000]; a[int(p.x)] = 1.0; return a[0]; }\n").substr(0, 32),
+            "u.glsl: holds at least 400000032");  // the array and the call's copies
+  EXPECT_EQ(refusal("#define A(x) x x x x x x x x x x\n#define B(x) A(A(A(A(A(x)))))\n"
+                    "float pattern(vec3 p) { return 0.0 B(+p.x); }\n")
+                .substr(0, 21),
+            "u.glsl: is 800050 byt");
+  EXPECT_EQ(refusal("float pattern(vec3 p) { float a[1000]; a[int(p.x) & 7] = 1.0; return a[0]; }\n"), "compiled");
+  // A sum of 20000 terms: glslang recurses once per term, past a usual thread's stack.
+  std::string sum = "float pattern(vec3 p) { return 0.0";
+  for (int k = 0; k < 20000; ++k) sum += "+p.x";
+  EXPECT_EQ(refusal(sum + "; }\n"), "compiled");
+  // A macro defined on a continued line is undefined before the tail like any other (it would turn the
+  // tail's kiln_pattern_value into a number).
+  EXPECT_EQ(refusal("#define \\\nkiln_pattern_value 1.0\nfloat pattern(vec3 p) { return p.x; }\n"), "compiled");
+  EXPECT_EQ(refusal("#define \\\nkiln_pattern_value 1.0\nfloat pattern(vec3 p) { return p.x; }\n", SolidTarget::atlas),
+            "compiled");
 }
 
 }  // namespace
