@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <charconv>
+#include <climits>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -133,15 +135,33 @@ struct EvalCommand {
   bool json = false;
 };
 
+// "N", "WxH" or "NXxNYxNZ": the sides, each an optionally signed decimal integer (one past the int range
+// reads as INT_MAX or INT_MIN, which every range check refuses, rather than wrapping round); empty when
+// the text is none of them.
+std::vector<int> parse_sides(const std::string& text) {
+  std::vector<int> sides;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t end = std::min(text.find_first_of("xX", start), text.size());
+    const char* first = text.data() + start;
+    const char* last = text.data() + end;
+    long long v = 0;
+    const auto [stop, error] = std::from_chars(first, last, v);
+    if (first == last || stop != last || (error != std::errc() && error != std::errc::result_out_of_range)) return {};
+    if (error == std::errc::result_out_of_range) v = *first == '-' ? INT_MIN : INT_MAX;
+    sides.push_back(int(std::clamp<long long>(v, INT_MIN, INT_MAX)));
+    if (end == text.size()) return sides;
+    start = end + 1;
+  }
+}
+
 // Parses "N" or "WxH"; false when it is neither.
 bool parse_size(const std::string& text, int& width, int& height) {
-  char x = 0, rest = 0;
-  if (std::sscanf(text.c_str(), "%d%c%d%c", &width, &x, &height, &rest) == 3 && (x == 'x' || x == 'X')) return true;
-  if (std::sscanf(text.c_str(), "%d%c", &width, &rest) == 1) {
-    height = width;
-    return true;
-  }
-  return false;
+  const std::vector<int> sides = parse_sides(text);
+  if (sides.size() != 1 && sides.size() != 2) return false;
+  width = sides.front();
+  height = sides.back();
+  return true;
 }
 
 void add_eval_command(CLI::App& app, EvalCommand& c) {
@@ -362,12 +382,9 @@ void add_solid_options(CLI::App* bake, kiln::BakeRequest& request, SolidTexts& t
 bool apply_solid_texts(const SolidTexts& texts, kiln::BakeRequest& request) {
   std::vector<double> v;
   if (!texts.volume_res.empty()) {
-    int n[3] = {0, 0, 0};
-    char x1 = 0, x2 = 0, rest = 0;
-    const int fields = std::sscanf(texts.volume_res.c_str(), "%d%c%d%c%d%c", &n[0], &x1, &n[1], &x2, &n[2], &rest);
-    if (fields == 1) {
-      n[1] = n[2] = n[0];
-    } else if (fields != 5 || (x1 != 'x' && x1 != 'X') || (x2 != 'x' && x2 != 'X')) {
+    std::vector<int> n = parse_sides(texts.volume_res);
+    if (n.size() == 1) n = {n[0], n[0], n[0]};
+    if (n.size() != 3) {
       std::fprintf(stderr, "error: --volume-res %s: expected N or NXxNYxNZ, e.g. 128 or 128x128x64\n", texts.volume_res.c_str());
       return false;
     }
@@ -676,12 +693,8 @@ int main(int argc, char** argv) {
   request.incremental = !force;
 
   if (!size_text.empty()) {
-    int w = 0, h = 0;
-    char x = 0, rest = 0;
-    const int fields = std::sscanf(size_text.c_str(), "%d%c%d%c", &w, &x, &h, &rest);
-    if (fields == 1) {
-      h = w;  // --size N: square
-    } else if (fields != 3 || (x != 'x' && x != 'X')) {
+    int w = 0, h = 0;  // --size N: square
+    if (!parse_size(size_text, w, h)) {
       std::fprintf(stderr, "error: --size %s: expected N or WxH, e.g. --size 2048 or --size 2048x1024\n",
                    size_text.c_str());
       return kExitUsage;

@@ -124,6 +124,27 @@ TEST(CliEval, SixteenBitPngMapsAreScaledToUnitRange) {
   EXPECT_LT(nlohmann::json::parse(r.out)["max_deg"].get<double>(), 0.01);  // 16-bit quantization only
 }
 
+// kiln's PNG maps keep their numbers as text (PNG has no other kind): eval reads them as an EXR's, the
+// height scale to its last digit.
+TEST(CliEval, APngMapsNumbersComeFromTheFile) {
+  TempDir tmp;
+  GltfBuilder::quad().write_glb(tmp / "quad.glb");
+  const std::string mesh = (tmp / "quad.glb").string();
+  for (const char* scale : {"0.2", "1.25e-07"}) {
+    const std::string map = (tmp / "n.png").string();
+    const CommandResult bake = run_kiln({"bake", "--mesh", mesh, "--height", "analytic:sines", "--size", "256",
+                                         "--height-scale", scale, "--invert-height", "--normal-ts", map, "--quiet"});
+    ASSERT_EQ(bake.exit_code, kOk) << bake.err;
+    const CommandResult r = run_kiln({"eval", "--mesh", mesh, "--normal-ts", map, "--json"});
+    ASSERT_EQ(r.exit_code, kOk) << r.err;
+    const nlohmann::json j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["height_scale_from"], "file") << scale;
+    EXPECT_EQ(j["height_scale"].get<double>(), double(std::stof(scale))) << scale;
+    EXPECT_EQ(j["invert_height"], true) << scale;
+    EXPECT_LT(j["max_deg"].get<double>(), 0.5) << scale;  // the right scale: the bake's own small error
+  }
+}
+
 TEST(CliEval, Errors) {
   TempDir tmp;
   GltfBuilder::quad().write_glb(tmp / "quad.glb");

@@ -359,6 +359,30 @@ TEST(Cli, BadOptionValue) {
   EXPECT_EQ(tmp.entries(), before);
 }
 
+// Sides out of range, zero among them (0 is not "the height map's size") and those past the int range
+// (which once wrapped round to a 1x1 map), are usage errors that write nothing.
+TEST(Cli, SizesOutOfRangeAreRefusedNotWrapped) {
+  TempDir tmp;
+  write_random_png(tmp / "h.png", 16, 16);
+  const auto before = tmp.entries();
+  for (const char* size : {"0", "0x5", "-5", "32769", "4294967297", "65x4294967361", "99999999999999999999999"}) {
+    const CommandResult r = run_kiln(bake_args(tmp / "h.png", tmp / "n.exr", {"--size", size}));
+    EXPECT_EQ(r.exit_code, kUsage) << size << ": " << r.err;
+    EXPECT_TRUE(contains(r.err, "within [1, 32768]")) << size << ": " << r.err;
+  }
+  for (const char* size : {"12x", "x12", "1x2x3", "12 ", "0x10"}) {
+    const CommandResult r = run_kiln(bake_args(tmp / "h.png", tmp / "n.exr", {"--size", size}));
+    EXPECT_EQ(r.exit_code, kUsage) << size << ": " << r.err;
+  }
+  for (const char* res : {"4294967297", "8x8x4294967297", "0"}) {
+    const CommandResult r = run_kiln({"bake", "--volume", (tmp / "v.exr").string(), "--volume-res", res});
+    EXPECT_EQ(r.exit_code, kUsage) << res << ": " << r.err;
+    EXPECT_TRUE(contains(r.err, "within [1, 16384]")) << res << ": " << r.err;
+  }
+  EXPECT_EQ(run_kiln({"analytic", "sines", "--size", "4294967297", "-o", (tmp / "a.exr").string()}).exit_code, kUsage);
+  EXPECT_EQ(tmp.entries(), before);
+}
+
 // --- Information -----------------------------------------------------------------------------------
 
 TEST(Cli, BakeHelpShowsDefaultsAndRanges) {
