@@ -739,10 +739,13 @@ int main(int argc, char** argv) {
     return !interrupted.load();
   };
 
+  request.report_path = report_path;
   auto result = kiln::bake(request, progress);
   if (show_progress) std::fprintf(stderr, "\r\033[K");
   if (!result) {
-    if (!report_path.empty() && report_path != "-")  // a failed bake still leaves an account for machines
+    // A failed bake still leaves an account for machines, but for a refused request (exit 2), whose
+    // --report may be the very path that was refused (one of the inputs, another output).
+    if (!report_path.empty() && report_path != "-" && result.error().code != kiln::ErrorCode::usage)
       (void)kiln::write_file_atomically(report_path, kiln::error_report_json(result.error(), request.command_line));
     return report_error(result.error());
   }

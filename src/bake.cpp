@@ -75,6 +75,44 @@ bool same_file(const fs::path& a, const fs::path& b) {
   return fs::weakly_canonical(fs::absolute(a, ec), ec) == fs::weakly_canonical(fs::absolute(b, ec), ec);
 }
 
+// A file the bake writes, and how its option is named in a message.
+struct WrittenFile {
+  fs::path path;
+  std::string what;
+};
+
+std::vector<WrittenFile> written_files(const BakeRequest& r) {
+  std::vector<WrittenFile> files;
+  const std::pair<const fs::path*, const char*> all[] = {
+      {&r.normal_ts_path, "--normal-ts"}, {&r.normal_os_path, "--normal-os"}, {&r.frames_path, "--frames"},
+      {&r.solid_path, "--solid"},         {&r.volume_path, "--volume"},       {&r.mesh_out_path, "--mesh-out"},
+      {&r.depfile_path, "--depfile"},     {&r.report_path, "--report"}};
+  for (const auto& [path, what] : all)
+    if (!path->empty() && *path != "-") files.push_back({*path, what});
+  return files;
+}
+
+// No file the bake writes is one it reads or another it writes: either would be lost.
+void check_files_are_distinct(const BakeRequest& r) {
+  const std::vector<WrittenFile> written = written_files(r);
+  std::vector<WrittenFile> read;
+  if (!r.mesh_path.empty()) read.push_back({r.mesh_path, "mesh"});
+  if (!r.height_path.empty()) read.push_back({r.height_path, "height map"});
+  if (!r.solid.pattern.empty() && lower_extension(r.solid.pattern) == ".glsl") read.push_back({r.solid.pattern, "pattern"});
+  if (!r.solid.colors.empty() && builtin_color_table(r.solid.colors).empty())
+    read.push_back({r.solid.colors, "colour table"});
+  for (std::size_t k = 0; k < written.size(); ++k) {
+    for (const WrittenFile& in : read)
+      if (same_file(in.path, written[k].path))
+        fail(ErrorCode::usage, written[k].path.string(),
+             "is also the " + in.what + " input (" + written[k].what + "); choose another output name");
+    for (std::size_t before = 0; before < k; ++before)
+      if (same_file(written[before].path, written[k].path))
+        fail(ErrorCode::usage, written[k].path.string(),
+             "is both the " + written[before].what + " and the " + written[k].what + " output; choose another name");
+  }
+}
+
 bool is_image_output(const fs::path& p) {
   const std::string e = lower_extension(p);
   return e == ".exr" || e == ".png";
@@ -103,6 +141,7 @@ void validate_request(const BakeRequest& r) {
          "nothing to bake; ask for an output such as --normal-ts OUT.exr, --frames OUT.exr, --mesh-out OUT.glb, "
          "--solid OUT.exr or --volume OUT.exr");
   validate_solid_request(r);
+  check_files_are_distinct(r);
   if (frames) {
     if (r.mesh_path.empty()) fail(ErrorCode::usage, r.frames_path.string(), "needs a mesh; pass --mesh FILE");
     if (lower_extension(r.frames_path) != ".exr")
@@ -116,8 +155,6 @@ void validate_request(const BakeRequest& r) {
     const std::string e = lower_extension(r.mesh_out_path);
     if (e != ".gltf" && e != ".glb")
       fail(ErrorCode::usage, r.mesh_out_path.string(), "meshes are written as glTF; give a name ending in .gltf or .glb");
-    if (same_file(r.mesh_path, r.mesh_out_path))
-      fail(ErrorCode::usage, r.mesh_out_path.string(), "is also the mesh input; choose another output name");
   }
   if (!normals) return;
   const int sources = int(!r.height_path.empty()) + int(r.height_field.has_value()) + int(!r.analytic_height.empty());
@@ -132,13 +169,7 @@ void validate_request(const BakeRequest& r) {
     if (out->empty()) continue;
     if (!is_image_output(*out))
       fail(ErrorCode::usage, out->string(), "normal maps are written as OpenEXR or 16-bit PNG; give a name ending in .exr or .png");
-    if (!r.height_path.empty() && same_file(r.height_path, *out))
-      fail(ErrorCode::usage, out->string(), "is also the height map input; choose another output name");
-    if (!r.mesh_path.empty() && same_file(r.mesh_path, *out))
-      fail(ErrorCode::usage, out->string(), "is also the mesh input; choose another output name");
   }
-  if (ts && os && same_file(r.normal_ts_path, r.normal_os_path))
-    fail(ErrorCode::usage, r.normal_os_path.string(), "is also the --normal-ts output; choose another name");
   if (ts && lower_extension(r.normal_ts_path) == ".png" && r.encoding == Encoding::signed_values)
     fail(ErrorCode::usage, r.normal_ts_path.string(),
          "PNG stores only values in [0, 1]; use --encoding unorm, or an .exr output for signed values");
@@ -283,17 +314,12 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
   std::unique_lock<std::mutex> turn;
   const Clock::time_point start = Clock::now();
   validate_request(request);
-  if (!request.normal_ts_path.empty()) check_output_location(request.normal_ts_path);
-  if (!request.normal_os_path.empty()) check_output_location(request.normal_os_path);
-  if (!request.mesh_out_path.empty()) check_output_location(request.mesh_out_path);
-  if (!request.frames_path.empty()) check_output_location(request.frames_path);
+  // Every file the bake will write can be written, before any work (the report too, which the caller
+  // writes after the outputs are in place: a report that cannot be written must not leave them behind).
+  for (const WrittenFile& w : written_files(request)) check_output_location(w.path);
   // Solid textures: the pattern (a user pattern compiled, its errors against the user's file and
   // line) and the colour table resolved before any work.
   std::optional<ResolvedSolid> solid;
-  if (!request.solid_path.empty() || !request.volume_path.empty()) {
-    if (!request.solid_path.empty()) check_output_location(request.solid_path);
-    if (!request.volume_path.empty()) check_output_location(request.volume_path);
-  }
 
   BakeResult result;
   result.kiln_version = KILN_VERSION_STRING;

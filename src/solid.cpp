@@ -795,15 +795,7 @@ void validate_solid_request(const BakeRequest& r) {
              "--bounds must be x0,y0,z0,x1,y1,z1: finite, within [-1e12, 1e12], with x1 != x0, y1 != y0, z1 != z0");
     }
   }
-  for (const std::filesystem::path* out : {&r.solid_path, &r.volume_path}) {
-    if (out->empty()) continue;
-    if (!r.mesh_path.empty() && std::filesystem::path(r.mesh_path) == *out)
-      fail(ErrorCode::usage, out->string(), "is also the mesh input; choose another output name");
-    if (!r.solid.pattern.empty() && std::filesystem::path(r.solid.pattern) == *out)
-      fail(ErrorCode::usage, out->string(), "is also the pattern input; choose another output name");
-  }
-  if (volume && atlas && r.volume_path == r.solid_path)
-    fail(ErrorCode::usage, r.volume_path.string(), "is also the --solid output; choose another name");
+  // Outputs against inputs and each other: bake.cpp check_files_are_distinct.
 }
 
 SolidOutcome write_solid_volume(VulkanContext& context, const BakeRequest& request, const ResolvedSolid& solid) {

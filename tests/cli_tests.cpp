@@ -336,6 +336,48 @@ TEST(Cli, OutputIsAlsoTheInput) {
   EXPECT_TRUE(read_file(tmp / "h.exr") == bytes) << "the height map was modified";
 }
 
+// The report and the depfile are files the bake writes like its outputs: none may be an input or
+// another output (they once overwrote the mesh or the map and exited 0), and each is checked before
+// any work (a report in a missing folder once failed only after the map was in place).
+TEST(Cli, NoWrittenFileIsAnInputOrAnotherOutput) {
+  TempDir tmp;
+  write_exr(tmp / "h.exr", to_image(random_heights(16, 16, 5)));
+  GltfBuilder::quad().write_glb(tmp / "m.glb");
+  std::ofstream(tmp / "p.glsl") << "float pattern(vec3 p) { return p.x; }\n";
+  const std::string h = (tmp / "h.exr").string(), m = (tmp / "m.glb").string(), n = (tmp / "n.exr").string();
+  const auto before = tmp.entries();
+  const std::string bytes[] = {read_file(tmp / "h.exr"), read_file(tmp / "m.glb"), read_file(tmp / "p.glsl")};
+  struct Case {
+    std::vector<std::string> args;
+    std::string named, phrase;
+  };
+  const Case cases[] = {
+      {{"--mesh", m, "--height", h, "--normal-ts", n, "--report", m}, m, "is also the mesh input (--report)"},
+      {{"--height", h, "--normal-ts", n, "--report", h}, h, "is also the height map input (--report)"},
+      {{"--height", h, "--normal-ts", n, "--depfile", h}, h, "is also the height map input (--depfile)"},
+      {{"--volume", n, "--pattern", (tmp / "p.glsl").string(), "--report", (tmp / "p.glsl").string()},
+       (tmp / "p.glsl").string(), "is also the pattern input (--report)"},
+      {{"--height", h, "--normal-ts", n, "--report", n}, n, "is both the --normal-ts and the --report output"},
+      {{"--height", h, "--normal-ts", n, "--depfile", n}, n, "is both the --normal-ts and the --depfile output"},
+      {{"--mesh", m, "--height", h, "--normal-ts", n, "--frames", n}, n, "is both the --normal-ts and the --frames output"},
+      {{"--mesh", m, "--height", h, "--normal-ts", n, "--solid", n}, n, "is both the --normal-ts and the --solid output"},
+      {{"--height", h, "--normal-ts", n, "--report", (tmp / "nodir" / "r.json").string()},
+       (tmp / "nodir" / "r.json").string(), "does not exist"},
+      {{"--height", h, "--normal-ts", n, "--report", tmp.path().string() + "/"}, tmp.path().string(), "folder"},
+  };
+  for (const Case& c : cases) {
+    std::vector<std::string> args = {"bake"};
+    args.insert(args.end(), c.args.begin(), c.args.end());
+    const CommandResult r = run_kiln(args);
+    EXPECT_NE(r.exit_code, 0) << r.err;
+    EXPECT_TRUE(contains(r.err, c.named) && contains(r.err, c.phrase)) << r.err;
+    EXPECT_EQ(tmp.entries(), before) << r.err;
+  }
+  EXPECT_TRUE(read_file(tmp / "h.exr") == bytes[0]);
+  EXPECT_TRUE(read_file(tmp / "m.glb") == bytes[1]);
+  EXPECT_TRUE(read_file(tmp / "p.glsl") == bytes[2]);
+}
+
 TEST(Cli, OutputNeitherExrNorPng) {
   TempDir tmp;
   write_random_png(tmp / "h.png", 16, 16);

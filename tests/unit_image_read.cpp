@@ -385,8 +385,14 @@ TEST(ImageRead, PngTextChunksAreStringAttributes) {
     ASSERT_TRUE(o) << key;
     EXPECT_EQ(a->text, std::string(o->get_string())) << key;
   }
-  // Text is text: a number in a PNG is no float attribute (OpenImageIO's find_attribute agreed).
-  EXPECT_FALSE(in->header().find("kiln:heightScale", kiln::ImageAttribute::Kind::float32));
+  // kiln writes its numbers into PNG text (kiln:heightScale, kiln:samples, ...): a kiln: text that reads
+  // whole as a number is also that number (OpenImageIO keeps it a string only), so that eval, check and
+  // preview read a PNG's scale as an EXR's; other text stays text.
+  const kiln::ImageAttribute* scale = in->header().find("kiln:heightScale", kiln::ImageAttribute::Kind::float32);
+  ASSERT_TRUE(scale);
+  EXPECT_EQ(scale->number, 0.125f);
+  EXPECT_FALSE(in->header().find("kiln:heightScale", kiln::ImageAttribute::Kind::int32));  // not whole
+  EXPECT_FALSE(in->header().find("kiln:inputs", kiln::ImageAttribute::Kind::float32));
 }
 
 TEST(ImageRead, KilnsOwnPngsRoundTrip) {

@@ -154,6 +154,9 @@ struct BakeRequest {
   // the outputs' modification times are set to now and the result says up_to_date.
   bool incremental = false;
   std::filesystem::path depfile_path;  // a Make-style depfile of every file the bake read; empty: none
+  // The JSON report the caller writes after the bake (the CLI's --report; "-" or empty: none here): the
+  // bake checks it up front as an output, against the inputs and the other outputs.
+  std::filesystem::path report_path;
 };
 
 // ---------------------------------------------------------------------------------------------
