@@ -24,6 +24,28 @@
 namespace kiln {
 namespace {
 
+constexpr std::size_t kMaxJsonDepth = 256;
+
+// The deepest nesting of arrays and objects in a JSON text (brackets inside strings not counted).
+std::size_t json_nesting_depth(std::string_view text) {
+  std::size_t depth = 0, deepest = 0;
+  bool in_string = false;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (c == '\\') ++i;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      deepest = std::max(deepest, ++depth);
+    } else if ((c == ']' || c == '}') && depth > 0) {
+      --depth;
+    }
+  }
+  return deepest;
+}
+
 namespace fs = std::filesystem;
 
 int hex_value(char c) {
@@ -382,6 +404,11 @@ Scene load_scene(const fs::path& path, const SceneOptions& options) {
   } else {
     json_text.assign(bytes.begin(), bytes.end());
   }
+  // tinygltf copies extras and extensions recursively, a level of the stack per level of nesting: 20000
+  // brackets in 40 KB overflowed it. An asset nests a dozen levels; kMaxJsonDepth is far beyond any.
+  if (const std::size_t depth = json_nesting_depth(json_text); depth > kMaxJsonDepth)
+    fail(ErrorCode::input, name,
+         "nests its JSON " + std::to_string(depth) + " levels deep; at most " + std::to_string(kMaxJsonDepth));
   nlohmann::json json;
   try {
     json = nlohmann::json::parse(json_text);

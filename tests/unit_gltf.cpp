@@ -166,6 +166,22 @@ TEST(GltfCorpus, BadJson) {
   expect_refused(dir / "empty.gltf", {"not valid glTF JSON"});
 }
 
+// 20000 nested arrays in extras (40 KB) once overflowed the stack in tinygltf's copy of them.
+TEST(GltfCorpus, DeeplyNestedJsonIsRefusedBeforeParsing) {
+  TempDir dir;
+  GltfBuilder::quad().write_gltf(dir / "quad.gltf");
+  std::string text = test::read_file(dir / "quad.gltf");
+  const std::size_t end = text.rfind('}');
+  const std::string deep = ",\"extras\":" + std::string(20000, '[') + std::string(20000, ']');
+  std::ofstream(dir / "deep.gltf") << text.substr(0, end) + deep + text.substr(end);
+  expect_refused(dir / "deep.gltf", {"nests its JSON 20001 levels deep; at most 256"});
+  // Brackets in strings are text; 200 levels is an odd asset, not a refused one.
+  const std::string fine = ",\"extras\":{\"a\":\"" + std::string(1000, '[') + "\\\"\",\"b\":" +
+                           std::string(200, '[') + std::string(200, ']') + "}";
+  std::ofstream(dir / "fine.gltf") << text.substr(0, end) + fine + text.substr(end);
+  EXPECT_EQ(load(dir / "fine.gltf").primitives.size(), 1u);
+}
+
 TEST(GltfCorpus, OutOfRangeIndex) {
   TempDir dir;
   GltfBuilder b = GltfBuilder::quad();
