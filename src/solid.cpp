@@ -241,8 +241,10 @@ std::vector<ColorEntry> parse_color_table(const std::string& text, const std::st
     while (words >> word) {
       double v = 0.0;
       const auto [end, ec] = std::from_chars(word.data(), word.data() + word.size(), v);
-      if (ec != std::errc() || end != word.data() + word.size() || !std::isfinite(v))
-        fail(ErrorCode::input, where, "'" + word + "' is not a finite number; a line is: position r g b [a]");
+      // Finite as the float the device holds (1e39 is a finite double and an infinite float).
+      if (ec != std::errc() || end != word.data() + word.size() || !std::isfinite(float(v)))
+        fail(ErrorCode::input, where,
+             "'" + word + "' is not a finite number (as a 32-bit float); a line is: position r g b [a]");
       numbers.push_back(v);
     }
     if (numbers.empty()) continue;
@@ -798,6 +800,35 @@ void validate_solid_request(const BakeRequest& r) {
   // Outputs against inputs and each other: bake.cpp check_files_are_distinct.
 }
 
+namespace {
+
+// The values of a user pattern or a table file, which kiln does not bound, before they are written:
+// each finite (a pattern dividing by zero gives NaN), and within half's range in a half file (65504:
+// a larger value would be stored as infinity). `count` texels of `stride` floats, the values from
+// `first`; `where(t)` names texel t. Throws naming the pattern, the table or the output.
+void check_unbounded_values(const BakeRequest& request, const ResolvedSolid& solid, const std::filesystem::path& output,
+                            const float* first, std::size_t count, std::size_t stride,
+                            const std::function<std::string(std::size_t)>& where) {
+  const bool user = solid.pattern_id == KILN_PATTERN_USER;
+  const bool table_file = !solid.colors_name.empty() && builtin_color_table(solid.options.colors).empty();
+  if (!user && !table_file) return;
+  const bool half = request.format == PixelFormat::half;
+  const std::size_t channels = std::size_t(solid.channels);
+  for (std::size_t t = 0; t < count; ++t)
+    for (std::size_t c = 0; c < channels; ++c) {
+      const float v = first[t * stride + c];
+      if (!std::isfinite(v))
+        fail(ErrorCode::input, user ? solid.options.pattern : solid.options.colors,
+             "gave " + number_text(v) + " at " + where(t) + "; a pattern's values must be finite numbers");
+      if (half && std::fabs(v) > 65504.0f)
+        fail(ErrorCode::input, output.string(),
+             "would hold " + number_text(v) + " at " + where(t) +
+                 ", beyond a half's 65504 (stored as infinity); write it with --format float");
+    }
+}
+
+}  // namespace
+
 SolidOutcome write_solid_volume(VulkanContext& context, const BakeRequest& request, const ResolvedSolid& solid) {
   SolidOutcome outcome;
   const int nx = request.volume_resolution[0], ny = request.volume_resolution[1], nz = request.volume_resolution[2];
@@ -832,6 +863,10 @@ SolidOutcome write_solid_volume(VulkanContext& context, const BakeRequest& reque
   const SolidVolumeStats stats = bake_solid_volume(context, job, [&](int z0, int slices, const float* voxels) {
     const Clock::time_point t = Clock::now();
     const std::size_t count = std::size_t(nx) * std::size_t(ny) * std::size_t(slices);
+    check_unbounded_values(request, solid, request.volume_path, voxels, count, channels, [&](std::size_t v) {
+      return "voxel (" + std::to_string(v % std::size_t(nx)) + ", " + std::to_string(v / std::size_t(nx) % std::size_t(ny)) +
+             ", " + std::to_string(std::size_t(z0) + v / (std::size_t(nx) * std::size_t(ny))) + ")";
+    });
     if (request.format == PixelFormat::float32) {
       writer.write_rows(z0 * ny, ny * slices, voxels, channels * 4, std::size_t(nx) * channels * 4);
     } else {
@@ -911,6 +946,11 @@ SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& reques
   // destructor, should the writer throw).
   std::future<std::optional<OutputReport::ValueError>> error =
       std::async(std::launch::async, [&solid, &result] { return solid_atlas_error(solid, result); });
+  const std::size_t width = std::size_t(job.width);
+  check_unbounded_values(request, solid, request.solid_path, result.map.texels.data() + KILN_SOLID_VALUE_CHANNEL,
+                         width * std::size_t(job.height), std::size_t(result.map.floats_per_texel), [&](std::size_t k) {
+                           return "texel (" + std::to_string(k % width) + ", " + std::to_string(k / width) + ")";
+                         });
   ExrWriter writer(request.solid_path, layout);
   const std::size_t texel = std::size_t(result.map.floats_per_texel) * sizeof(float);
   writer.write_float_rows(0, job.height, result.map.texels.data() + KILN_SOLID_VALUE_CHANNEL, texel,

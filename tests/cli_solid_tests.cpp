@@ -41,6 +41,42 @@ TEST(CliSolid, UserPatternMayNotDeclareBindings) {
   EXPECT_FALSE(fs::exists(dir / "v.exr"));
 }
 
+// What kiln does not bound (a user pattern, a table file) is checked before it is written: NaN from a
+// pattern, a value beyond half's range in a half file (it would be stored as infinity), a table number
+// beyond float's. Each: exit 3, the file named, nothing written.
+TEST(CliSolid, UnboundedValuesAreCheckedBeforeTheyAreWritten) {
+  TempDir dir;
+  std::ofstream(dir / "nan.glsl") << "float pattern(vec3 p) { return 0.0 / 0.0; }\n";
+  std::ofstream(dir / "big.glsl") << "float pattern(vec3 p) { return p.x > 0.6 ? 70000.0 : 1.0; }\n";
+  std::ofstream(dir / "inf.txt") << "0 0 0 0\n1 1e39 1 1\n";
+  GltfBuilder::quad().write_gltf(dir / "quad.gltf");
+  const std::string v = (dir / "v.exr").string();
+  auto bake = [&](std::vector<std::string> args) {
+    args.insert(args.begin(), {"bake", "--quiet"});
+    return run_kiln(args);
+  };
+  const auto before = dir.entries();
+  CommandResult r = bake({"--volume", v, "--volume-res", "4", "--pattern", (dir / "nan.glsl").string()});
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_EQ(r.err, "error: " + (dir / "nan.glsl").string() +
+                       ": gave nan at voxel (0, 0, 0); a pattern's values must be finite numbers\n");
+  r = bake({"--mesh", (dir / "quad.gltf").string(), "--solid", v, "--size", "16", "--pattern",
+            (dir / "nan.glsl").string()});
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_NE(r.err.find("gave nan at texel ("), std::string::npos) << r.err;
+  r = bake({"--volume", v, "--volume-res", "4", "--pattern", (dir / "big.glsl").string()});
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_EQ(r.err, "error: " + v +
+                       ": would hold 70000 at voxel (2, 0, 0), beyond a half's 65504 (stored as infinity); write it "
+                       "with --format float\n");
+  r = bake({"--volume", v, "--volume-res", "4", "--pattern", "ramp", "--colors", (dir / "inf.txt").string()});
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_NE(r.err.find("inf.txt:2: '1e39' is not a finite number (as a 32-bit float)"), std::string::npos) << r.err;
+  EXPECT_EQ(dir.entries(), before);
+  r = bake({"--volume", v, "--volume-res", "4", "--pattern", (dir / "big.glsl").string(), "--format", "float"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;  // a float file holds it
+}
+
 TEST(CliSolid, OptionErrorsAreUsageErrors) {
   TempDir dir;
   const std::string out = (dir / "v.exr").string();
