@@ -1,5 +1,6 @@
 // kiln: the command-line front end. Parses options (CLI11) into the library's request, calls it, and
 // maps the result to an exit code (docs/cli.md). Nothing else lives here.
+#include <semaphore.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -17,10 +18,12 @@
 #include <map>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "compare_command.h"
 #include "kiln/kiln.h"
+#include "output_file.h"
 #include "normal_eval.h"
 #include "recipe_command.h"
 #include "preview_cli.h"
@@ -54,8 +57,30 @@ int report_error(const kiln::Error& e) {
   return exit_code(e.code);
 }
 
+// Cancellation (SIGINT, SIGTERM): the bake stops at its next progress report, leaving no output (exit
+// 130). Some work reports nothing while it runs: a user pattern compiling for seconds, a driver building a
+// pipeline, a dispatch that never ends. So the signal also wakes a watchdog, which stops the process
+// itself kCancelGraceMs later if the bake has not: outputs are unnamed files until they are put in place
+// (O_TMPFILE, src/output_file.h), so nothing is left behind, and it waits while files are being placed.
 std::atomic<bool> interrupted{false};
-extern "C" void on_interrupt(int) { interrupted = true; }
+sem_t interrupt_wake;
+extern "C" void on_interrupt(int) {
+  interrupted = true;
+  sem_post(&interrupt_wake);  // async-signal-safe
+}
+constexpr int kCancelGraceMs = 2000;
+
+void start_cancel_watchdog() {
+  sem_init(&interrupt_wake, 0, 0);
+  std::thread([] {
+    while (sem_wait(&interrupt_wake) != 0) {
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(kCancelGraceMs));
+    while (kiln::placing_files()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    std::fprintf(stderr, "error: cancelled; stopped without waiting for the running step, nothing written\n");
+    std::_Exit(kExitCancelled);
+  }).detach();
+}
 
 template <class E>
 std::map<std::string, E> names(std::initializer_list<E> values) {
@@ -727,6 +752,7 @@ int main(int argc, char** argv) {
   request.command_line = join_args(argc, argv);
   if (!apply_solid_texts(solid_texts, request)) return kExitUsage;
 
+  start_cancel_watchdog();
   std::signal(SIGINT, on_interrupt);
   std::signal(SIGTERM, on_interrupt);
   const bool show_progress = !quiet && isatty(STDERR_FILENO);

@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <cstring>
 #include <random>
@@ -12,9 +13,17 @@
 #include "failure.h"
 
 namespace kiln {
+
 namespace fs = std::filesystem;
 
 namespace {
+
+std::atomic<int> placing{0};
+// Counts a thread putting files in place while in scope (placing_files).
+struct Placing {
+  Placing() { ++placing; }
+  ~Placing() { --placing; }
+};
 
 fs::path folder_of(const fs::path& destination) {
   fs::path folder = destination.parent_path();
@@ -83,8 +92,12 @@ ScopedCommit::~ScopedCommit() {
 
 bool ScopedCommit::active() { return active_commit != nullptr; }
 
+
+bool placing_files() { return placing.load() > 0; }
+
 void ScopedCommit::commit() {
   if (active_commit == this) active_commit = previous_;  // files finished from here on are their own
+  const Placing scope;
   std::vector<Finished> files = std::move(finished_);
   finished_.clear();
   for (std::size_t i = 0; i < files.size(); ++i) {
@@ -163,6 +176,7 @@ void OutputFile::commit() {
   }
   const int fd = fd_;
   fd_ = -1;
+  const Placing scope;
   place(fd, named_temporary_, destination_);
   named_temporary_.clear();
   committed_ = true;

@@ -71,4 +71,8 @@ class ScopedCommit {
 // and is writable. Throws Failure(ErrorCode::output).
 void check_output_location(const std::filesystem::path& destination);
 
+// Whether a thread is putting finished files in place (ScopedCommit::commit, OutputFile::commit): a
+// process that must stop at once (kiln's second line of cancellation, cli/main.cpp) waits for it.
+bool placing_files();
+
 }  // namespace kiln

@@ -525,6 +525,35 @@ TEST(Cli, InterruptedBakeExits130AndLeavesNothing) {
   }
 }
 
+// Work that reports no progress (a dispatch that runs for hours: 20000 noises a voxel over a chunk of 4M
+// voxels) does not outlive a SIGTERM: the watchdog stops the process two seconds on (cli/main.cpp), exit
+// 130, nothing written. (Before it, SIGTERM did nothing until the device was done.)
+TEST(Cli, TerminatedLongDispatchStopsWithinSeconds) {
+  TempDir tmp;
+  std::ofstream(tmp / "slow.glsl") << "float pattern(vec3 p) {\n  float s = 0.0;\n"
+                                      "  for (int i = 0; i < 20000; ++i) s += noise(p + vec3(float(i)));\n"
+                                      "  return s;\n}\n";
+  const auto before = tmp.entries();
+  const pid_t pid = start_kiln({"bake", "--volume", (tmp / "v.exr").string(), "--volume-res", "256", "--pattern",
+                                (tmp / "slow.glsl").string()});
+  ASSERT_GT(pid, 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  const auto sent = std::chrono::steady_clock::now();
+  kill(pid, SIGTERM);
+  int status = 0;
+  while (waitpid(pid, &status, WNOHANG) == 0 && std::chrono::steady_clock::now() - sent < std::chrono::seconds(30))
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - sent).count();
+  if (waited >= 30) {
+    kill(pid, SIGKILL);
+    waitpid(pid, &status, 0);
+    FAIL() << "still running 30 s after SIGTERM";
+  }
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == kCancelled) << status;
+  EXPECT_LT(waited, 10.0);  // the grace period is 2 s: generous for a loaded machine
+  EXPECT_EQ(tmp.entries(), before);
+}
+
 TEST(Cli, ReportOnFailure) {
   TempDir tmp;
   CommandResult r = run_kiln(bake_args(tmp / "nothing.png", tmp / "n.exr", {"--report", (tmp / "bad.json").string()}));
