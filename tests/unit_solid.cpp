@@ -100,7 +100,9 @@ TEST(SolidCpu, ColourTables) {
   EXPECT_EQ(error("0 1 2\n"), "t.txt:1: has 3 numbers; a line is: position r g b [a]");
   EXPECT_EQ(error("0.5 1 1 1\n0.2 0 0 0\n"), "t.txt:2: positions must be in ascending order");
   EXPECT_EQ(error("0 1 1 1\n1 1 1 1 1\n"), "t.txt:2: every line needs the same count of numbers (all RGB or all RGBA)");
-  EXPECT_EQ(error("0 x 1 1\n"), "t.txt:1: 'x' is not a finite number; a line is: position r g b [a]");
+  EXPECT_EQ(error("0 x 1 1\n"), "t.txt:1: 'x' is not a finite number (as a 32-bit float); a line is: position r g b [a]");
+  EXPECT_EQ(error("0 0 0 0\n1 1e39 1 1\n"),
+            "t.txt:2: '1e39' is not a finite number (as a 32-bit float); a line is: position r g b [a]");
   EXPECT_EQ(error("# nothing\n"), "t.txt: holds no colours; a line is: position r g b [a]");
 }
 
