@@ -489,6 +489,10 @@ int main(int argc, char** argv) {
   bake->add_option("--normal-os", request.normal_os_path,
                    "Object-space normal map to write (.exr or .png), in the primitive's own coordinates")
       ->group("Outputs");
+  bake->add_option("--normal-ws", request.normal_ws_path,
+                   "World-space normal map to write (.exr or .png): node transforms applied, right only where the "
+                   "object stays")
+      ->group("Outputs");
   bake->add_option("--frames", request.frames_path,
                    "Per-texel world-space P N T and coverage of the mesh's UV atlas (.exr, float)")
       ->group("Outputs");
@@ -787,7 +791,8 @@ int main(int argc, char** argv) {
   }
   if (!quiet && report_path != "-" && result->up_to_date) {
     std::string names;
-    for (const std::filesystem::path& p : {request.normal_ts_path, request.normal_os_path, request.frames_path,
+    for (const std::filesystem::path& p : {request.normal_ts_path, request.normal_os_path, request.normal_ws_path,
+                                           request.frames_path,
                                            request.solid_path, request.volume_path, request.mesh_out_path})
       if (!p.empty()) names += (names.empty() ? "" : ", ") + p.string();
     std::printf("kiln: nothing to do: %s up to date (%s; --force bakes anyway)\n", names.c_str(),

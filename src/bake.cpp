@@ -75,6 +75,10 @@ bool same_file(const fs::path& a, const fs::path& b) {
   return fs::weakly_canonical(fs::absolute(a, ec), ec) == fs::weakly_canonical(fs::absolute(b, ec), ec);
 }
 
+bool normal_maps_asked(const BakeRequest& r) {
+  return !r.normal_ts_path.empty() || !r.normal_os_path.empty() || !r.normal_ws_path.empty();
+}
+
 // A file the bake writes, and how its option is named in a message.
 struct WrittenFile {
   fs::path path;
@@ -84,7 +88,8 @@ struct WrittenFile {
 std::vector<WrittenFile> written_files(const BakeRequest& r) {
   std::vector<WrittenFile> files;
   const std::pair<const fs::path*, const char*> all[] = {
-      {&r.normal_ts_path, "--normal-ts"}, {&r.normal_os_path, "--normal-os"}, {&r.frames_path, "--frames"},
+      {&r.normal_ts_path, "--normal-ts"}, {&r.normal_os_path, "--normal-os"}, {&r.normal_ws_path, "--normal-ws"},
+      {&r.frames_path, "--frames"},
       {&r.solid_path, "--solid"},         {&r.volume_path, "--volume"},       {&r.mesh_out_path, "--mesh-out"},
       {&r.depfile_path, "--depfile"},     {&r.report_path, "--report"}};
   for (const auto& [path, what] : all)
@@ -131,7 +136,7 @@ void validate_size_and_samples(const BakeRequest& r) {
 void validate_request(const BakeRequest& r) {
   if (r.zip_level < 1 || r.zip_level > 9)
     fail(ErrorCode::usage, "", "--zip-level must be within [1, 9], not " + std::to_string(r.zip_level));
-  const bool ts = !r.normal_ts_path.empty(), os = !r.normal_os_path.empty();
+  const bool ts = !r.normal_ts_path.empty(), os = !r.normal_os_path.empty() || !r.normal_ws_path.empty();
   const bool normals = ts || os;
   const bool mesh_out = !r.mesh_out_path.empty();
   const bool frames = !r.frames_path.empty();
@@ -165,7 +170,7 @@ void validate_request(const BakeRequest& r) {
     for (AnalyticField f : analytic_fields()) names += (names.empty() ? "" : ", ") + std::string(analytic_field_name(f));
     fail(ErrorCode::usage, "", "unknown analytic height '" + r.analytic_height + "'; the built-in fields are " + names);
   }
-  for (const fs::path* out : {&r.normal_ts_path, &r.normal_os_path}) {
+  for (const fs::path* out : {&r.normal_ts_path, &r.normal_os_path, &r.normal_ws_path}) {
     if (out->empty()) continue;
     if (!is_image_output(*out))
       fail(ErrorCode::usage, out->string(), "normal maps are written as OpenEXR or 16-bit PNG; give a name ending in .exr or .png");
@@ -198,7 +203,10 @@ nlohmann::json options_json(const BakeRequest& r, int out_w, int out_h, std::str
       {"bitangent", to_string(r.bitangent)},
       {"uv_set", r.uv_set},
       {"tangents", tangents},
-      {"outputs", {{"normal_ts", !r.normal_ts_path.empty()}, {"normal_os", !r.normal_os_path.empty()}}},
+      {"outputs",
+       {{"normal_ts", !r.normal_ts_path.empty()},
+        {"normal_os", !r.normal_os_path.empty()},
+        {"normal_ws", !r.normal_ws_path.empty()}}},
   };
 }
 
@@ -367,7 +375,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
   // start-up loads and relocates LLVM: tens of ms). Its errors surface where a stage first needs it, so
   // an input error still comes first. (The unit-quad stage sets up its own device the same way.)
   // The pipelines it will most likely need are compiled there too (prepare_pipelines).
-  const bool normals_asked = !request.normal_ts_path.empty() || !request.normal_os_path.empty();
+  const bool normals_asked = normal_maps_asked(request);
   const bool mesh_normals = normals_asked && !uses_unit_quad_stage(request);
   const EarlySizes sizes = mesh_normals ? early_sizes(request) : EarlySizes{};
   SceneHandoff handoff;
@@ -422,8 +430,8 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     turn.unlock();
   };
   // A mesh given with nothing but a --volume is not read: no output would use it (plan.cpp says so).
-  const bool mesh_used = !request.normal_ts_path.empty() || !request.normal_os_path.empty() ||
-                         !request.mesh_out_path.empty() || !request.frames_path.empty() || !request.solid_path.empty();
+  const bool mesh_used = normal_maps_asked(request) || !request.mesh_out_path.empty() || !request.frames_path.empty() ||
+                         !request.solid_path.empty();
   if (!request.mesh_path.empty() && mesh_used) {
     Clock::time_point t = Clock::now();
     report_progress("mesh", 0.0);
@@ -440,8 +448,8 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     result.inputs.push_back(in);
     t = Clock::now();
     report_progress("tangents", 0.0);
-    const bool needs_frames = !request.normal_ts_path.empty() || !request.normal_os_path.empty() ||
-                              !request.mesh_out_path.empty() || !request.frames_path.empty();
+    const bool needs_frames =
+        normal_maps_asked(request) || !request.mesh_out_path.empty() || !request.frames_path.empty();
     if (needs_frames) frames = corner_frames(*scene, request.recompute_tangents);
     MeshReport mesh;
     mesh.primitives = scene->primitives.size();
@@ -501,7 +509,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
   }
 
   // Normal maps through the mesh stage: on the mesh, or on the unit quad as a two-triangle mesh.
-  const bool normals = !request.normal_ts_path.empty() || !request.normal_os_path.empty();
+  const bool normals = normal_maps_asked(request);
   std::vector<std::uint16_t> gltf_normal_texels;
   int gltf_normal_width = 0, gltf_normal_height = 0;
   if (normals && !uses_unit_quad_stage(request)) {
@@ -520,7 +528,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     std::future<TexelVector> prepared;
     {
       const int w = sizes.width, h = sizes.height;
-      const bool want_os = !request.normal_os_path.empty(), compact = compact_normal_map(request);
+      const bool want_os = mesh_normal_options(request).want_os, compact = compact_normal_map(request);
       if (w > 0 && h > 0 && w <= request.max_size && h <= request.max_size)
         prepared = std::async(std::launch::async,
                               [w, h, want_os, compact] { return prepare_normal_map(w, h, want_os, compact); });

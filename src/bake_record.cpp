@@ -61,6 +61,7 @@ std::string request_hash(const BakeRequest& r, const fs::path& folder) {
       // same file.
       {"normal_ts", lower_extension(r.normal_ts_path)},
       {"normal_os", lower_extension(r.normal_os_path)},
+      {"normal_ws", lower_extension(r.normal_ws_path)},
       {"mesh_out", lower_extension(r.mesh_out_path)},
       {"frames", lower_extension(r.frames_path)},
       {"solid", lower_extension(r.solid_path)},
@@ -170,7 +171,7 @@ std::string bake_record_for(const fs::path& output) {
 
 std::vector<fs::path> output_paths(const BakeRequest& r) {
   std::vector<fs::path> out;
-  for (const fs::path* p : {&r.normal_ts_path, &r.normal_os_path, &r.frames_path, &r.solid_path, &r.volume_path,
+  for (const fs::path* p : {&r.normal_ts_path, &r.normal_os_path, &r.normal_ws_path, &r.frames_path, &r.solid_path, &r.volume_path,
                             &r.mesh_out_path})
     if (!p->empty()) out.push_back(*p);
   return out;

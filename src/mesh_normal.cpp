@@ -38,13 +38,14 @@ void put(Attributes& a, int texel, const glm::dvec3& v, double w = 0.0) {
 // (differences of nearby points lose nothing far from the origin) and are then mapped by the node's
 // linear part, in double.
 std::vector<Attributes> surface_attributes(const Scene& scene, std::span<const RasterTriangle> triangles,
-                                           std::uint64_t& degenerate) {
+                                           bool world, std::uint64_t& degenerate) {
   std::vector<Attributes> out;
   out.reserve(triangles.size());
   std::size_t t = 0;
   for (const ScenePrimitive& p : scene.primitives) {
     const glm::dmat3 linear(p.world);
-    const glm::dmat3 to_object = glm::transpose(linear);  // normals: n_object ~ A^T n_world
+    // normals: n_object ~ A^T n_world; world space (--normal-ws): the identity
+    const glm::dmat3 to_object = world ? glm::dmat3(1.0) : glm::transpose(linear);
     for (std::size_t c = 0; c < p.indices.size(); c += 3, ++t) {
       const RasterTriangle& r = triangles[t];
       Attributes a{};
@@ -203,7 +204,7 @@ Scene unit_quad_scene() {
 MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job) {
   MeshNormalMap result;
   const std::vector<RasterTriangle> triangles = world_triangles(*job.scene, *job.frames);
-  const std::vector<Attributes> attributes = surface_attributes(*job.scene, triangles, result.stats.degenerate_triangles);
+  const std::vector<Attributes> attributes = surface_attributes(*job.scene, triangles, job.os_world, result.stats.degenerate_triangles);
   const HeightSource& height = job.height;
   const int W = job.width, H = job.height_texels;
 

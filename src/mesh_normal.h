@@ -32,6 +32,7 @@ struct MeshNormalJob {
   Encoding encoding = Encoding::unorm;
   Bitangent bitangent = Bitangent::vertex;
   bool want_os = true;               // false: the object-space values are not computed (map: 4 floats)
+  bool os_world = false;             // the object-space slot holds world-space normals (--normal-ws)
   std::int64_t max_band_texels = 0;  // 0: the raster's default
   TexelVector* prepared_map = nullptr;  // FrameOptions::prepared_map (prepare_normal_map)
   // At the height map's own size and 4 or 16 samples, a texel's samples read the 3 x 3 derivative window

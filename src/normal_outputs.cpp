@@ -8,6 +8,7 @@
 #include <cstring>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 
 #include "exr_writer.h"
 #include "failure.h"
@@ -103,6 +104,7 @@ StoredFormat stored_format(const std::filesystem::path& path, PixelFormat format
 StoredFormats stored_formats(const BakeRequest& request) {
   StoredFormats f;
   if (!request.normal_os_path.empty()) f.os = stored_format(request.normal_os_path, request.format);
+  else if (!request.normal_ws_path.empty()) f.os = stored_format(request.normal_ws_path, request.format);
   f.ts = !request.normal_ts_path.empty() ? stored_format(request.normal_ts_path, request.format) : f.os;
   return f;
 }
@@ -117,7 +119,9 @@ MeshNormalJob mesh_normal_options(const BakeRequest& request) {
   job.normal_y = request.normal_y;
   job.encoding = request.encoding;
   job.bitangent = request.bitangent;
-  job.want_os = !request.normal_os_path.empty();
+  // The second slot: object space (--normal-os), else world space (--normal-ws; with both, a second bake).
+  job.want_os = !request.normal_os_path.empty() || !request.normal_ws_path.empty();
+  job.os_world = request.normal_os_path.empty() && !request.normal_ws_path.empty();
   job.max_band_texels = request.max_band_texels;
   job.compact_map = compact_normal_map(request);
   return job;
@@ -125,13 +129,15 @@ MeshNormalJob mesh_normal_options(const BakeRequest& request) {
 
 bool compact_normal_map(const BakeRequest& request) {
   const StoredFormats f = stored_formats(request);
-  return (!request.normal_ts_path.empty() || !request.normal_os_path.empty()) && f.ts != StoredFormat::float32 &&
-         (request.normal_os_path.empty() || f.os != StoredFormat::float32);
+  const bool second = !request.normal_os_path.empty() || !request.normal_ws_path.empty();
+  return (!request.normal_ts_path.empty() || second) && f.ts != StoredFormat::float32 &&
+         (!second || f.os != StoredFormat::float32);
 }
 
 NormalOutcome write_mesh_normal_maps(VulkanContext& context, const BakeRequest& request, const NormalOutputsJob& job) {
   NormalOutcome outcome;
-  const bool ts = !request.normal_ts_path.empty(), os = !request.normal_os_path.empty();
+  const bool ts = !request.normal_ts_path.empty(), os = !request.normal_os_path.empty(),
+             ws = !request.normal_ws_path.empty();
   MeshNormalJob bake = mesh_normal_options(request);
   bake.scene = job.scene;
   bake.frames = job.frames;
@@ -141,6 +147,17 @@ NormalOutcome write_mesh_normal_maps(VulkanContext& context, const BakeRequest& 
   bake.prepared_map = job.prepared_map;
   Clock::time_point t = Clock::now();
   MeshNormalMap result = bake_mesh_normals(context, bake);
+  // Object and world space both: the world-space values from a second bake (the map has one slot).
+  std::optional<MeshNormalMap> world_result;
+  MeshNormalJob world = bake;
+  if (os && ws) {
+    world.os_world = true;
+    world.os_format = stored_format(request.normal_ws_path, request.format);
+    world.compact_map = world.ts_format != StoredFormat::float32 && world.os_format != StoredFormat::float32;
+    world.prepared_map = nullptr;
+    world_result = bake_mesh_normals(context, world);
+  }
+  const MeshNormalMap& ws_result = world_result ? *world_result : result;
   if (job.device_done) job.device_done();
   outcome.bake_seconds = seconds_since(t);
   outcome.stats = result.stats;
@@ -196,6 +213,15 @@ NormalOutcome write_mesh_normal_maps(VulkanContext& context, const BakeRequest& 
     const std::uint64_t bytes =
         write_map(result.map, KILN_MN_OS_CHANNEL, request.normal_os_path, bake.os_format, request.compression, a, request);
     report("normal-os", request.normal_os_path, bake.os_format, bytes, result.stats.os_loss, result.stats.os_truth);
+  }
+  if (ws) {
+    std::vector<Attribute> a = common;
+    a.push_back({"kiln:space", "world"});
+    a.push_back({"kiln:encoding", "unorm"});
+    const std::uint64_t bytes = write_map(ws_result.map, KILN_MN_OS_CHANNEL, request.normal_ws_path, world.os_format,
+                                          request.compression, a, request);
+    report("normal-ws", request.normal_ws_path, world.os_format, bytes, ws_result.stats.os_loss,
+           ws_result.stats.os_truth);
   }
   if (ts && request.encoding == Encoding::unorm && request.normal_y == NormalY::up &&
       request.bitangent == Bitangent::vertex && !request.mesh_out_path.empty()) {

@@ -8,12 +8,13 @@ namespace kiln {
 bool uses_unit_quad_stage(const BakeRequest& r) {
   std::string e = r.normal_ts_path.extension().string();
   for (char& c : e) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return r.mesh_path.empty() && r.analytic_height.empty() && r.normal_os_path.empty() && r.samples == 1 &&
-         e == ".exr" && r.filter != Filter::central4 && r.filter != Filter::central6;
+  return r.mesh_path.empty() && r.analytic_height.empty() && r.normal_os_path.empty() && r.normal_ws_path.empty() &&
+         r.samples == 1 && e == ".exr" && r.filter != Filter::central4 && r.filter != Filter::central6;
 }
 
 std::vector<PlannedStage> plan_bake(const BakeRequest& request) {
-  const bool normals = !request.normal_ts_path.empty() || !request.normal_os_path.empty();
+  const bool normals =
+      !request.normal_ts_path.empty() || !request.normal_os_path.empty() || !request.normal_ws_path.empty();
   const bool mesh = !request.mesh_path.empty();
   const bool mesh_out = !request.mesh_out_path.empty();
   const bool frames = !request.frames_path.empty();
@@ -59,6 +60,7 @@ std::vector<PlannedStage> plan_bake(const BakeRequest& request) {
       std::vector<std::string> reasons;
       if (analytic) reasons.push_back("analytic height");
       if (!request.normal_os_path.empty()) reasons.push_back("--normal-os");
+      if (!request.normal_ws_path.empty()) reasons.push_back("--normal-ws");
       if (request.samples != 1) reasons.push_back("--samples " + std::to_string(request.samples));
       if (request.filter == Filter::central4 || request.filter == Filter::central6)
         reasons.push_back("filter " + std::string(to_string(request.filter)));

@@ -233,6 +233,7 @@ const std::map<std::string, Setter>& setters() {
       {"max-size", [](const toml::node& v, BakeRequest& r, const Context&) { r.max_size = int(integer(v, 1, 32768)); }},
       {"normal-ts", [](const toml::node& v, BakeRequest& r, const Context& c) { r.normal_ts_path = c.path(v); }},
       {"normal-os", [](const toml::node& v, BakeRequest& r, const Context& c) { r.normal_os_path = c.path(v); }},
+      {"normal-ws", [](const toml::node& v, BakeRequest& r, const Context& c) { r.normal_ws_path = c.path(v); }},
       {"frames", [](const toml::node& v, BakeRequest& r, const Context& c) { r.frames_path = c.path(v); }},
       {"samples", [](const toml::node& v, BakeRequest& r, const Context&) {
          r.samples = int(integer(v, 1, 16));

@@ -1,6 +1,9 @@
 // cli: the kiln executable's exit codes, messages and files (docs/cli.md). Every failure must exit with
 // its code, print `error: FILE: message`, and leave the output folder exactly as it was.
 #include <gtest/gtest.h>
+
+#include <glm/geometric.hpp>
+#include <glm/vec3.hpp>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -680,6 +683,48 @@ TEST(Cli, MeshNormalBakeMatchesTheUnitQuadAndRecordsTheNormalTexture) {
   ASSERT_TRUE(gltf.contains("materials"));
   EXPECT_EQ(gltf["materials"][0]["normalTexture"]["index"], 0);
   EXPECT_EQ(gltf["images"][0]["mimeType"], "image/png");
+}
+
+// World space (--normal-ws): the object-space normal through the node's normal matrix. On the quad in a
+// node rotated 90 degrees about z and scaled (2, 1, 1), n_world ~ R S^-1 n_object = (-n.y, n.x / 2, n.z)
+// (one sample a texel: the mean of several is normalized after the map). Alone or beside --normal-os (a
+// second bake) the texels are the same.
+TEST(Cli, WorldSpaceNormalsAreObjectSpaceThroughTheNodesNormalMatrix) {
+  TempDir tmp;
+  write_random_png(tmp / "h.png", 32, 24, 9);
+  kiln::test::GltfBuilder quad = kiln::test::GltfBuilder::quad();
+  quad.json["nodes"][0]["rotation"] = {0.0, 0.0, std::sqrt(0.5), std::sqrt(0.5)};
+  quad.json["nodes"][0]["scale"] = {2.0, 1.0, 1.0};
+  quad.write_glb(tmp / "q.glb");
+  const std::vector<std::string> common = {"bake", "--mesh", (tmp / "q.glb").string(), "--height", (tmp / "h.png").string(),
+                                           "--height-scale", "0.1", "--format", "float"};
+  std::vector<std::string> both = common, alone = common;
+  both.insert(both.end(), {"--normal-os", (tmp / "os.exr").string(), "--normal-ws", (tmp / "ws.exr").string(),
+                           "--report", (tmp / "r.json").string()});
+  alone.insert(alone.end(), {"--normal-ws", (tmp / "ws_alone.exr").string()});
+  CommandResult r = run_kiln(both);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = run_kiln(alone);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Image os = read_image(tmp / "os.exr"), ws = read_image(tmp / "ws.exr"), ws_alone = read_image(tmp / "ws_alone.exr");
+  EXPECT_EQ(ws.texels, ws_alone.texels);
+  double worst = 0;
+  int tilted = 0;
+  for (int j = 0; j < 24; ++j)
+    for (int i = 0; i < 32; ++i) {
+      const glm::dvec3 n(2 * os.at(i, j, 0) - 1, 2 * os.at(i, j, 1) - 1, 2 * os.at(i, j, 2) - 1);
+      const glm::dvec3 expected = glm::normalize(glm::dvec3(-n.y, n.x / 2, n.z));
+      const glm::dvec3 got(2 * ws.at(i, j, 0) - 1, 2 * ws.at(i, j, 1) - 1, 2 * ws.at(i, j, 2) - 1);
+      worst = std::max(worst, glm::length(got - expected));
+      tilted += std::fabs(n.x) > 0.05;
+    }
+  EXPECT_LT(worst, 1e-5);
+  EXPECT_GT(tilted, 100);  // a test of the matrix, not of +z
+  const nlohmann::json report = nlohmann::json::parse(read_file(tmp / "r.json"));
+  ASSERT_EQ(report["outputs"].size(), 2u);
+  EXPECT_EQ(report["outputs"][1]["role"], "normal-ws");
+  EXPECT_LT(report["outputs"][1]["error"]["file_loss"]["max_deg"].get<double>(), 1e-4);
+  EXPECT_TRUE(contains(read_file(tmp / "ws.exr"), "world")) << "kiln:space";
 }
 
 // Analytic heights: on a linear ramp every filter is exact, so the file's only error is its rounding;

@@ -114,6 +114,7 @@ struct BakeRequest {
   // Outputs.
   std::filesystem::path normal_ts_path;      // tangent-space normal map (.exr or .png); empty: not wanted
   std::filesystem::path normal_os_path;      // object-space normal map (.exr or .png); needs a mesh or the quad
+  std::filesystem::path normal_ws_path;      // world-space normal map (.exr or .png): node transforms applied
   std::filesystem::path mesh_out_path;       // the mesh with TANGENT added (.gltf or .glb); needs mesh_path
   std::filesystem::path frames_path;         // per-texel P N T mask of the mesh's atlas (.exr, float)
   std::filesystem::path solid_path;          // the solid pattern on the mesh's atlas (.exr); needs mesh_path
