@@ -118,6 +118,26 @@ void check_files_are_distinct(const BakeRequest& r) {
   }
 }
 
+// Normal maps and frames are data, and their reports say what the file loses: its rounding, measured
+// exactly. A lossy codec would lose degrees that no figure measured (b44 on a normal map: up to 6 degrees
+// against 0.04 for the half rounding), so those outputs refuse it. Solid textures (colour) may use one.
+void check_lossless_data(const BakeRequest& r) {
+  const bool lossy_half = r.compression == Compression::b44 || r.compression == Compression::b44a ||
+                          r.compression == Compression::dwaa || r.compression == Compression::dwab;
+  const bool lossy_float = lossy_half || r.compression == Compression::pxr24;  // pxr24 keeps 24 of 32 bits
+  const bool float_maps = r.format == PixelFormat::float32;
+  for (const auto& [path, what] : {std::pair{&r.normal_ts_path, "normal map"}, std::pair{&r.normal_os_path, "normal map"},
+                                   std::pair{&r.normal_ws_path, "normal map"}, std::pair{&r.frames_path, "frames file"}}) {
+    if (path->empty() || lower_extension(*path) != ".exr") continue;
+    const bool is_float = float_maps || path == &r.frames_path;  // frames are always float
+    if (is_float ? lossy_float : lossy_half)
+      fail(ErrorCode::usage, path->string(),
+           std::string("--compression ") + std::string(to_string(r.compression)) + " is lossy, and a " + what +
+               " is data whose loss kiln measures; use zip (the default), zips, piz, rle or none" +
+               (is_float ? "" : " (or pxr24, lossless for half)"));
+  }
+}
+
 bool is_image_output(const fs::path& p) {
   const std::string e = lower_extension(p);
   return e == ".exr" || e == ".png";
@@ -147,6 +167,7 @@ void validate_request(const BakeRequest& r) {
          "--solid OUT.exr or --volume OUT.exr");
   validate_solid_request(r);
   check_files_are_distinct(r);
+  check_lossless_data(r);
   if (frames) {
     if (r.mesh_path.empty()) fail(ErrorCode::usage, r.frames_path.string(), "needs a mesh; pass --mesh FILE");
     if (lower_extension(r.frames_path) != ".exr")

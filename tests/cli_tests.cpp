@@ -381,6 +381,30 @@ TEST(Cli, NoWrittenFileIsAnInputOrAnotherOutput) {
   EXPECT_TRUE(read_file(tmp / "p.glsl") == bytes[2]);
 }
 
+// Lossy codecs lose what no report measures (b44: up to 6 degrees on a normal map): normal maps and
+// frames refuse them, naming the file; pxr24 is lossless for half only; a solid texture may use them.
+TEST(Cli, NormalMapsAndFramesRefuseLossyCompression) {
+  TempDir tmp;
+  write_random_png(tmp / "h.png", 16, 16);
+  GltfBuilder::quad().write_glb(tmp / "m.glb");
+  const auto before = tmp.entries();
+  for (const char* codec : {"b44", "b44a", "dwaa", "dwab"}) {
+    const CommandResult r = run_kiln(bake_args(tmp / "h.png", tmp / "n.exr", {"--compression", codec}));
+    expect_error(r, kUsage, tmp / "n.exr", {"is lossy"});
+  }
+  expect_error(run_kiln(bake_args(tmp / "h.png", tmp / "n.exr", {"--compression", "pxr24", "--format", "float"})),
+               kUsage, tmp / "n.exr", {"pxr24 is lossy"});
+  expect_error(run_kiln({"bake", "--mesh", (tmp / "m.glb").string(), "--frames", (tmp / "f.exr").string(),
+                         "--compression", "pxr24"}),
+               kUsage, tmp / "f.exr", {"frames file"});
+  EXPECT_EQ(tmp.entries(), before);
+  EXPECT_EQ(run_kiln(bake_args(tmp / "h.png", tmp / "n.exr", {"--compression", "pxr24", "--quiet"})).exit_code, kOk);
+  EXPECT_EQ(run_kiln({"bake", "--volume", (tmp / "v.exr").string(), "--volume-res", "8", "--compression", "dwaa",
+                      "--quiet"})
+                .exit_code,
+            kOk);
+}
+
 TEST(Cli, OutputNeitherExrNorPng) {
   TempDir tmp;
   write_random_png(tmp / "h.png", 16, 16);
