@@ -828,7 +828,23 @@ auto guarded_here(F&& body) {
 
 }  // namespace
 
-std::string Error::describe() const { return file.empty() ? message : file + ": " + message; }
+std::string Error::describe() const {
+  // One printable line: a control character from a file name, a URI or a library's message (a NUL cut
+  // the line short on a terminal) is written as \xNN.
+  const std::string line = file.empty() ? message : file + ": " + message;
+  std::string out;
+  out.reserve(line.size());
+  for (const char c : line) {
+    const unsigned char u = static_cast<unsigned char>(c);
+    if (u < 0x20 || u == 0x7f) {
+      static const char hex[] = "0123456789abcdef";
+      out += {'\\', 'x', hex[u >> 4], hex[u & 15]};
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
 
 std::expected<BakeResult, Error> bake(const BakeRequest& request, const ProgressFn& progress) {
   return guarded_here([&] { return run_bake(request, progress, nullptr); });

@@ -58,6 +58,7 @@ FramesOutcome write_frames(VulkanContext& context, const Scene& scene, const std
   options.height = height;
   options.samples = request.samples;
   options.padding = request.padding;
+  options.bad_triangle = [&](std::size_t index, const std::string& what) { fail_on_triangle(scene, index, what); };
   const FrameMap map = bake_frames(context, triangles, options);
   if (device_done) device_done();
 

@@ -4,6 +4,7 @@
 #include "gltf_scene.h"
 #include "bake_record.h"
 
+#include <strings.h>
 #include <tiny_gltf.h>
 
 #include <glm/gtc/quaternion.hpp>
@@ -14,6 +15,7 @@
 #include <fstream>
 #include <functional>
 #include <limits>
+#include <regex>
 #include <set>
 
 #include <nlohmann/json.hpp>
@@ -390,6 +392,10 @@ Scene load_scene(const fs::path& path, const SceneOptions& options) {
 
   // The JSON (of a .gltf, or a .glb's first chunk) is checked before tinygltf sees it: URIs, mainly.
   const bool binary = size >= 4 && std::memcmp(bytes.data(), "glTF", 4) == 0;
+  if (!binary && strcasecmp(path.extension().c_str(), ".glb") == 0)
+    fail(ErrorCode::input, name,
+         size == 0 ? std::string("is empty, not a .glb")
+                   : "is not a .glb (it does not begin with the magic 'glTF'; a .gltf is JSON and named .gltf)");
   std::string json_text;
   if (binary) {
     if (size < 20) fail(ErrorCode::input, name, "is a truncated .glb (no JSON chunk)");
@@ -460,6 +466,17 @@ Scene load_scene(const fs::path& path, const SceneOptions& options) {
     while (!err.empty() && (err.back() == '\n' || err.back() == ' ')) err.pop_back();
     for (char& c : err)
       if (c == '\n') c = ' ';
+    // A data: URI in the message stands for its payload: "data:MIME;base64,... (N characters)".
+    static const std::regex payload(R"((data:[^,\s]*,)([A-Za-z0-9+/=%]{16,}))");
+    std::string shortened;
+    std::sregex_iterator it(err.begin(), err.end(), payload), end;
+    std::size_t last = 0;
+    for (; it != end; ++it) {
+      shortened += err.substr(last, std::size_t(it->position()) - last) + (*it)[1].str() + "... (" +
+                   std::to_string((*it)[2].length()) + " characters)";
+      last = std::size_t(it->position() + it->length());
+    }
+    err = shortened + err.substr(last);
     if (err.size() > 240) err = err.substr(0, 240) + "...";
     fail(ErrorCode::input, name, "is not a glTF asset kiln can read (" + err + ")");
   }
@@ -642,6 +659,20 @@ std::string mesh_info_json(const MeshInfo& info) {
                         {"notes", info.notes}}
              .dump(2) +
          "\n";
+}
+
+void fail_on_triangle(const Scene& scene, std::size_t index, const std::string& what) {
+  std::size_t first = 0;
+  for (const ScenePrimitive& p : scene.primitives) {
+    const std::size_t count = p.indices.size() / 3;
+    if (index < first + count)
+      fail(ErrorCode::input, scene.file,
+           "mesh " + std::to_string(p.mesh) + " primitive " + std::to_string(p.primitive) + " (node " +
+               (p.node_name.empty() ? std::to_string(p.node) : "'" + p.node_name + "'") + ") triangle " +
+               std::to_string(index - first) + " " + what);
+    first += count;
+  }
+  fail(ErrorCode::input, scene.file, "triangle " + std::to_string(index) + " " + what);
 }
 
 }  // namespace kiln

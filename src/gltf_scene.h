@@ -67,6 +67,10 @@ struct Scene {
 // Throws Failure(ErrorCode::input).
 Scene load_scene(const std::filesystem::path& file, const SceneOptions& options);
 
+// Throws the input error of the scene's triangle `index`, the triangles counted primitive by primitive
+// in order (as every stage lists them): "FILE: mesh M primitive P (node N) triangle T what".
+[[noreturn]] void fail_on_triangle(const Scene& scene, std::size_t index, const std::string& what);
+
 // Checks one URI of an asset in `folder` (buffers and images): data: URIs, and relative paths that stay
 // inside the folder, are allowed. Returns an empty string, or what is wrong with it.
 std::string check_uri(const std::string& uri);

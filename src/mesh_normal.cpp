@@ -277,6 +277,7 @@ MeshNormalMap bake_mesh_normals(VulkanContext& context, const MeshNormalJob& job
   options.max_band_texels = job.max_band_texels;
   options.prepared_map = job.prepared_map;
   options.fuse_coverage = job.fuse_coverage;
+  options.bad_triangle = [&](std::size_t index, const std::string& what) { fail_on_triangle(*job.scene, index, what); };
   std::vector<FrameMap> maps = rasterize_and_shade(context, triangles, options, {&pass, 1});
   result.map = std::move(maps.front());
   stats.raster = result.map.stats;

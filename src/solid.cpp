@@ -668,6 +668,7 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
   options.padding = job.padding;
   options.max_band_texels = job.max_band_texels;
   options.prepared_map = job.prepared_map;
+  options.bad_triangle = [&](std::size_t index, const std::string& what) { fail_on_triangle(*job.scene, index, what); };
   std::vector<FrameMap> maps = rasterize_and_shade(context, triangles, options, {&pass, 1});
   result.map = std::move(maps.front());
   return result;

@@ -207,7 +207,8 @@ bool all_finite(std::span<const float> values) {
   return std::all_of(values.begin(), values.end(), [](float v) { return std::isfinite(v); });
 }
 
-[[noreturn]] void bad_triangle(std::size_t index, const std::string& what) {
+[[noreturn]] void bad_triangle(const FrameOptions& o, std::size_t index, const std::string& what) {
+  if (o.bad_triangle) o.bad_triangle(index, what);
   fail(ErrorCode::input, "", "triangle " + std::to_string(index) + " " + what);
 }
 
@@ -261,20 +262,21 @@ std::int64_t double_area_of(const std::int64_t (&corner)[3][2]) {
          (corner[2][1] - corner[1][1]) * (corner[0][0] - corner[1][0]);
 }
 
-bool setup_triangle(const RasterTriangle& t, std::size_t index, int width, int height, int tile, TriangleSetup& out,
+bool setup_triangle(const RasterTriangle& t, std::size_t index, const FrameOptions& o, TriangleSetup& out,
                     TexelBox& box) {
-  if (!all_finite({&t.uv[0][0], 6})) bad_triangle(index, "has a non-finite UV; fix the mesh's TEXCOORD");
+  const int width = o.width, height = o.height, tile = o.max_tile;
+  if (!all_finite({&t.uv[0][0], 6})) bad_triangle(o, index, "has a non-finite UV; fix the mesh's TEXCOORD");
   std::int64_t corner[3][2];
   int far = 0;
   const Snap snap = snap_corners(t.uv, width, height, corner, far);
   if (snap == Snap::outside) return false;
   if (snap == Snap::too_far)
-    bad_triangle(index, "overlaps the texture but its corner " + std::to_string(far) + " lies more than " +
+    bad_triangle(o, index, "overlaps the texture but its corner " + std::to_string(far) + " lies more than " +
                             std::to_string(KILN_RASTER_COORD_LIMIT / KILN_RASTER_SUBPIXELS) +
                             " texels outside it; kiln rasterizes exactly only UVs within that range");
   if (!all_finite({&t.position[0][0], 9}) || !all_finite({&t.normal[0][0], 9}) ||
       !all_finite({&t.tangent[0][0], 12}))
-    bad_triangle(index, "has a non-finite position, normal or tangent");
+    bad_triangle(o, index, "has a non-finite position, normal or tangent");
 
   const std::int64_t double_area = double_area_of(corner);
   if (double_area == 0) return false;  // docs/conventions.md: zero UV area covers nothing
@@ -446,7 +448,7 @@ void Rasterizer::bin() {
   std::vector<std::pair<std::int32_t, std::uint32_t>> pairs;
   pairs.reserve(triangles_.size() * 4);
   for (std::size_t i = 0; i < triangles_.size(); ++i) {
-    if (!setup_triangle(triangles_[i], i, W, H, o_.max_tile, setups_[i], boxes_[i])) continue;
+    if (!setup_triangle(triangles_[i], i, o_, setups_[i], boxes_[i])) continue;
     if (!(setups_[i].flags & KILN_RASTER_SMALL)) all_small_ = false;
     for_each_tile(i, [&](std::size_t bin) {
       ++bin_first_[bin + 1];

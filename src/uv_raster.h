@@ -82,6 +82,10 @@ struct FrameOptions {
   // becomes the first pass's map: a caller can allocate and touch it on another core while it reads its
   // inputs (fresh pages cost their first touch: 0.1 s for a 2048^2 normal map on the 2-core VMs).
   TexelVector* prepared_map = nullptr;
+  // Throws the error for triangle `index` (of the triangles given) that cannot be rasterized, `what`
+  // saying why: the caller names its file, mesh and primitive (triangle_failure in gltf_scene.h).
+  // Unset: "triangle INDEX what".
+  std::function<void(std::size_t index, const std::string& what)> bad_triangle;
 };
 
 struct FrameStats {

@@ -405,6 +405,27 @@ TEST(Cli, NormalMapsAndFramesRefuseLossyCompression) {
             kOk);
 }
 
+// A triangle the raster cannot take is named by the mesh's file, its mesh, primitive, node and own
+// triangle index (it was "triangle 0 ..." alone).
+TEST(Cli, ABadTriangleIsNamedByFileMeshPrimitiveAndIndex) {
+  TempDir tmp;
+  kiln::test::GltfBuilder b;
+  const std::vector<float> p = {0, 1, 0, 1, 1, 0, 1, 0, 0, 0, 0, 0};
+  const std::vector<float> uv = {0, 0, 1, 0, 1, 1, -3e6f, 1};  // the second triangle's corner 0 far out
+  const std::vector<std::uint16_t> idx = {0, 2, 1, 3, 2, 0};
+  const nlohmann::json attributes = {{"POSITION", b.add_accessor(b.add_view(p), 5126, 4, "VEC3")},
+                                     {"TEXCOORD_0", b.add_accessor(b.add_view(uv), 5126, 4, "VEC2")}};
+  b.json["meshes"] = {{{"primitives", {{{"attributes", attributes}, {"indices", b.add_accessor(b.add_view(idx), 5123, 6, "SCALAR")}}}}}};
+  b.json["nodes"] = {{{"mesh", 0}, {"name", "rock"}}};
+  b.json["scenes"] = {{{"nodes", {0}}}};
+  b.write_glb(tmp / "far.glb");
+  const auto before = tmp.entries();
+  const CommandResult r = run_kiln({"bake", "--mesh", (tmp / "far.glb").string(), "--frames", (tmp / "f.exr").string(),
+                                    "--size", "64"});
+  expect_error(r, kInput, tmp / "far.glb", {"mesh 0 primitive 0 (node 'rock') triangle 1 overlaps the texture"});
+  EXPECT_EQ(tmp.entries(), before);
+}
+
 TEST(Cli, OutputNeitherExrNorPng) {
   TempDir tmp;
   write_random_png(tmp / "h.png", 16, 16);

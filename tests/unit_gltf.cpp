@@ -182,6 +182,34 @@ TEST(GltfCorpus, DeeplyNestedJsonIsRefusedBeforeParsing) {
   EXPECT_EQ(load(dir / "fine.gltf").primitives.size(), 1u);
 }
 
+// Messages stay one printable, short line: a NUL in a URI is written \x00 (it cut the line short), a
+// data: URI's payload is not copied into the message, an empty .glb says so.
+TEST(GltfCorpus, MessagesArePrintableAndShort) {
+  TempDir dir;
+  GltfBuilder quad = GltfBuilder::quad();
+  quad.write_gltf(dir / "quad.gltf");
+  nlohmann::json j = nlohmann::json::parse(test::read_file(dir / "quad.gltf"));
+  j["buffers"][0]["uri"] = std::string("ok\0.bin", 7);
+  std::ofstream(dir / "nul.gltf") << j.dump();
+  try {
+    load_scene(dir / "nul.gltf", {});
+    ADD_FAILURE() << "loaded";
+  } catch (const Failure& f) {
+    EXPECT_EQ(f.error().describe(), (dir / "nul.gltf").string() + ": buffer 0: URI \"ok\\x00.bin\" holds a NUL character");
+  }
+  j = nlohmann::json::parse(test::read_file(dir / "quad.gltf"));
+  j["buffers"][0]["byteLength"] = 100000;  // more than its data: URI holds
+  std::ofstream(dir / "long.gltf") << j.dump();
+  expect_refused(dir / "long.gltf", {"base64,... ("});
+  try {
+    load_scene(dir / "long.gltf", {});
+  } catch (const Failure& f) {
+    EXPECT_LT(f.error().message.size(), 200u) << f.error().message;
+  }
+  std::ofstream(dir / "empty.glb") << "";
+  expect_refused(dir / "empty.glb", {"is empty, not a .glb"});
+}
+
 TEST(GltfCorpus, OutOfRangeIndex) {
   TempDir dir;
   GltfBuilder b = GltfBuilder::quad();
