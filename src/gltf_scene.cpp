@@ -28,6 +28,50 @@ namespace {
 
 constexpr std::size_t kMaxJsonDepth = 256;
 
+// What tinygltf would pass over silently (it keeps a default where a value is malformed): glTF 1.0, a
+// required extension that stores the geometry in another form, a negative offset or count, a node
+// transform of the wrong length. Throws naming the asset and the object.
+void check_document(const nlohmann::json& j, const std::string& name) {
+  if (!j.is_object()) fail(ErrorCode::input, name, "is not a glTF asset (its JSON is not an object)");
+  if (j.contains("asset") && j["asset"].is_object() && j["asset"].contains("version") &&
+      j["asset"]["version"].is_string()) {
+    const std::string version = j["asset"]["version"];
+    if (version.rfind("2.", 0) != 0)
+      fail(ErrorCode::input, name, "is glTF " + version.substr(0, 16) + "; kiln reads glTF 2.0");
+  }
+  if (j.contains("extensionsRequired") && j["extensionsRequired"].is_array())
+    for (const auto& e : j["extensionsRequired"])
+      if (e == "KHR_draco_mesh_compression" || e == "EXT_meshopt_compression" || e == "KHR_meshopt_compression")
+        fail(ErrorCode::input, name,
+             "requires " + e.get<std::string>() + ", which kiln does not decode; export it without mesh compression");
+  auto non_negative = [&](const char* list, std::initializer_list<const char*> keys) {
+    if (!j.contains(list) || !j[list].is_array()) return;
+    for (std::size_t i = 0; i < j[list].size(); ++i)
+      for (const char* key : keys) {
+        const auto& item = j[list][i];
+        if (item.is_object() && item.contains(key) && item[key].is_number() && item[key].get<double>() < 0)
+          fail(ErrorCode::input, name,
+               std::string(list).substr(0, std::strlen(list) - 1) + " " + std::to_string(i) + ": " + key + " " +
+                   item[key].dump() + " is negative");
+      }
+  };
+  non_negative("accessors", {"byteOffset", "count", "bufferView"});
+  non_negative("bufferViews", {"byteOffset", "byteLength", "byteStride", "buffer"});
+  non_negative("buffers", {"byteLength"});
+  if (j.contains("nodes") && j["nodes"].is_array())
+    for (std::size_t i = 0; i < j["nodes"].size(); ++i) {
+      const auto& node = j["nodes"][i];
+      if (!node.is_object()) continue;
+      for (const auto& [key, length] : {std::pair{"matrix", 16}, std::pair{"rotation", 4}, std::pair{"scale", 3},
+                                        std::pair{"translation", 3}})
+        if (node.contains(key) && (!node[key].is_array() || node[key].size() != std::size_t(length)))
+          fail(ErrorCode::input, name,
+               "node " + std::to_string(i) + ": " + key + " has " +
+                   (node[key].is_array() ? std::to_string(node[key].size()) + " numbers" : std::string("no array")) +
+                   ", not " + std::to_string(length));
+    }
+}
+
 // The deepest nesting of arrays and objects in a JSON text (brackets inside strings not counted).
 std::size_t json_nesting_depth(std::string_view text) {
   std::size_t depth = 0, deepest = 0;
@@ -435,6 +479,7 @@ Scene load_scene(const fs::path& path, const SceneOptions& options) {
                  uri.substr(0, 80) + "\" " + problem);
     }
   }
+  check_document(json, name);
   bool quantized = false;
   if (json.is_object() && json.contains("extensionsRequired") && json["extensionsRequired"].is_array())
     for (const auto& e : json["extensionsRequired"])

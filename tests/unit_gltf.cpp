@@ -210,6 +210,30 @@ TEST(GltfCorpus, MessagesArePrintableAndShort) {
   expect_refused(dir / "empty.glb", {"is empty, not a .glb"});
 }
 
+// What tinygltf passes over (keeping a default where a value is malformed) is refused by name.
+TEST(GltfCorpus, MalformedValuesTinygltfWouldDefaultAreRefused) {
+  TempDir dir;
+  GltfBuilder::quad().write_gltf(dir / "quad.gltf");
+  const nlohmann::json good = nlohmann::json::parse(test::read_file(dir / "quad.gltf"));
+  auto refused = [&](const std::string& file, auto&& change, std::initializer_list<std::string> parts) {
+    nlohmann::json j = good;
+    change(j);
+    std::ofstream(dir / file) << j.dump();
+    expect_refused(dir / file, parts);
+  };
+  refused("v1.gltf", [](nlohmann::json& j) { j["asset"]["version"] = "1.0"; }, {"is glTF 1.0; kiln reads glTF 2.0"});
+  refused("draco.gltf", [](nlohmann::json& j) { j["extensionsRequired"] = {"KHR_draco_mesh_compression"}; },
+          {"requires KHR_draco_mesh_compression, which kiln does not decode"});
+  refused("offset.gltf", [](nlohmann::json& j) { j["accessors"][0]["byteOffset"] = -12; },
+          {"accessor 0: byteOffset -12 is negative"});
+  refused("length.gltf", [](nlohmann::json& j) { j["bufferViews"][1]["byteLength"] = -1; },
+          {"bufferView 1: byteLength -1 is negative"});
+  refused("matrix.gltf", [](nlohmann::json& j) { j["nodes"][0]["matrix"] = {1, 0, 0}; },
+          {"node 0: matrix has 3 numbers, not 16"});
+  refused("scale.gltf", [](nlohmann::json& j) { j["nodes"][0]["scale"] = 2; }, {"node 0: scale has no array, not 3"});
+  EXPECT_EQ(load(dir / "quad.gltf").primitives.size(), 1u);
+}
+
 TEST(GltfCorpus, OutOfRangeIndex) {
   TempDir dir;
   GltfBuilder b = GltfBuilder::quad();
