@@ -495,7 +495,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
       VulkanContext& vk = device();
       t = Clock::now();
       report_progress("uv_raster", 0.0);
-      FramesOutcome frames_out = write_frames(vk, *scene, frames, request, w, h, release_device);
+      FramesOutcome frames_out = write_frames(vk, *scene, frames, request, w, h, result.inputs.front().hash, release_device);
       StageReport& raster = stage("uv_raster");
       raster.seconds = seconds_since(t);
       raster.device_seconds = frames_out.stats.device_seconds;
@@ -594,6 +594,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
                                                 result.inputs.front().hash + "; ") +
                  "height=" + height_name + " " + height_in.hash;
     job.input_hash = height_in.hash;
+    job.height_channel = height_in.channel_used;
     const nlohmann::json options = options_json(request, job.width, job.height_texels, job.tangents);
     result.options_json = options.dump();
     job.options_hash = hash_bytes(result.options_json.data(), result.options_json.size());

@@ -50,7 +50,7 @@ std::vector<RasterTriangle> world_triangles(const Scene& scene, const std::vecto
 }
 
 FramesOutcome write_frames(VulkanContext& context, const Scene& scene, const std::vector<PrimitiveFrames>& frames,
-                           const BakeRequest& request, int width, int height,
+                           const BakeRequest& request, int width, int height, const std::string& mesh_hash,
                            const std::function<void()>& device_done) {
   const std::vector<RasterTriangle> triangles = world_triangles(scene, frames);
   FrameOptions options;
@@ -79,8 +79,9 @@ FramesOutcome write_frames(VulkanContext& context, const Scene& scene, const std
       {ExrAttribute::Kind::int32, "kiln:samples", "", 0, request.samples},
       {ExrAttribute::Kind::int32, "kiln:padding", "", 0, request.padding},
       {ExrAttribute::Kind::int32, "kiln:uvSet", "", 0, request.uv_set},
-      {ExrAttribute::Kind::string, "kiln:inputs",
-       "mesh=" + request.mesh_path.filename().string(), 0, 0},
+      {ExrAttribute::Kind::string, "kiln:inputs", "mesh=" + request.mesh_path.filename().string() + " " + mesh_hash,
+       0, 0},
+      {ExrAttribute::Kind::string, "kiln:inputHash", mesh_hash, 0, 0},
   };
   ExrWriter writer(request.frames_path, layout);
   const std::size_t texel_stride = kFrameFloats * sizeof(float);

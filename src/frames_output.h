@@ -26,7 +26,7 @@ struct FramesOutcome {
 // `device_done`, when set, is called once the device work is over and before the file is written (a
 // recipe's shared device then serves the next bake while this one writes).
 FramesOutcome write_frames(VulkanContext& context, const Scene& scene, const std::vector<PrimitiveFrames>& frames,
-                           const BakeRequest& request, int width, int height,
+                           const BakeRequest& request, int width, int height, const std::string& mesh_hash,
                            const std::function<void()>& device_done = {});
 
 }  // namespace kiln

@@ -179,6 +179,7 @@ NormalOutcome write_mesh_normal_maps(VulkanContext& context, const BakeRequest& 
       {"kiln:inputs", job.inputs},
       {"kiln:optionsHash", job.options_hash},
   };
+  if (!job.height_channel.empty()) common.push_back({"kiln:heightChannel", job.height_channel});
   auto report = [&](const std::string& role, const std::filesystem::path& path, StoredFormat format,
                     std::uint64_t bytes, const AngleStats& loss, const std::optional<AngleStats>& truth) {
     OutputReport out;

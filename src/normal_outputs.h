@@ -25,6 +25,7 @@ struct NormalOutputsJob {
   std::string inputs;    // kiln:inputs
   std::string input_hash;
   std::string options_hash;
+  std::string height_channel;  // kiln:heightChannel: the channel read ("Y", "R", ...); "" for an analytic field
   // Called, when set, once the device work is over and before the files are written (a recipe's
   // shared device then serves the next bake while this one writes).
   std::function<void()> device_done;

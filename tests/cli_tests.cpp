@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "gltf_builder.h"
+#include "image_read.h"
 #include "test_support.h"
 
 using namespace kiln::test;
@@ -120,6 +121,13 @@ int wait_exit(pid_t pid) {
   int status = 0;
   waitpid(pid, &status, 0);
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+// A string attribute of an image's header, as kiln reads it; empty when absent.
+std::string exr_text(const fs::path& path, const std::string& name) {
+  const auto in = kiln::open_image(path, "test image");
+  const kiln::ImageAttribute* a = in->header().find(name, kiln::ImageAttribute::Kind::string);
+  return a ? a->text : std::string();
 }
 
 // --- Input errors --------------------------------------------------------------------------------
@@ -659,6 +667,10 @@ TEST(Cli, FramesOfTheQuadMeshAreExact) {
   const Image f = read_image(tmp / "f.exr");
   ASSERT_EQ(f.channels, 11);
   ASSERT_EQ(f.width, 40);
+  // The header names its input with its hash (as every kiln file does).
+  const std::string hash = nlohmann::json::parse(read_file(tmp / "r.json"))["inputs"][0]["hash"];
+  EXPECT_EQ(exr_text(tmp / "f.exr", "kiln:inputHash"), hash);
+  EXPECT_EQ(exr_text(tmp / "f.exr", "kiln:inputs"), "mesh=q.glb " + hash);
   // OpenEXR stores channels sorted by name: mask, N.x, N.y, N.z, P.x, P.y, P.z, T.x, T.y, T.z, T.w.
   for (int j = 0; j < f.height; ++j)
     for (int i = 0; i < f.width; ++i) {
@@ -769,7 +781,9 @@ TEST(Cli, WorldSpaceNormalsAreObjectSpaceThroughTheNodesNormalMatrix) {
   ASSERT_EQ(report["outputs"].size(), 2u);
   EXPECT_EQ(report["outputs"][1]["role"], "normal-ws");
   EXPECT_LT(report["outputs"][1]["error"]["file_loss"]["max_deg"].get<double>(), 1e-4);
-  EXPECT_TRUE(contains(read_file(tmp / "ws.exr"), "world")) << "kiln:space";
+  EXPECT_EQ(exr_text(tmp / "ws.exr", "kiln:space"), "world");
+  EXPECT_EQ(exr_text(tmp / "os.exr", "kiln:space"), "object");
+  EXPECT_EQ(exr_text(tmp / "ws.exr", "kiln:heightChannel"), "Y");  // the grey PNG's one channel
 }
 
 // Analytic heights: on a linear ramp every filter is exact, so the file's only error is its rounding;
