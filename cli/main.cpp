@@ -510,7 +510,8 @@ int main(int argc, char** argv) {
                    "tangent-space map as its normalTexture (.gltf or .glb)")
       ->group("Outputs");
   bake->add_option("--size", size_text, "Output size N or WxH; default: the height map's size (another size samples "
-                                        "the derivatives bilinearly). Each side 1..32768")
+                                        "the derivatives bilinearly), 1024 for an analytic height, --frames or "
+                                        "--solid. Each side 1..32768")
       ->group("Outputs");
   add_choice(bake, "--format", request.format, {kiln::PixelFormat::half, kiln::PixelFormat::float32}, "EXR pixel type")
       ->group("Outputs");
