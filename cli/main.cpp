@@ -76,9 +76,9 @@ void start_cancel_watchdog() {
     while (sem_wait(&interrupt_wake) != 0) {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(kCancelGraceMs));
-    while (kiln::placing_files()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    std::fprintf(stderr, "error: cancelled; stopped without waiting for the running step, nothing written\n");
-    std::_Exit(kExitCancelled);
+    // Returns once outputs are in place: the bake then ends by itself.
+    kiln::exit_unless_files_placed(kExitCancelled,
+                                   "error: cancelled; stopped without waiting for the running step, nothing written\n");
   }).detach();
 }
 
@@ -170,6 +170,7 @@ std::vector<int> parse_sides(const std::string& text) {
     const std::size_t end = std::min(text.find_first_of("xX", start), text.size());
     const char* first = text.data() + start;
     const char* last = text.data() + end;
+    if (first != last && *first == '+') ++first;  // from_chars takes no plus sign
     long long v = 0;
     const auto [stop, error] = std::from_chars(first, last, v);
     if (first == last || stop != last || (error != std::errc() && error != std::errc::result_out_of_range)) return {};

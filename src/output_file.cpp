@@ -6,6 +6,10 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdio>
+#include <cstdlib>
+#include <mutex>
+#include <shared_mutex>
 #include <cerrno>
 #include <cstring>
 #include <random>
@@ -18,11 +22,12 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::atomic<int> placing{0};
-// Counts a thread putting files in place while in scope (placing_files).
+// Held shared while files are put in place, exclusively by exit_unless_files_placed.
+std::shared_mutex placing_mutex;
+std::atomic<bool> placing_began{false};
 struct Placing {
-  Placing() { ++placing; }
-  ~Placing() { --placing; }
+  Placing() : lock(placing_mutex) { placing_began = true; }
+  std::shared_lock<std::shared_mutex> lock;
 };
 
 fs::path folder_of(const fs::path& destination) {
@@ -93,7 +98,12 @@ ScopedCommit::~ScopedCommit() {
 bool ScopedCommit::active() { return active_commit != nullptr; }
 
 
-bool placing_files() { return placing.load() > 0; }
+void exit_unless_files_placed(int code, const char* message) {
+  const std::unique_lock lock(placing_mutex);
+  if (placing_began) return;
+  std::fputs(message, stderr);
+  std::_Exit(code);
+}
 
 void ScopedCommit::commit() {
   if (active_commit == this) active_commit = previous_;  // files finished from here on are their own

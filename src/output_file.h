@@ -71,8 +71,11 @@ class ScopedCommit {
 // and is writable. Throws Failure(ErrorCode::output).
 void check_output_location(const std::filesystem::path& destination);
 
-// Whether a thread is putting finished files in place (ScopedCommit::commit, OutputFile::commit): a
-// process that must stop at once (kiln's second line of cancellation, cli/main.cpp) waits for it.
-bool placing_files();
+// Ends the process at once with `code` (std::_Exit), unless files are being or have been put in place
+// (ScopedCommit::commit, OutputFile::commit): it waits for a placing that runs, and once any file is in
+// place it returns, and the caller lets the work finish (a bake's remaining step is its report). For a
+// watchdog that stops work which does not answer (kiln's cancellation, cli/main.cpp): no output is left
+// half placed.
+void exit_unless_files_placed(int code, const char* message);  // `message` printed to stderr first
 
 }  // namespace kiln

@@ -806,7 +806,8 @@ namespace {
 // The values of a user pattern or a table file, which kiln does not bound, before they are written:
 // each finite (a pattern dividing by zero gives NaN), and within half's range in a half file (65504:
 // a larger value would be stored as infinity). `count` texels of `stride` floats, the values from
-// `first`; `where(t)` names texel t. Throws naming the pattern, the table or the output.
+// `first`; `where(t)` names texel t. Throws naming the pattern, the table or the output. (Half rounds
+// to nearest even: 65504 up to 65520 still stores 65504, 65520 and above infinity.)
 void check_unbounded_values(const BakeRequest& request, const ResolvedSolid& solid, const std::filesystem::path& output,
                             const float* first, std::size_t count, std::size_t stride,
                             const std::function<std::string(std::size_t)>& where) {
@@ -821,7 +822,7 @@ void check_unbounded_values(const BakeRequest& request, const ResolvedSolid& sol
       if (!std::isfinite(v))
         fail(ErrorCode::input, user ? solid.options.pattern : solid.options.colors,
              "gave " + number_text(v) + " at " + where(t) + "; a pattern's values must be finite numbers");
-      if (half && std::fabs(v) > 65504.0f)
+      if (half && std::fabs(v) >= 65520.0f)
         fail(ErrorCode::input, output.string(),
              "would hold " + number_text(v) + " at " + where(t) +
                  ", beyond a half's 65504 (stored as infinity); write it with --format float");

@@ -17,14 +17,27 @@
 #include <glslang/Public/ShaderLang.h>
 #include <glslang/SPIRV/GlslangToSpv.h>
 #include <glslang/SPIRV/spirv.hpp>
+#include <fcntl.h>
+#include <poll.h>
 #include <pthread.h>
+#include <signal.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
 #include <cstring>
 #include <exception>
 #include <functional>
+#include <limits>
 #include <map>
+#include <memory>
 #include <mutex>
+#include <optional>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -187,6 +200,8 @@ SpirvSummary summarize_spirv(std::span<const std::uint32_t> spirv) {
           float_types[w[1]] = "vec4";
         break;
       case spv::OpTypeArray:
+        if (count >= 4 && !constants.contains(w[3]) && s.refused.empty())
+          s.refused = "declares an array whose length is not a constant";
         if (count >= 4) type_bytes[w[1]] = capped(bytes_of(w[2]) * constants[w[3]]);
         break;
       case spv::OpTypeStruct: {
@@ -197,9 +212,26 @@ SpirvSummary summarize_spirv(std::span<const std::uint32_t> spirv) {
       }
       case spv::OpTypePointer:
         if (count >= 4) pointee[w[1]] = w[3];
+        // A pointer to anything but a function's or a private variable (a buffer reference, a built-in)
+        if (count >= 4 && w[2] != spv::StorageClassFunction && w[2] != spv::StorageClassPrivate && s.refused.empty())
+          s.refused = "declares or reads memory outside its own variables (SPIR-V storage class " +
+                      std::to_string(w[2]) + "): a pattern reads nothing but its argument p";
+        break;
+      case spv::OpTypeForwardPointer:
+        if (s.refused.empty()) s.refused = "declares a pointer: a pattern reads nothing but its argument p";
+        break;
+      case spv::OpExtension:
+        if (s.refused.empty())
+          s.refused = "needs the SPIR-V extension " + spirv_string(w.subspan(1)) + ": a pattern is plain GLSL 4.60";
+        break;
+      case spv::OpCapability:
+        // Plain GLSL 4.60 with doubles and 64-bit integers: what the head and the user's code may need.
+        if (count >= 2 && w[1] != spv::CapabilityShader && w[1] != spv::CapabilityMatrix &&
+            w[1] != spv::CapabilityFloat64 && w[1] != spv::CapabilityInt64 && s.refused.empty())
+          s.refused = "needs the SPIR-V capability " + std::to_string(w[1]) + ": a pattern is plain GLSL 4.60";
         break;
       case spv::OpConstant:
-      case spv::OpSpecConstant:
+      case spv::OpSpecConstant:  // its default (kiln's octaves, 1..16, may replace it: a small array)
         if (count >= 4) constants[w[2]] = w[3];
         break;
       case spv::OpFunction:
@@ -212,7 +244,7 @@ SpirvSummary summarize_spirv(std::span<const std::uint32_t> spirv) {
     }
     if (s.refused.empty()) {
       if (op == spv::OpVariable && count >= 4 && w[3] != spv::StorageClassFunction && w[3] != spv::StorageClassPrivate)
-        s.refused = "declares or reads memory outside its own variables (a SPIR-V variable of storage class " +
+        s.refused = "declares or reads memory outside its own variables (SPIR-V storage class " +
                     std::to_string(w[3]) + "): a pattern reads nothing but its argument p";
       else if (op == spv::OpVariable && count >= 4 &&
                (variable_bytes = capped(variable_bytes + bytes_of(pointee[w[1]]))) > kMaxPatternVariableBytes)
@@ -263,11 +295,84 @@ void run_with_stack(std::size_t bytes, const std::function<void()>& work) {
   if (job.thrown) std::rethrow_exception(job.thrown);
 }
 
+// glslang's preprocessor expands without bound (ten lines of macros that repeat each other make
+// gigabytes), and a glslang left running on a thread corrupts the next compile of the process: the text
+// is measured in a child process (fork: the same glslang, nothing of the parent's to share), at most
+// kExpandSeconds and kExpandMemoryBytes, and killed past them. The size of the text once expanded (0
+// where glslang cannot preprocess it: its compile gives the error), or nothing past a limit.
+constexpr int kExpandSeconds = 3;
+constexpr rlim_t kExpandMemoryBytes = rlim_t(4) << 30;
+
+std::optional<std::size_t> expanded_bytes(const std::string& version, const std::string& preamble,
+                                          const std::string& user, const std::string& name) {
+  int pipe_ends[2];
+  if (pipe2(pipe_ends, O_CLOEXEC) != 0) fail(ErrorCode::internal, "", "pipe: " + std::string(std::strerror(errno)));
+  const pid_t child = fork();
+  if (child < 0) {
+    close(pipe_ends[0]);
+    close(pipe_ends[1]);
+    fail(ErrorCode::internal, "", "fork: " + std::string(std::strerror(errno)));
+  }
+  if (child == 0) {
+    close(pipe_ends[0]);
+    const rlimit memory{kExpandMemoryBytes, kExpandMemoryBytes};
+    setrlimit(RLIMIT_AS, &memory);
+    std::uint64_t bytes = 0;
+    try {
+      const char* strings[] = {version.c_str(), user.c_str()};
+      const int lengths[] = {int(version.size()), int(user.size())};
+      const char* names[] = {"kiln-pattern-version", name.c_str()};
+      glslang::TShader shader(EShLangCompute);
+      shader.setPreamble(preamble.c_str());
+      shader.setStringsWithLengthsAndNames(strings, lengths, names, 2);
+      shader.setEnvInput(glslang::EShSourceGlsl, EShLangCompute, glslang::EShClientVulkan, 100);
+      shader.setEnvClient(glslang::EShClientVulkan, glslang::EShTargetVulkan_1_2);
+      shader.setEnvTarget(glslang::EShTargetSpv, glslang::EShTargetSpv_1_5);
+      glslang::TShader::ForbidIncluder includer;
+      std::string expanded;
+      if (shader.preprocess(GetDefaultResources(), 460, ENoProfile, false, false,
+                            EShMessages(EShMsgSpvRules | EShMsgVulkanRules), &expanded, includer))
+        bytes = expanded.size();
+    } catch (...) {
+      _exit(3);  // out of memory
+    }
+    const bool sent = write(pipe_ends[1], &bytes, sizeof bytes) == ssize_t(sizeof bytes);
+    _exit(sent ? 0 : 4);
+  }
+  close(pipe_ends[1]);
+  pollfd wait{pipe_ends[0], POLLIN, 0};
+  std::uint64_t bytes = 0;
+  const bool answered = poll(&wait, 1, kExpandSeconds * 1000) == 1 &&
+                        read(pipe_ends[0], &bytes, sizeof bytes) == ssize_t(sizeof bytes);
+  close(pipe_ends[0]);
+  if (!answered) kill(child, SIGKILL);
+  while (waitpid(child, nullptr, 0) < 0 && errno == EINTR) {
+  }
+  if (!answered) return std::nullopt;
+  return std::size_t(bytes);
+}
+
 std::string plain_name(const std::string& mangled) { return mangled.substr(0, mangled.find('(')); }
 
 }  // namespace
 
 std::string check_user_pattern(const std::string& name, const std::string& source) {
+  // Lines end as kiln reads them: glslang also ends a line at a lone carriage return (and continues one
+  // at a backslash before it), and other control characters are whitespace to it but not to the scan
+  // below, so either could hide a directive in what kiln takes for a comment.
+  int text_line = 1;
+  for (std::size_t i = 0; i < source.size(); ++i) {
+    const unsigned char c = static_cast<unsigned char>(source[i]);
+    if (c == '\n') ++text_line;
+    const bool crlf = c == '\r' && i + 1 < source.size() && source[i + 1] == '\n';
+    if ((c < 0x20 && c != '\t' && c != '\n' && !crlf) || c == 0x7f) {
+      char code[8];
+      std::snprintf(code, sizeof code, "0x%02x", unsigned(c));
+      return name + ":" + std::to_string(text_line) + ": holds the control character " + code +
+             (c == '\r' ? " (a carriage return not followed by a line feed)" : "") +
+             "; a pattern is plain text with LF or CRLF line ends";
+    }
+  }
   const std::string code = preprocessor_view(source);
   int line = 1;
   bool line_start = true;
@@ -300,6 +405,7 @@ std::string check_user_pattern(const std::string& name, const std::string& sourc
     line_start = false;
     if (c == '#' && i + 1 < code.size() && code[i + 1] == '#')
       return where + "'##' (token pasting) is not allowed in a pattern: write the names out";
+    if (c == '#') return where + "'#' may only begin a directive's line";
     if (is_identifier_start(c)) {
       std::size_t k = i;
       while (k < code.size() && is_identifier_char(code[k])) ++k;
@@ -328,25 +434,22 @@ UserPatternCode compile_on_this_thread(const std::string& name, const std::strin
   const std::string preamble = kiln_glsl_user_head;
   const std::string user = source + "\n";
   const EShMessages messages = EShMessages(EShMsgSpvRules | EShMsgVulkanRules);
-  {  // A few lines of macros can expand to megabytes: measured, before glslang parses them.
-    const char* strings[] = {version.c_str(), user.c_str()};
-    const int lengths[] = {int(version.size()), int(user.size())};
-    const char* names[] = {"kiln-pattern-version", name.c_str()};
-    glslang::TShader shader(EShLangCompute);
-    shader.setStringsWithLengthsAndNames(strings, lengths, names, 2);
-    shader.setEnvInput(glslang::EShSourceGlsl, EShLangCompute, glslang::EShClientVulkan, 100);
-    shader.setEnvClient(glslang::EShClientVulkan, glslang::EShTargetVulkan_1_2);
-    shader.setEnvTarget(glslang::EShTargetSpv, glslang::EShTargetSpv_1_5);
-    glslang::TShader::ForbidIncluder includer;
-    std::string expanded;
-    if (shader.preprocess(GetDefaultResources(), 460, ENoProfile, false, false, messages, &expanded, includer) &&
-        expanded.size() > kMaxExpandedBytes)
-      fail(ErrorCode::input, "",
-           name + ": is " + std::to_string(expanded.size()) + " bytes once its macros are expanded; at most " +
-               std::to_string(kMaxExpandedBytes));
-  }
+  // A few lines of macros can expand to megabytes: measured, before glslang parses them, with the same
+  // head (its macros decide what an #ifdef keeps).
+  if (const std::optional<std::size_t> bytes = expanded_bytes(version, preamble, user, name); !bytes)
+    fail(ErrorCode::input, "",
+         name + ": its macros expand for more than " + std::to_string(kExpandSeconds) +
+             " s or 4 GiB (macros that repeat other macros grow exponentially); at most " +
+             std::to_string(kMaxExpandedBytes) + " bytes once expanded");
+  else if (*bytes > kMaxExpandedBytes)
+    fail(ErrorCode::input, "",
+         name + ": is " + std::to_string(*bytes) + " bytes once its macros are expanded; at most " +
+             std::to_string(kMaxExpandedBytes));
   // The module of the user's code between the head and `tail` (whose name glslang's messages give).
-  auto compile = [&](const std::string& tail, const char* tail_name) {
+  // keep_uncalled: every function of the user's in the module, called or not (the proof reads them all:
+  // a function no call of the user's reaches might still be taken by one of kiln's).
+  auto compile = [&](const std::string& tail, const char* tail_name, bool keep_uncalled) {
+    const EShMessages rules = keep_uncalled ? EShMessages(messages | EShMsgKeepUncalled) : messages;
     const std::string after = undefs + tail;
     const char* strings[] = {version.c_str(), user.c_str(), after.c_str()};
     const int lengths[] = {int(version.size()), int(user.size()), int(after.size())};
@@ -390,11 +493,11 @@ UserPatternCode compile_on_this_thread(const std::string& name, const std::strin
     shader.setEnvInput(glslang::EShSourceGlsl, EShLangCompute, glslang::EShClientVulkan, 100);
     shader.setEnvClient(glslang::EShClientVulkan, glslang::EShTargetVulkan_1_2);
     shader.setEnvTarget(glslang::EShTargetSpv, glslang::EShTargetSpv_1_5);
-    if (!shader.parse(GetDefaultResources(), 460, false, messages))
+    if (!shader.parse(GetDefaultResources(), 460, false, rules))
       fail(ErrorCode::input, "", first_error(shader.getInfoLog()));
     glslang::TProgram program;
     program.addShader(&shader);
-    if (!program.link(messages)) fail(ErrorCode::input, "", first_error(program.getInfoLog()));
+    if (!program.link(rules)) fail(ErrorCode::input, "", first_error(program.getInfoLog()));
     std::vector<std::uint32_t> spirv;
     glslang::SpvOptions options;
     // Unoptimized, unlike the built-in shaders (cmake/KilnShaders.cmake -Os): SPIRV-Tools' optimizer saves
@@ -407,7 +510,7 @@ UserPatternCode compile_on_this_thread(const std::string& name, const std::strin
   };
 
   // Guard 2, the proof: alone with stubs, everything in the module but main() and the stubs is the user's.
-  const SpirvSummary alone = summarize_spirv(compile(kiln_glsl_user_check_tail, "kiln-pattern-check"));
+  const SpirvSummary alone = summarize_spirv(compile(kiln_glsl_user_check_tail, "kiln-pattern-check", true));
   if (!alone.refused.empty()) fail(ErrorCode::input, "", name + ": " + alone.refused);
   static const std::set<std::string> stubs = {
       "main(",          "noise(vf3;",      "turbulence(vf3;",      "kiln_frequency_d(", "kiln_noise_frequency_d(",
@@ -429,7 +532,7 @@ UserPatternCode compile_on_this_thread(const std::string& name, const std::strin
     fail(ErrorCode::input, "", name + ": defines no pattern; write `float pattern(vec3 p)` or `vec4 pattern(vec3 p)`");
 
   code.spirv =
-      compile(target == SolidTarget::atlas ? kiln_glsl_user_atlas_tail : kiln_glsl_user_volume_tail, "kiln-pattern-tail");
+      compile(target == SolidTarget::atlas ? kiln_glsl_user_atlas_tail : kiln_glsl_user_volume_tail, "kiln-pattern-tail", false);
   // Guard 3: kiln's functions call the user's pattern() and nothing else of the user's.
   const SpirvSummary bake = summarize_spirv(code.spirv);
   auto function_name = [&](std::uint32_t id) {

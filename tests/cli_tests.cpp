@@ -593,7 +593,7 @@ TEST(Cli, TerminatedLongDispatchStopsWithinSeconds) {
   const pid_t pid = start_kiln({"bake", "--volume", (tmp / "v.exr").string(), "--volume-res", "256", "--pattern",
                                 (tmp / "slow.glsl").string()});
   ASSERT_GT(pid, 0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));  // past the handlers' set-up, even under ASan
   const auto sent = std::chrono::steady_clock::now();
   kill(pid, SIGTERM);
   int status = 0;

@@ -181,6 +181,15 @@ TEST(UserPattern, ContinuedLinesAndTokenPastingCannotSpellARefusedWord) {
       << "a continued comment goes on over the next line";
   EXPECT_EQ(check_user_pattern("p.glsl", "\n#define CAT(a, b) a##b\nfloat pattern(vec3 p) { return 0.0; }"),
             "p.glsl:2: '##' (token pasting) is not allowed in a pattern: write the names out");
+  // glslang ends a line at a lone CR: "//\r#extension ..." would be a comment to kiln and a directive to it.
+  EXPECT_EQ(check_user_pattern("p.glsl", "float pattern(vec3 p) { return 0.0; }\n//\r#extension GL_EXT_buffer_reference : enable\n"),
+            "p.glsl:2: holds the control character 0x0d (a carriage return not followed by a line feed); a pattern is "
+            "plain text with LF or CRLF line ends");
+  EXPECT_EQ(check_user_pattern("p.glsl", "float pattern(vec3 p) { return 0.0; }\r\n// CRLF is fine\r\n"), "");
+  EXPECT_EQ(check_user_pattern("p.glsl", "\f#extension GL_EXT_buffer_reference : enable\nfloat pattern(vec3 p) { return 0.0; }"),
+            "p.glsl:1: holds the control character 0x0c; a pattern is plain text with LF or CRLF line ends");
+  EXPECT_EQ(check_user_pattern("p.glsl", "float pattern(vec3 p) { return 0.0; } # define X\n"),
+            "p.glsl:1: '#' may only begin a directive's line");
 }
 
 // What passes the words (compile_user_pattern alone, as if check_user_pattern had missed it) is refused
@@ -194,7 +203,7 @@ TEST(UserPattern, TheProofRefusesMemoryInvocationsAndKilnsFunctions) {
       return f.error().describe();
     }
   };
-  const std::string memory = "u.glsl: declares or reads memory outside its own variables (a SPIR-V variable of storage class ";
+  const std::string memory = "u.glsl: declares or reads memory outside its own variables (SPIR-V storage class ";
   EXPECT_EQ(refusal("layout(set = 0, binding = 0, std430) buffer B { float x[]; } b;\n"
                     "float pattern(vec3 p) { return b.x[0]; }\n"),
             memory + "12): a pattern reads nothing but its argument p");
@@ -217,10 +226,30 @@ TEST(UserPattern, TheProofRefusesMemoryInvocationsAndKilnsFunctions) {
             "u.glsl: pattern(vec3) must return float or vec4");
   EXPECT_EQ(refusal("float pattern(vec3 p) { float a[100000000]; a[int(p.x)] = 1.0; return a[0]; }\n").substr(0, 32),
             "u.glsl: holds at least 400000032");  // the array and the call's copies
-  EXPECT_EQ(refusal("#define A(x) x x x x x x x x x x\n#define B(x) A(A(A(A(A(x)))))\n"
+  EXPECT_NE(refusal("#define A(x) x x x x x x x x x x\n#define B(x) A(A(A(A(A(x)))))\n"
                     "float pattern(vec3 p) { return 0.0 B(+p.x); }\n")
-                .substr(0, 21),
-            "u.glsl: is 800050 byt");
+                .find("bytes once its macros are expanded; at most 262144"),
+            std::string::npos);
+  // Ten lines of macros that repeat each other: 10^10 terms, refused at the deadline, not expanded.
+  std::string bomb;
+  for (int k = 1; k <= 10; ++k)
+    bomb += "#define M" + std::to_string(k) + " M" + std::to_string(k - 1) + " M" + std::to_string(k - 1) + " M" +
+            std::to_string(k - 1) + " M" + std::to_string(k - 1) + " M" + std::to_string(k - 1) + "\n";
+  EXPECT_NE(refusal("#define M0 +p.x\n" + bomb + "float pattern(vec3 p) { return 0.0 M10 M10 M10 M10; }\n")
+                .find("its macros expand for more than 3 s"),
+            std::string::npos);
+  // A function no call of the user's reaches is in the proof too (kiln's code might reach it).
+  EXPECT_EQ(refusal("float helper() { return float(gl_GlobalInvocationID.x); }\nfloat pattern(vec3 p) { return p.x; }\n"),
+            memory + "1): a pattern reads nothing but its argument p");
+  // A buffer reference (its #extension hidden from the words) needs capability 5347
+  // (PhysicalStorageBufferAddresses), before its pointers of storage class 5349.
+  EXPECT_NE(refusal("#extension GL_EXT_buffer_reference : enable\n#extension GL_EXT_buffer_reference_uvec2 : enable\n"
+                    "layout(buffer_reference) buffer P { float v; };\n"
+                    "float pattern(vec3 p) { return P(uvec2(uint(p.x), 0u)).v; }\n")
+                .find("needs the SPIR-V capability 5347: a pattern is plain GLSL 4.60"),
+            std::string::npos);
+  EXPECT_EQ(refusal("float pattern(vec3 p) { float a[kiln_octaves * 1000000]; a[0] = p.x; return a[0]; }\n"),
+            "u.glsl: declares an array whose length is not a constant");
   EXPECT_EQ(refusal("float pattern(vec3 p) { float a[1000]; a[int(p.x) & 7] = 1.0; return a[0]; }\n"), "compiled");
   // A sum of 20000 terms: glslang recurses once per term, past a usual thread's stack.
   std::string sum = "float pattern(vec3 p) { return 0.0";
