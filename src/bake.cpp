@@ -94,6 +94,11 @@ std::vector<WrittenFile> written_files(const BakeRequest& r) {
       {&r.depfile_path, "--depfile"},     {&r.report_path, "--report"}};
   for (const auto& [path, what] : all)
     if (!path->empty() && *path != "-") files.push_back({*path, what});
+  // A .gltf's baked normal texture is a sibling PNG (docs/meshes.md): when the tangent-space map has
+  // glTF's conventions.
+  if (lower_extension(r.mesh_out_path) == ".gltf" && !r.normal_ts_path.empty() && r.encoding == Encoding::unorm &&
+      r.normal_y == NormalY::up && r.bitangent == Bitangent::vertex)
+    files.push_back({normal_texture_path(r.mesh_out_path, {}), "--mesh-out normal texture"});
   return files;
 }
 

@@ -355,6 +355,7 @@ TEST(Cli, NoWrittenFileIsAnInputOrAnotherOutput) {
   write_exr(tmp / "h.exr", to_image(random_heights(16, 16, 5)));
   GltfBuilder::quad().write_glb(tmp / "m.glb");
   std::ofstream(tmp / "p.glsl") << "float pattern(vec3 p) { return p.x; }\n";
+  write_random_png(tmp / "out_normal.png", 16, 16);  // a height map named like out.gltf's normal texture
   const std::string h = (tmp / "h.exr").string(), m = (tmp / "m.glb").string(), n = (tmp / "n.exr").string();
   const auto before = tmp.entries();
   const std::string bytes[] = {read_file(tmp / "h.exr"), read_file(tmp / "m.glb"), read_file(tmp / "p.glsl")};
@@ -372,6 +373,9 @@ TEST(Cli, NoWrittenFileIsAnInputOrAnotherOutput) {
       {{"--height", h, "--normal-ts", n, "--depfile", n}, n, "is both the --normal-ts and the --depfile output"},
       {{"--mesh", m, "--height", h, "--normal-ts", n, "--frames", n}, n, "is both the --normal-ts and the --frames output"},
       {{"--mesh", m, "--height", h, "--normal-ts", n, "--solid", n}, n, "is both the --normal-ts and the --solid output"},
+      {{"--mesh", m, "--height", (tmp / "out_normal.png").string(), "--normal-ts", n, "--mesh-out",
+        (tmp / "out.gltf").string()},
+       (tmp / "out_normal.png").string(), "is also the height map input (--mesh-out normal texture)"},
       {{"--height", h, "--normal-ts", n, "--report", (tmp / "nodir" / "r.json").string()},
        (tmp / "nodir" / "r.json").string(), "does not exist"},
       {{"--height", h, "--normal-ts", n, "--report", tmp.path().string() + "/"}, tmp.path().string(), "folder"},
