@@ -434,6 +434,18 @@ UserPatternCode compile_on_this_thread(const std::string& name, const std::strin
   const std::string preamble = kiln_glsl_user_head;
   const std::string user = source + "\n";
   const EShMessages messages = EShMessages(EShMsgSpvRules | EShMsgVulkanRules);
+  // glslang builds its built-in symbol tables at the first parse of a process (most of a compile's
+  // time): built here, before the fork below, so that the child inherits them and the compiles reuse them.
+  static std::once_flag built_ins;
+  std::call_once(built_ins, [&] {
+    const char* text = "#version 460\nvoid main() {}\n";
+    glslang::TShader shader(EShLangCompute);
+    shader.setStrings(&text, 1);
+    shader.setEnvInput(glslang::EShSourceGlsl, EShLangCompute, glslang::EShClientVulkan, 100);
+    shader.setEnvClient(glslang::EShClientVulkan, glslang::EShTargetVulkan_1_2);
+    shader.setEnvTarget(glslang::EShTargetSpv, glslang::EShTargetSpv_1_5);
+    (void)shader.parse(GetDefaultResources(), 460, false, messages);
+  });
   // A few lines of macros can expand to megabytes: measured, before glslang parses them, with the same
   // head (its macros decide what an #ifdef keeps).
   if (const std::optional<std::size_t> bytes = expanded_bytes(version, preamble, user, name); !bytes)
