@@ -565,6 +565,10 @@ UserPatternCode compile_on_this_thread(const std::string& name, const std::strin
 UserPatternCode compile_user_pattern(const std::string& name, const std::string& source, SolidTarget target) {
   static std::once_flag init;
   std::call_once(init, [] { glslang::InitializeProcess(); });
+  // One compile at a time (a recipe's bakes may run together): no other thread is inside glslang when
+  // the expansion's child is forked, so the child finds none of glslang's locks held.
+  static std::mutex one_at_a_time;
+  const std::lock_guard lock(one_at_a_time);
   UserPatternCode code;
   run_with_stack(kCompileStackBytes, [&] { code = compile_on_this_thread(name, source, target); });
   return code;
