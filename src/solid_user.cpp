@@ -315,7 +315,15 @@ std::optional<std::size_t> expanded_bytes(const std::string& version, const std:
   }
   if (child == 0) {
     close(pipe_ends[0]);
-    const rlimit memory{kExpandMemoryBytes, kExpandMemoryBytes};
+    // kExpandMemoryBytes beyond what the process already maps (its threads' stacks, the driver; under
+    // AddressSanitizer terabytes of shadow): a limit on the growth, not on the total.
+    rlim_t mapped = 0;
+    if (FILE* statm = std::fopen("/proc/self/statm", "r")) {
+      unsigned long pages = 0;
+      if (std::fscanf(statm, "%lu", &pages) == 1) mapped = rlim_t(pages) * rlim_t(sysconf(_SC_PAGESIZE));
+      std::fclose(statm);
+    }
+    const rlimit memory{mapped + kExpandMemoryBytes, mapped + kExpandMemoryBytes};
     setrlimit(RLIMIT_AS, &memory);
     std::uint64_t bytes = 0;
     try {
