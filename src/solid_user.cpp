@@ -295,6 +295,14 @@ void run_with_stack(std::size_t bytes, const std::function<void()>& work) {
   if (job.thrown) std::rethrow_exception(job.thrown);
 }
 
+// Every glslang shader of a user pattern: GLSL for Vulkan 1.2, SPIR-V 1.5 (one environment, so that the
+// built-in tables built once serve every compile).
+void target_vulkan_1_2(glslang::TShader& shader) {
+  shader.setEnvInput(glslang::EShSourceGlsl, EShLangCompute, glslang::EShClientVulkan, 100);
+  shader.setEnvClient(glslang::EShClientVulkan, glslang::EShTargetVulkan_1_2);
+  shader.setEnvTarget(glslang::EShTargetSpv, glslang::EShTargetSpv_1_5);
+}
+
 // glslang's preprocessor expands without bound (ten lines of macros that repeat each other make
 // gigabytes), and a glslang left running on a thread corrupts the next compile of the process: the text
 // is measured in a child process (fork: the same glslang, nothing of the parent's to share), at most
@@ -333,9 +341,7 @@ std::optional<std::size_t> expanded_bytes(const std::string& version, const std:
       glslang::TShader shader(EShLangCompute);
       shader.setPreamble(preamble.c_str());
       shader.setStringsWithLengthsAndNames(strings, lengths, names, 2);
-      shader.setEnvInput(glslang::EShSourceGlsl, EShLangCompute, glslang::EShClientVulkan, 100);
-      shader.setEnvClient(glslang::EShClientVulkan, glslang::EShTargetVulkan_1_2);
-      shader.setEnvTarget(glslang::EShTargetSpv, glslang::EShTargetSpv_1_5);
+      target_vulkan_1_2(shader);
       glslang::TShader::ForbidIncluder includer;
       std::string expanded;
       if (shader.preprocess(GetDefaultResources(), 460, ENoProfile, false, false,
@@ -449,9 +455,7 @@ UserPatternCode compile_on_this_thread(const std::string& name, const std::strin
     const char* text = "#version 460\nvoid main() {}\n";
     glslang::TShader shader(EShLangCompute);
     shader.setStrings(&text, 1);
-    shader.setEnvInput(glslang::EShSourceGlsl, EShLangCompute, glslang::EShClientVulkan, 100);
-    shader.setEnvClient(glslang::EShClientVulkan, glslang::EShTargetVulkan_1_2);
-    shader.setEnvTarget(glslang::EShTargetSpv, glslang::EShTargetSpv_1_5);
+    target_vulkan_1_2(shader);
     (void)shader.parse(GetDefaultResources(), 460, false, messages);
   });
   // A few lines of macros can expand to megabytes: measured, before glslang parses them, with the same
@@ -510,9 +514,7 @@ UserPatternCode compile_on_this_thread(const std::string& name, const std::strin
     glslang::TShader shader(EShLangCompute);
     shader.setPreamble(preamble.c_str());
     shader.setStringsWithLengthsAndNames(strings, lengths, names, 3);
-    shader.setEnvInput(glslang::EShSourceGlsl, EShLangCompute, glslang::EShClientVulkan, 100);
-    shader.setEnvClient(glslang::EShClientVulkan, glslang::EShTargetVulkan_1_2);
-    shader.setEnvTarget(glslang::EShTargetSpv, glslang::EShTargetSpv_1_5);
+    target_vulkan_1_2(shader);
     if (!shader.parse(GetDefaultResources(), 460, false, rules))
       fail(ErrorCode::input, "", first_error(shader.getInfoLog()));
     glslang::TProgram program;
