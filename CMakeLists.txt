@@ -17,6 +17,7 @@ endif()
 find_package(Threads REQUIRED)
 find_package(Vulkan REQUIRED COMPONENTS glslangValidator)
 find_package(glslang CONFIG REQUIRED)  # run-time compilation of user patterns (src/solid_user.cpp)
+find_package(SPIRV-Tools-opt CONFIG REQUIRED)  # their indices clamped (spirv-tools, glslang-dev's dependency)
 find_package(OpenImageIO CONFIG REQUIRED)
 find_package(OpenEXR CONFIG REQUIRED)
 find_package(Imath CONFIG REQUIRED)
@@ -139,7 +140,7 @@ target_link_libraries(kiln_core
   PUBLIC Threads::Threads glm::glm
   PRIVATE kiln_warnings Vulkan::Vulkan OpenEXR::OpenEXR OpenEXR::OpenEXRCore Imath::Imath
           nlohmann_json::nlohmann_json glm::glm PkgConfig::XXHASH PkgConfig::DEFLATE TinyGLTF::TinyGLTF PNG::PNG ${CMAKE_DL_LIBS}
-          glslang::glslang glslang::SPIRV glslang::glslang-default-resource-limits
+          glslang::glslang glslang::SPIRV glslang::glslang-default-resource-limits SPIRV-Tools-opt
           tomlplusplus::tomlplusplus)
 
 # OpenImageIO (260 shared libraries, ~0.25 s of dynamic loading) only for the formats kiln has no

@@ -12,6 +12,7 @@
 #
 #   bench/solid.sh [--quick] [--no-blender] [--out DIR] [--kiln PATH]
 set -euo pipefail
+shopt -s inherit_errexit  # a failed run inside $(...) stops the script too
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(dirname "$here")"
@@ -86,7 +87,7 @@ awk -v d="$dev" -v n="$res" -v w="$wall" -v c="$cpu" -v e="$err" -v k="$runs" -v
 # 3: the atlas against Blender.
 sphere="$out/sphere.glb"
 if [[ ! -f "$sphere" ]]; then
-  "$blender" -b --factory-startup --python "$here/blender/bake_normal.py" -- --make-sphere "$sphere" >> "$log" 2>&1
+  "$blender" -b --factory-startup --python-exit-code 1 --python "$here/blender/bake_normal.py" -- --make-sphere "$sphere" >> "$log" 2>&1
 fi
 # The fastest run by wall time, with its CPU time.
 fastest() { sort -g | head -n 1; }
@@ -112,7 +113,7 @@ if [[ $with_blender == 1 ]]; then
   blenders=""
   for run in 1 2; do
     rm -f "$out/blender_noise.exr"
-    t=$(timed "$blender" -b --factory-startup --python "$here/blender/bake_noise.py" -- --mesh "$sphere" \
+    t=$(timed "$blender" -b --factory-startup --python-exit-code 1 --python "$here/blender/bake_noise.py" -- --mesh "$sphere" \
         --size "$size" --samples 1 --out "$out/blender_noise.exr")
     blenders+="$t"$'\n'
   done

@@ -57,7 +57,7 @@ figures() {
 }
 
 bake_py="$here/blender/bake_normal.py"
-run_blender() { "$blender" -b --factory-startup --python "$bake_py" -- "$@"; }
+run_blender() { "$blender" -b --factory-startup --python-exit-code 1 --python "$bake_py" -- "$@"; }
 
 echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'); $("$blender" --version 2>/dev/null | head -n 1)" >&2
 # The inputs (not timed): the sphere, exported by Blender, and the height images kiln writes.

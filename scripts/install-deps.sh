@@ -9,7 +9,7 @@ set -euo pipefail
 packages=(
   g++ cmake ninja-build pkg-config
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers
-  glslang-tools glslang-dev
+  glslang-tools glslang-dev spirv-tools
   libglm-dev libopenimageio-dev libopenexr-dev libpng-dev libtinygltf-dev
   libcli11-dev nlohmann-json3-dev libgtest-dev libxxhash-dev libtomlplusplus-dev libdeflate-dev
   openimageio-tools

@@ -935,7 +935,7 @@ class Bench {
       if (blender.empty()) continue;
       for (int samples : sample_counts) {
         const fs::path out = options_.work_dir / "pareto_blender.exr";
-        const std::vector<std::string> args = {blender, "-b", "--factory-startup", "--python", script.string(), "--",
+        const std::vector<std::string> args = {blender, "-b", "--factory-startup", "--python-exit-code", "1", "--python", script.string(), "--",
                                                "--mesh", glb.string(), "--height", h.string(), "--distance",
                                                std::to_string(scale), "--size", std::to_string(size), "--samples",
                                                std::to_string(samples), "--out", out.string()};

@@ -2,7 +2,7 @@
 // glslang library (the only run-time compilation in kiln, STYLE.md 4). The user's code sits between a
 // head that declares no binding (noise, turbulence, the parameters: compute/solid_user_head.glsl) and a
 // tail that declares the shader's bindings and main() (compute/solid_user_*_tail.glsl), so it can read
-// nothing but its argument. Three guards make sure of it (docs/conventions.md, "User patterns"):
+// nothing but its argument. Four guards make sure of it (docs/conventions.md, "User patterns"):
 //   1. the source as the preprocessor reads it (continued lines joined, comments gone) is refused where
 //      it names what could declare or reach memory (layout, buffer, uniform, shared, images, gl_
 //      built-ins, #extension, token pasting, ...): the clear message for the usual mistake;
@@ -11,12 +11,16 @@
 //      user's own or the stubs', so any variable but a function's or a private one, any instruction that
 //      reaches other invocations, and any function the user declares without defining it is refused;
 //   3. in the bake's module, kiln's code calls no function of the user's but pattern() (an overload the
-//      user defines must not capture a call of kiln's).
+//      user defines must not capture a call of kiln's);
+//   4. every index into an array, vector or matrix of the bake's module is clamped into bounds (SPIRV-Tools'
+//      graphics robust access pass): past a local array's end a read or write would reach the driver's
+//      stack (undefined in SPIR-V), now it reaches the last element.
 // Macros the user defines are #undef'd before either tail.
 #include <glslang/Public/ResourceLimits.h>
 #include <glslang/Public/ShaderLang.h>
 #include <glslang/SPIRV/GlslangToSpv.h>
 #include <glslang/SPIRV/spirv.hpp>
+#include <spirv-tools/optimizer.hpp>
 #include <fcntl.h>
 #include <poll.h>
 #include <pthread.h>
@@ -440,6 +444,23 @@ std::string check_user_pattern(const std::string& name, const std::string& sourc
 
 namespace {
 
+// `spirv` with every access chain's indices clamped into its arrays', vectors' and matrices' bounds
+// (SPIRV-Tools' graphics robust access pass: Vulkan's robustBufferAccess rules, for a module's own
+// composites too), the module validated first. Only this pass: the whole optimizer costs 40-60 ms a bake
+// (compile_on_this_thread, "Unoptimized").
+std::vector<std::uint32_t> clamp_indices(const std::vector<std::uint32_t>& spirv, const std::string& name) {
+  spvtools::Optimizer optimizer(SPV_ENV_VULKAN_1_2);
+  std::string messages;
+  optimizer.SetMessageConsumer([&](spv_message_level_t, const char*, const spv_position_t&, const char* message) {
+    if (messages.empty()) messages = message;
+  });
+  optimizer.RegisterPass(spvtools::CreateGraphicsRobustAccessPass());
+  std::vector<std::uint32_t> clamped;
+  if (!optimizer.Run(spirv.data(), spirv.size(), &clamped))
+    fail(ErrorCode::internal, "", name + ": clamping its indices failed: " + (messages.empty() ? "no message" : messages));
+  return clamped;
+}
+
 // compile_user_pattern's work, on a thread with kCompileStackBytes of stack.
 UserPatternCode compile_on_this_thread(const std::string& name, const std::string& source, SolidTarget target) {
   const std::string undefs = undefine_user_macros(source);  // the user's macros reach no tail
@@ -567,6 +588,8 @@ UserPatternCode compile_on_this_thread(const std::string& name, const std::strin
       fail(ErrorCode::input, "",
            name + ": defines " + plain_name(to) + "(), which kiln's shader calls with these arguments: rename it");
   }
+  // Guard 4: indices clamped (the guards above read the module as glslang wrote it).
+  code.spirv = clamp_indices(code.spirv, name);
   return code;
 }
 

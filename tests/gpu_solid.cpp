@@ -4,6 +4,7 @@
 // supersampling, user patterns and determinism.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -153,6 +154,32 @@ TEST_F(SolidTest, FloatCoordinatesLoseTheLatticeAt1e7) {
   EXPECT_LT(near, 1e-5);
   EXPECT_GT(far, 0.1);
   std::filesystem::remove(file);
+}
+
+TEST_F(SolidTest, UserIndicesPastALocalArrayAreClamped) {
+  // Past a local array's end a read or a write is undefined in SPIR-V (the driver's stack); kiln clamps
+  // every index into bounds (docs/conventions.md, "User patterns", guard 4). Voxel i of the row has
+  // floor(x) = i: a[i] reads a[min(i, 3)], a[i - 20] a[0], and b[i - 8] = 1 writes b[clamp(i - 8, 0, 3)].
+  test::TempDir dir;
+  std::ofstream(dir / "past.glsl") << "float pattern(vec3 p) {\n"
+                                       "  float a[4] = float[](0.125, 0.25, 0.5, 0.75);\n"
+                                       "  float b[4] = float[](0.0, 0.0, 0.0, 0.0);\n"
+                                       "  int i = int(floor(p.x));\n"
+                                       "  b[i - 8] = 1.0;\n"
+                                       "  return a[i] + 32.0 * a[i - 20] + 2.0 * b[0] + 4.0 * b[1] + 8.0 * b[2] + 16.0 * b[3];\n"
+                                       "}\n";
+  SolidOptions o;
+  o.pattern = (dir / "past.glsl").string();
+  const SolidTarget targets[] = {SolidTarget::volume};
+  const ResolvedSolid s = resolve_solid(o, targets);
+  const std::vector<float> v = volume(s, {16, 1, 1}, {0, 0, 0, 16, 1, 1});
+  const float a[4] = {0.125f, 0.25f, 0.5f, 0.75f};
+  for (int i = 0; i < 16; ++i) {
+    float b[4] = {0, 0, 0, 0};
+    b[std::clamp(i - 8, 0, 3)] = 1;
+    const float want = a[std::min(i, 3)] + 32 * a[0] + 2 * b[0] + 4 * b[1] + 8 * b[2] + 16 * b[3];
+    EXPECT_EQ(v[std::size_t(i)], want) << "voxel " << i;
+  }
 }
 
 TEST_F(SolidTest, EveryBuiltInPatternNearTheOrigin) {
