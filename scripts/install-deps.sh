@@ -4,6 +4,8 @@
 #   scripts/install-deps.sh          what building, testing and baking need
 #   scripts/install-deps.sh --bench  also what `kiln bench` draws its Pareto plots with (matplotlib) and
 #                                    what bench/instructions.sh counts with (valgrind)
+#   scripts/install-deps.sh --blender  also Blender 3.4 (Debian 12's), the benchmarks' anchor, with numpy,
+#                                    which its glTF importer needs (the options combine)
 set -euo pipefail
 
 packages=(
@@ -14,7 +16,13 @@ packages=(
   libcli11-dev nlohmann-json3-dev libgtest-dev libxxhash-dev libtomlplusplus-dev libdeflate-dev
   openimageio-tools
 )
-[ "${1:-}" = "--bench" ] && packages+=(python3 python3-matplotlib valgrind)
+for option in "$@"; do
+  case "$option" in
+    --bench) packages+=(python3 python3-matplotlib valgrind) ;;
+    --blender) packages+=(blender python3-numpy) ;;
+    *) echo "error: install-deps.sh: unknown option $option (--bench, --blender)" >&2; exit 2 ;;
+  esac
+done
 
 # The Khronos glTF-Validator (npm) checks the meshes kiln writes; Node.js from Debian when none is here.
 command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
