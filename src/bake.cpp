@@ -34,6 +34,8 @@
 #include "solid.h"
 #include "solid_layout.h"
 #include "vk_context.h"
+#include "file_names.h"
+#include "stopwatch.h"
 
 namespace kiln {
 
@@ -59,15 +61,6 @@ class SharedDevice {
 namespace {
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-std::string lower_extension(const fs::path& p) {
-  std::string e = p.extension().string();
-  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return e;
-}
-
 // Same file, whether or not the output exists yet.
 bool same_file(const fs::path& a, const fs::path& b) {
   std::error_code ec;

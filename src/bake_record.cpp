@@ -14,6 +14,7 @@
 #include "image_read.h"
 #include "kiln_version.h"
 #include "output_file.h"
+#include "file_names.h"
 
 namespace kiln {
 namespace {
@@ -31,12 +32,6 @@ fs::path absolute_normal(const fs::path& p) {
 std::string relative_to(const fs::path& p, const fs::path& folder) {
   if (p.empty()) return "";
   return absolute_normal(p).lexically_relative(absolute_normal(folder)).generic_string();
-}
-
-std::string lower_extension(const fs::path& p) {
-  std::string e = p.extension().string();
-  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return e;
 }
 
 // A pattern or colour table named by a file rather than a built-in name.

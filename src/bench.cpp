@@ -33,6 +33,7 @@
 #include "uv_raster.h"
 #include "kiln/kiln.h"
 #include "vk_context.h"
+#include "stopwatch.h"
 
 extern char** environ;
 
@@ -40,8 +41,6 @@ namespace kiln {
 namespace {
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 // A periodic sum of sines: h(u, v) = 0.5 + sum_k a_k sin(2 pi (f_k u + g_k v) + p_k). Integer
 // frequencies make it tile, so `repeat` is exact at the borders.

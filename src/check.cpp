@@ -19,6 +19,7 @@
 #include "preview.h"
 #include "vk_context.h"
 #include "tiling.h"  // wrap_index
+#include "file_names.h"
 
 namespace kiln {
 namespace {
@@ -112,8 +113,7 @@ CheckResult run(const CheckRequest& r) {
   if (r.view_size < 16 || r.view_size > 4096) fail(ErrorCode::usage, "", "--view-size must be within [16, 4096]");
   if (!r.report.empty() && r.report != "-") check_output_location(r.report);
   if (!r.heatmap.empty()) {
-    std::string e = r.heatmap.extension().string();
-    for (char& ch : e) ch = char(std::tolower(static_cast<unsigned char>(ch)));
+    const std::string e = lower_extension(r.heatmap);
     if (e != ".png" && e != ".exr")
       fail(ErrorCode::usage, r.heatmap.string(), "the heatmap is written as .png or .exr; choose one");
     check_output_location(r.heatmap);

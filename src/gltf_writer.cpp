@@ -19,6 +19,7 @@
 #include "gltf_asset.h"
 #include "kiln/kiln.h"
 #include "output_file.h"
+#include "file_names.h"
 
 namespace kiln {
 namespace {
@@ -285,9 +286,7 @@ std::uint64_t write_mesh_with_tangents(const Scene& scene, const std::vector<Pri
     prim.mode = TINYGLTF_MODE_TRIANGLES;  // strips and fans were expanded, corner order kept
   }
 
-  std::string extension = destination.extension().string();
-  for (char& c : extension) c = char(std::tolower(static_cast<unsigned char>(c)));
-  const bool binary = extension == ".glb";
+  const bool binary = lower_extension(destination) == ".glb";
 
   // The sibling PNG of a .gltf is written in full (unnamed) before anything is renamed into place.
   std::optional<OutputFile> sibling;

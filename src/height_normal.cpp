@@ -22,12 +22,11 @@
 #include "layouts.h"
 #include "shaders.h"
 #include "tiling.h"
+#include "stopwatch.h"
 
 namespace kiln {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 constexpr int kSlots = 3;
 // Bands of 256 Ki texels measured fastest on lavapipe (less fresh memory to fault in, better overlap

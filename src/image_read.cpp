@@ -10,16 +10,13 @@
 
 #include "failure.h"
 #include "oiio_module_abi.h"
+#include "file_names.h"
 
 namespace kiln {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string lower(std::string s) {
-  for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
 
 // The module's candidates: KILN_OIIO_PLUGIN alone when set, else beside the executable, then above it.
 std::vector<fs::path> module_candidates() {
@@ -147,7 +144,7 @@ std::unique_ptr<ImageReader> open_oiio_image(const fs::path& path, std::string_v
   const std::string name = path.string();
   const LoadedModule& m = loaded_module();
   if (!m.api) {
-    const std::string extension = lower(path.extension().string());
+    const std::string extension = lower_extension(path);
     fail(ErrorCode::input, name,
          "reading " + (extension.empty() ? std::string("this format") : extension) + " needs kiln's OpenImageIO module (" +
              kOiioModuleName + ") next to the kiln executable: " + m.info.problem +
@@ -171,7 +168,7 @@ std::unique_ptr<ImageReader> open_image(const fs::path& path, std::string_view r
   // Neither signature: OpenImageIO may know the format whatever the name says (as it did before kiln
   // read EXR and PNG itself). Without the module, a file named .png or .exr gets the native verdict.
   if (!loaded_module().api) {
-    const std::string extension = lower(path.extension().string());
+    const std::string extension = lower_extension(path);
     if (extension == ".png") return open_png_image(path, role);
     if (extension == ".exr") return open_exr_image(path, role);
   }

@@ -25,6 +25,7 @@
 #include "mesh_frames.h"
 #include "output_file.h"
 #include "png_writer.h"
+#include "file_names.h"
 
 namespace kiln {
 namespace {
@@ -351,10 +352,6 @@ NormalEvalStats evaluate_normal_image(const Scene& scene, const std::vector<Prim
 
 namespace {
 
-std::string lower(std::string s) {
-  for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
 
 }  // namespace
 
@@ -538,7 +535,7 @@ std::uint64_t write_analytic(const AnalyticImageRequest& r) {
   const std::string name = r.output.string();
   if (r.width < 1 || r.height < 1 || r.width > 32768 || r.height > 32768)
     fail(ErrorCode::usage, "", "--size must be N or WxH with each side within [1, 32768]");
-  const std::string extension = lower(r.output.extension().string());
+  const std::string extension = lower_extension(r.output);
   if (extension != ".exr" && extension != ".png")
     fail(ErrorCode::usage, name, "analytic heights are written as .exr (float) or .png (16-bit); choose one");
   check_output_location(r.output);

@@ -15,18 +15,14 @@
 #include "kiln_version.h"
 #include "mesh_normal_layout.h"
 #include "png_writer.h"
+#include "file_names.h"
+#include "stopwatch.h"
 
 namespace kiln {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-bool is_png(const std::filesystem::path& p) {
-  std::string e = p.extension().string();
-  for (char& c : e) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return e == ".png";
-}
+bool is_png(const std::filesystem::path& p) { return lower_extension(p) == ".png"; }
 
 constexpr int kWriteRows = 256;
 

@@ -1,13 +1,13 @@
 // plan: which stages a bake runs, and why.
 #include "plan.h"
+#include "file_names.h"
 
 #include <cctype>
 
 namespace kiln {
 
 bool uses_unit_quad_stage(const BakeRequest& r) {
-  std::string e = r.normal_ts_path.extension().string();
-  for (char& c : e) c = char(std::tolower(static_cast<unsigned char>(c)));
+  const std::string e = lower_extension(r.normal_ts_path);
   return r.mesh_path.empty() && r.analytic_height.empty() && r.normal_os_path.empty() && r.normal_ws_path.empty() &&
          r.samples == 1 && e == ".exr" && r.filter != Filter::central4 && r.filter != Filter::central6;
 }

@@ -24,6 +24,7 @@
 #include "preview_frag.spv.h"
 #include "preview_vert.spv.h"
 #include "tiling.h"  // wrap_index
+#include "file_names.h"
 
 namespace kiln {
 namespace {
@@ -856,15 +857,11 @@ void write_png8(const fs::path& path, const PreviewImage& image, bool srgb) {
   file.commit();
 }
 
-std::string lower(std::string s) {
-  for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
 
 }  // namespace
 
 void write_preview_image(const fs::path& path, const PreviewImage& image, bool srgb) {
-  const std::string extension = lower(path.extension().string());
+  const std::string extension = lower_extension(path);
   if (extension == ".png") return write_png8(path, image, srgb);
   if (extension != ".exr")
     fail(ErrorCode::usage, path.string(), "previews are written as .png (8-bit sRGB) or .exr (linear float); choose one");
@@ -987,7 +984,7 @@ PreviewResult run(const PreviewRequest& r) {
   const auto start = std::chrono::steady_clock::now();
   if (r.mesh_path.empty()) fail(ErrorCode::usage, "", "no mesh given; pass --mesh FILE");
   if (r.output.empty()) fail(ErrorCode::usage, "", "no output given; pass -o FILE.png or FILE.exr");
-  const std::string extension = lower(r.output.extension().string());
+  const std::string extension = lower_extension(r.output);
   if (extension != ".png" && extension != ".exr")
     fail(ErrorCode::usage, r.output.string(), "previews are written as .png (8-bit sRGB) or .exr (linear float); choose one");
   check_output_location(r.output);

@@ -23,13 +23,12 @@
 #include "analytic.h"
 #include "bake_record.h"
 #include "failure.h"
+#include "stopwatch.h"
 
 namespace kiln {
 namespace {
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 // A value a key cannot take; the caller adds the recipe, line and key.
 struct BadValue {

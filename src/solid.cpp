@@ -25,12 +25,12 @@
 #include "layouts.h"
 #include "shaders.h"
 #include "solid_layout.h"
+#include "file_names.h"
+#include "stopwatch.h"
 
 namespace kiln {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 // Perlin's reference permutation (Perlin 2002, ImprovedNoise.java).
 constexpr int kPerm[256] = {
@@ -696,12 +696,6 @@ std::optional<OutputReport::ValueError> solid_atlas_error(const ResolvedSolid& s
 // Outputs
 
 namespace {
-
-std::string lower_extension(const std::filesystem::path& p) {
-  std::string e = p.extension().string();
-  for (char& c : e) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return e;
-}
 
 std::vector<std::string> channel_names(int channels) {
   if (channels == 1) return {"Y"};

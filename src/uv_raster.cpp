@@ -29,6 +29,7 @@
 #include "half_bits.h"
 #include "layouts.h"
 #include "shaders.h"
+#include "stopwatch.h"
 
 namespace kiln {
 
@@ -71,8 +72,6 @@ TexelVector touched_texels(std::size_t count) {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 constexpr int kMaxSide = 32768;  // docs/conventions.md: --max-size is at most 32768
 constexpr int kMaxTile = 4096;
