@@ -146,6 +146,11 @@ std::shared_ptr<PreviewCommands> add_preview_commands(CLI::App& app) {
   add_inputs(c->check, k, c->check_tangents, c->check_scale, c->check_invert);
   c->check->add_option("--normal-ts", k.normal_path, "Tangent-space normal map (EXR, PNG, ...)")->required()->group("Inputs");
   c->check->add_option("--height", k.height_path, "The height map it was baked from")->required()->group("Inputs");
+  c->check->add_option("--samples", k.samples,
+                       "Sample points a texel of the truth (the bake's --samples grid: its normalized mean, as a "
+                       "supersampled bake stores); default: the map's kiln:samples, else 1")
+      ->check(CLI::IsMember({1, 4, 9, 16}))
+      ->group("Decode");
   c->check->add_option("--max-mean-deg", k.max_mean_deg, "Fail when the mean per-texel angle is above this")
       ->check(CLI::Range(0.0, 180.0))
       ->capture_default_str()
@@ -250,9 +255,10 @@ int run_check(PreviewCommands& c) {
                 e.height_scale, e.invert_height ? " (inverted)" : "", std::string(kiln::to_string(e.decode.normal_y)).c_str(),
                 std::string(kiln::to_string(e.decode.encoding)).c_str(),
                 std::string(kiln::to_string(e.decode.bitangent)).c_str());
-    std::printf("texels: mean %.4f deg, p99 %.4f deg, max %.4f deg over %llu texels (limits %g, %g) in %.2f s\n",
+    std::printf("texels: mean %.4f deg, p99 %.4f deg, max %.4f deg over %llu texels (limits %g, %g; truth of %d "
+                "sample%s a texel) in %.2f s\n",
                 a.mean_deg, a.p99_deg, a.max_deg, static_cast<unsigned long long>(a.count), e.max_mean_deg,
-                e.max_p99_deg, e.texels.seconds);
+                e.max_p99_deg, e.samples, e.samples == 1 ? "" : "s", e.texels.seconds);
     if (!e.views.empty()) {
       std::printf("views:");
       for (const kiln::CheckView& v : e.views) std::printf(" %.4f", v.mean_abs);

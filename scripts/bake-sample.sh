@@ -9,6 +9,6 @@ cmake --preset release >/dev/null
 cmake --build --preset release
 mkdir -p out
 build/release/kiln bake --mesh samples/rock.glb --height samples/rock_h.png --height-scale 0.02 \
-  --normal-ts out/rock_n.png --normal-os out/rock_nos.exr --samples 4 --mesh-out out/rock_baked.glb \
+  --filter central6 --normal-ts out/rock_n.png --normal-os out/rock_nos.exr --samples 4 --mesh-out out/rock_baked.glb \
   --report out/rock_n.json
 echo "kiln: report in out/rock_n.json; open out/rock_baked.glb in any glTF viewer to see the map"

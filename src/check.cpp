@@ -140,6 +140,17 @@ CheckResult run(const CheckRequest& r) {
   } else if (const ImageAttribute* p = header.find("kiln:invertHeight", ImageAttribute::Kind::int32)) {
     result.invert_height = p->integer != 0;
   }
+  // A map baked with --samples N stores the mean over the texel's N points: the truth is taken alike,
+  // so that antialiasing is not counted as error (docs/conventions.md, "kiln check").
+  result.samples = 1;
+  if (r.samples) {
+    result.samples = *r.samples;
+  } else if (const ImageAttribute* p = header.find("kiln:samples", ImageAttribute::Kind::int32)) {
+    result.samples = p->integer;
+  }
+  if (result.samples != 1 && result.samples != 4 && result.samples != 9 && result.samples != 16)
+    fail(r.samples ? ErrorCode::usage : ErrorCode::input, r.samples ? "" : r.normal_path.string(),
+         (r.samples ? "--samples " : "has kiln:samples ") + std::to_string(result.samples) + "; expected 1, 4, 9 or 16");
   Wrap wrap = r.wrap.value_or(Wrap::repeat);
   if (!r.wrap) {
     const std::string w = attribute_text(header, "kiln:wrap");
@@ -167,6 +178,7 @@ CheckResult run(const CheckRequest& r) {
   options.invert_height = false;  // already applied to the heights
   options.decode = result.decode;
   options.threads = r.threads;
+  options.samples = result.samples;
   options.height = [&](double u, double v) { return sample(d, u, v); };
   std::vector<float> angles;
   if (!r.heatmap.empty()) options.texel_angles = &angles;
@@ -235,6 +247,13 @@ CheckResult run(const CheckRequest& r) {
     std::snprintf(text, sizeof text, "p99 %.3f deg > %.3f (--max-p99-deg)", e.p99_deg, r.max_p99_deg);
     result.failures.push_back(text);
   }
+  // A low-order filter on rough heights differs from the truth's stencil by more than the thresholds:
+  // say so, since the map is then what its bake asked for (its report's discretization figure).
+  const std::string filter = attribute_text(header, "kiln:filter");
+  if (!result.failures.empty() && !filter.empty() && filter != "central6")
+    result.failures.push_back("the map was baked with --filter " + filter +
+                              ", which differs from the truth's 8th-order stencil by its discretization (the bake's "
+                              "report estimates it); --filter central6 follows the stencil closest");
   if (r.views > 0 && result.views_mean_abs > r.max_view_diff) {
     std::snprintf(text, sizeof text, "views %.4f > %.4f (--max-view-diff)", result.views_mean_abs, r.max_view_diff);
     result.failures.push_back(text);
@@ -274,6 +293,7 @@ std::string check_json(const CheckResult& r) {
       {"normal_y", to_string(r.decode.normal_y)},
       {"encoding", to_string(r.decode.encoding)},
       {"bitangent", to_string(r.decode.bitangent)},
+      {"samples", r.samples},
       {"texels",
        {{"count", e.count},
         {"mean_deg", e.mean_deg},

@@ -37,6 +37,8 @@ struct CheckRequest {
   std::optional<Encoding> encoding;      // unset: the map's kiln:encoding, else unorm
   std::optional<Bitangent> bitangent;    // unset: the map's kiln:bitangent, else vertex
   std::optional<Wrap> wrap;              // unset: the map's kiln:wrap, else repeat
+  std::optional<int> samples;            // the truth's sample points a texel (1, 4, 9, 16); unset: the
+                                         //   map's kiln:samples, else 1
   double max_mean_deg = kCheckMaxMeanDeg;
   double max_p99_deg = kCheckMaxP99Deg;
   int views = 4;                         // rendered views (0: none, no device needed)
@@ -62,6 +64,7 @@ struct CheckResult {
   double height_scale = 0;
   bool invert_height = false;
   NormalDecode decode;
+  int samples = 1;           // the truth's sample points a texel
   NormalEvalStats texels;    // the per-texel angles
   std::vector<CheckView> views;
   double views_mean_abs = 0;

@@ -198,9 +198,9 @@ Binned prepare(const Scene& scene, const std::vector<PrimitiveFrames>* frames, i
   return out;
 }
 
-// The covering triangle of sample (px, py) with the lowest index and its barycentrics; -1 when none.
-int owner(const Binned& bins, int i, int j, double b[3]) {
-  const std::int64_t px = std::int64_t(i) * kSubTexel + kSubTexel / 2, py = std::int64_t(j) * kSubTexel + kSubTexel / 2;
+// The covering triangle with the lowest index of the point (px, py) of texel (i, j), in 1/768 texel,
+// and its barycentrics; -1 when none.
+int owner_at(const Binned& bins, int i, int j, std::int64_t px, std::int64_t py, double b[3]) {
   const std::size_t cell = std::size_t(j / kTile) * bins.tiles_x + std::size_t(i / kTile);
   for (std::uint32_t s = bins.first[cell]; s < bins.first[cell + 1]; ++s) {
     const EvalTriangle& t = bins.triangles[bins.list[s]];
@@ -217,6 +217,46 @@ int owner(const Binned& bins, int i, int j, double b[3]) {
     return int(bins.list[s]);
   }
   return -1;
+}
+
+// The owner of texel (i, j)'s centre.
+int owner(const Binned& bins, int i, int j, double b[3]) {
+  return owner_at(bins, i, j, std::int64_t(i) * kSubTexel + kSubTexel / 2, std::int64_t(j) * kSubTexel + kSubTexel / 2, b);
+}
+
+// The interpolated frame at barycentrics b: T, B (vertex or pixel bitangent) and N = sum b_k N_k, none
+// normalized (docs/conventions.md, "Normal maps on a mesh").
+struct Frame {
+  dvec3 t, b, n;
+};
+Frame frame_at(const EvalTriangle& t, const double b[3], Bitangent bitangent) {
+  Frame f;
+  f.n = b[0] * t.normal[0] + b[1] * t.normal[1] + b[2] * t.normal[2];
+  f.t = b[0] * t.tangent[0] + b[1] * t.tangent[1] + b[2] * t.tangent[2];
+  if (bitangent == Bitangent::vertex) {
+    f.b = b[0] * t.bitangent[0] + b[1] * t.bitangent[1] + b[2] * t.bitangent[2];
+  } else {
+    // The major corner's w, as the raster picks it (largest b_k, lowest k on ties).
+    int major = 0;
+    for (int k = 1; k < 3; ++k)
+      if (b[k] > b[major]) major = k;
+    f.b = t.w[major] * glm::cross(f.n, f.t);
+  }
+  return f;
+}
+
+// The truth at barycentrics b of t and (u, v): n' = n - (h_u R1 + h_v R2) / det, world space, not
+// normalized; false where the frame or the bump is degenerate.
+bool bump_truth(const EvalTriangle& t, const double b[3], const HeightSample& h, double scale, dvec3& truth) {
+  const dvec3 n_sum = b[0] * t.normal[0] + b[1] * t.normal[1] + b[2] * t.normal[2];
+  const double n_length = glm::length(n_sum);
+  if (!(n_length > 0)) return false;
+  const dvec3 n = n_sum / n_length;
+  const dvec3 r1 = glm::cross(t.p_v, n), r2 = glm::cross(n, t.p_u);
+  const double det = glm::dot(t.p_u, r1);
+  if (!(std::fabs(det) > 0) || !std::isfinite(det)) return false;
+  truth = n - (scale * h.h_u * r1 + scale * h.h_v * r2) / det;
+  return true;
 }
 
 struct ThreadTally {
@@ -259,6 +299,10 @@ NormalEvalStats evaluate_normal_image(const Scene& scene, const std::vector<Prim
   const int threads = thread_count(options.threads);
   std::vector<ThreadTally> tallies(std::size_t(std::min(threads, image.height)));
   const int W = image.width, H = image.height;
+  int samples_side = 1;
+  while (samples_side * samples_side < options.samples) ++samples_side;
+  if (samples_side * samples_side != options.samples || samples_side > 4)
+    fail(ErrorCode::usage, "", "the truth's samples must be 1, 4, 9 or 16, not " + std::to_string(options.samples));
   if (options.texel_angles) options.texel_angles->assign(std::size_t(W) * std::size_t(H), -1.0f);
 
   parallel_rows(H, threads, [&](int thread, int j) {
@@ -277,40 +321,65 @@ NormalEvalStats evaluate_normal_image(const Scene& scene, const std::vector<Prim
         ++tally.degenerate;
         continue;
       }
-      // The truth: n' = normalize(n - g), g = (h_u R1 + h_v R2) / det.
-      const double u = (i + 0.5) / W, v = (j + 0.5) / H;
-      const HeightSample h = options.height ? options.height(u, v) : evaluate_analytic(options.field, u, v);
-      const dvec3 n_sum = b[0] * t.normal[0] + b[1] * t.normal[1] + b[2] * t.normal[2];
-      const double n_length = glm::length(n_sum);
-      const dvec3 n = n_sum / n_length;
-      const dvec3 r1 = glm::cross(t.p_v, n), r2 = glm::cross(n, t.p_u);
-      const double det = glm::dot(t.p_u, r1);
-      if (!(n_length > 0) || !(std::fabs(det) > 0) || !std::isfinite(det)) {
-        ++tally.degenerate;
-        continue;
+      auto height_at = [&](double u, double v) {
+        return options.height ? options.height(u, v) : evaluate_analytic(options.field, u, v);
+      };
+      const bool object = decode.space == NormalSpace::object;
+      const Frame centre = frame_at(t, b, decode.bitangent);
+      // The truth, world space (object space for an object-space map): n' = normalize(n - g),
+      // g = (h_u R1 + h_v R2) / det, at the centre; or the mean a supersampled bake stores, taken back
+      // to world space through the centre's frame as the decode below takes the map.
+      dvec3 truth;
+      if (samples_side == 1) {
+        if (!bump_truth(t, b, height_at((i + 0.5) / W, (j + 0.5) / H), scale, truth)) {
+          ++tally.degenerate;
+          continue;
+        }
+        if (object) truth = to_object[std::size_t(t.primitive)] * truth;
+      } else {
+        dvec3 sum(0.0);
+        for (int q = 0; q < samples_side * samples_side; ++q) {
+          const int a = q % samples_side, c = q / samples_side;
+          const std::int64_t step = kSubTexel / samples_side;
+          double bs[3];
+          const int index_s = owner_at(bins, i, j, std::int64_t(i) * kSubTexel + step / 2 + a * step,
+                                       std::int64_t(j) * kSubTexel + step / 2 + c * step, bs);
+          if (index_s < 0) continue;
+          const EvalTriangle& ts = bins.triangles[std::size_t(index_s)];
+          dvec3 n_prime;
+          if (ts.uv_singular ||
+              !bump_truth(ts, bs, height_at((i + (a + 0.5) / samples_side) / W, (j + (c + 0.5) / samples_side) / H),
+                          scale, n_prime))
+            continue;
+          dvec3 value;
+          if (object) {
+            value = to_object[std::size_t(ts.primitive)] * n_prime;
+          } else {
+            // t = [T B N]^-1 n' in the point's own frame; +z where the frame is singular (the bake's rule).
+            const Frame f = frame_at(ts, bs, decode.bitangent);
+            const glm::dmat3 m(f.t, f.b, f.n);
+            const double d = glm::determinant(m);
+            value = std::fabs(d) > 1e-6 * glm::length(f.t) * glm::length(f.b) * glm::length(f.n) ? glm::inverse(m) * n_prime
+                                                                                                  : dvec3(0, 0, 1);
+          }
+          const double l = glm::length(value);
+          if (l > 0 && std::isfinite(l)) sum += value / l;
+        }
+        if (!(glm::length(sum) > 0)) {
+          ++tally.degenerate;
+          continue;
+        }
+        truth = object ? sum : sum.x * centre.t + sum.y * centre.b + sum.z * centre.n;
       }
-      dvec3 truth = n - (scale * h.h_u * r1 + scale * h.h_v * r2) / det;
 
       // The engine's decode.
       dvec3 tv = decode.encoding == Encoding::unorm ? 2.0 * stored - 1.0 : stored;
       dvec3 decoded;
-      if (decode.space == NormalSpace::object) {
+      if (object) {
         decoded = tv;
-        truth = to_object[std::size_t(t.primitive)] * truth;
       } else {
         if (decode.normal_y == NormalY::down) tv.y = -tv.y;
-        const dvec3 T = b[0] * t.tangent[0] + b[1] * t.tangent[1] + b[2] * t.tangent[2];
-        dvec3 B;
-        if (decode.bitangent == Bitangent::vertex) {
-          B = b[0] * t.bitangent[0] + b[1] * t.bitangent[1] + b[2] * t.bitangent[2];
-        } else {
-          // The major corner's w, as the raster picks it (largest b_k, lowest k on ties).
-          int major = 0;
-          for (int k = 1; k < 3; ++k)
-            if (b[k] > b[major]) major = k;
-          B = t.w[major] * glm::cross(n_sum, T);
-        }
-        decoded = tv.x * T + tv.y * B + tv.z * n_sum;
+        decoded = tv.x * centre.t + tv.y * centre.b + tv.z * centre.n;
       }
       const double dl = glm::length(decoded), tl = glm::length(truth);
       if (!(dl > 0) || !(tl > 0) || !std::isfinite(dl) || !std::isfinite(tl)) {

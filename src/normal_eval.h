@@ -55,6 +55,11 @@ struct NormalEvalOptions {
   std::function<HeightSample(double u, double v)> height;
   // When set: per texel (row-major) the angle in degrees, -1 where none was measured.
   std::vector<float>* texel_angles = nullptr;
+  // Sample points a texel (1, 4, 9, 16: the bake's --samples grid). Above 1 the truth is what a bake with
+  // that many samples stores: the normalized mean over the texel's covered sample points of the truth in
+  // each point's own frame (tangent space) or in object space, decoded with the texel centre's frame as
+  // the map is.
+  int samples = 1;
 };
 
 struct NormalEvalStats {

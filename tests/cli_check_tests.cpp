@@ -120,6 +120,42 @@ TEST_F(Check, PassesKilnsOwnBakesWithTheirRecordedSettings) {
   EXPECT_EQ(pixel.exit_code, kOk) << pixel.out << pixel.err;
 }
 
+TEST_F(Check, ASupersampledMapMeetsASupersampledTruth) {
+  // The bundled rock's height is rough: there a 4-sample bake's texel (the mean over its footprint) differs
+  // from the normal at its centre by degrees. The truth follows the map's kiln:samples, so kiln's bake
+  // passes; forced to one sample, the antialiasing alone fails it.
+  const fs::path source = KILN_SOURCE_DIR;
+  const fs::path rock = source / "samples/rock.glb", rock_h = source / "samples/rock_h.png";
+  const fs::path rock_n = *dir_ / "rock_n.png", report = *dir_ / "rock_check.json";
+  CommandResult r = run_kiln({"bake", "--mesh", rock.string(), "--height", rock_h.string(), "--height-scale", "0.02",
+                              "--samples", "4", "--filter", "central6", "--normal-ts", rock_n.string()});
+  ASSERT_EQ(r.exit_code, kOk) << r.err;
+  auto rock_check = [&](std::vector<std::string> extra) {
+    std::vector<std::string> args = {"check", "--mesh", rock.string(), "--normal-ts", rock_n.string(), "--height",
+                                     rock_h.string(), "--views", "0", "--report", report.string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    CommandResult c = run_kiln(args);
+    return std::make_pair(c, nlohmann::json::parse(read_file(report)));
+  };
+  const auto [pass, figures] = rock_check({});
+  EXPECT_EQ(pass.exit_code, kOk) << pass.out << pass.err;
+  EXPECT_EQ(figures["samples"], 4);  // the PNG's kiln:samples text
+  EXPECT_NEAR(figures["height_scale"].get<double>(), 0.02, 1e-7);
+  const double p99 = figures["texels"]["p99_deg"].get<double>();
+  EXPECT_LT(p99, 2.0);
+  const auto [point, point_figures] = rock_check({"--samples", "1"});
+  EXPECT_EQ(point.exit_code, kCheckFailed) << point.out;
+  EXPECT_EQ(point_figures["samples"], 1);
+  EXPECT_GT(point_figures["texels"]["p99_deg"].get<double>(), 3 * p99);
+  // The default filter on this height: the failure names the filter.
+  r = run_kiln({"bake", "--force", "--mesh", rock.string(), "--height", rock_h.string(), "--height-scale", "0.02",
+                "--samples", "4", "--normal-ts", rock_n.string()});
+  ASSERT_EQ(r.exit_code, kOk) << r.err;
+  const auto [central, central_figures] = rock_check({});
+  EXPECT_EQ(central.exit_code, kCheckFailed) << central.out;
+  EXPECT_NE(central.out.find("--filter central,"), std::string::npos) << central.out;
+}
+
 TEST_F(Check, FailsAFlippedGreenChannel) {
   expect_fails(check(corrupted("green.exr", [](float* t) { t[1] = 1.0f - t[1]; }), {"--height-scale", "0.1"}));
 }

@@ -818,7 +818,8 @@ TEST(Cli, AnalyticRampIsExactAndBakesAreBitIdentical) {
 }
 
 // The bundled samples are what samples/make_samples.py writes, byte for byte, and the README's sample
-// bake (scripts/bake-sample.sh) works on them: both maps, the mesh with the map as its normalTexture.
+// bake (scripts/bake-sample.sh) works on them: both maps, the mesh with the map as its normalTexture,
+// and a map that `kiln check` passes.
 TEST(Cli, SamplesAreReproducibleAndTheSampleBakeWorks) {
   TempDir tmp;
   const fs::path source = KILN_SOURCE_DIR;
@@ -829,12 +830,16 @@ TEST(Cli, SamplesAreReproducibleAndTheSampleBakeWorks) {
   for (const char* name : {"rock_h.png", "rock.glb"})
     EXPECT_EQ(read_file(tmp / name), read_file(source / "samples" / name)) << name << " differs from make_samples.py's";
   CommandResult r = run_kiln({"bake", "--mesh", (source / "samples/rock.glb").string(), "--height",
-                              (source / "samples/rock_h.png").string(), "--height-scale", "0.02", "--normal-ts",
-                              (tmp / "n.png").string(), "--normal-os", (tmp / "os.exr").string(), "--samples", "4",
+                              (source / "samples/rock_h.png").string(), "--height-scale", "0.02", "--filter", "central6",
+                              "--normal-ts", (tmp / "n.png").string(), "--normal-os", (tmp / "os.exr").string(), "--samples", "4",
                               "--mesh-out", (tmp / "baked.glb").string(), "--report", (tmp / "r.json").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json report = nlohmann::json::parse(read_file(tmp / "r.json"));
   EXPECT_EQ(report["mesh"]["triangles"], 3968);
   EXPECT_GT(report["outputs"][0]["covered_texels"].get<int>(), 512 * 512 * 9 / 10);
   EXPECT_EQ(glb_json(tmp / "baked.glb")["materials"][0]["normalTexture"]["index"], 0);
+  // And `kiln check` passes it at its default thresholds (the README's "kiln check" line).
+  r = run_kiln({"check", "--mesh", (source / "samples/rock.glb").string(), "--normal-ts", (tmp / "n.png").string(),
+                "--height", (source / "samples/rock_h.png").string()});
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
 }
