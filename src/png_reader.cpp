@@ -3,6 +3,7 @@
 // chunk to an alpha channel), so that the values and channels are what OpenImageIO gave kiln. No gamma or
 // colour chunk is applied (the texels are data). libpng's messages become kiln errors; nothing is printed.
 #include <png.h>
+#include <sys/stat.h>
 
 #include <cerrno>
 #include <charconv>
@@ -126,6 +127,16 @@ class PngImageReader final : public ImageReader {
       fail(ErrorCode::input, name_, "is a PNG kiln cannot expand (" + std::to_string(channels_) + " channels of " +
                                         std::to_string(depth_) + " bits)");
 
+    // Deflate expands its input at most 1032 times (a length-258 match coded in 2 bits): a file too small
+    // to hold its pixels even so is refused here, before a caller allocates for the size it declares
+    // (a 614-byte file claiming 16384^2 16-bit pixels would cost 1 GB before its rows ran out).
+    struct stat file_stat {};
+    if (fstat(fileno(s.file), &file_stat) == 0 &&
+        double(file_stat.st_size) * 1032.0 < double(row_bytes_) * double(height))
+      fail(ErrorCode::input, name_,
+           "is truncated: its " + std::to_string(file_stat.st_size) + " bytes cannot hold " + std::to_string(width) +
+               "x" + std::to_string(height) + " pixels of " + std::to_string(row_bytes_ / std::max<png_size_t>(1, width)) +
+               " bytes (deflate expands at most 1032 times)");
     header_.format = "png";
     header_.width = int(width);
     header_.height = int(height);

@@ -13,6 +13,7 @@
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 #include <png.h>
+#include <zlib.h>
 
 #include <csetjmp>
 #include <cstring>
@@ -570,6 +571,20 @@ TEST(ImageRead, BrokenFilesGiveCleanErrors) {
   write_raw_png(tmp / "t.png", p, 5);
   fs::resize_file(tmp / "t.png", fs::file_size(tmp / "t.png") / 2);
   EXPECT_TRUE(contains(error_of([&] { load(tmp / "t.png"); }), "is truncated or corrupt"));
+  {  // a small PNG whose header claims 16384^2 16-bit pixels: refused before anything is allocated for them
+    write_raw_png(tmp / "big.png", p, 5);
+    std::string bytes = kiln::test::read_file(tmp / "big.png");
+    ASSERT_EQ(bytes.substr(12, 4), "IHDR");
+    for (int k = 0; k < 2; ++k) {  // width at 16, height at 20, big-endian
+      bytes[std::size_t(16 + 4 * k)] = 0, bytes[std::size_t(17 + 4 * k)] = 0, bytes[std::size_t(18 + 4 * k)] = 0x40,
+      bytes[std::size_t(19 + 4 * k)] = 0;
+    }
+    const uLong crc = crc32(0, reinterpret_cast<const Bytef*>(bytes.data() + 12), 17);  // type and data
+    for (int k = 0; k < 4; ++k) bytes[std::size_t(29 + k)] = char((crc >> (24 - 8 * k)) & 0xff);
+    std::ofstream(tmp / "big.png", std::ios::binary) << bytes;
+    const std::string m = error_of([&] { load(tmp / "big.png"); });
+    EXPECT_TRUE(contains(m, "cannot hold 16384x16384 pixels of 2 bytes")) << m;
+  }
 
   {  // a zip line block whose stream is damaged (the file's size unchanged): a smooth image, so that
      // every block is stored compressed
