@@ -14,6 +14,7 @@
 #include <ImfThreading.h>
 #include <Imath/half.h>
 #include <libdeflate.h>
+#include <openexr.h>
 
 #include <algorithm>
 #include <bit>
@@ -111,6 +112,31 @@ struct Unzipper {
   ~Unzipper() { libdeflate_free_decompressor(decompressor); }
 };
 
+// Why an EXR that OpenEXR could not open failed, when its header reads but the file ends before the
+// offset table its size needs (8 bytes a block): "is truncated: ...", naming the size it declares, rather
+// than OpenEXR's "Early end of file"; empty otherwise. OpenEXRCore reads the header alone.
+std::string truncated_offset_table(const fs::path& path) {
+  exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+  init.error_handler_fn = [](exr_const_context_t, exr_result_t, const char*) {};  // silent: a diagnosis only
+  exr_context_t context = nullptr;
+  std::string why;
+  if (exr_start_read(&context, path.c_str(), &init) == EXR_ERR_SUCCESS) {
+    int parts = 0, chunks = 0;
+    exr_attr_box2i_t window{};
+    std::error_code error;
+    const std::uintmax_t bytes = fs::file_size(path, error);
+    if (!error && exr_get_count(context, &parts) == EXR_ERR_SUCCESS && parts == 1 &&
+        exr_get_data_window(context, 0, &window) == EXR_ERR_SUCCESS &&
+        exr_get_chunk_count(context, 0, &chunks) == EXR_ERR_SUCCESS && double(chunks) * 8.0 > double(bytes))
+      why = "is truncated: it declares " + std::to_string(std::int64_t(window.max.x) - window.min.x + 1) + "x" +
+            std::to_string(std::int64_t(window.max.y) - window.min.y + 1) + " pixels in " + std::to_string(chunks) +
+            " blocks, whose offset table alone needs " + std::to_string(std::int64_t(chunks) * 8) +
+            " bytes, and the file has " + std::to_string(bytes) + "; re-export it";
+  }
+  exr_finish(&context);
+  return why;
+}
+
 class ExrImageReader final : public ImageReader {
  public:
   ExrImageReader(const fs::path& path, std::string_view role) : name_(path.string()), role_(role) {
@@ -118,6 +144,7 @@ class ExrImageReader final : public ImageReader {
     try {
       file_ = std::make_unique<Imf::InputFile>(name_.c_str(), Imf::globalThreadCount());
     } catch (const std::exception& e) {
+      if (const std::string why = truncated_offset_table(path); !why.empty()) fail(ErrorCode::input, name_, why);
       fail(ErrorCode::input, name_,
            "is not an image kiln can read (" + std::string(e.what()) + "); give an EXR, PNG, TIFF or similar");
     }

@@ -625,6 +625,22 @@ TEST(ImageRead, BrokenFilesGiveCleanErrors) {
     const std::string h = error_of([&] { load(tmp / "t.exr"); });
     EXPECT_TRUE(contains(h, "is not an image")) << h;
   }
+  {  // an EXR whose header claims 99999^2 pixels (zip: 16 lines a block): its offset table alone is longer than the file
+    RawExr e;
+    e.channels = {{"Y", Imf::FLOAT}};
+    e.window = Imath::Box2i(Imath::V2i(0, 0), Imath::V2i(15, 15));
+    write_raw_exr(tmp / "huge.exr", e, 6);
+    std::string bytes = kiln::test::read_file(tmp / "huge.exr");
+    for (const std::string& name : {std::string("dataWindow\0box2i\0", 17), std::string("displayWindow\0box2i\0", 20)}) {
+      const std::size_t at = bytes.find(name);
+      ASSERT_NE(at, std::string::npos);
+      const std::int32_t box[4] = {0, 0, 99998, 99998};
+      std::memcpy(bytes.data() + at + name.size() + 4, box, sizeof box);  // after the size; little-endian
+    }
+    std::ofstream(tmp / "huge.exr", std::ios::binary) << bytes;
+    const std::string m = error_of([&] { load(tmp / "huge.exr"); });
+    EXPECT_TRUE(contains(m, "is truncated: it declares 99999x99999 pixels in 6250 blocks")) << m;
+  }
   for (const char* name : {"empty.png", "empty.exr"}) {
     std::ofstream(tmp / name).flush();
     const std::string m = error_of([&] { load(tmp / name); });
