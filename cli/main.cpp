@@ -70,15 +70,21 @@ extern "C" void on_interrupt(int) {
 }
 constexpr int kCancelGraceMs = 2000;
 
-void start_cancel_watchdog() {
+// `recipe`: many bakes; the watchdog then stops the process even after some placed their files (theirs
+// stay), where for one bake it stands down once the outputs are in place (the bake is then finishing).
+void start_cancel_watchdog(bool recipe = false) {
   sem_init(&interrupt_wake, 0, 0);
-  std::thread([] {
+  std::thread([recipe] {
     while (sem_wait(&interrupt_wake) != 0) {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(kCancelGraceMs));
+    if (recipe) {
+      kiln::exit_once_placing_done(kExitCancelled, "error: cancelled; stopped without waiting for the running "
+                                                   "bakes, which wrote nothing (the finished ones' files stay)\n");
+    }
     // Returns once outputs are in place: the bake then ends by itself.
     kiln::exit_unless_files_placed(kExitCancelled,
-                                   "error: cancelled; stopped without waiting for the running step, nothing written\n");
+                                   "error: cancelled; stopped without waiting for the running step, which wrote nothing\n");
   }).detach();
 }
 
@@ -719,6 +725,12 @@ int main(int argc, char** argv) {
     recipe_command.device = request.device;
     recipe_command.report_path = report_path;
     recipe_command.depfile = request.depfile_path;
+    // Cancellation as for one bake: running bakes stop at their next report, none starts, and the
+    // watchdog ends a step that reports nothing (exit 130, nothing but the finished bakes' files).
+    start_cancel_watchdog(true);
+    std::signal(SIGINT, on_interrupt);
+    std::signal(SIGTERM, on_interrupt);
+    recipe_command.keep_running = [] { return !interrupted.load(); };
     return run_recipe_command(recipe_command, exit_code);
   }
   request.incremental = !force;

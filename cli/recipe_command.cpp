@@ -41,6 +41,7 @@ int run_recipe_command(const RecipeCommand& c, int (*exit_code)(kiln::ErrorCode)
   options.device = c.device;
   options.validate = c.validate;
   options.depfile = c.depfile;
+  options.keep_running = c.keep_running;
   const bool tty = !c.quiet && isatty(STDERR_FILENO);
   std::size_t done = 0;
   const std::size_t total = recipe->bakes.size();
@@ -99,6 +100,10 @@ int run_recipe_command(const RecipeCommand& c, int (*exit_code)(kiln::ErrorCode)
       std::fprintf(stderr, "error: %s\n", written.error().describe().c_str());
       return exit_code(written.error().code);
     }
+  }
+  if (c.keep_running && !c.keep_running()) {  // cancelled: what did not finish is "failed" or "not run"
+    std::fprintf(stderr, "error: cancelled; the bakes that finished wrote their files, the others nothing\n");
+    return exit_code(kiln::ErrorCode::cancelled);
   }
   for (const kiln::RecipeBakeOutcome& o : result->bakes)
     if (o.status == kiln::RecipeBakeStatus::failed) return exit_code(o.error.code);

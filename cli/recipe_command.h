@@ -2,6 +2,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <string>
 
 #include "kiln/kiln.h"
@@ -16,6 +17,7 @@ struct RecipeCommand {
   std::string device;
   std::string report_path;  // "" none, "-" stdout
   std::filesystem::path depfile;
+  std::function<bool()> keep_running;  // false once the user cancels (SIGINT, SIGTERM)
 };
 
 // Runs the recipe, prints progress (on a TTY), one line per failure and the summary table; returns the

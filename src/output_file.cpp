@@ -105,6 +105,12 @@ void exit_unless_files_placed(int code, const char* message) {
   std::_Exit(code);
 }
 
+void exit_once_placing_done(int code, const char* message) {
+  const std::unique_lock lock(placing_mutex);
+  std::fputs(message, stderr);
+  std::_Exit(code);
+}
+
 void ScopedCommit::commit() {
   if (active_commit == this) active_commit = previous_;  // files finished from here on are their own
   const Placing scope;

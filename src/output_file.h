@@ -77,5 +77,9 @@ void check_output_location(const std::filesystem::path& destination);
 // watchdog that stops work which does not answer (kiln's cancellation, cli/main.cpp): no output is left
 // half placed.
 void exit_unless_files_placed(int code, const char* message);  // `message` printed to stderr first
+// As exit_unless_files_placed, but it exits even after files were placed: for many bakes in one process
+// (a recipe), where the finished bakes' files stay and the running ones' are dropped. It waits only for a
+// placing that runs.
+void exit_once_placing_done(int code, const char* message);
 
 }  // namespace kiln

@@ -473,17 +473,19 @@ std::expected<RecipeResult, Error> run_recipe(const Recipe& recipe, const Recipe
   std::atomic<std::size_t> next{0};
   std::atomic<bool> stop{false};
   std::mutex done_mutex;
+  auto running = [&] { return !options.keep_running || options.keep_running(); };
+  const ProgressFn progress = [&](std::string_view, double) { return running(); };
   auto worker = [&] {
     for (;;) {
       const std::size_t i = next++;
-      if (i >= recipe.bakes.size() || stop) return;
+      if (i >= recipe.bakes.size() || stop || !running()) return;
       const Clock::time_point t = Clock::now();
       RecipeBakeOutcome& outcome = result.bakes[i];
       BakeRequest request = recipe.bakes[i].request;
       request.validate = options.validate;
       request.device = options.device;
       request.incremental = !options.force;  // the records decide; a bake with nothing to do needs no device
-      std::expected<BakeResult, Error> baked = bake(request, device);
+      std::expected<BakeResult, Error> baked = bake(request, device, progress);
       outcome.seconds = seconds_since(t);
       if (baked) {
         outcome.status = baked->up_to_date ? RecipeBakeStatus::up_to_date : RecipeBakeStatus::baked;

@@ -614,6 +614,44 @@ TEST(Cli, TerminatedLongDispatchStopsWithinSeconds) {
   EXPECT_EQ(tmp.entries(), before);
 }
 
+// A recipe is cancelled as one bake is: a SIGTERM during its slow second bake (the pattern above) stops
+// the process within seconds, exit 130; the first bake's file is whole, the second's absent, and no bake
+// after it starts. (Before, a recipe installed no handler: SIGTERM killed it, exit 143.)
+TEST(Cli, TerminatedRecipeStopsWithinSecondsAndKeepsFinishedBakes) {
+  TempDir tmp;
+  write_random_png(tmp / "h.png", 16, 16);
+  std::ofstream(tmp / "slow.glsl") << "float pattern(vec3 p) {\n  float s = 0.0;\n"
+                                      "  for (int i = 0; i < 20000; ++i) s += noise(p + vec3(float(i)));\n"
+                                      "  return s;\n}\n";
+  std::ofstream(tmp / "r.toml") << "[[bake]]\nname = \"quick\"\nheight = \"h.png\"\nnormal-ts = \"quick.exr\"\n\n"
+                                   "[[bake]]\nname = \"slow\"\nvolume = \"slow.exr\"\nvolume-res = \"256\"\n"
+                                   "pattern = \"slow.glsl\"\n\n"
+                                   "[[bake]]\nname = \"after\"\nheight = \"h.png\"\nnormal-ts = \"after.exr\"\n";
+  const pid_t pid = start_kiln({"bake", "--recipe", (tmp / "r.toml").string()});
+  ASSERT_GT(pid, 0);
+  // The first bake done (its file appears), then the second well under way.
+  for (int k = 0; k < 400 && !fs::exists(tmp / "quick.exr"); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_TRUE(fs::exists(tmp / "quick.exr"));
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  const auto sent = std::chrono::steady_clock::now();
+  kill(pid, SIGTERM);
+  int status = 0;
+  while (waitpid(pid, &status, WNOHANG) == 0 && std::chrono::steady_clock::now() - sent < std::chrono::seconds(30))
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - sent).count();
+  if (waited >= 30) {
+    kill(pid, SIGKILL);
+    waitpid(pid, &status, 0);
+    FAIL() << "still running 30 s after SIGTERM";
+  }
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == kCancelled) << status;
+  EXPECT_LT(waited, 10.0);
+  const auto after = tmp.entries();
+  EXPECT_FALSE(has_temporary(after)) << "a temporary file was left behind";
+  EXPECT_EQ(after, (std::vector<std::string>{"h.png", "quick.exr", "r.toml", "slow.glsl"}));
+  EXPECT_EQ(read_image(tmp / "quick.exr").width, 16);
+}
+
 TEST(Cli, ReportOnFailure) {
   TempDir tmp;
   CommandResult r = run_kiln(bake_args(tmp / "nothing.png", tmp / "n.exr", {"--report", (tmp / "bad.json").string()}));

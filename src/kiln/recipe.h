@@ -41,6 +41,9 @@ struct RecipeOptions {
   std::string device;         // as --device
   bool validate = false;
   std::filesystem::path depfile;  // one depfile for all the recipe's outputs; empty: none
+  // Asked at every bake's progress reports and before each bake starts; false cancels: the running bakes
+  // stop at their next report (failed, kind cancelled) and no other starts (not run). Unset: never.
+  std::function<bool()> keep_running;
 };
 
 enum class RecipeBakeStatus { baked, up_to_date, failed, not_run };
