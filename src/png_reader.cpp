@@ -12,6 +12,7 @@
 #include <cstring>
 
 #include "failure.h"
+#include "height_map.h"  // kMaxSideLimit
 #include "image_read.h"
 
 namespace kiln {
@@ -129,9 +130,10 @@ class PngImageReader final : public ImageReader {
 
     // Deflate expands its input at most 1032 times (a length-258 match coded in 2 bits): a file too small
     // to hold its pixels even so is refused here, before a caller allocates for the size it declares
-    // (a 614-byte file claiming 16384^2 16-bit pixels would cost 1 GB before its rows ran out).
+    // (a 614-byte file claiming 16384^2 16-bit pixels would cost 1 GB before its rows ran out). A side
+    // beyond kMaxSideLimit, which every caller refuses by its size (--max-size), is left to that message.
     struct stat file_stat {};
-    if (fstat(fileno(s.file), &file_stat) == 0 &&
+    if (width <= png_uint_32(kMaxSideLimit) && height <= png_uint_32(kMaxSideLimit) && fstat(fileno(s.file), &file_stat) == 0 &&
         double(file_stat.st_size) * 1032.0 < double(row_bytes_) * double(height))
       fail(ErrorCode::input, name_,
            "is truncated: its " + std::to_string(file_stat.st_size) + " bytes cannot hold " + std::to_string(width) +
