@@ -133,7 +133,8 @@ class PngImageReader final : public ImageReader {
     // (a 614-byte file claiming 16384^2 16-bit pixels would cost 1 GB before its rows ran out). A side
     // beyond kMaxSideLimit, which every caller refuses by its size (--max-size), is left to that message.
     struct stat file_stat {};
-    if (width <= png_uint_32(kMaxSideLimit) && height <= png_uint_32(kMaxSideLimit) && fstat(fileno(s.file), &file_stat) == 0 &&
+    const bool sized = width <= png_uint_32(kMaxSideLimit) && height <= png_uint_32(kMaxSideLimit);
+    if (sized && fstat(fileno(s.file), &file_stat) == 0 &&
         double(file_stat.st_size) * 1032.0 < double(row_bytes_) * double(height))
       fail(ErrorCode::input, name_,
            "is truncated: its " + std::to_string(file_stat.st_size) + " bytes cannot hold " + std::to_string(width) +
