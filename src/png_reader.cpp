@@ -5,11 +5,13 @@
 #include <png.h>
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <csetjmp>
 #include <cstdio>
 #include <cstring>
+#include <vector>
 
 #include "failure.h"
 #include "height_map.h"  // kMaxSideLimit
@@ -105,6 +107,7 @@ class PngImageReader final : public ImageReader {
     int depth = 0, color = 0, interlace = 0;
     png_textp text = nullptr;
     int texts = 0;
+    int palette_entries = 0;
     const bool ok = guarded(s, [&] {
       s.info = png_create_info_struct(s.png);
       if (!s.info) png_error(s.png, "out of memory");
@@ -113,7 +116,11 @@ class PngImageReader final : public ImageReader {
       png_get_IHDR(s.png, s.info, &width, &height, &depth, &color, &interlace, nullptr, nullptr);
       texts = png_get_text(s.png, s.info, &text, nullptr);
       // OpenImageIO 2.4's expansions (its png_pvt::read_info), so the channels match what it gave.
-      if (color == PNG_COLOR_TYPE_PALETTE) png_set_palette_to_rgb(s.png);
+      if (color == PNG_COLOR_TYPE_PALETTE) {
+        png_colorp palette = nullptr;
+        if (png_get_PLTE(s.png, s.info, &palette, &palette_entries) != PNG_INFO_PLTE) palette_entries = 0;
+        png_set_palette_to_rgb(s.png);
+      }
       if (color == PNG_COLOR_TYPE_GRAY && depth < 8) png_set_expand_gray_1_2_4_to_8(s.png);
       if (png_get_valid(s.png, s.info, PNG_INFO_tRNS)) png_set_tRNS_to_alpha(s.png);
       passes_ = png_set_interlace_handling(s.png);
@@ -121,6 +128,7 @@ class PngImageReader final : public ImageReader {
     });
     if (!ok)
       fail(ErrorCode::input, name_, "is not an image kiln can read (" + s.reason() + "); give an EXR, PNG, TIFF or similar");
+    if (color == PNG_COLOR_TYPE_PALETTE) check_palette_indices(palette_entries);
     channels_ = png_get_channels(s.png, s.info);
     depth_ = png_get_bit_depth(s.png, s.info);
     row_bytes_ = png_get_rowbytes(s.png, s.info);
@@ -193,6 +201,39 @@ class PngImageReader final : public ImageReader {
   }
 
  private:
+  // libpng expands an index past the palette's end to black, silently (and keeps no tally of them while
+  // it expands): a palette image's indices are read once more, unexpanded, and the largest checked.
+  void check_palette_indices(int entries) {
+    PngReadStream p;
+    p.file = std::fopen(name_.c_str(), "rb");
+    if (!p.file) fail(ErrorCode::input, name_, "cannot be opened (" + std::string(std::strerror(errno)) + ")");
+    p.png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &p, on_png_error, on_png_warning);
+    if (!p.png) fail(ErrorCode::input, name_, "cannot be read: libpng could not start (out of memory?)");
+    std::vector<unsigned char> row;
+    int largest = 0;
+    const bool ok = guarded(p, [&] {
+      p.info = png_create_info_struct(p.png);
+      if (!p.info) png_error(p.png, "out of memory");
+      png_set_read_fn(p.png, &p, on_png_read);
+      png_read_info(p.png, p.info);
+      png_set_packing(p.png);  // 1, 2 and 4-bit indices one to a byte
+      const int passes = png_set_interlace_handling(p.png);
+      png_read_update_info(p.png, p.info);
+      row.resize(png_get_rowbytes(p.png, p.info));
+      const png_uint_32 width = png_get_image_width(p.png, p.info), height = png_get_image_height(p.png, p.info);
+      for (int pass = 0; pass < passes; ++pass)
+        for (png_uint_32 j = 0; j < height; ++j) {
+          png_read_row(p.png, row.data(), nullptr);
+          for (png_uint_32 i = 0; i < width && i < row.size(); ++i) largest = std::max(largest, int(row[i]));
+        }
+    });
+    if (!ok) fail(ErrorCode::input, name_, "is truncated or corrupt (" + p.reason() + "); re-export the " + role_);
+    if (largest >= entries)
+      fail(ErrorCode::input, name_,
+           "uses palette index " + std::to_string(largest) + ", past the " + std::to_string(entries) +
+               " entries of its palette; re-export the " + role_);
+  }
+
   [[noreturn]] void corrupt() {
     fail(ErrorCode::input, name_, "is truncated or corrupt (" + stream_.reason() + "); re-export the " + role_);
   }

@@ -37,6 +37,7 @@ struct RawPng {
   bool interlaced = false;
   int palette_size = 0;           // palette images: entries (random colours)
   int palette_alpha = 0;          // palette images: tRNS entries
+  bool indices_past_palette = false;  // palette images: libpng's writer lets indices >= palette_size through
   bool color_key = false;         // grey / RGB: a tRNS colour key
   std::vector<std::pair<std::string, std::string>> texts;  // tEXt
   std::vector<std::pair<std::string, std::string>> itexts; // iTXt
@@ -74,6 +75,7 @@ bool write_png_parts(std::FILE* file, const PngParts& parts) {
   }
   const RawPng& p = *parts.p;
   png_init_io(png, file);
+  if (p.indices_past_palette) png_set_check_for_invalid_index(png, 0);
   png_set_IHDR(png, info, png_uint_32(p.width), png_uint_32(p.height), p.depth, p.color,
                p.interlaced ? PNG_INTERLACE_ADAM7 : PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
                PNG_FILTER_TYPE_DEFAULT);
@@ -584,6 +586,20 @@ TEST(ImageRead, BrokenFilesGiveCleanErrors) {
     std::ofstream(tmp / "big.png", std::ios::binary) << bytes;
     const std::string m = error_of([&] { load(tmp / "big.png"); });
     EXPECT_TRUE(contains(m, "cannot hold 16384x16384 pixels of 2 bytes")) << m;
+  }
+
+  for (const bool interlaced : {false, true}) {  // 4-bit indices (random, up to 15) into a palette of 4
+    RawPng pal;
+    pal.width = 16;
+    pal.height = 8;
+    pal.depth = 4;
+    pal.color = PNG_COLOR_TYPE_PALETTE;
+    pal.palette_size = 4;
+    pal.interlaced = interlaced;
+    pal.indices_past_palette = true;
+    write_raw_png(tmp / "pal.png", pal, 3);
+    const std::string m = error_of([&] { load(tmp / "pal.png"); });
+    EXPECT_TRUE(contains(m, "past the 4 entries of its palette")) << m;
   }
 
   {  // a zip line block whose stream is damaged (the file's size unchanged): a smooth image, so that
