@@ -153,7 +153,7 @@ void print_devices(const std::vector<kiln::DeviceInfo>& devices) {
 struct EvalCommand {
   CLI::App* app = nullptr;
   kiln::NormalEvalRequest request;
-  std::filesystem::path tangent_map, object_map;
+  std::filesystem::path tangent_map, object_map, world_map;
   std::string size_text;
   std::string tangent_mode = "auto";
   double height_scale = 0.05;
@@ -206,7 +206,12 @@ void add_eval_command(CLI::App& app, EvalCommand& c) {
   auto* os = c.app->add_option("--normal-os", c.object_map,
                                "Object-space normal map (0.5 n + 0.5 in the primitive's own coordinates)")
                  ->group("Inputs");
+  auto* ws = c.app->add_option("--normal-ws", c.world_map,
+                               "World-space normal map (0.5 n + 0.5, node transforms applied: a --normal-ws bake)")
+                 ->group("Inputs");
   ts->excludes(os);
+  ts->excludes(ws);
+  os->excludes(ws);
   c.app->add_option("--height", r.height, "The height it was baked from: analytic:NAME (sines, sines-hf, bumps, "
                                           "ramp); default: the map's kiln:height")
       ->group("Inputs");
@@ -240,12 +245,13 @@ void add_eval_command(CLI::App& app, EvalCommand& c) {
 int run_eval_command(EvalCommand& c) {
   kiln::NormalEvalRequest& r = c.request;
   r.recompute_tangents = c.tangent_mode == "recompute";
-  r.map_path = c.object_map.empty() ? c.tangent_map : c.object_map;
+  r.map_path = !c.object_map.empty() ? c.object_map : !c.world_map.empty() ? c.world_map : c.tangent_map;
   if (r.map_path.empty()) {
-    std::fprintf(stderr, "error: no normal map given; pass --normal-ts FILE or --normal-os FILE\n");
+    std::fprintf(stderr, "error: no normal map given; pass --normal-ts, --normal-os or --normal-ws FILE\n");
     return kExitUsage;
   }
   if (!c.object_map.empty()) r.space = kiln::NormalSpace::object;
+  if (!c.world_map.empty()) r.space = kiln::NormalSpace::world;
   if (!c.tangent_map.empty()) r.space = kiln::NormalSpace::tangent;
   if (!c.size_text.empty() && !parse_size(c.size_text, r.expected_width, r.expected_height)) {
     std::fprintf(stderr, "error: --size %s: expected N or WxH, e.g. --size 2048\n", c.size_text.c_str());

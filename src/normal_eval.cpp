@@ -280,7 +280,14 @@ std::vector<TexelOwner> texel_owners(const Scene& scene, int width, int height) 
   return out;
 }
 
-std::string_view to_string(NormalSpace v) { return v == NormalSpace::tangent ? "tangent" : "object"; }
+std::string_view to_string(NormalSpace v) {
+  switch (v) {
+    case NormalSpace::tangent: return "tangent";
+    case NormalSpace::object: return "object";
+    case NormalSpace::world: return "world";
+  }
+  return "tangent";
+}
 
 NormalEvalStats evaluate_normal_image(const Scene& scene, const std::vector<PrimitiveFrames>& frames,
                                       const NormalImage& image, const NormalEvalOptions& options) {
@@ -325,6 +332,7 @@ NormalEvalStats evaluate_normal_image(const Scene& scene, const std::vector<Prim
         return options.height ? options.height(u, v) : evaluate_analytic(options.field, u, v);
       };
       const bool object = decode.space == NormalSpace::object;
+      const bool spatial = decode.space != NormalSpace::tangent;  // object or world: stored as the vector itself
       const Frame centre = frame_at(t, b, decode.bitangent);
       // The truth, world space (object space for an object-space map): n' = normalize(n - g),
       // g = (h_u R1 + h_v R2) / det, at the centre; or the mean a supersampled bake stores, taken back
@@ -352,8 +360,8 @@ NormalEvalStats evaluate_normal_image(const Scene& scene, const std::vector<Prim
                           scale, n_prime))
             continue;
           dvec3 value;
-          if (object) {
-            value = to_object[std::size_t(ts.primitive)] * n_prime;
+          if (spatial) {
+            value = object ? to_object[std::size_t(ts.primitive)] * n_prime : n_prime;
           } else {
             // t = [T B N]^-1 n' in the point's own frame; +z where the frame is singular (the bake's rule).
             const Frame f = frame_at(ts, bs, decode.bitangent);
@@ -369,13 +377,13 @@ NormalEvalStats evaluate_normal_image(const Scene& scene, const std::vector<Prim
           ++tally.degenerate;
           continue;
         }
-        truth = object ? sum : sum.x * centre.t + sum.y * centre.b + sum.z * centre.n;
+        truth = spatial ? sum : sum.x * centre.t + sum.y * centre.b + sum.z * centre.n;
       }
 
       // The engine's decode.
       dvec3 tv = decode.encoding == Encoding::unorm ? 2.0 * stored - 1.0 : stored;
       dvec3 decoded;
-      if (object) {
+      if (spatial) {
         decoded = tv;
       } else {
         if (decode.normal_y == NormalY::down) tv.y = -tv.y;
@@ -537,6 +545,7 @@ NormalEvalResult run_evaluation(const NormalEvalRequest& r) {
   d.space = pick("kiln:space", r.space, NormalSpace::tangent, [](const std::string& s) -> std::optional<NormalSpace> {
     if (s == "tangent") return NormalSpace::tangent;
     if (s == "object") return NormalSpace::object;
+    if (s == "world") return NormalSpace::world;
     return std::nullopt;
   }, result.space_from);
   d.normal_y = pick("kiln:normalY", r.normal_y, NormalY::up, [](const std::string& s) -> std::optional<NormalY> {

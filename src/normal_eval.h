@@ -24,8 +24,9 @@ namespace kiln {
 
 // Bitangent (kiln/kiln.h): where the decoded bitangent comes from (CONVENTIONS.md): `vertex`: B_k = w_k
 // cross(N_k, T_k) per corner, interpolated; `pixel`: B = w cross(N, T) from the interpolated N and T.
-// What the map's vectors are expressed in: the tangent frame, or the primitive's own coordinates.
-enum class NormalSpace { tangent, object };
+// What the map's vectors are expressed in: the tangent frame, the primitive's own coordinates, or world
+// space (node transforms applied: --normal-ws).
+enum class NormalSpace { tangent, object, world };
 
 std::string_view to_string(NormalSpace v);
 

@@ -828,6 +828,36 @@ TEST(Cli, WorldSpaceNormalsAreObjectSpaceThroughTheNodesNormalMatrix) {
   EXPECT_EQ(exr_text(tmp / "ws.exr", "kiln:heightChannel"), "Y");  // the grey PNG's one channel
 }
 
+// `kiln eval` measures a world-space map as it does an object-space one: decoded as the vector itself,
+// against the truth in world space (the object-space map's truth taken to its own coordinates). On the
+// rotated, scaled quad with an analytic height, float files and the 6th-order filter, both are within
+// the filter's small discretization (the angles differ between the two spaces: the scale is not uniform).
+TEST(Cli, EvalMeasuresWorldSpaceMaps) {
+  TempDir tmp;
+  kiln::test::GltfBuilder quad = kiln::test::GltfBuilder::quad();
+  quad.json["nodes"][0]["rotation"] = {0.0, 0.0, std::sqrt(0.5), std::sqrt(0.5)};
+  quad.json["nodes"][0]["scale"] = {2.0, 1.0, 1.0};
+  quad.write_glb(tmp / "q.glb");
+  CommandResult r = run_kiln({"bake", "--mesh", (tmp / "q.glb").string(), "--height", "analytic:sines", "--size", "128",
+                              "--height-scale", "0.05", "--format", "float", "--filter", "central6", "--normal-os", (tmp / "os.exr").string(), "--normal-ws",
+                              (tmp / "ws.exr").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto eval = [&](const char* flag, const fs::path& map) {
+    CommandResult e = run_kiln({"eval", "--mesh", (tmp / "q.glb").string(), flag, map.string(), "--json"});
+    EXPECT_EQ(e.exit_code, 0) << e.err;
+    return nlohmann::json::parse(e.out);
+  };
+  const nlohmann::json os = eval("--normal-os", tmp / "os.exr"), ws = eval("--normal-ws", tmp / "ws.exr");
+  EXPECT_EQ(ws["space"], "world");
+  EXPECT_EQ(os["space"], "object");
+  EXPECT_GT(ws["count"].get<int>(), 128 * 128 * 9 / 10);
+  EXPECT_LT(ws["mean_deg"].get<double>(), 0.01);
+  EXPECT_LT(os["mean_deg"].get<double>(), 0.01);
+  // The same world-space map read as object space is wrong by the node's rotation.
+  const nlohmann::json wrong = eval("--normal-os", tmp / "ws.exr");
+  EXPECT_GT(wrong["mean_deg"].get<double>(), 1.0);
+}
+
 // Analytic heights: on a linear ramp every filter is exact, so the file's only error is its rounding;
 // the report says so. The bake is deterministic, byte for byte.
 TEST(Cli, AnalyticRampIsExactAndBakesAreBitIdentical) {
