@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <bit>
 #include <cctype>
+#include <cstdio>
 #include <cstring>
 #include <stdexcept>
 #include <vector>
@@ -112,6 +113,39 @@ struct Unzipper {
   ~Unzipper() { libdeflate_free_decompressor(decompressor); }
 };
 
+// OpenEXR's message without its sentences that name the file (kiln's message names it first), each
+// sentence once: 'Error reading pixel data from image file "a.exr". Error reading pixel data from image
+// file "a.exr". Early end of file: read 6 out of 64 requested bytes.' -> 'Early end of file: read 6 out
+// of 64 requested bytes'.
+std::string openexr_reason(const std::string& what, const std::string& file) {
+  const std::string quoted = "\"" + file + "\"";
+  std::vector<std::string> kept;
+  std::size_t start = 0;
+  while (start < what.size()) {
+    std::size_t end = what.find(". ", start);
+    if (end == std::string::npos) end = what.size();
+    std::string sentence = what.substr(start, end - start);
+    while (!sentence.empty() && (sentence.back() == '.' || sentence.back() == ' ')) sentence.pop_back();
+    if (!sentence.empty() && sentence.find(quoted) == std::string::npos &&
+        std::find(kept.begin(), kept.end(), sentence) == kept.end())
+      kept.push_back(sentence);
+    start = end + 2;
+  }
+  std::string reason;
+  for (const std::string& k : kept) reason += (reason.empty() ? "" : "; ") + k;
+  return reason.empty() ? what : reason;
+}
+
+// Whether the file begins with OpenEXR's magic number, 20000630 little-endian.
+bool has_openexr_magic(const fs::path& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return false;
+  unsigned char magic[4] = {};
+  const bool read = std::fread(magic, 1, 4, f) == 4;
+  std::fclose(f);
+  return read && magic[0] == 0x76 && magic[1] == 0x2f && magic[2] == 0x31 && magic[3] == 0x01;
+}
+
 // Why an EXR that OpenEXR could not open failed, when its header reads but the file ends before the
 // offset table its size needs (8 bytes a block): "is truncated: ...", naming the size it declares, rather
 // than OpenEXR's "Early end of file"; empty otherwise. OpenEXRCore reads the header alone.
@@ -145,8 +179,12 @@ class ExrImageReader final : public ImageReader {
       file_ = std::make_unique<Imf::InputFile>(name_.c_str(), Imf::globalThreadCount());
     } catch (const std::exception& e) {
       if (const std::string why = truncated_offset_table(path); !why.empty()) fail(ErrorCode::input, name_, why);
+      if (has_openexr_magic(path))  // an OpenEXR file whose header is cut short or damaged
+        fail(ErrorCode::input, name_,
+             "is truncated or corrupt (its OpenEXR header: " + openexr_reason(e.what(), name_) + "); re-export the " +
+                 role_);
       fail(ErrorCode::input, name_,
-           "is not an image kiln can read (" + std::string(e.what()) + "); give an EXR, PNG, TIFF or similar");
+           "is not an image kiln can read (" + openexr_reason(e.what(), name_) + "); give an EXR, PNG, TIFF or similar");
     }
     const Imf::Header& h = file_->header();
     if (h.hasType() && Imf::isDeepData(h.type()))
@@ -253,7 +291,7 @@ class ExrImageReader final : public ImageReader {
         file_->readPixels(window_.min.y + y0, window_.min.y + y0 + rows - 1);
       }
     } catch (const std::exception& e) {
-      fail(ErrorCode::input, name_, "is truncated or corrupt (" + std::string(e.what()) + "); re-export the " + role_);
+      fail(ErrorCode::input, name_, "is truncated or corrupt (" + openexr_reason(e.what(), name_) + "); re-export the " + role_);
     }
     const std::size_t count = std::size_t(rows) * std::size_t(header_.width);
     for (int c = first; c < last; ++c) {

@@ -639,7 +639,8 @@ TEST(ImageRead, BrokenFilesGiveCleanErrors) {
     EXPECT_TRUE(contains(m, "is truncated or corrupt")) << m;
     fs::resize_file(tmp / "t.exr", 40);  // inside the header
     const std::string h = error_of([&] { load(tmp / "t.exr"); });
-    EXPECT_TRUE(contains(h, "is not an image")) << h;
+    EXPECT_TRUE(contains(h, "is truncated or corrupt (its OpenEXR header: ")) << h;
+    EXPECT_FALSE(contains(h, "\"" + (tmp / "t.exr").string() + "\"")) << "OpenEXR's sentences naming the file: " << h;
   }
   {  // an EXR whose header claims 99999^2 pixels (zip: 16 lines a block): its offset table alone is longer than the file
     RawExr e;
