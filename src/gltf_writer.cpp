@@ -212,6 +212,104 @@ void record_normal_texture(tinygltf::Model& m, const std::set<std::pair<int, int
   }
 }
 
+// Extensions known to refer to no accessor or buffer view by index (others may: EXT_mesh_gpu_instancing's
+// attributes are accessors), so that dropping and renumbering those is safe beside them.
+bool refers_to_no_data(const std::string& extension) {
+  static const std::set<std::string> known = {"KHR_texture_transform", "KHR_lights_punctual", "KHR_mesh_quantization",
+                                              "KHR_texture_basisu",    "EXT_texture_webp",    "KHR_materials_variants",
+                                              "KHR_xmp_json_ld"};
+  return extension.rfind("KHR_materials_", 0) == 0 || known.contains(extension);
+}
+
+// Drops the accessors and buffer views that nothing refers to any more (the rewritten primitives' old
+// vertex and index data) and packs the views kept, in their order, into one buffer: without it every
+// --mesh-out carried its input's geometry twice. Left as it is beside an extension that might refer to
+// data by index.
+void drop_unreferenced_data(tinygltf::Model& m) {
+  for (const std::string& e : m.extensionsUsed)
+    if (!refers_to_no_data(e)) return;
+  for (const tinygltf::Node& n : m.nodes)
+    if (!n.extensions.empty()) return;  // used without being declared: the same doubt
+  std::vector<bool> accessor_used(m.accessors.size(), false), view_used(m.bufferViews.size(), false);
+  auto use_accessor = [&](int a) {
+    if (a >= 0 && std::size_t(a) < accessor_used.size()) accessor_used[std::size_t(a)] = true;
+  };
+  for (const tinygltf::Mesh& mesh : m.meshes)
+    for (const tinygltf::Primitive& p : mesh.primitives) {
+      for (const auto& [semantic, a] : p.attributes) use_accessor(a);
+      for (const auto& target : p.targets)
+        for (const auto& [semantic, a] : target) use_accessor(a);
+      use_accessor(p.indices);
+    }
+  for (const tinygltf::Skin& skin : m.skins) use_accessor(skin.inverseBindMatrices);
+  for (const tinygltf::Animation& animation : m.animations)
+    for (const tinygltf::AnimationSampler& sampler : animation.samplers) use_accessor(sampler.input), use_accessor(sampler.output);
+  auto use_view = [&](int v) {
+    if (v >= 0 && std::size_t(v) < view_used.size()) view_used[std::size_t(v)] = true;
+  };
+  for (std::size_t a = 0; a < m.accessors.size(); ++a) {
+    if (!accessor_used[a]) continue;
+    use_view(m.accessors[a].bufferView);
+    if (m.accessors[a].sparse.isSparse)
+      use_view(m.accessors[a].sparse.indices.bufferView), use_view(m.accessors[a].sparse.values.bufferView);
+  }
+  for (const tinygltf::Image& image : m.images) use_view(image.bufferView);
+
+  // The kept views' bytes, 4-byte aligned (no component is larger), in one buffer.
+  tinygltf::Buffer packed;
+  std::vector<int> new_view(m.bufferViews.size(), -1);
+  std::vector<tinygltf::BufferView> views;
+  for (std::size_t v = 0; v < m.bufferViews.size(); ++v) {
+    if (!view_used[v]) continue;
+    tinygltf::BufferView view = m.bufferViews[v];
+    const std::vector<unsigned char>& from = m.buffers.at(std::size_t(view.buffer)).data;
+    if (view.byteOffset + view.byteLength > from.size()) return;  // checked on reading; never here
+    while (packed.data.size() % 4) packed.data.push_back(0);
+    const std::size_t offset = packed.data.size();
+    packed.data.insert(packed.data.end(), from.begin() + std::ptrdiff_t(view.byteOffset),
+                       from.begin() + std::ptrdiff_t(view.byteOffset + view.byteLength));
+    view.buffer = 0;
+    view.byteOffset = offset;
+    new_view[v] = int(views.size());
+    views.push_back(view);
+  }
+  std::vector<int> new_accessor(m.accessors.size(), -1);
+  std::vector<tinygltf::Accessor> accessors;
+  for (std::size_t a = 0; a < m.accessors.size(); ++a) {
+    if (!accessor_used[a]) continue;
+    tinygltf::Accessor accessor = m.accessors[a];
+    if (accessor.bufferView >= 0) accessor.bufferView = new_view[std::size_t(accessor.bufferView)];
+    if (accessor.sparse.isSparse) {
+      accessor.sparse.indices.bufferView = new_view[std::size_t(accessor.sparse.indices.bufferView)];
+      accessor.sparse.values.bufferView = new_view[std::size_t(accessor.sparse.values.bufferView)];
+    }
+    new_accessor[a] = int(accessors.size());
+    accessors.push_back(std::move(accessor));
+  }
+  auto renumber = [&](int& a) {
+    if (a >= 0) a = new_accessor[std::size_t(a)];
+  };
+  for (tinygltf::Mesh& mesh : m.meshes)
+    for (tinygltf::Primitive& p : mesh.primitives) {
+      for (auto& [semantic, a] : p.attributes) renumber(a);
+      for (auto& target : p.targets)
+        for (auto& [semantic, a] : target) renumber(a);
+      renumber(p.indices);
+    }
+  for (tinygltf::Skin& skin : m.skins) renumber(skin.inverseBindMatrices);
+  for (tinygltf::Animation& animation : m.animations)
+    for (tinygltf::AnimationSampler& sampler : animation.samplers) renumber(sampler.input), renumber(sampler.output);
+  for (tinygltf::Image& image : m.images)
+    if (image.bufferView >= 0) image.bufferView = new_view[std::size_t(image.bufferView)];
+  m.accessors = std::move(accessors);
+  m.bufferViews = std::move(views);
+  if (packed.data.empty()) {
+    m.buffers.clear();  // a buffer must hold at least one byte (glTF 2.0, buffer.byteLength)
+  } else {
+    m.buffers.assign(1, std::move(packed));
+  }
+}
+
 }  // namespace
 
 fs::path normal_texture_path(const fs::path& destination, const NormalTexture& texture) {
@@ -331,6 +429,7 @@ std::uint64_t write_mesh_with_tangents(const Scene& scene, const std::vector<Pri
     model.asset.extras = tinygltf::Value(std::move(extras));
   }
 
+  drop_unreferenced_data(model);
   tinygltf::TinyGLTF writer;
   writer.SetImageWriter(keep_image_uri, nullptr);
   std::ostringstream stream;

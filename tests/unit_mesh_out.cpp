@@ -3,6 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <cstring>
+#include <set>
+
+#include <nlohmann/json.hpp>
 
 #include "failure.h"
 #include "gltf_builder.h"
@@ -47,6 +51,50 @@ std::vector<glm::dvec3> corner_positions(const Scene& s) {
   for (const ScenePrimitive& p : s.primitives)
     for (std::uint32_t v : p.indices) out.push_back(p.positions[v]);
   return out;
+}
+
+// The GLB's JSON chunk and the length of its BIN chunk.
+std::pair<nlohmann::json, std::uint32_t> glb_parts(const std::filesystem::path& path) {
+  const std::string bytes = test::read_file(path);
+  std::uint32_t json_length = 0, bin_length = 0;
+  std::memcpy(&json_length, bytes.data() + 12, 4);
+  if (bytes.size() >= 20 + json_length + 8) std::memcpy(&bin_length, bytes.data() + 20 + json_length, 4);
+  return {nlohmann::json::parse(bytes.substr(20, json_length)), bin_length};
+}
+
+// The rewritten primitives' old vertex and index data is dropped: every accessor of the output is a
+// primitive's, every view an accessor's, and the BIN chunk is their bytes with 4-byte alignment, so
+// the bundled rock (117 KB in) comes out at the size of its new data alone. Beside an extension kiln
+// does not know, which might refer to data by index, everything is kept.
+TEST(MeshOut, CarriesNoDataNothingRefersTo) {
+  TempDir dir;
+  const std::filesystem::path rock = std::filesystem::path(KILN_SOURCE_DIR) / "samples/rock.glb";
+  bake_mesh(rock, dir / "out.glb");
+  const auto [json, bin] = glb_parts(dir / "out.glb");
+  std::set<int> accessors, views;
+  for (const auto& mesh : json["meshes"])
+    for (const auto& p : mesh["primitives"]) {
+      for (const auto& [semantic, a] : p["attributes"].items()) accessors.insert(a.get<int>());
+      if (p.contains("indices")) accessors.insert(p["indices"].get<int>());
+    }
+  EXPECT_EQ(accessors.size(), json["accessors"].size());
+  std::uint64_t bytes = 0;
+  for (const auto& a : json["accessors"]) views.insert(a["bufferView"].get<int>());
+  EXPECT_EQ(views.size(), json["bufferViews"].size());
+  for (const auto& v : json["bufferViews"]) bytes += (v["byteLength"].get<std::uint64_t>() + 3) / 4 * 4;
+  EXPECT_LE(bin, bytes + 3);
+  EXPECT_EQ(json["buffers"].size(), 1u);
+  std::string report;
+  EXPECT_EQ(validator_errors(dir / "out.glb", &report), 0) << report;
+
+  GltfBuilder b = GltfBuilder::quad();
+  b.json["extensionsUsed"] = {"EXT_kiln_unknown"};
+  b.write_glb(dir / "unknown.glb");
+  bake_mesh(dir / "unknown.glb", dir / "unknown_out.glb");
+  const auto [kept, kept_bin] = glb_parts(dir / "unknown_out.glb");
+  const auto [in, in_bin] = glb_parts(dir / "unknown.glb");
+  EXPECT_GT(kept["accessors"].size(), in["accessors"].size());  // the old ones and the new
+  EXPECT_GT(kept_bin, in_bin);
 }
 
 TEST(MeshOut, AddsTangentsKeepsCornerOrderAndValidates) {
