@@ -229,7 +229,11 @@ void drop_unreferenced_data(tinygltf::Model& m) {
   for (const std::string& e : m.extensionsUsed)
     if (!refers_to_no_data(e)) return;
   for (const tinygltf::Node& n : m.nodes)
-    if (!n.extensions.empty()) return;  // used without being declared: the same doubt
+    if (!n.extensions.empty()) return;  // (EXT_mesh_gpu_instancing's accessors), declared or not
+  for (const tinygltf::Mesh& mesh : m.meshes)
+    for (const tinygltf::Primitive& p : mesh.primitives)
+      for (const auto& [name, value] : p.extensions)
+        if (!refers_to_no_data(name)) return;
   std::vector<bool> accessor_used(m.accessors.size(), false), view_used(m.bufferViews.size(), false);
   auto use_accessor = [&](int a) {
     if (a >= 0 && std::size_t(a) < accessor_used.size()) accessor_used[std::size_t(a)] = true;
