@@ -101,7 +101,13 @@ int run_recipe_command(const RecipeCommand& c, int (*exit_code)(kiln::ErrorCode)
       return exit_code(written.error().code);
     }
   }
-  if (c.keep_running && !c.keep_running()) {  // cancelled: what did not finish is "failed" or "not run"
+  // Cancelled: a bake stopped (failed, kind cancelled) or never started; a signal after the last bake
+  // finished cancels nothing.
+  bool cancelled = false;
+  for (const kiln::RecipeBakeOutcome& o : result->bakes)
+    cancelled = cancelled || o.status == kiln::RecipeBakeStatus::not_run ||
+                (o.status == kiln::RecipeBakeStatus::failed && o.error.code == kiln::ErrorCode::cancelled);
+  if (cancelled && c.keep_running && !c.keep_running()) {
     std::fprintf(stderr, "error: cancelled; the bakes that finished wrote their files, the others nothing\n");
     return exit_code(kiln::ErrorCode::cancelled);
   }

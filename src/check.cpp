@@ -147,7 +147,11 @@ CheckResult run(const CheckRequest& r) {
     result.samples = *r.samples;
   } else if (const ImageAttribute* p = header.find("kiln:samples", ImageAttribute::Kind::int32)) {
     result.samples = p->integer;
+  } else if (const ImageAttribute* f = header.find("kiln:samples", ImageAttribute::Kind::float32)) {
+    result.samples = int(std::lround(f->number));  // "4.0" in a PNG's text has no integer twin
   }
+  const bool samples_known = r.samples || header.find("kiln:samples", ImageAttribute::Kind::float32) ||
+                             header.find("kiln:samples", ImageAttribute::Kind::int32);
   if (result.samples != 1 && result.samples != 4 && result.samples != 9 && result.samples != 16)
     fail(r.samples ? ErrorCode::usage : ErrorCode::input, r.samples ? "" : r.normal_path.string(),
          (r.samples ? "--samples " : "has kiln:samples ") + std::to_string(result.samples) + "; expected 1, 4, 9 or 16");
@@ -254,6 +258,9 @@ CheckResult run(const CheckRequest& r) {
     result.failures.push_back("the map was baked with --filter " + filter +
                               ", which differs from the truth's 8th-order stencil by its discretization (the bake's "
                               "report estimates it); --filter central6 follows the stencil closest");
+  if (!result.failures.empty() && !samples_known)
+    result.failures.push_back("the map records no kiln:samples, so the truth took one sample a texel; if it was "
+                              "baked with --samples N, pass --samples N");
   if (r.views > 0 && result.views_mean_abs > r.max_view_diff) {
     std::snprintf(text, sizeof text, "views %.4f > %.4f (--max-view-diff)", result.views_mean_abs, r.max_view_diff);
     result.failures.push_back(text);

@@ -117,8 +117,12 @@ struct Unzipper {
 // sentence once: 'Error reading pixel data from image file "a.exr". Error reading pixel data from image
 // file "a.exr". Early end of file: read 6 out of 64 requested bytes.' -> 'Early end of file: read 6 out
 // of 64 requested bytes'.
-std::string openexr_reason(const std::string& what, const std::string& file) {
-  const std::string quoted = "\"" + file + "\"";
+std::string openexr_reason(const std::string& text, const std::string& file) {
+  // The quoted name first becomes one mark, so that a ". " inside the name splits no sentence.
+  const std::string quoted = "\"" + file + "\"", mark = "\x01";
+  std::string what = text;
+  for (std::size_t at = what.find(quoted); at != std::string::npos; at = what.find(quoted, at + mark.size()))
+    what.replace(at, quoted.size(), mark);
   std::vector<std::string> kept;
   std::size_t start = 0;
   while (start < what.size()) {
@@ -126,14 +130,14 @@ std::string openexr_reason(const std::string& what, const std::string& file) {
     if (end == std::string::npos) end = what.size();
     std::string sentence = what.substr(start, end - start);
     while (!sentence.empty() && (sentence.back() == '.' || sentence.back() == ' ')) sentence.pop_back();
-    if (!sentence.empty() && sentence.find(quoted) == std::string::npos &&
+    if (!sentence.empty() && sentence.find(mark) == std::string::npos &&
         std::find(kept.begin(), kept.end(), sentence) == kept.end())
       kept.push_back(sentence);
     start = end + 2;
   }
   std::string reason;
   for (const std::string& k : kept) reason += (reason.empty() ? "" : "; ") + k;
-  return reason.empty() ? what : reason;
+  return reason.empty() ? text : reason;
 }
 
 // Whether the file begins with OpenEXR's magic number, 20000630 little-endian.

@@ -234,6 +234,37 @@ void drop_unreferenced_data(tinygltf::Model& m) {
     for (const tinygltf::Primitive& p : mesh.primitives)
       for (const auto& [name, value] : p.extensions)
         if (!refers_to_no_data(name)) return;
+  // Every index the renumbering follows in range first (kiln's reader checks only what it reads: a
+  // skin's or an animation's accessor, a sparse accessor's views, an unread primitive's attributes may
+  // point anywhere); otherwise the document is left as it is.
+  const auto accessor_ok = [&](int a) { return a >= -1 && a < int(m.accessors.size()); };
+  const auto view_ok = [&](int v) { return v >= -1 && v < int(m.bufferViews.size()); };
+  for (const tinygltf::Mesh& mesh : m.meshes)
+    for (const tinygltf::Primitive& p : mesh.primitives) {
+      for (const auto& [semantic, a] : p.attributes)
+        if (!accessor_ok(a)) return;
+      for (const auto& target : p.targets)
+        for (const auto& [semantic, a] : target)
+          if (!accessor_ok(a)) return;
+      if (!accessor_ok(p.indices)) return;
+    }
+  for (const tinygltf::Skin& skin : m.skins)
+    if (!accessor_ok(skin.inverseBindMatrices)) return;
+  for (const tinygltf::Animation& animation : m.animations)
+    for (const tinygltf::AnimationSampler& sampler : animation.samplers)
+      if (!accessor_ok(sampler.input) || !accessor_ok(sampler.output)) return;
+  for (const tinygltf::Accessor& a : m.accessors)
+    if (!view_ok(a.bufferView) ||
+        (a.sparse.isSparse && (a.sparse.indices.bufferView < 0 || a.sparse.values.bufferView < 0 ||
+                               !view_ok(a.sparse.indices.bufferView) || !view_ok(a.sparse.values.bufferView))))
+      return;
+  for (const tinygltf::Image& image : m.images)
+    if (!view_ok(image.bufferView)) return;
+  for (const tinygltf::BufferView& v : m.bufferViews)
+    if (v.buffer < 0 || std::size_t(v.buffer) >= m.buffers.size() ||
+        v.byteOffset + v.byteLength > m.buffers[std::size_t(v.buffer)].data.size())
+      return;
+
   std::vector<bool> accessor_used(m.accessors.size(), false), view_used(m.bufferViews.size(), false);
   auto use_accessor = [&](int a) {
     if (a >= 0 && std::size_t(a) < accessor_used.size()) accessor_used[std::size_t(a)] = true;
@@ -266,8 +297,7 @@ void drop_unreferenced_data(tinygltf::Model& m) {
   for (std::size_t v = 0; v < m.bufferViews.size(); ++v) {
     if (!view_used[v]) continue;
     tinygltf::BufferView view = m.bufferViews[v];
-    const std::vector<unsigned char>& from = m.buffers.at(std::size_t(view.buffer)).data;
-    if (view.byteOffset + view.byteLength > from.size()) return;  // checked on reading; never here
+    const std::vector<unsigned char>& from = m.buffers[std::size_t(view.buffer)].data;  // checked above
     while (packed.data.size() % 4) packed.data.push_back(0);
     const std::size_t offset = packed.data.size();
     packed.data.insert(packed.data.end(), from.begin() + std::ptrdiff_t(view.byteOffset),

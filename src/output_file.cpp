@@ -101,12 +101,14 @@ bool ScopedCommit::active() { return active_commit != nullptr; }
 void exit_unless_files_placed(int code, const char* message) {
   const std::unique_lock lock(placing_mutex);
   if (placing_began) return;
+  std::fflush(stdout);  // what was printed stays (std::_Exit flushes nothing)
   std::fputs(message, stderr);
   std::_Exit(code);
 }
 
 void exit_once_placing_done(int code, const char* message) {
   const std::unique_lock lock(placing_mutex);
+  std::fflush(stdout);
   std::fputs(message, stderr);
   std::_Exit(code);
 }

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <charconv>
+#include <cmath>
 #include <csetjmp>
 #include <cstdio>
 #include <cstring>
@@ -128,7 +129,7 @@ class PngImageReader final : public ImageReader {
     });
     if (!ok)
       fail(ErrorCode::input, name_, "is not an image kiln can read (" + s.reason() + "); give an EXR, PNG, TIFF or similar");
-    if (color == PNG_COLOR_TYPE_PALETTE) check_palette_indices(palette_entries);
+    if (color == PNG_COLOR_TYPE_PALETTE) palette_entries_ = std::max(1, palette_entries);
     channels_ = png_get_channels(s.png, s.info);
     depth_ = png_get_bit_depth(s.png, s.info);
     row_bytes_ = png_get_rowbytes(s.png, s.info);
@@ -140,14 +141,20 @@ class PngImageReader final : public ImageReader {
     // to hold its pixels even so is refused here, before a caller allocates for the size it declares
     // (a 614-byte file claiming 16384^2 16-bit pixels would cost 1 GB before its rows ran out). A side
     // beyond kMaxSideLimit, which every caller refuses by its size (--max-size), is left to that message.
+    // The stream inflates to the file's own rows (before libpng's expansions): a filter byte and
+    // ceil(width x channels x depth / 8) bytes each.
+    const int file_channels = color == PNG_COLOR_TYPE_GRAY_ALPHA ? 2
+                              : color == PNG_COLOR_TYPE_RGB      ? 3
+                              : color == PNG_COLOR_TYPE_RGB_ALPHA ? 4
+                                                                  : 1;
+    const double raw_bytes = double(height) * (1.0 + std::ceil(double(width) * file_channels * depth / 8.0));
     struct stat file_stat {};
     const bool sized = width <= png_uint_32(kMaxSideLimit) && height <= png_uint_32(kMaxSideLimit);
-    if (sized && fstat(fileno(s.file), &file_stat) == 0 &&
-        double(file_stat.st_size) * 1032.0 < double(row_bytes_) * double(height))
+    if (sized && fstat(fileno(s.file), &file_stat) == 0 && double(file_stat.st_size) * 1032.0 < raw_bytes)
       fail(ErrorCode::input, name_,
            "is truncated: its " + std::to_string(file_stat.st_size) + " bytes cannot hold " + std::to_string(width) +
-               "x" + std::to_string(height) + " pixels of " + std::to_string(row_bytes_ / std::max<png_size_t>(1, width)) +
-               " bytes (deflate expands at most 1032 times)");
+               "x" + std::to_string(height) + " pixels of " + std::to_string(file_channels * depth) +
+               " bits (deflate expands at most 1032 times)");
     header_.format = "png";
     header_.width = int(width);
     header_.height = int(height);
@@ -171,6 +178,11 @@ class PngImageReader final : public ImageReader {
     if (y0 < next_row_ || rows <= 0 || y0 + rows > header_.height || first < 0 || last > channels_ || first >= last)
       fail(ErrorCode::internal, name_, "PNG rows or channels out of order or range");
     PngReadStream& s = stream_;
+    // Once, at the first rows: after the callers' size checks (--max-size), before any value is used.
+    if (palette_entries_ > 0 && !palette_checked_) {
+      check_palette_indices(palette_entries_);
+      palette_checked_ = true;
+    }
     if (passes_ > 1 && image_.empty()) {
       // Interlaced: the passes fill the whole image, so it is decoded at once (after the size checks).
       image_.resize(row_bytes_ * std::size_t(header_.height));
@@ -242,6 +254,8 @@ class PngImageReader final : public ImageReader {
   std::string role_;
   PngReadStream stream_;
   int passes_ = 1;
+  int palette_entries_ = 0;  // a palette image's PLTE entries (0: no palette)
+  bool palette_checked_ = false;
   int channels_ = 0;
   int depth_ = 0;
   std::size_t row_bytes_ = 0;

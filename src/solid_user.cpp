@@ -12,9 +12,9 @@
 //      reaches other invocations, and any function the user declares without defining it is refused;
 //   3. in the bake's module, kiln's code calls no function of the user's but pattern() (an overload the
 //      user defines must not capture a call of kiln's);
-//   4. every index into an array, vector or matrix of the bake's module is clamped into bounds (SPIRV-Tools'
-//      graphics robust access pass): past a local array's end a read or write would reach the driver's
-//      stack (undefined in SPIR-V), now it reaches the last element.
+//   4. every access-chain index (arrays, matrices, vectors in variables) of the bake's module is clamped
+//      into bounds (SPIRV-Tools' graphics robust access pass): past a local array's end a read or write
+//      would reach the driver's stack (undefined in SPIR-V), now it reaches the last element.
 // Macros the user defines are #undef'd before either tail.
 #include <glslang/Public/ResourceLimits.h>
 #include <glslang/Public/ShaderLang.h>

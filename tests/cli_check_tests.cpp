@@ -147,6 +147,16 @@ TEST_F(Check, ASupersampledMapMeetsASupersampledTruth) {
   EXPECT_EQ(point.exit_code, kCheckFailed) << point.out;
   EXPECT_EQ(point_figures["samples"], 1);
   EXPECT_GT(point_figures["texels"]["p99_deg"].get<double>(), 3 * p99);
+  // Its texels in a file without kiln's attributes: one sample assumed, and the failure says what to pass.
+  const fs::path bare = *dir_ / "rock_bare.exr";
+  write_exr(bare, read_image(rock_n));
+  CommandResult bare_check = run_kiln({"check", "--mesh", rock.string(), "--normal-ts", bare.string(), "--height",
+                                       rock_h.string(), "--height-scale", "0.02", "--views", "0"});
+  EXPECT_EQ(bare_check.exit_code, kCheckFailed) << bare_check.out;
+  EXPECT_NE(bare_check.out.find("if it was baked with --samples N, pass --samples N"), std::string::npos) << bare_check.out;
+  bare_check = run_kiln({"check", "--mesh", rock.string(), "--normal-ts", bare.string(), "--height", rock_h.string(),
+                         "--height-scale", "0.02", "--views", "0", "--samples", "4"});
+  EXPECT_EQ(bare_check.exit_code, kOk) << bare_check.out;
   // The default filter on this height: the failure names the filter.
   r = run_kiln({"bake", "--force", "--mesh", rock.string(), "--height", rock_h.string(), "--height-scale", "0.02",
                 "--samples", "4", "--normal-ts", rock_n.string()});

@@ -38,6 +38,7 @@ struct RawPng {
   int palette_size = 0;           // palette images: entries (random colours)
   int palette_alpha = 0;          // palette images: tRNS entries
   bool indices_past_palette = false;  // palette images: libpng's writer lets indices >= palette_size through
+  bool flat = false;                  // every pixel 0 (else random)
   bool color_key = false;         // grey / RGB: a tRNS colour key
   std::vector<std::pair<std::string, std::string>> texts;  // tEXt
   std::vector<std::pair<std::string, std::string>> itexts; // iTXt
@@ -94,7 +95,7 @@ void write_raw_png(const fs::path& path, const RawPng& p, unsigned seed) {
   std::mt19937 rng(seed);
   const std::size_t row_bytes = (std::size_t(p.width) * png_channels(p.color) * p.depth + 7) / 8;
   std::vector<unsigned char> pixels(row_bytes * std::size_t(p.height));
-  for (unsigned char& b : pixels) b = static_cast<unsigned char>(rng());
+  for (unsigned char& b : pixels) b = p.flat ? 0 : static_cast<unsigned char>(rng());
   if (p.color == PNG_COLOR_TYPE_PALETTE && p.depth == 8)
     for (unsigned char& b : pixels) b = static_cast<unsigned char>(b % p.palette_size);
   std::vector<png_bytep> rows(std::size_t(p.height));
@@ -585,7 +586,23 @@ TEST(ImageRead, BrokenFilesGiveCleanErrors) {
     for (int k = 0; k < 4; ++k) bytes[std::size_t(29 + k)] = char((crc >> (24 - 8 * k)) & 0xff);
     std::ofstream(tmp / "big.png", std::ios::binary) << bytes;
     const std::string m = error_of([&] { load(tmp / "big.png"); });
-    EXPECT_TRUE(contains(m, "cannot hold 16384x16384 pixels of 2 bytes")) << m;
+    EXPECT_TRUE(contains(m, "cannot hold 16384x16384 pixels of 16 bits")) << m;
+  }
+  for (const int color : {PNG_COLOR_TYPE_GRAY, PNG_COLOR_TYPE_PALETTE}) {
+    // Flat 1-bit images compress to about their raw rows / 1000: the bound is on the file's own rows, not
+    // on what libpng expands them to (8 bits a grey pixel, 24 a palette one), so these read.
+    RawPng flat;
+    flat.width = 2048;
+    flat.height = 2048;
+    flat.depth = 1;
+    flat.color = color;
+    flat.palette_size = color == PNG_COLOR_TYPE_PALETTE ? 2 : 0;
+    flat.flat = true;
+    write_raw_png(tmp / "flat.png", flat, 1);
+    ASSERT_LT(std::filesystem::file_size(tmp / "flat.png") * 1032, 2048u * 2048u)  // 8 expanded bits a pixel
+        << "small enough that the expanded rows' bound would have refused it";
+    const auto in = kiln::open_png_image(tmp / "flat.png", "height map");  // no "is truncated"
+    EXPECT_EQ(in->header().width, 2048);
   }
 
   for (const bool interlaced : {false, true}) {  // 4-bit indices (random, up to 15) into a palette of 4

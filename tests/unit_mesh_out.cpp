@@ -97,6 +97,78 @@ TEST(MeshOut, CarriesNoDataNothingRefersTo) {
   EXPECT_GT(kept_bin, in_bin);
 }
 
+// The renumbering follows every reference: a morph target (re-gathered with the rewritten primitive), an
+// animation of the node's weights (its sampler's input and output accessors), and a mesh no node uses
+// (written as it was) whose POSITION is a sparse accessor, with no view of its own and its indices and
+// values in views. Each still reads the same data after the old is dropped, and the validator accepts
+// the file.
+TEST(MeshOut, DroppingOldDataKeepsMorphTargetsSparseAccessorsAndAnimations) {
+  TempDir dir;
+  GltfBuilder b = GltfBuilder::quad();
+  const int morph_in = b.add_accessor(b.add_view(std::vector<float>{0, 0, 0.5f, 0, 0, 0, 0, 0, 0.25f, 0, 0, 0}),
+                                      5126, 4, "VEC3");
+  b.json["accessors"][std::size_t(morph_in)]["min"] = {0, 0, 0};
+  b.json["accessors"][std::size_t(morph_in)]["max"] = {0, 0, 0.5};
+  b.primitive()["targets"] = {{{"POSITION", morph_in}}};
+  b.json["meshes"][0]["weights"] = {0.0};
+  const int times = b.add_accessor(b.add_view(std::vector<float>{0, 1}), 5126, 2, "SCALAR");
+  b.json["accessors"][std::size_t(times)]["min"] = {0.0};
+  b.json["accessors"][std::size_t(times)]["max"] = {1.0};
+  const int weights = b.add_accessor(b.add_view(std::vector<float>{0, 1}), 5126, 2, "SCALAR");
+  b.json["animations"] = {{{"samplers", {{{"input", times}, {"output", weights}}}},
+                           {"channels", {{{"sampler", 0}, {"target", {{"node", 0}, {"path", "weights"}}}}}}}};
+  const int sparse_indices = b.add_view(std::vector<std::uint16_t>{0, 2});  // increasing, as glTF requires
+  const int sparse_values = b.add_view(std::vector<float>{0, 0, 0.5f, 0, 0, 0.25f});
+  nlohmann::json sparse = {{"componentType", 5126}, {"count", 3}, {"type", "VEC3"}, {"min", {0, 0, 0}}, {"max", {0, 0, 0.5}}};
+  sparse["sparse"] = {{"count", 2},
+                      {"indices", {{"bufferView", sparse_indices}, {"componentType", 5123}}},
+                      {"values", {{"bufferView", sparse_values}}}};
+  b.json["accessors"].push_back(sparse);
+  b.json["meshes"].push_back({{"primitives", {{{"attributes", {{"POSITION", int(b.json["accessors"].size()) - 1}}}}}}});
+  b.write_glb(dir / "in.glb");
+  bake_mesh(dir / "in.glb", dir / "out.glb");
+
+  const auto [json, bin] = glb_parts(dir / "out.glb");
+  const std::string bytes = test::read_file(dir / "out.glb");
+  std::uint32_t json_length = 0;
+  std::memcpy(&json_length, bytes.data() + 12, 4);
+  const std::size_t bin_start = 20 + json_length + 8;
+  auto floats_of_view = [&](std::size_t view, std::size_t count) {
+    std::vector<float> out(count);
+    const auto& v = json["bufferViews"][view];
+    EXPECT_GE(v["byteLength"].get<std::size_t>(), count * 4);
+    std::memcpy(out.data(), bytes.data() + bin_start + v.value("byteOffset", std::size_t(0)), count * 4);
+    return out;
+  };
+  const auto& accessors = json["accessors"];
+  for (const auto& a : accessors) {
+    if (a.contains("bufferView")) {
+      EXPECT_LT(a["bufferView"].get<std::size_t>(), json["bufferViews"].size());
+    }
+  }
+  // The morph target, dense, in the new vertex order (old 0, 3, 2, 1: the corners' first appearances).
+  const auto& prim = json["meshes"][0]["primitives"][0];
+  ASSERT_EQ(prim["targets"].size(), 1u);
+  const auto& morph = accessors[prim["targets"][0]["POSITION"].get<std::size_t>()];
+  const std::vector<float> morph_values = floats_of_view(morph["bufferView"].get<std::size_t>(), 12);
+  EXPECT_EQ(morph_values[2], 0.5f);
+  EXPECT_EQ(morph_values[8], 0.25f);
+  // The animation's accessors.
+  const auto& sampler = json["animations"][0]["samplers"][0];
+  EXPECT_EQ(floats_of_view(accessors[sampler["input"].get<std::size_t>()]["bufferView"].get<std::size_t>(), 2),
+            (std::vector<float>{0, 1}));
+  EXPECT_EQ(accessors[sampler["output"].get<std::size_t>()]["count"], 2);
+  // The unused mesh's sparse accessor: its values through the renumbered view.
+  const auto& kept = accessors[json["meshes"][1]["primitives"][0]["attributes"]["POSITION"].get<std::size_t>()];
+  ASSERT_TRUE(kept.contains("sparse"));
+  EXPECT_FALSE(kept.contains("bufferView"));
+  const std::vector<float> values = floats_of_view(kept["sparse"]["values"]["bufferView"].get<std::size_t>(), 6);
+  EXPECT_EQ(values[2], 0.5f);
+  EXPECT_EQ(values[5], 0.25f);
+  std::string report;
+  EXPECT_EQ(validator_errors(dir / "out.glb", &report), 0) << report;
+}
+
 TEST(MeshOut, AddsTangentsKeepsCornerOrderAndValidates) {
   TempDir dir;
   GltfBuilder b = GltfBuilder::quad();
