@@ -221,22 +221,29 @@ class PngImageReader final : public ImageReader {
     if (!p.file) fail(ErrorCode::input, name_, "cannot be opened (" + std::string(std::strerror(errno)) + ")");
     p.png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &p, on_png_error, on_png_warning);
     if (!p.png) fail(ErrorCode::input, name_, "cannot be read: libpng could not start (out of memory?)");
-    std::vector<unsigned char> row;
-    int largest = 0;
-    const bool ok = guarded(p, [&] {
+    // No C++ object changes inside a guarded call but the bytes of `row` (libpng's longjmp): the row is
+    // sized between the two calls, and `largest` is read only when no longjmp happened.
+    int passes = 1;
+    const bool header_ok = guarded(p, [&] {
       p.info = png_create_info_struct(p.png);
       if (!p.info) png_error(p.png, "out of memory");
       png_set_read_fn(p.png, &p, on_png_read);
       png_read_info(p.png, p.info);
       png_set_packing(p.png);  // 1, 2 and 4-bit indices one to a byte
-      const int passes = png_set_interlace_handling(p.png);
+      passes = png_set_interlace_handling(p.png);
       png_read_update_info(p.png, p.info);
-      row.resize(png_get_rowbytes(p.png, p.info));
-      const png_uint_32 width = png_get_image_width(p.png, p.info), height = png_get_image_height(p.png, p.info);
+    });
+    if (!header_ok) fail(ErrorCode::input, name_, "is truncated or corrupt (" + p.reason() + "); re-export the " + role_);
+    std::vector<unsigned char> row(png_get_rowbytes(p.png, p.info));
+    const png_uint_32 width = std::min<png_uint_32>(png_get_image_width(p.png, p.info), png_uint_32(row.size()));
+    const png_uint_32 height = png_get_image_height(p.png, p.info);
+    unsigned char* const bytes = row.data();
+    int largest = 0;
+    const bool ok = guarded(p, [&] {
       for (int pass = 0; pass < passes; ++pass)
         for (png_uint_32 j = 0; j < height; ++j) {
-          png_read_row(p.png, row.data(), nullptr);
-          for (png_uint_32 i = 0; i < width && i < row.size(); ++i) largest = std::max(largest, int(row[i]));
+          png_read_row(p.png, bytes, nullptr);
+          for (png_uint_32 i = 0; i < width; ++i) largest = std::max(largest, int(bytes[i]));
         }
     });
     if (!ok) fail(ErrorCode::input, name_, "is truncated or corrupt (" + p.reason() + "); re-export the " + role_);
