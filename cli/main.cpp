@@ -38,6 +38,7 @@ constexpr int kExitInput = 3;
 constexpr int kExitDevice = 4;
 constexpr int kExitOutput = 5;
 constexpr int kExitRegression = 6;  // kiln bench --compare: a configuration got slower or less accurate
+constexpr int kExitTimeLimit = 124;  // --time-limit reached (as timeout(1) exits)
 constexpr int kExitCancelled = 130;
 
 int exit_code(kiln::ErrorCode code) {
@@ -63,6 +64,7 @@ int report_error(const kiln::Error& e) {
 // itself kCancelGraceMs later if the bake has not: outputs are unnamed files until they are put in place
 // (O_TMPFILE, src/output_file.h), so nothing is left behind, and it waits while files are being placed.
 std::atomic<bool> interrupted{false};
+std::atomic<bool> timed_out{false};  // the interruption is --time-limit's
 sem_t interrupt_wake;
 extern "C" void on_interrupt(int) {
   interrupted = true;
@@ -78,14 +80,38 @@ void start_cancel_watchdog(bool recipe = false) {
     while (sem_wait(&interrupt_wake) != 0) {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(kCancelGraceMs));
+    const int code = timed_out ? kExitTimeLimit : kExitCancelled;
+    const char* why = timed_out ? "error: --time-limit reached; " : "error: cancelled; ";
     if (recipe) {
-      kiln::exit_once_placing_done(kExitCancelled, "error: cancelled; stopped without waiting for the running "
-                                                   "bakes, which wrote nothing (the finished ones' files stay)\n");
+      const std::string m = std::string(why) + "stopped without waiting for the running bakes, which wrote nothing "
+                                               "(the finished ones' files stay)\n";
+      kiln::exit_once_placing_done(code, m.c_str());
     }
     // Returns once outputs are in place: the bake then ends by itself.
-    kiln::exit_unless_files_placed(kExitCancelled,
-                                   "error: cancelled; stopped without waiting for the running step, which wrote nothing\n");
+    const std::string m = std::string(why) + "stopped without waiting for the running step, which wrote nothing\n";
+    kiln::exit_unless_files_placed(code, m.c_str());
   }).detach();
+}
+
+// --time-limit: after `seconds`, the same as a SIGTERM (the bake stops at its next report, the watchdog
+// two seconds on), but exit code 124.
+void start_time_limit(double seconds) {
+  if (!(seconds > 0)) return;
+  std::thread([seconds] {
+    std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+    timed_out = true;
+    interrupted = true;
+    sem_post(&interrupt_wake);
+  }).detach();
+}
+
+// A cancelled bake's exit: 124 and its own line when --time-limit stopped it, else the error as usual.
+int cancelled_exit(const kiln::Error& e, double time_limit) {
+  if (e.code == kiln::ErrorCode::cancelled && timed_out) {
+    std::fprintf(stderr, "error: --time-limit %g s reached; stopped, nothing written\n", time_limit);
+    return kExitTimeLimit;
+  }
+  return report_error(e);
 }
 
 template <class E>
@@ -587,6 +613,13 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->group("Pipeline");
   bake->add_flag("--keep-going", recipe_command.keep_going, "Recipe: after a failed bake, bake the rest")->group("Pipeline");
+  double time_limit = 0.0;
+  bake->add_option("--time-limit", time_limit,
+                   "Seconds after which the bake (or the recipe) stops as if cancelled, nothing of the running work "
+                   "written, exit code 124 (a pattern that never ends fails a CI job instead of blocking it); 0: none")
+      ->check(CLI::Range(0.0, 1e9))
+      ->capture_default_str()
+      ->group("Pipeline");
   bake->add_flag("--force", force, "Bake even when every output's kiln:record matches its inputs and options")
       ->group("Pipeline");
   bake->add_option("--depfile", request.depfile_path, "Write a Make-style depfile of every file the bake read")
@@ -718,8 +751,9 @@ int main(int argc, char** argv) {
   }
   if (!recipe_command.recipe.empty()) {
     for (const CLI::Option* o : bake->get_options()) {
-      static const std::set<std::string> process = {"--recipe", "--jobs", "--keep-going", "--force", "--depfile",
-                                                    "--report", "--device", "--validate", "--quiet", "--help"};
+      static const std::set<std::string> process = {"--recipe", "--jobs",   "--keep-going", "--force",
+                                                    "--depfile", "--report", "--device",     "--validate",
+                                                    "--quiet",  "--help",   "--time-limit"};
       if (o->count() && !process.count(o->get_name()))
         return std::fprintf(stderr, "error: %s: with --recipe, bake options go into the recipe (docs/pipeline.md)\n",
                             o->get_name().c_str()),
@@ -736,8 +770,14 @@ int main(int argc, char** argv) {
     start_cancel_watchdog(true);
     std::signal(SIGINT, on_interrupt);
     std::signal(SIGTERM, on_interrupt);
+    start_time_limit(time_limit);
     recipe_command.keep_running = [] { return !interrupted.load(); };
-    return run_recipe_command(recipe_command, exit_code);
+    const int code = run_recipe_command(recipe_command, exit_code);
+    if (code == kExitCancelled && timed_out) {
+      std::fprintf(stderr, "error: --time-limit %g s reached\n", time_limit);
+      return kExitTimeLimit;
+    }
+    return code;
   }
   request.incremental = !force;
 
@@ -779,6 +819,7 @@ int main(int argc, char** argv) {
   start_cancel_watchdog();
   std::signal(SIGINT, on_interrupt);
   std::signal(SIGTERM, on_interrupt);
+  start_time_limit(time_limit);
   const bool show_progress = !quiet && isatty(STDERR_FILENO);
   kiln::ProgressFn progress = [&](std::string_view stage, double fraction) {
     if (show_progress) {
@@ -797,7 +838,7 @@ int main(int argc, char** argv) {
     // --report may be the very path that was refused (one of the inputs, another output).
     if (!report_path.empty() && report_path != "-" && result.error().code != kiln::ErrorCode::usage)
       (void)kiln::write_file_atomically(report_path, kiln::error_report_json(result.error(), request.command_line));
-    return report_error(result.error());
+    return cancelled_exit(result.error(), time_limit);
   }
   for (const std::string& m : result->validation_messages)
     std::fprintf(stderr, "warning: vulkan validation: %s\n", m.c_str());

@@ -614,6 +614,29 @@ TEST(Cli, TerminatedLongDispatchStopsWithinSeconds) {
   EXPECT_EQ(tmp.entries(), before);
 }
 
+// --time-limit stops the same never-ending dispatch by itself: exit 124 (timeout(1)'s), nothing written, within
+// the limit plus the watchdog's two seconds; a bake that finishes in time is not touched.
+TEST(Cli, TimeLimitStopsALongDispatch) {
+  TempDir tmp;
+  std::ofstream(tmp / "slow.glsl") << "float pattern(vec3 p) {\n  float s = 0.0;\n"
+                                      "  for (int i = 0; i < 20000; ++i) s += noise(p + vec3(float(i)));\n"
+                                      "  return s;\n}\n";
+  const auto before = tmp.entries();
+  const auto start = std::chrono::steady_clock::now();
+  CommandResult r = run_kiln({"bake", "--volume", (tmp / "v.exr").string(), "--volume-res", "256", "--pattern",
+                              (tmp / "slow.glsl").string(), "--time-limit", "1"});
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_EQ(r.exit_code, 124) << r.err;
+  EXPECT_NE(r.err.find("--time-limit reached"), std::string::npos) << r.err;
+  EXPECT_GT(took, 1.0);
+  EXPECT_LT(took, 15.0);  // 1 s + the 2 s grace, generous for ASan on a loaded machine
+  EXPECT_EQ(tmp.entries(), before);
+  r = run_kiln({"bake", "--height", "analytic:sines", "--size", "32", "--normal-ts", (tmp / "n.exr").string(),
+                "--time-limit", "600"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(tmp / "n.exr"));
+}
+
 // A recipe is cancelled as one bake is: a SIGTERM during its slow second bake (the pattern above) stops
 // the process within seconds, exit 130; the first bake's file is whole, the second's absent, and no bake
 // after it starts. (Before, a recipe installed no handler: SIGTERM killed it, exit 143.)
