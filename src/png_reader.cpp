@@ -67,6 +67,22 @@ void on_png_read(png_structp png, png_bytep data, png_size_t size) {
     png_error(png, std::ferror(s->file) ? "read error" : "unexpected end of file");
 }
 
+// Opens `name` for `s` and starts libpng on it; fails (ErrorCode::input) naming the file.
+void open_stream(PngReadStream& s, const std::string& name) {
+  s.file = std::fopen(name.c_str(), "rb");
+  if (!s.file) fail(ErrorCode::input, name, "cannot be opened (" + std::string(std::strerror(errno)) + ")");
+  s.png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &s, on_png_error, on_png_warning);
+  if (!s.png) fail(ErrorCode::input, name, "cannot be read: libpng could not start (out of memory?)");
+}
+
+// Reads the signature and the chunks before the image data; inside a guarded call (libpng's longjmp).
+void read_png_info(PngReadStream& s) {
+  s.info = png_create_info_struct(s.png);
+  if (!s.info) png_error(s.png, "out of memory");
+  png_set_read_fn(s.png, &s, on_png_read);
+  png_read_info(s.png, s.info);
+}
+
 template <class F>
 bool guarded(PngReadStream& s, F&& call) {
   if (setjmp(png_jmpbuf(s.png))) return false;
@@ -100,20 +116,14 @@ class PngImageReader final : public ImageReader {
  public:
   PngImageReader(const fs::path& path, std::string_view role) : name_(path.string()), role_(role) {
     PngReadStream& s = stream_;
-    s.file = std::fopen(name_.c_str(), "rb");
-    if (!s.file) fail(ErrorCode::input, name_, "cannot be opened (" + std::string(std::strerror(errno)) + ")");
-    s.png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &s, on_png_error, on_png_warning);
-    if (!s.png) fail(ErrorCode::input, name_, "cannot be read: libpng could not start (out of memory?)");
+    open_stream(s, name_);
     png_uint_32 width = 0, height = 0;
     int depth = 0, color = 0, interlace = 0;
     png_textp text = nullptr;
     int texts = 0;
     int palette_entries = 0;
     const bool ok = guarded(s, [&] {
-      s.info = png_create_info_struct(s.png);
-      if (!s.info) png_error(s.png, "out of memory");
-      png_set_read_fn(s.png, &s, on_png_read);
-      png_read_info(s.png, s.info);
+      read_png_info(s);
       png_get_IHDR(s.png, s.info, &width, &height, &depth, &color, &interlace, nullptr, nullptr);
       texts = png_get_text(s.png, s.info, &text, nullptr);
       // OpenImageIO 2.4's expansions (its png_pvt::read_info), so the channels match what it gave.
@@ -217,18 +227,12 @@ class PngImageReader final : public ImageReader {
   // it expands): a palette image's indices are read once more, unexpanded, and the largest checked.
   void check_palette_indices(int entries) {
     PngReadStream p;
-    p.file = std::fopen(name_.c_str(), "rb");
-    if (!p.file) fail(ErrorCode::input, name_, "cannot be opened (" + std::string(std::strerror(errno)) + ")");
-    p.png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &p, on_png_error, on_png_warning);
-    if (!p.png) fail(ErrorCode::input, name_, "cannot be read: libpng could not start (out of memory?)");
+    open_stream(p, name_);
     // No C++ object changes inside a guarded call but the bytes of `row` (libpng's longjmp): the row is
     // sized between the two calls, and `largest` is read only when no longjmp happened.
     int passes = 1;
     const bool header_ok = guarded(p, [&] {
-      p.info = png_create_info_struct(p.png);
-      if (!p.info) png_error(p.png, "out of memory");
-      png_set_read_fn(p.png, &p, on_png_read);
-      png_read_info(p.png, p.info);
+      read_png_info(p);
       png_set_packing(p.png);  // 1, 2 and 4-bit indices one to a byte
       passes = png_set_interlace_handling(p.png);
       png_read_update_info(p.png, p.info);

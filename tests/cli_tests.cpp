@@ -123,6 +123,22 @@ int wait_exit(pid_t pid) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
+// Sends SIGTERM to `pid` and waits for it at most 30 s: the seconds it took (its wait status in `status`),
+// or -1 when it was still running (then killed).
+double terminate_and_wait(pid_t pid, int& status) {
+  const auto sent = std::chrono::steady_clock::now();
+  kill(pid, SIGTERM);
+  while (waitpid(pid, &status, WNOHANG) == 0)
+    if (std::chrono::steady_clock::now() - sent < std::chrono::seconds(30)) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    } else {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      return -1;
+    }
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - sent).count();
+}
+
 // A string attribute of an image's header, as kiln reads it; empty when absent.
 std::string exr_text(const fs::path& path, const std::string& name) {
   const auto in = kiln::open_image(path, "test image");
@@ -598,17 +614,9 @@ TEST(Cli, TerminatedLongDispatchStopsWithinSeconds) {
                                 (tmp / "slow.glsl").string()});
   ASSERT_GT(pid, 0);
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));  // past the handlers' set-up, even under ASan
-  const auto sent = std::chrono::steady_clock::now();
-  kill(pid, SIGTERM);
   int status = 0;
-  while (waitpid(pid, &status, WNOHANG) == 0 && std::chrono::steady_clock::now() - sent < std::chrono::seconds(30))
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - sent).count();
-  if (waited >= 30) {
-    kill(pid, SIGKILL);
-    waitpid(pid, &status, 0);
-    FAIL() << "still running 30 s after SIGTERM";
-  }
+  const double waited = terminate_and_wait(pid, status);
+  if (waited < 0) FAIL() << "still running 30 s after SIGTERM";
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == kCancelled) << status;
   EXPECT_LT(waited, 10.0);  // the grace period is 2 s: generous for a loaded machine
   EXPECT_EQ(tmp.entries(), before);
@@ -656,17 +664,9 @@ TEST(Cli, TerminatedRecipeStopsWithinSecondsAndKeepsFinishedBakes) {
   for (int k = 0; k < 400 && !fs::exists(tmp / "quick.exr"); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   ASSERT_TRUE(fs::exists(tmp / "quick.exr"));
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-  const auto sent = std::chrono::steady_clock::now();
-  kill(pid, SIGTERM);
   int status = 0;
-  while (waitpid(pid, &status, WNOHANG) == 0 && std::chrono::steady_clock::now() - sent < std::chrono::seconds(30))
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - sent).count();
-  if (waited >= 30) {
-    kill(pid, SIGKILL);
-    waitpid(pid, &status, 0);
-    FAIL() << "still running 30 s after SIGTERM";
-  }
+  const double waited = terminate_and_wait(pid, status);
+  if (waited < 0) FAIL() << "still running 30 s after SIGTERM";
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == kCancelled) << status;
   EXPECT_LT(waited, 10.0);
   const auto after = tmp.entries();
