@@ -75,6 +75,8 @@ namespace {
 
 constexpr int kMaxSide = 32768;  // docs/conventions.md: --max-size is at most 32768
 constexpr int kMaxTile = 4096;
+// The longest tile list lavapipe's coverage walk may take (Rasterizer::gather).
+constexpr std::size_t kLavapipeWalkLimit = 16384;
 constexpr int kSlots = 2;
 // 512 Ki texels (24 MiB of frames) per raster band: large enough that per-band overhead is small,
 // small enough that two slots stay far below lavapipe's 2 GiB heap.
@@ -224,9 +226,22 @@ bool small_box(std::int64_t x_min, std::int64_t x_max, std::int64_t y_min, std::
   return rx < (std::int64_t(1) << 31) && ry < (std::int64_t(1) << 31) && 2 * rx * ry < (std::int64_t(1) << 31);
 }
 
+// The texels [first, last] along an axis with a sample point (FIRST + m STEP in 1/768 texel, m = S i + a:
+// compute/common/raster_setup.glsl) within [lo, hi], a snapped triangle's extent; first > last when no
+// sample lies there, and the triangle then covers none.
+std::pair<std::int64_t, std::int64_t> sampled_texels(std::int64_t lo, std::int64_t hi, int per_axis) {
+  const std::int64_t step = KILN_RASTER_SUBPIXELS / per_axis, first_sample = step / 2;
+  const std::int64_t m_lo = -floor_div(first_sample - lo, step);  // the first sample >= lo
+  const std::int64_t m_hi = floor_div(hi - first_sample, step);   // the last sample <= hi
+  if (m_lo > m_hi) return {1, 0};
+  return {floor_div(m_lo, per_axis), floor_div(m_hi, per_axis)};
+}
+
+int samples_per_axis(int samples) { return samples == 16 ? 4 : samples == 9 ? 3 : samples == 4 ? 2 : 1; }
+
 // Snaps triangle `index` (docs/conventions.md: corners to the nearest 1/768 texel, halves away from zero)
 // and derives its setup. Returns false when it covers no sample: outside the texture, or zero snapped
-// area.
+// area; `box` is empty (box[0] > box[2] or box[1] > box[3]) when its extent holds no sample point.
 // A finite UV triangle's corners snapped to 1/768 texel (docs/conventions.md: the nearest, halves away from
 // zero): `outside` when its box misses the texture (it covers no sample), `too_far` when it overlaps the
 // texture but corner `far` lies beyond the range kiln rasterizes exactly. Shared by the setup and by
@@ -302,11 +317,16 @@ bool setup_triangle(const RasterTriangle& t, std::size_t index, const FrameOptio
     y_min = std::min(y_min, corner[c][1]);
     y_max = std::max(y_max, corner[c][1]);
   }
-  // Samples of texel i lie strictly inside (768 i, 768 (i + 1)).
-  box[0] = std::int32_t(std::clamp<std::int64_t>(floor_div(x_min, KILN_RASTER_SUBPIXELS), 0, width - 1));
-  box[1] = std::int32_t(std::clamp<std::int64_t>(floor_div(y_min, KILN_RASTER_SUBPIXELS), 0, height - 1));
-  box[2] = std::int32_t(std::clamp<std::int64_t>(floor_div(x_max, KILN_RASTER_SUBPIXELS), 0, width - 1));
-  box[3] = std::int32_t(std::clamp<std::int64_t>(floor_div(y_max, KILN_RASTER_SUBPIXELS), 0, height - 1));
+  // The texels with a sample point inside the extent: a triangle smaller than the sample spacing (a dense
+  // mesh at a low --size) often has none, and then goes into no tile's list.
+  const int per_axis = samples_per_axis(o.samples);
+  const auto [tx0, tx1] = sampled_texels(x_min, x_max, per_axis);
+  const auto [ty0, ty1] = sampled_texels(y_min, y_max, per_axis);
+  box[0] = std::int32_t(std::clamp<std::int64_t>(tx0, 0, width - 1));
+  box[1] = std::int32_t(std::clamp<std::int64_t>(ty0, 0, height - 1));
+  box[2] = std::int32_t(std::clamp<std::int64_t>(tx1, 0, width - 1));
+  box[3] = std::int32_t(std::clamp<std::int64_t>(ty1, 0, height - 1));
+  if (tx0 > tx1 || ty0 > ty1 || tx0 > width - 1 || tx1 < 0 || ty0 > height - 1 || ty1 < 0) box = {1, 1, 0, 0};
   // Signed, so that the barycentrics E_k / 2A of an inside sample are >= 0 either way round.
   out.inverse_double_area = float(1.0 / double(double_area));
   if (small_box(x_min, x_max, y_min, y_max, tile)) out.flags |= KILN_RASTER_SMALL;
@@ -344,6 +364,7 @@ class Rasterizer {
       : context_(context), triangles_(triangles), o_(options), passes_(passes) {
     staged_ = wants_staging(context.device_info());
     texel_limit_ = context.device_info().max_texel_buffer_elements;
+    if (context.device_info().driver_name == "llvmpipe") walk_limit_ = kLavapipeWalkLimit;
   }
   ~Rasterizer() {
     vkDeviceWaitIdle(context_.device());
@@ -392,6 +413,7 @@ class Rasterizer {
   std::span<const ShadingPass> passes_;
   bool staged_ = false;
   std::uint64_t texel_limit_ = 0;
+  std::size_t walk_limit_ = 0;  // the longest list a tile may have (0: any)
   ComputePipeline coverage_{}, jfa_{}, pad_columns_{}, pad_rows_{};
   std::vector<ComputePipeline> shading_;
   bool fused_ = false;  // one shading pass that finds its owners itself: no coverage pass
@@ -448,7 +470,8 @@ void Rasterizer::bin() {
   pairs.reserve(triangles_.size() * 4);
   for (std::size_t i = 0; i < triangles_.size(); ++i) {
     if (!setup_triangle(triangles_[i], i, o_, setups_[i], boxes_[i])) continue;
-    if (!(setups_[i].flags & KILN_RASTER_SMALL)) all_small_ = false;
+    if (!(setups_[i].flags & KILN_RASTER_SMALL)) all_small_ = false;  // as uv_triangles_small predicts it
+    if (boxes_[i][0] > boxes_[i][2] || boxes_[i][1] > boxes_[i][3]) continue;  // no sample in its extent
     for_each_tile(i, [&](std::size_t bin) {
       ++bin_first_[bin + 1];
       pairs.emplace_back(std::int32_t(i), std::uint32_t(bin));
@@ -493,6 +516,17 @@ void Rasterizer::gather(RasterSlot& s, int band) {
       e.height = std::min({y1, by * T + T, H}) - e.y0;
       e.list_first = std::int32_t(lists_.size());
       e.list_count = std::int32_t(last - first);
+      // lavapipe (gallivm) ends every loop of a shader invocation once its loops have taken 65,535 turns
+      // in all, whatever their conditions: a longer walk would leave the tile's last triangles untried,
+      // silently. Far below that, so that the pass's other loops (a user pattern's) keep their turns.
+      if (walk_limit_ > 0 && last - first > walk_limit_)
+        fail(ErrorCode::device, "",
+             std::to_string(last - first) + " triangles overlap the samples of the " + std::to_string(e.width) + "x" +
+                 std::to_string(e.height) + " texel tile at (" + std::to_string(e.x0) + ", " + std::to_string(e.y0) +
+                 ") of the " + std::to_string(W) + "x" + std::to_string(H) + " atlas; on " +
+                 context_.device_info().name + " a tile takes at most " + std::to_string(walk_limit_) +
+                 " (lavapipe ends a shader's loops after 65,535 turns in all): bake at a larger --size, or on a "
+                 "GPU (--device)");
       const auto [sx0, sx1] = sample_span(e.x0, e.x0 + e.width);
       const auto [sy0, sy1] = sample_span(e.y0, e.y0 + e.height);
       e.full = covers_all(list_item(setups_[bin_triangles_[first]], 0), sx0, sx1, sy0, sy1) ? 1 : 0;

@@ -624,6 +624,45 @@ TEST_F(UvRaster, OneByOneTexture) {
   EXPECT_EQ(map.stats.covered_texels, 0u);
 }
 
+// A dense mesh at a low size: most of its triangles hold no sample point and go into no list (without
+// that cull, an 8x8 tile listed all 72k triangles, and lavapipe's loop limit left its last rows
+// uncovered); every texel is covered, as the reference says, at 1 and 4 samples.
+TEST_F(UvRaster, DenseMeshesAtLowSizesCoverEveryTexel) {
+  std::vector<RasterTriangle> dense;
+  add_grid(dense, wavy_surface(), 0, 0, 1, 1, 190, 190);  // 72,200 triangles
+  for (int samples : {1, 4}) {
+    FrameOptions o;
+    o.width = 8;
+    o.height = 8;
+    o.samples = samples;
+    o.padding = 0;
+    const FrameMap map = bake(dense, o);
+    EXPECT_EQ(map.stats.covered_texels, 64u) << samples << " samples";
+    expect_matches(map, ref::rasterize(dense, 8, 8, samples), 1e-4, "dense 8x8 samples " + std::to_string(samples));
+  }
+}
+
+// Triangles stacked on the same samples beyond what lavapipe's coverage walk may take in one tile
+// (its loop limit): a clear error naming the tile, not a silently uncovered one.
+TEST_F(UvRaster, TooManyTrianglesOnOneTileOnLavapipeIsAnError) {
+  if (context_->device_info().driver_name != "llvmpipe") GTEST_SKIP() << "a lavapipe limit";
+  const std::vector<RasterTriangle> stack(20000, triangle_on(wavy_surface(), {{-1, -1}, {3, -1}, {-1, 3}}));
+  FrameOptions o;
+  o.width = 8;
+  o.height = 8;
+  try {
+    bake_frames(*context_, stack, o);
+    FAIL() << "baked";
+  } catch (const Failure& f) {
+    EXPECT_EQ(f.error().code, ErrorCode::device);
+    EXPECT_NE(f.error().message.find("20000 triangles overlap the samples of the 8x8 texel tile at (0, 0)"),
+              std::string::npos)
+        << f.error().message;
+  }
+  const std::vector<RasterTriangle> fewer(stack.begin(), stack.begin() + 16000);  // within the limit
+  EXPECT_EQ(bake(fewer, o).stats.covered_texels, 64u);
+}
+
 TEST_F(UvRaster, DegenerateAndOutsideTrianglesCoverNothing) {
   const std::vector<RasterTriangle> none = {
       triangle_on(wavy_surface(), {{0.1, 0.1}, {0.5, 0.5}, {0.9, 0.9}}),    // collinear
