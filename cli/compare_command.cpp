@@ -13,6 +13,14 @@ std::string number(double v) {
   return text;
 }
 
+// A number >= 0 (inf allowed), said so in its error (CLI::NonNegativeNumber prints DBL_MAX in full).
+const CLI::Validator kNonNegative(
+    [](std::string& text) {
+      double v = 0.0;
+      return CLI::detail::lexical_cast(text, v) && v >= 0.0 ? std::string() : "expected a number >= 0, got " + text;
+    },
+    "NUMBER >= 0");
+
 }  // namespace
 
 CompareCommand::CompareCommand(CLI::App& app) {
@@ -26,11 +34,11 @@ CompareCommand::CompareCommand(CLI::App& app) {
                  "Normal maps: the angle in degrees between the decoded normals (each file decoded by its kiln:encoding "
                  "and kiln:normalY, else --encoding and --normal-y)");
   app_->add_option("--fail", r.fail, "A texel fails when its error is above this (value units; degrees with --angle)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(kNonNegative)
       ->capture_default_str()
       ->group("Thresholds");
   app_->add_option("--warn", r.warn, "A texel warns when its error is above this; at most --fail")
-      ->check(CLI::NonNegativeNumber)
+      ->check(kNonNegative)
       ->capture_default_str()
       ->group("Thresholds");
   app_->add_option("--fail-percent", r.fail_percent,
@@ -44,7 +52,7 @@ CompareCommand::CompareCommand(CLI::App& app) {
       ->capture_default_str()
       ->group("Thresholds");
   app_->add_option("--hard-fail", r.hard_fail, "Failure when any texel's error is above this, whatever --fail-percent")
-      ->check(CLI::NonNegativeNumber)
+      ->check(kNonNegative)
       ->default_str("inf")
       ->group("Thresholds");
   app_->add_option("--channels", r.channels,

@@ -16,12 +16,14 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <regex>
 #include <set>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "compare_command.h"
+#include "file_names.h"
 #include "kiln/kiln.h"
 #include "output_file.h"
 #include "normal_eval.h"
@@ -325,7 +327,7 @@ void add_analytic_command(CLI::App& app, AnalyticCommand& c) {
                                          "centres: float EXR or 16-bit PNG");
   std::vector<std::string> names;
   for (kiln::AnalyticField f : kiln::analytic_fields()) names.emplace_back(kiln::analytic_field_name(f));
-  c.app->add_option("name", c.name, "sines, sines-hf, bumps or ramp")->required()->check(CLI::IsMember(names));
+  c.app->add_option("FIELD", c.name, "sines, sines-hf, bumps or ramp")->required()->check(CLI::IsMember(names));
   c.app->add_option("--size", c.size_text, "N or WxH texels, each side 1..32768")->capture_default_str();
   c.app->add_option("-o,--output", c.request.output, "OUT.exr (float, channel Y) or OUT.png (16-bit)")->required();
   add_choice(c.app, "--compression", c.request.compression,
@@ -479,6 +481,77 @@ bool apply_solid_texts(const SolidTexts& texts, kiln::BakeRequest& request) {
 }
 
 }  // namespace
+
+// A warning for each option given that no output of this bake uses (a typo'd output option, a volume
+// given --samples), so that a command line does what it reads as. Not an error: one set of options is
+// often shared by several bakes of a build.
+void warn_unused_options(const CLI::App& bake, const kiln::BakeRequest& r) {
+  const bool ts = !r.normal_ts_path.empty();
+  const bool normals = ts || !r.normal_os_path.empty() || !r.normal_ws_path.empty();
+  const bool atlas = !r.solid_path.empty(), volume = !r.volume_path.empty(), frames = !r.frames_path.empty();
+  const bool mesh_out = !r.mesh_out_path.empty();
+  const bool texels = normals || atlas || frames;
+  const bool mesh = !r.mesh_path.empty() && (texels || mesh_out);
+  const bool solid = atlas || volume;
+  const std::string& pattern = r.solid.pattern;
+  const bool user = kiln::lower_extension(pattern) == ".glsl";
+  auto uses = [&](std::initializer_list<const char*> names) {
+    return user || std::find(names.begin(), names.end(), pattern) != names.end();
+  };
+  struct Rule {
+    const char* option;
+    bool used;
+    const char* applies;
+  };
+  const Rule rules[] = {
+      {"--height", normals, "normal maps (--normal-ts, --normal-os, --normal-ws)"},
+      {"--height-channel", normals, "normal maps"},
+      {"--invert-height", normals, "normal maps"},
+      {"--height-scale", normals, "normal maps"},
+      {"--filter", normals, "normal maps"},
+      {"--wrap", normals, "normal maps"},
+      {"--encoding", ts, "tangent-space normal maps (--normal-ts; object- and world-space ones are unorm)"},
+      {"--normal-y", ts, "tangent-space normal maps (--normal-ts)"},
+      {"--bitangent", ts, "tangent-space normal maps (--normal-ts)"},
+      {"--samples", texels, "normal maps, --solid and --frames"},
+      {"--padding", texels, "normal maps, --solid and --frames"},
+      {"--size", texels, "normal maps, --solid and --frames (a volume's is --volume-res)"},
+      {"--uv", mesh, "bakes on a --mesh"},
+      {"--node", mesh, "bakes on a --mesh"},
+      {"--tangents", mesh && (normals || frames || mesh_out), "normal maps, --frames and --mesh-out on a --mesh"},
+      {"--mesh", texels || mesh_out, "normal maps, --solid, --frames and --mesh-out (a --volume reads no mesh)"},
+      {"--volume-res", volume, "--volume"},
+      {"--bounds", volume, "--volume"},
+      {"--space", atlas, "--solid (a volume's points are its --bounds' world units)"},
+      {"--pattern", solid, "--solid and --volume"},
+      {"--frequency", solid, "--solid and --volume"},
+      {"--colors", solid, "--solid and --volume"},
+      {"--transform", solid, "--solid and --volume"},
+      {"--phase", solid && uses({"noise", "turbulence", "marble", "wood"}), "the noise, turbulence, marble, wood and user patterns"},
+      {"--octaves", solid && uses({"turbulence", "marble"}), "the turbulence, marble and user patterns"},
+      {"--abs", solid && uses({"turbulence", "marble"}), "the turbulence, marble and user patterns"},
+      {"--noise-frequency", solid && uses({"marble", "wood"}), "the marble, wood and user patterns"},
+      {"--amplitude", solid && uses({"marble", "wood"}), "the marble, wood and user patterns"},
+  };
+  for (const Rule& rule : rules)
+    if (!rule.used && bake.count(rule.option) > 0)
+      std::fprintf(stderr, "warning: %s has no effect on this bake: it applies to %s\n", rule.option, rule.applies);
+}
+
+// CLI11's message for a parse error, in kiln's words where CLI11's are its own jargon.
+std::string parse_error_text(std::string text) {
+  static const std::regex repeated(R"(^(\S+): At Most 1 required but received (\d+)$)");
+  if (std::smatch m; std::regex_match(text, m, repeated)) return m[1].str() + " is given " + m[2].str() + " times; give it once";
+  return text;
+}
+
+// " NAME" of the subcommand the command line names first (its --help lists the options), else "".
+std::string subcommand_named(const CLI::App& app, int argc, char** argv) {
+  for (int i = 1; i < argc; ++i)
+    for (const CLI::App* s : app.get_subcommands({}))
+      if (s->get_name() == argv[i]) return " " + s->get_name();
+  return "";
+}
 
 int main(int argc, char** argv) {
   kiln::skip_vulkan_drivers_without_devices();  // first: before any thread
@@ -678,8 +751,8 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForAllHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "error: %s\n", e.what());
-    std::fprintf(stderr, "       run `%s --help` for the options\n", argv[0]);
+    std::fprintf(stderr, "error: %s\n", parse_error_text(e.what()).c_str());
+    std::fprintf(stderr, "       run `kiln%s --help` for the options\n", subcommand_named(app, argc, argv).c_str());
     return kExitUsage;
   }
 
@@ -815,6 +888,7 @@ int main(int argc, char** argv) {
   }
   request.command_line = join_args(argc, argv);
   if (!apply_solid_texts(solid_texts, request)) return kExitUsage;
+  if (!quiet) warn_unused_options(*bake, request);
 
   start_cancel_watchdog();
   std::signal(SIGINT, on_interrupt);
@@ -834,9 +908,12 @@ int main(int argc, char** argv) {
   auto result = kiln::bake(request, progress);
   if (show_progress) std::fprintf(stderr, "\r\033[K");
   if (!result) {
-    // A failed bake still leaves an account for machines, but for a refused request (exit 2), whose
-    // --report may be the very path that was refused (one of the inputs, another output).
-    if (!report_path.empty() && report_path != "-" && result.error().code != kiln::ErrorCode::usage)
+    // A failed bake still leaves an account for machines: on stdout for `--report -`, in the file but for
+    // a refused request (exit 2), whose --report may be the very path that was refused (one of the
+    // inputs, another output).
+    if (report_path == "-")
+      std::printf("%s", kiln::error_report_json(result.error(), request.command_line).c_str());
+    else if (!report_path.empty() && result.error().code != kiln::ErrorCode::usage)
       (void)kiln::write_file_atomically(report_path, kiln::error_report_json(result.error(), request.command_line));
     return cancelled_exit(result.error(), time_limit);
   }
@@ -874,9 +951,14 @@ int main(int argc, char** argv) {
         std::printf("kiln: wrote %s (%dx%d %s %s %s, pattern %s, %.1f MiB) in %.2f s on %s", o.path.c_str(), o.width,
                     o.height, o.channels.c_str(), o.pixel_type.c_str(), o.compression.c_str(), o.pattern.c_str(),
                     double(o.bytes) / (1 << 20), result->seconds, result->device.name.c_str());
-        if (o.solid_error)
-          std::printf("; against the CPU reference: max %.3g, mean %.3g over %llu values", o.solid_error->max_abs,
-                      o.solid_error->mean_abs, static_cast<unsigned long long>(o.solid_error->count));
+        if (o.solid_error) {
+          const kiln::OutputReport::ValueError& e = *o.solid_error;
+          std::printf("; against the CPU reference: max %.3g, mean %.3g over %llu values", e.max_abs, e.mean_abs,
+                      static_cast<unsigned long long>(e.count));
+          if (e.stored != "float")  // the file's values differ from the device's
+            std::printf(" (as the file stores them, %s: max %.3g, mean %.3g)", e.stored.c_str(), e.file_max_abs,
+                        e.file_mean_abs);
+        }
         std::printf("\n");
         continue;
       }

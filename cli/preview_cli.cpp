@@ -2,6 +2,7 @@
 // exit codes (docs/cli.md).
 #include "preview_cli.h"
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <map>
@@ -172,7 +173,7 @@ std::shared_ptr<PreviewCommands> add_preview_commands(CLI::App& app) {
       ->check(CLI::Range(16, 4096))
       ->capture_default_str()
       ->group("Views");
-  c->check->add_option("--report", k.report, "Write the figures as JSON to this file")->group("Outputs");
+  c->check->add_option("--report", k.report, "Write the figures as JSON to this file, or - for stdout")->group("Outputs");
   c->check->add_option("--heatmap", k.heatmap, "Write the per-texel angle as a picture (.png or .exr): black 0, "
                                                "white at 2 x --max-p99-deg, dark blue not measured")
       ->group("Outputs");
@@ -206,8 +207,11 @@ int run_preview(PreviewCommands& c) {
     }
     r.gltf_camera = n;
   } else if (!c.camera.empty()) {
-    if (!parse_triple(c.camera, v) || !(v[2] >= 0)) {
-      std::fprintf(stderr, "error: --camera %s: expected yaw,pitch,distance with distance >= 0, e.g. 30,20,0\n",
+    if (!parse_triple(c.camera, v) || !(v[2] >= 0) || !std::isfinite(v[0]) || !std::isfinite(v[2]) ||
+        !(std::fabs(v[1]) <= 89.0)) {
+      std::fprintf(stderr,
+                   "error: --camera %s: expected yaw,pitch,distance with pitch within [-89, 89] and distance >= 0, "
+                   "e.g. 30,20,0\n",
                    c.camera.c_str());
       return kExitUsage;
     }

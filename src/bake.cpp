@@ -148,7 +148,9 @@ void validate_size_and_samples(const BakeRequest& r) {
   const bool size_given = r.output_width != 0 || r.output_height != 0;
   if (size_given && (r.output_width < 1 || r.output_height < 1 || r.output_width > kMaxSideLimit ||
                      r.output_height > kMaxSideLimit))
-    fail(ErrorCode::usage, "", "--size must be WxH with each side within [1, " + std::to_string(kMaxSideLimit) + "]");
+    fail(ErrorCode::usage, "",
+         "--size " + std::to_string(r.output_width) + "x" + std::to_string(r.output_height) +
+             ": each side must be within [1, " + std::to_string(kMaxSideLimit) + "]");
 }
 
 void validate_request(const BakeRequest& r) {
@@ -227,6 +229,34 @@ nlohmann::json options_json(const BakeRequest& r, int out_w, int out_h, std::str
         {"normal_os", !r.normal_os_path.empty()},
         {"normal_ws", !r.normal_ws_path.empty()}}},
   };
+}
+
+// What shaped a solid texture (--solid, --volume), for the report's options.
+nlohmann::json solid_options_json(const BakeRequest& r, const ResolvedSolid& solid) {
+  const SolidOptions& o = solid.options;
+  nlohmann::json j = {
+      {"pattern", solid.pattern_name},
+      {"frequency", o.frequency},
+      {"noise_frequency", o.noise_frequency},
+      {"phase", o.phase},
+      {"amplitude", o.amplitude},
+      {"octaves", o.octaves},
+      {"abs", o.absolute},
+      {"colors", solid.colors_name.empty() ? "none" : solid.colors_name},
+      {"transform", o.transform},
+      {"format", to_string(r.format)},
+      {"compression", to_string(r.compression)},
+      {"zip_level", r.zip_level},
+  };
+  if (!r.solid_path.empty())
+    j["atlas"] = {{"space", to_string(o.space)},
+                  {"size", {r.output_width ? r.output_width : 1024, r.output_height ? r.output_height : 1024}},
+                  {"samples", r.samples},
+                  {"padding", r.padding},
+                  {"uv_set", r.uv_set}};
+  if (!r.volume_path.empty())
+    j["volume"] = {{"resolution", r.volume_resolution}, {"bounds", r.volume_bounds}};
+  return j;
 }
 
 ExrAttribute text(std::string name, std::string value) {
@@ -809,6 +839,12 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
   if (context) {  // this bake's own device (a shared one's pipelines are the recipe's to report)
     result.pipelines_created += context->pipelines_created();
     result.pipeline_seconds += context->pipeline_seconds();
+  }
+  if (solid) {  // the solid texture's options, beside any normal map's
+    nlohmann::json options =
+        result.options_json.empty() ? nlohmann::json::object() : nlohmann::json::parse(result.options_json);
+    options["solid"] = solid_options_json(request, *solid);
+    result.options_json = options.dump();
   }
   for (OutputReport& o : result.outputs) o.record = record.written_record(o.path);
   for (const fs::path& f : record.files()) result.files_read.push_back(f.string());

@@ -122,9 +122,6 @@ CheckResult run(const CheckRequest& r) {
   CheckResult result;
   ImageHeader header;
   NormalImage normal = read_normal_image(r.normal_path, header);
-  const std::string kiln_map = attribute_text(header, "kiln:map");
-  if (!kiln_map.empty() && kiln_map != "normal")
-    fail(ErrorCode::input, r.normal_path.string(), "is a kiln " + kiln_map + " file (kiln:map), not a normal map");
   result.map = r.normal_path.string();
   result.width = normal.width;
   result.map_height = normal.height;
@@ -251,6 +248,14 @@ CheckResult run(const CheckRequest& r) {
     std::snprintf(text, sizeof text, "p99 %.3f deg > %.3f (--max-p99-deg)", e.p99_deg, r.max_p99_deg);
     result.failures.push_back(text);
   }
+  // A map baked on the unit quad, or for a mesh of another name, fails against this mesh for that reason.
+  if (const std::string inputs = attribute_text(header, "kiln:inputs"); !result.failures.empty() && !inputs.empty()) {
+    const std::string mesh_name = r.mesh_path.filename().string();
+    if (inputs.find("mesh=") == std::string::npos)
+      result.failures.push_back("the map was baked on the unit quad (its kiln:inputs names no mesh), not on " + mesh_name);
+    else if (inputs.rfind("mesh=" + mesh_name + " ", 0) != 0)
+      result.failures.push_back("the map was baked for another mesh (kiln:inputs \"" + inputs + "\"), not " + mesh_name);
+  }
   // A low-order filter on rough heights differs from the truth's stencil by more than the thresholds:
   // say so, since the map is then what its bake asked for (its report's discretization figure).
   const std::string filter = attribute_text(header, "kiln:filter");
@@ -310,7 +315,7 @@ std::string check_json(const CheckResult& r) {
         {"degenerate", r.texels.degenerate},
         {"seconds", r.texels.seconds}}},
       {"views", views},
-      {"views_mean_abs", r.views_mean_abs},
+      {"views_mean_abs", r.views.empty() ? nlohmann::json(nullptr) : nlohmann::json(r.views_mean_abs)},  // null: no view
       {"views_seconds", r.views_seconds},
       {"thresholds", {{"max_mean_deg", r.max_mean_deg}, {"max_p99_deg", r.max_p99_deg}, {"max_view_diff", r.max_view_diff}}},
       {"pass", r.pass},

@@ -460,7 +460,9 @@ void ExrWriter::write_core_rows(int y0, int rows, const char* data, std::size_t 
   }
 }
 
-std::uint64_t ExrWriter::finish() {
+std::uint64_t ExrWriter::finish() { return finish({}); }
+
+std::uint64_t ExrWriter::finish(const std::function<void(const std::filesystem::path&)>& before_placing) {
   State& s = *state_;
   if (s.next_row != s.layout.height)
     fail(ErrorCode::internal, s.file.destination().string(), "EXR finished before all rows were written");
@@ -472,6 +474,7 @@ std::uint64_t ExrWriter::finish() {
     if (s.sink.failure) throw Failure(*s.sink.failure);
     if (r != EXR_ERR_SUCCESS)
       fail(ErrorCode::output, s.file.destination().string(), core_text(s.sink, r, "finishing the EXR failed"));
+    if (before_placing) before_placing(s.file.readable_path());
     s.file.commit();
     return s.file.size();
   }
@@ -483,6 +486,7 @@ std::uint64_t ExrWriter::finish() {
   } catch (const std::exception& e) {
     fail(ErrorCode::output, s.file.destination().string(), std::string("finishing the EXR failed: ") + e.what());
   }
+  if (before_placing) before_placing(s.file.readable_path());
   s.file.commit();
   return s.file.size();
 }

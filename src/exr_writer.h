@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <string>
 #include <utility>
@@ -52,6 +53,9 @@ class ExrWriter {
 
   // Closes the file and makes it visible; returns its size in bytes.
   std::uint64_t finish();
+  // As finish(), calling `before_placing` with a path that reads the complete file before it is placed
+  // (a throw from it discards the file).
+  std::uint64_t finish(const std::function<void(const std::filesystem::path&)>& before_placing);
 
  private:
   struct State;

@@ -44,7 +44,11 @@ LoadedModule load_module() {
     std::error_code ec;
     if (!fs::exists(candidate, ec)) continue;
     // RTLD_LOCAL: OpenImageIO's symbols stay out of kiln's namespace; the handle is never closed.
-    void* handle = ::dlopen(candidate.c_str(), RTLD_NOW | RTLD_LOCAL);
+    // RTLD_LAZY: functions are bound at their first call, not all at the load: OpenImageIO's dependency
+    // tree has ~180k relocations, and binding every function up front took ~0.35 s of a 0.7 s
+    // `kiln --version` (0.3 s with lazy binding). The module is built with kiln against the same
+    // packages, and its interface version is checked below, so a missing function is not expected.
+    void* handle = ::dlopen(candidate.c_str(), RTLD_LAZY | RTLD_LOCAL);
     if (!handle) {
       const char* why = ::dlerror();
       m.info.path = candidate.string();

@@ -452,6 +452,9 @@ NormalImage read_normal_image(const fs::path& path, ImageHeader& header_out) {
   const ImageHeader& spec = in->header();
   header_out = spec;
   const int nchannels = int(spec.channels.size());
+  // A kiln file of another kind (a solid texture, frames) is named as what it is.
+  if (const ImageAttribute* map = spec.find("kiln:map", ImageAttribute::Kind::string); map && map->text != "normal")
+    fail(ErrorCode::input, name, "is a kiln " + map->text + " file (kiln:map), not a normal map");
   if (spec.width <= 0 || spec.height <= 0 || spec.depth > 1)
     fail(ErrorCode::input, name, "has zero size; give a normal map of at least 1x1 texels");
   if (spec.width > 32768 || spec.height > 32768)
@@ -612,7 +615,8 @@ NormalEvalResult run_evaluation(const NormalEvalRequest& r) {
 std::uint64_t write_analytic(const AnalyticImageRequest& r) {
   const std::string name = r.output.string();
   if (r.width < 1 || r.height < 1 || r.width > 32768 || r.height > 32768)
-    fail(ErrorCode::usage, "", "--size must be N or WxH with each side within [1, 32768]");
+    fail(ErrorCode::usage, "",
+         "--size " + std::to_string(r.width) + "x" + std::to_string(r.height) + ": each side must be within [1, 32768]");
   const std::string extension = lower_extension(r.output);
   if (extension != ".exr" && extension != ".png")
     fail(ErrorCode::usage, name, "analytic heights are written as .exr (float) or .png (16-bit); choose one");

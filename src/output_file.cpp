@@ -184,6 +184,11 @@ void OutputFile::write_at(std::uint64_t offset, const void* data, std::size_t si
   }
 }
 
+std::filesystem::path OutputFile::readable_path() const {
+  if (!named_temporary_.empty()) return named_temporary_;
+  return "/proc/self/fd/" + std::to_string(fd_);
+}
+
 void OutputFile::commit() {
   if (active_commit) {  // placed when the scope commits; until then the data keeps no name
     active_commit->finished_.push_back({fd_, named_temporary_, destination_});

@@ -26,6 +26,9 @@ class OutputFile {
   void commit();
 
   const std::filesystem::path& destination() const { return destination_; }
+  // A path that opens the data written so far (/proc/self/fd/N of the unnamed file, or the named
+  // temporary); valid until commit().
+  std::filesystem::path readable_path() const;
   std::uint64_t size() const { return size_; }
 
  private:

@@ -543,7 +543,9 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
   if (!input.scene || !input.frames || input.frames->size() != input.scene->primitives.size())
     fail(ErrorCode::internal, "", "render_preview: a scene with one PrimitiveFrames per primitive expected");
   if (view.width < 1 || view.height < 1 || view.width > 8192 || view.height > 8192)
-    fail(ErrorCode::usage, "", "--size must be WxH with each side within [1, 8192]");
+    fail(ErrorCode::usage, "",
+         "--size " + std::to_string(view.width) + "x" + std::to_string(view.height) +
+             ": each side must be within [1, 8192]");
   const bool displaced = mode == PreviewMode::displaced;
   if (displaced && !input.height) fail(ErrorCode::usage, "", "--mode displaced needs a height map; pass --height FILE");
   if (!displaced && !input.normal_map)

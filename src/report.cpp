@@ -85,7 +85,10 @@ std::string report_json(const BakeResult& r) {
         out["error"] = {{"against", "kiln's double-precision CPU evaluation"},
                         {"max_abs", o.solid_error->max_abs},
                         {"mean_abs", o.solid_error->mean_abs},
-                        {"values", o.solid_error->count}};
+                        {"values", o.solid_error->count},
+                        {"stored", o.solid_error->stored},
+                        {"file_max_abs", o.solid_error->file_max_abs},
+                        {"file_mean_abs", o.solid_error->file_mean_abs}};
       j["outputs"].push_back(out);
       continue;
     }

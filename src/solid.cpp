@@ -17,7 +17,10 @@
 #include <numbers>
 #include <sstream>
 
+#include <Imath/half.h>
+
 #include "exr_writer.h"
+#include "image_read.h"
 #include "failure.h"
 #include "half_bits.h"
 #include "hash.h"
@@ -142,7 +145,14 @@ int pattern_id(const std::string& name) {
 }
 
 bool ends_with_glsl(const std::string& s) {
-  return s.size() > 5 && s.compare(s.size() - 5, 5, ".glsl") == 0;
+  const std::filesystem::path p(s);
+  return lower_extension(p) == ".glsl" && p.stem() != "";
+}
+
+// The text without the UTF-8 byte order mark some editors put at its start.
+std::string without_bom(std::string text) {
+  if (text.starts_with("\xEF\xBB\xBF")) text.erase(0, 3);
+  return text;
 }
 
 std::string read_text_file(const std::filesystem::path& path, std::size_t max_bytes) {
@@ -210,6 +220,62 @@ OutputReport::ValueError ValueErrorAccumulator::figure() const {
   f.mean_abs = count ? sum_abs / double(count) : 0.0;
   f.count = count;
   return f;
+}
+
+bool lossy_compression(Compression compression, PixelFormat format) {
+  switch (compression) {
+    case Compression::b44:
+    case Compression::b44a:
+    case Compression::dwaa:
+    case Compression::dwab:
+      return true;
+    case Compression::pxr24:  // keeps 24 of a float's 32 bits, a half's 16
+      return format == PixelFormat::float32;
+    default:
+      return false;
+  }
+}
+
+OutputReport::ValueError solid_error_figure(std::vector<SolidCheck> checks, std::size_t channels, PixelFormat format,
+                                            Compression compression, const std::filesystem::path* written) {
+  ValueErrorAccumulator device, file;
+  for (const SolidCheck& c : checks)
+    for (std::size_t k = 0; k < channels; ++k) device.add(c.device[k], c.cpu[k]);
+  OutputReport::ValueError e = device.figure();
+  e.stored = std::string(to_string(format));
+  if (!written) {  // the file holds the device's floats, or their halves (rounded to nearest even)
+    for (const SolidCheck& c : checks)
+      for (std::size_t k = 0; k < channels; ++k) {
+        const float v = format == PixelFormat::half ? float(Imath::half(c.device[k])) : c.device[k];
+        file.add(v, c.cpu[k]);
+      }
+  } else {  // read back, in bands of rows in increasing order
+    e.stored += ", " + std::string(to_string(compression)) + " (read back)";
+    std::sort(checks.begin(), checks.end(), [](const SolidCheck& a, const SolidCheck& b) { return a.texel < b.texel; });
+    const std::unique_ptr<ImageReader> image = open_exr_image(*written, "solid texture");
+    const ImageHeader& h = image->header();
+    if (h.channels.size() != channels || h.width < 1)
+      fail(ErrorCode::internal, written->string(), "the written file reads back with other channels");
+    const std::uint64_t width = std::uint64_t(h.width);
+    constexpr int kBand = 64;
+    std::vector<float> rows;
+    int band_y0 = -1;
+    for (const SolidCheck& c : checks) {
+      const int y = int(c.texel / width);
+      if (band_y0 < 0 || y >= band_y0 + kBand) {
+        band_y0 = y;
+        const int count = std::min(kBand, h.height - y);
+        rows.resize(std::size_t(count) * std::size_t(width) * channels);
+        image->read_rows(y, count, 0, int(channels), rows.data());
+      }
+      const float* t = &rows[(std::uint64_t(y - band_y0) * width + c.texel % width) * channels];
+      for (std::size_t k = 0; k < channels; ++k) file.add(t[k], c.cpu[k]);
+    }
+  }
+  const OutputReport::ValueError f = file.figure();
+  e.file_max_abs = f.max_abs;
+  e.file_mean_abs = f.mean_abs;
+  return e;
 }
 
 std::vector<ColorEntry> builtin_color_table(const std::string& name) {
@@ -280,17 +346,33 @@ ResolvedSolid resolve_solid(const SolidOptions& o, std::span<const SolidTarget> 
     if (!finite_within(v, 1e12)) fail(ErrorCode::usage, "", "--phase must be three finite numbers within [-1e12, 1e12]");
   for (double v : o.transform)
     if (!finite_within(v, 1e12)) fail(ErrorCode::usage, "", "--transform must hold finite numbers within [-1e12, 1e12]");
+  // An affine transform: a last row other than 0,0,0,1 would be ignored (p' = M (p, 1) keeps x y z), and is
+  // most often a column-major matrix (glTF's, many tools' order) given as it is stored.
+  if (o.transform[12] != 0.0 || o.transform[13] != 0.0 || o.transform[14] != 0.0 || o.transform[15] != 1.0) {
+    std::string row;
+    for (std::size_t i = 12; i < 16; ++i) row += (i > 12 ? "," : "") + number_text(o.transform[i]);
+    fail(ErrorCode::usage, "",
+         "--transform's last row is " + row +
+             "; its 16 numbers are read row by row and the last row must be 0,0,0,1 (an affine transform). A "
+             "column-major matrix, as glTF stores one, has its translation there: give its transpose");
+  }
   if (o.octaves < 1 || o.octaves > 16) fail(ErrorCode::usage, "", "--octaves must be within [1, 16]");
 
   s.pattern_id = pattern_id(o.pattern);
   if (s.pattern_id < 0) {
-    if (!ends_with_glsl(o.pattern))
+    if (!ends_with_glsl(o.pattern)) {
+      std::error_code ec;
+      if (std::filesystem::is_regular_file(o.pattern, ec))
+        fail(ErrorCode::usage, o.pattern,
+             "is not a built-in pattern, and a user pattern's file name ends in .glsl (kiln compiles it as GLSL); "
+             "rename it");
       fail(ErrorCode::usage, "",
            "unknown pattern '" + o.pattern +
                "'; the built-in patterns are noise, turbulence, marble, wood, stripes, rings, ramp, or give a FILE.glsl");
+    }
     s.pattern_id = KILN_PATTERN_USER;
     s.user.name = o.pattern;
-    const std::string source = read_text_file(o.pattern, 1 << 20);
+    const std::string source = without_bom(read_text_file(o.pattern, 1 << 20));
     if (const std::string why = check_user_pattern(o.pattern, source); !why.empty()) fail(ErrorCode::input, "", why);
     for (SolidTarget t : targets) {
       UserPatternCode code = compile_user_pattern(o.pattern, source, t);
@@ -306,7 +388,13 @@ ResolvedSolid resolve_solid(const SolidOptions& o, std::span<const SolidTarget> 
     s.colors = builtin_color_table(o.colors);
     s.colors_name = o.colors;
     if (s.colors.empty()) {
-      s.colors = parse_color_table(read_text_file(o.colors, 1 << 20), o.colors, s.table_alpha);
+      std::error_code ec;
+      if (!std::filesystem::exists(o.colors, ec))
+        fail(ErrorCode::usage, "",
+             "--colors " + o.colors +
+                 ": neither a built-in colour table (grey, marble, wood: lower case) nor a file; give one of "
+                 "those or a table FILE (docs/conventions.md, \"Colour tables\")");
+      s.colors = parse_color_table(without_bom(read_text_file(o.colors, 1 << 20)), o.colors, s.table_alpha);
       s.colors_name = std::filesystem::path(o.colors).filename().string();
     }
     if (s.user.rgba) fail(ErrorCode::usage, "", "--colors: the pattern " + o.pattern + " gives colours itself (vec4)");
@@ -526,8 +614,14 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
         const int i = int(v % std::uint64_t(nx)), j = int(v / std::uint64_t(nx) % std::uint64_t(ny));
         const int k = int(v / (std::uint64_t(nx) * std::uint64_t(ny)));
         const glm::dvec3 p(voxel_centre(b[0], b[3], nx, i), voxel_centre(b[1], b[4], ny, j), voxel_centre(b[2], b[5], nz, k));
-        const std::array<double, 4> cpu = solid_value_cpu(solid, glm::dvec3(m * glm::dvec4(p, 1.0)));
-        for (std::size_t c = 0; c < channels; ++c) error.add(voxels[(v - first) * channels + c], cpu[c]);
+        SolidCheck check;
+        check.texel = v;
+        check.cpu = solid_value_cpu(solid, glm::dvec3(m * glm::dvec4(p, 1.0)));
+        for (std::size_t c = 0; c < channels; ++c) {
+          check.device[c] = voxels[(v - first) * channels + c];
+          error.add(check.device[c], check.cpu[c]);
+        }
+        stats.checks.push_back(check);
       }
     }
     sink(s.z0, s.slices, voxels);
@@ -657,7 +751,8 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
       const std::size_t channels = std::size_t(solid.channels);  // the record holds only these (t[7]...)
       std::array<float, 4> value{};
       std::copy_n(t + 7, channels, value.begin());
-      result.checks.push_back({{double(t[0]) + double(t[4]), double(t[1]) + double(t[5]), double(t[2]) + double(t[6])}, value});
+      result.checks.push_back(
+          {{double(t[0]) + double(t[4]), double(t[1]) + double(t[5]), double(t[2]) + double(t[6])}, value, x, span.y});
     }
   };
 
@@ -682,14 +777,18 @@ int solid_check_stride(int width, int height) {
   return int(E * step);
 }
 
+std::vector<SolidCheck> solid_atlas_checks(const ResolvedSolid& solid, const SolidAtlasResult& atlas, int width) {
+  std::vector<SolidCheck> checks;
+  checks.reserve(atlas.checks.size());
+  for (const SolidCheckPoint& c : atlas.checks)
+    checks.push_back({std::uint64_t(c.y) * std::uint64_t(width) + std::uint64_t(c.x), c.value, solid_value_cpu(solid, c.point)});
+  return checks;
+}
+
 std::optional<OutputReport::ValueError> solid_atlas_error(const ResolvedSolid& solid, const SolidAtlasResult& atlas) {
   if (!atlas.checked) return std::nullopt;
-  ValueErrorAccumulator error;
-  for (const SolidCheckPoint& c : atlas.checks) {
-    const std::array<double, 4> cpu = solid_value_cpu(solid, c.point);
-    for (std::size_t k = 0; k < std::size_t(solid.channels); ++k) error.add(c.value[k], cpu[k]);
-  }
-  return error.figure();
+  return solid_error_figure(solid_atlas_checks(solid, atlas, 1), std::size_t(solid.channels), PixelFormat::float32,
+                            Compression::none, nullptr);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -872,13 +971,19 @@ SolidOutcome write_solid_volume(VulkanContext& context, const BakeRequest& reque
     write_seconds += seconds_since(t);
   });
   const Clock::time_point t = Clock::now();
-  const std::uint64_t file_bytes = writer.finish();
+  // The error of the values as the file stores them: a lossy codec's read back before the file is placed.
+  std::optional<OutputReport::ValueError> error;
+  const std::uint64_t file_bytes = writer.finish([&](const std::filesystem::path& written) {
+    if (solid.pattern_id == KILN_PATTERN_USER) return;
+    const bool lossy = lossy_compression(request.compression, request.format);
+    error = solid_error_figure(stats.checks, channels, request.format, request.compression, lossy ? &written : nullptr);
+  });
   write_seconds += seconds_since(t);
   outcome.bake_seconds = seconds_since(start) - write_seconds;
   outcome.write_seconds = write_seconds;
   outcome.device_seconds = stats.device_seconds;
   outcome.output = solid_report("volume", request.volume_path, nx, ny * nz, solid, request, file_bytes);
-  if (solid.pattern_id != KILN_PATTERN_USER) outcome.output.solid_error = stats.error;
+  outcome.output.solid_error = error;
   outcome.detail = std::to_string(nx) + "x" + std::to_string(ny) + "x" + std::to_string(nz) + " voxels in " +
                    std::to_string(stats.chunks) + " chunk(s) of whole slices" +
                    (stats.columns ? ", columns of " + std::to_string(KILN_SOLID_COLUMN) + " voxels along z" : "") +
@@ -940,8 +1045,8 @@ SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& reques
   // rows converted first).
   // The CPU check on the other core while this one writes (std::async's future waits in its
   // destructor, should the writer throw).
-  std::future<std::optional<OutputReport::ValueError>> error =
-      std::async(std::launch::async, [&solid, &result] { return solid_atlas_error(solid, result); });
+  std::future<std::vector<SolidCheck>> checks = std::async(
+      std::launch::async, [&solid, &result, width = job.width] { return solid_atlas_checks(solid, result, width); });
   const std::size_t width = std::size_t(job.width);
   check_unbounded_values(request, solid, request.solid_path, result.map.texels.data() + KILN_SOLID_VALUE_CHANNEL,
                          width * std::size_t(job.height), std::size_t(result.map.floats_per_texel), [&](std::size_t k) {
@@ -951,10 +1056,17 @@ SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& reques
   const std::size_t texel = std::size_t(result.map.floats_per_texel) * sizeof(float);
   writer.write_float_rows(0, job.height, result.map.texels.data() + KILN_SOLID_VALUE_CHANNEL, texel,
                           texel * std::size_t(job.width));
-  const std::uint64_t file_bytes = writer.finish();
+  // The error of the values as the file stores them: a lossy codec's read back before the file is placed.
+  std::optional<OutputReport::ValueError> error;
+  const std::uint64_t file_bytes = writer.finish([&](const std::filesystem::path& written) {
+    if (!result.checked) return;
+    const bool lossy = lossy_compression(request.compression, request.format);
+    error = solid_error_figure(checks.get(), std::size_t(solid.channels), request.format, request.compression,
+                               lossy ? &written : nullptr);
+  });
   outcome.write_seconds = seconds_since(t);
   outcome.output = solid_report("solid", request.solid_path, job.width, job.height, solid, request, file_bytes);
-  outcome.output.solid_error = error.get();
+  outcome.output.solid_error = error;
   outcome.output.covered_texels = result.map.stats.covered_texels;
   outcome.detail = std::to_string(result.map.stats.tiles_dispatched) + " of " +
                    std::to_string(result.map.stats.tiles_total) + " tiles";

@@ -95,6 +95,23 @@ struct ValueErrorAccumulator {
   OutputReport::ValueError figure() const;
 };
 
+// One checked texel (voxel) of a solid output: its index in the file's pixels (row-major), the device's
+// values and kiln's CPU evaluation.
+struct SolidCheck {
+  std::uint64_t texel = 0;
+  std::array<float, 4> device{};
+  std::array<double, 4> cpu{};
+};
+
+// Whether `compression` may change a value of `format` (the file's values are then read back).
+bool lossy_compression(Compression compression, PixelFormat format);
+
+// The error figure of `checks` (their first `channels` values): the device's values and, as the file
+// stores them, the values rounded to `format`, or with `written` (the finished file of a lossy
+// `compression`) the values read back from it. Throws Failure.
+OutputReport::ValueError solid_error_figure(std::vector<SolidCheck> checks, std::size_t channels, PixelFormat format,
+                                            Compression compression, const std::filesystem::path* written);
+
 // ---------------------------------------------------------------------------------------------
 // Volumes
 
@@ -113,7 +130,8 @@ struct SolidVolumeStats {
   bool columns = false;  // columns of KILN_SOLID_COLUMN voxels along z shared their lattice lookups
   std::uint32_t block_octaves = 0;  // of the columns, bit I - 1: octave I blended once a block of points
   std::uint32_t window_octaves = 0;  // bit I - 1: octave I's gradients loaded once a block (blended a point)
-  OutputReport::ValueError error;
+  OutputReport::ValueError error;   // the device's values at `checks` (as floats)
+  std::vector<SolidCheck> checks;   // the checked voxels (texel: the voxel's index, the file's pixel)
 };
 
 // Calls `sink(z0, slices, voxels)` for consecutive chunks of whole slices in increasing z; `voxels` holds
@@ -146,6 +164,7 @@ inline constexpr std::size_t kMaxSolidChecks = std::size_t(1) << 18;
 struct SolidCheckPoint {
   glm::dvec3 point;
   std::array<float, 4> value;
+  int x = 0, y = 0;  // the texel
 };
 
 struct SolidAtlasResult {
@@ -169,6 +188,8 @@ int solid_check_stride(int width, int height);
 // The device's values at `atlas.checks` against kiln's CPU evaluation in double; absent when the atlas
 // was not checked (a user pattern).
 std::optional<OutputReport::ValueError> solid_atlas_error(const ResolvedSolid& solid, const SolidAtlasResult& atlas);
+// `atlas.checks` with kiln's CPU evaluation, each at its texel of a `width`-wide file.
+std::vector<SolidCheck> solid_atlas_checks(const ResolvedSolid& solid, const SolidAtlasResult& atlas, int width);
 
 // ---------------------------------------------------------------------------------------------
 // The bake's outputs (--volume, --solid): validated in validate_solid_request, written here.

@@ -437,8 +437,12 @@ std::string check_user_pattern(const std::string& name, const std::string& sourc
     ++i;
   }
   static const std::regex signature(R"((^|[^A-Za-z0-9_])(float|vec4)\s+pattern\s*\(\s*vec3\s+[A-Za-z_][A-Za-z0-9_]*\s*\))");
-  if (!std::regex_search(code, signature))
+  if (!std::regex_search(code, signature)) {
+    static const std::regex other(R"((^|[^A-Za-z0-9_])([A-Za-z_][A-Za-z0-9_]*)\s+pattern\s*\(\s*vec3\s+[A-Za-z_][A-Za-z0-9_]*\s*\))");
+    if (std::smatch m; std::regex_search(code, m, other))
+      return name + ": pattern(vec3) returns " + m[2].str() + "; it must return float or vec4";
     return name + ": defines no pattern; write `float pattern(vec3 p)` or `vec4 pattern(vec3 p)`";
+  }
   return {};
 }
 

@@ -278,8 +278,11 @@ std::unique_ptr<VulkanContext> VulkanContext::create(const VulkanContextOptions&
     if (ec == std::errc() && end == d.data() + d.size()) {
       if (index < 0 || index >= static_cast<int>(physicals.size()))
         fail(ErrorCode::device, "",
-             "--device " + d + ": there are only " + std::to_string(physicals.size()) +
-                 " devices (0.." + std::to_string(physicals.size() - 1) + "); `kiln devices` lists them");
+             "--device " + d + ": " +
+                 (physicals.size() == 1 ? std::string("there is one device (0)")
+                                        : "there are " + std::to_string(physicals.size()) + " devices (0.." +
+                                              std::to_string(physicals.size() - 1) + ")") +
+                 "; `kiln devices` lists them");
     } else {
       for (const DeviceInfo& info : c.considered_)
         if (lower(info.name).find(lower(d)) != std::string::npos) {

@@ -187,6 +187,23 @@ TEST_F(Check, FailsTheWrongHeightScale) {
   expect_fails(check(map(), {"--height-scale", "0.2"}));
 }
 
+// A map baked on the unit quad (or for another mesh) fails, and the failure says why.
+TEST_F(Check, NamesAMapBakedWithoutTheMesh) {
+  const fs::path quad = *dir_ / "quad_n.exr";
+  ASSERT_EQ(run_kiln({"bake", "--height", height().string(), "--height-scale", "0.1", "--normal-ts", quad.string(), "--quiet"})
+                .exit_code,
+            kOk);
+  CommandResult r = check(quad);
+  expect_fails(r);
+  EXPECT_NE(r.out.find("the map was baked on the unit quad (its kiln:inputs names no mesh), not on sphere.glb"),
+            std::string::npos)
+      << r.out;
+  r = check(coarse_map(), {"--height-scale", "0.3"});
+  expect_fails(r);
+  EXPECT_NE(r.out.find("the map was baked for another mesh (kiln:inputs \"mesh=coarse.glb"), std::string::npos) << r.out;
+  EXPECT_EQ(check(map()).out.find("baked"), std::string::npos);  // the right mesh: no such line
+}
+
 TEST_F(Check, FailsAnInvertedHeight) {
   expect_fails(check(map(), {"--invert-height"}));
 }
@@ -241,6 +258,17 @@ TEST_F(Check, PreviewWritesEachMode) {
   EXPECT_EQ(read_image(exr).channels, 4);
   const CommandResult bad = run_kiln({"preview", "--mesh", mesh().string(), "--mode", "displaced", "-o", exr.string()});
   EXPECT_EQ(bad.exit_code, kUsage) << bad.err;
+  // The orbit's pitch is within [-89, 89]: beyond it the picture would be the clamped one.
+  const CommandResult steep = run_kiln({"preview", "--mesh", mesh().string(), "--normal-ts", map().string(), "--camera",
+                                        "0,95,0", "-o", exr.string()});
+  EXPECT_EQ(steep.exit_code, kUsage) << steep.err;
+  EXPECT_NE(steep.err.find("pitch within [-89, 89]"), std::string::npos) << steep.err;
+  // A solid texture is named as what it is, not as a normal map of another space.
+  const fs::path solid = *dir_ / "solid.exr";
+  ASSERT_EQ(run_kiln({"bake", "--mesh", mesh().string(), "--solid", solid.string(), "--size", "16", "--quiet"}).exit_code, kOk);
+  const CommandResult wrong = run_kiln({"preview", "--mesh", mesh().string(), "--normal-ts", solid.string(), "-o", exr.string()});
+  EXPECT_EQ(wrong.exit_code, kInput) << wrong.err;
+  EXPECT_NE(wrong.err.find("is a kiln solid file (kiln:map), not a normal map"), std::string::npos) << wrong.err;
 }
 
 // --base-color: an 8-bit PNG is decoded from sRGB, a float EXR read as linear, so the same colour either

@@ -92,6 +92,114 @@ TEST(CliSolid, OptionErrorsAreUsageErrors) {
   EXPECT_TRUE(dir.entries().empty());
 }
 
+// A 16-number transform is read row by row: a last row other than 0,0,0,1 (a column-major matrix given as
+// stored) would be ignored, so it is refused with the hint.
+TEST(CliSolid, TransformsMustBeAffine) {
+  TempDir dir;
+  const std::string out = (dir / "v.exr").string();
+  const CommandResult r =
+      run_kiln({"bake", "--volume", out, "--volume-res", "4", "--transform", "1,0,0,0,0,1,0,0,0,0,1,0,10,0,0,1"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--transform's last row is 10,0,0,1; its 16 numbers are read row by row"), std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("give its transpose"), std::string::npos) << r.err;
+  EXPECT_EQ(run_kiln({"bake", "--volume", out, "--volume-res", "4", "--transform", "1,0,0,10,0,1,0,0,0,0,1,0,0,0,0,2"})
+                .exit_code,
+            2);
+  EXPECT_TRUE(dir.entries().empty());
+  EXPECT_EQ(run_kiln({"bake", "--volume", out, "--volume-res", "4", "--transform", "1,0,0,10,0,1,0,0,0,0,1,0,0,0,0,1",
+                      "--quiet"})
+                .exit_code,
+            0);
+}
+
+// Names that are almost right get a message that says what is wrong with them; a BOM and an upper-case
+// .GLSL are accepted.
+TEST(CliSolid, PatternAndTableNamesAreExplained) {
+  TempDir dir;
+  const std::string out = (dir / "v.exr").string();
+  std::ofstream(dir / "ret.glsl") << "vec3 pattern(vec3 p) { return p; }\n";
+  std::ofstream(dir / "my.frag") << "float pattern(vec3 p) { return p.x; }\n";
+  std::ofstream(dir / "BOM.GLSL") << "\xEF\xBB\xBF" << "float pattern(vec3 p) { return p.x; }\n";
+  auto bake = [&](std::vector<std::string> extra) {
+    std::vector<std::string> args = {"bake", "--volume", out, "--volume-res", "4", "--quiet"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return run_kiln(args);
+  };
+  CommandResult r = bake({"--pattern", (dir / "ret.glsl").string()});
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_NE(r.err.find("ret.glsl: pattern(vec3) returns vec3; it must return float or vec4"), std::string::npos) << r.err;
+  r = bake({"--pattern", (dir / "my.frag").string()});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("my.frag: is not a built-in pattern, and a user pattern's file name ends in .glsl"),
+            std::string::npos)
+      << r.err;
+  r = bake({"--pattern", "ramp", "--colors", "Marble"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--colors Marble: neither a built-in colour table (grey, marble, wood"), std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  r = bake({"--pattern", (dir / "BOM.GLSL").string()});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+}
+
+// Options that no output of the bake uses are named on stderr; the bake still runs.
+TEST(CliSolid, UnusedOptionsAreWarnedAbout) {
+  TempDir dir;
+  const std::string out = (dir / "v.exr").string();
+  CommandResult r = run_kiln({"bake", "--volume", out, "--volume-res", "4", "--samples", "4", "--space", "object",
+                              "--filter", "sobel", "--pattern", "stripes", "--amplitude", "3"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  for (const char* w : {"warning: --samples has no effect on this bake: it applies to normal maps, --solid and --frames",
+                        "warning: --space has no effect", "warning: --filter has no effect",
+                        "warning: --amplitude has no effect on this bake: it applies to the marble, wood and user patterns"})
+    EXPECT_NE(r.err.find(w), std::string::npos) << w << "\n" << r.err;
+  EXPECT_EQ(r.err.find("--volume-res has no effect"), std::string::npos) << r.err;
+  r = run_kiln({"bake", "--volume", out, "--volume-res", "4", "--pattern", "marble", "--amplitude", "3", "--octaves",
+                "2"});
+  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+  r = run_kiln({"bake", "--volume", out, "--volume-res", "4", "--samples", "4", "--quiet"});
+  EXPECT_EQ(r.err, "");
+}
+
+// The error figure of the values as the file stores them: half rounding, a lossy codec's loss (read back).
+TEST(CliSolid, ErrorFiguresAreOfTheStoredValues) {
+  TempDir dir;
+  const std::string out = (dir / "v.exr").string();
+  auto error_of = [&](std::vector<std::string> extra) {
+    std::vector<std::string> args = {"bake", "--force", "--volume", out, "--volume-res", "32", "--pattern", "marble",
+                                     "--report", "-", "--quiet"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const CommandResult r = run_kiln(args);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return nlohmann::json::parse(r.out)["outputs"][0]["error"];
+  };
+  const nlohmann::json f = error_of({"--format", "float"});
+  EXPECT_EQ(f["stored"], "float");
+  EXPECT_EQ(f["file_max_abs"], f["max_abs"]);
+  EXPECT_LT(f["max_abs"].get<double>(), 1e-6);
+  const nlohmann::json h = error_of({"--format", "half"});
+  EXPECT_EQ(h["stored"], "half");
+  EXPECT_GT(h["file_max_abs"].get<double>(), 1e-5);   // half's rounding, up to 2^-12 on [0.5, 1)
+  EXPECT_LT(h["file_max_abs"].get<double>(), 2.5e-4);
+  const nlohmann::json d = error_of({"--format", "half", "--compression", "dwaa"});
+  EXPECT_EQ(d["stored"], "half, dwaa (read back)");
+  EXPECT_GT(d["file_max_abs"].get<double>(), 4 * h["file_max_abs"].get<double>());
+  EXPECT_EQ(d["max_abs"], h["max_abs"]);  // the device's values are the same
+}
+
+// `--report -` gives machines the failure too.
+TEST(CliSolid, ReportOnStdoutForAFailedBake) {
+  TempDir dir;
+  std::ofstream(dir / "bad.glsl") << "float pattern(vec3 p) { return undefined_thing; }\n";
+  const CommandResult r =
+      run_kiln({"bake", "--volume", (dir / "v.exr").string(), "--pattern", (dir / "bad.glsl").string(), "--report", "-"});
+  EXPECT_EQ(r.exit_code, 3);
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["status"], "error");
+  EXPECT_NE(j["error"]["message"].get<std::string>().find("undefined_thing"), std::string::npos) << r.out;
+}
+
 TEST(CliSolid, HelpListsTheOptionsWithDefaults) {
   const CommandResult r = run_kiln({"bake", "--help"});
   EXPECT_EQ(r.exit_code, 0);
@@ -126,6 +234,14 @@ TEST(CliSolid, VolumeHeaderAndReport) {
   EXPECT_EQ(o["channels"], "Y");
   EXPECT_LT(o["error"]["max_abs"].get<double>(), 1e-3);  // against the CPU evaluation, stored as half
   EXPECT_EQ(o["error"]["values"].get<int>(), 512);
+  // The options that shaped it.
+  const auto& options = j["options"]["solid"];
+  EXPECT_EQ(options["pattern"], "turbulence");
+  EXPECT_EQ(options["octaves"], 5);
+  EXPECT_EQ(options["abs"], true);
+  EXPECT_EQ(options["volume"]["resolution"], nlohmann::json({16, 8, 4}));
+  EXPECT_EQ(options["volume"]["bounds"], nlohmann::json({0.0, 0.0, 0.0, 4.0, 4.0, 2.0}));
+  EXPECT_FALSE(options.contains("atlas"));
   // One pipeline (the volume's), and the driver's time creating it: a part of the bake's.
   EXPECT_EQ(j["pipelines"]["created"].get<int>(), 1);
   EXPECT_GT(j["pipelines"]["seconds"].get<double>(), 0.0);

@@ -503,6 +503,22 @@ TEST(Cli, SizesOutOfRangeAreRefusedNotWrapped) {
 
 // --- Information -----------------------------------------------------------------------------------
 
+// Parse errors in kiln's words, pointing at the subcommand's own --help.
+TEST(Cli, ParseErrorsSayWhatIsWrong) {
+  TempDir tmp;
+  CommandResult r = run_kiln({"bake", "--size", "4", "--size", "5", "--volume", (tmp / "v.exr").string()});
+  EXPECT_EQ(r.exit_code, kUsage);
+  EXPECT_TRUE(contains(r.err, "error: --size is given 2 times; give it once")) << r.err;
+  EXPECT_TRUE(contains(r.err, "run `kiln bake --help` for the options")) << r.err;
+  r = run_kiln({"compare", "a.exr", "b.exr", "--fail", "-1"});
+  EXPECT_EQ(r.exit_code, kUsage);
+  EXPECT_TRUE(contains(r.err, "--fail: expected a number >= 0, got -1")) << r.err;
+  EXPECT_TRUE(contains(r.err, "run `kiln compare --help`")) << r.err;
+  r = run_kiln({"bake", "--size", "33000", "--volume", (tmp / "v.exr").string()});
+  EXPECT_TRUE(contains(r.err, "--size 33000x33000: each side must be within [1, 32768]")) << r.err;
+  EXPECT_TRUE(tmp.entries().empty());
+}
+
 TEST(Cli, BakeHelpShowsDefaultsAndRanges) {
   CommandResult r = run_kiln({"bake", "--help"});
   EXPECT_EQ(r.exit_code, kOk) << r.err;

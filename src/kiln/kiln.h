@@ -235,8 +235,12 @@ struct OutputReport {
   // pattern on a lattice of texels or voxels (absolute error per channel, before the file's rounding);
   // absent for user patterns.
   struct ValueError {
-    double max_abs = 0.0, mean_abs = 0.0;
+    double max_abs = 0.0, mean_abs = 0.0;  // the device's values
     std::uint64_t count = 0;  // values compared
+    // The same values as the file stores them (rounded to half; through a lossy codec, read back from
+    // the finished file), and how: "float", "half", or e.g. "half, dwaa (read back)".
+    double file_max_abs = 0.0, file_mean_abs = 0.0;
+    std::string stored = "float";
   };
   std::optional<ValueError> solid_error;
   std::string pattern;  // solid textures: the pattern's name
