@@ -410,8 +410,8 @@ void add_solid_options(CLI::App* bake, kiln::BakeRequest& request, SolidTexts& t
                    "Solid texture of a volume (.exr): slices stacked top to bottom, width Nx, height Ny*Nz; no mesh")
       ->group(g);
   bake->add_option("--volume-res", texts.volume_res, "Voxels N or NXxNYxNZ, each 1..16384")->default_str("64")->group(g);
-  bake->add_option("--bounds", texts.bounds, "The volume's box x0,y0,z0,x1,y1,z1 (world units); voxel centres "
-                                             "x0 + (i + 0.5)(x1 - x0)/Nx")
+  bake->add_option("--bounds", texts.bounds, "The volume's box x0,y0,z0,x1,y1,z1 (world units, each within "
+                                             "+-1e12, x1 != x0 ...; x1 < x0 mirrors); voxel centres x0 + (i + 0.5)(x1 - x0)/Nx")
       ->default_str("0,0,0,1,1,1")
       ->group(g);
   bake->add_option("--pattern", o.pattern,
@@ -423,7 +423,7 @@ void add_solid_options(CLI::App* bake, kiln::BakeRequest& request, SolidTexts& t
   bake->add_option("--noise-frequency", o.noise_frequency, "g: the noise frequency of marble and wood; -1e6..1e6")
       ->capture_default_str()
       ->group(g);
-  bake->add_option("--phase", texts.phase, "phi x,y,z added to the noise's coordinates after scaling")
+  bake->add_option("--phase", texts.phase, "phi x,y,z added to the noise's coordinates after scaling; each within +-1e12")
       ->default_str("0,0,0")
       ->group(g);
   bake->add_option("--amplitude", o.amplitude, "A: the noise's amplitude in marble and wood; -1e6..1e6")
@@ -439,8 +439,8 @@ void add_solid_options(CLI::App* bake, kiln::BakeRequest& request, SolidTexts& t
              "The atlas's pattern coordinates: world, or object (the primitive's own: the pattern moves with it)")
       ->group(g);
   bake->add_option("--transform", texts.transforms,
-                   "Applied to the point before the pattern: 16 numbers (row-major 4x4), translate:X,Y,Z, scale:S or "
-                   "scale:X,Y,Z; repeat to compose (the first given applies first)")
+                   "Applied to the point before the pattern: 16 numbers (row-major 4x4, last row 0,0,0,1; each within "
+                   "+-1e12), translate:X,Y,Z, scale:S or scale:X,Y,Z; repeat to compose (the first given applies first)")
       ->group(g);
 }
 
@@ -479,8 +479,6 @@ bool apply_solid_texts(const SolidTexts& texts, kiln::BakeRequest& request) {
   }
   return true;
 }
-
-}  // namespace
 
 // A warning for each option given that no output of this bake uses (a typo'd output option, a volume
 // given --samples), so that a command line does what it reads as. Not an error: one set of options is
@@ -552,6 +550,8 @@ std::string subcommand_named(const CLI::App& app, int argc, char** argv) {
       if (s->get_name() == argv[i]) return " " + s->get_name();
   return "";
 }
+
+}  // namespace
 
 int main(int argc, char** argv) {
   kiln::skip_vulkan_drivers_without_devices();  // first: before any thread
