@@ -72,7 +72,7 @@ add_custom_command(
           compute/solid_user_volume_tail.glsl compute/solid_user_check_tail.glsl compute/solid_layout.h compute/layouts.h compute/common/noise.glsl
           compute/common/solid_pattern.glsl compute/common/solid_params.glsl compute/common/solid_params_push.glsl
           compute/common/solid_user_api.glsl
-          compute/common/solid_user_api_impl.glsl compute/common/solid_color.glsl
+          compute/common/solid_user_api_impl.glsl compute/common/solid_user_value.glsl compute/common/solid_color.glsl
           compute/common/solid_atlas_main.glsl compute/common/solid_volume_main.glsl
           compute/common/shading_pass.glsl compute/common/raster_setup.glsl compute/common/coverage.glsl
   COMMENT "embed: the GLSL around user patterns"

@@ -912,6 +912,12 @@ void check_unbounded_values(const BakeRequest& request, const ResolvedSolid& sol
   for (std::size_t t = 0; t < count; ++t)
     for (std::size_t c = 0; c < channels; ++c) {
       const float v = first[t * stride + c];
+      if (user && std::bit_cast<std::uint32_t>(v) == KILN_LOOP_LIMIT_NAN_BITS)
+        fail(ErrorCode::input, solid.options.pattern,
+             "ran its loops into lavapipe's limit at " + where(t) +
+                 ": lavapipe ends every loop once a shader invocation's loops have taken 65,535 turns in all, so "
+                 "the pattern's loops ended early and its value is not the pattern's; keep them shorter, or bake "
+                 "on a GPU (--device)");
       if (!std::isfinite(v))
         fail(ErrorCode::input, user ? solid.options.pattern : solid.options.colors,
              "gave " + number_text(v) + " at " + where(t) + "; a pattern's values must be finite numbers");

@@ -200,6 +200,38 @@ TEST(CliSolid, ReportOnStdoutForAFailedBake) {
   EXPECT_NE(j["error"]["message"].get<std::string>().find("undefined_thing"), std::string::npos) << r.out;
 }
 
+// A loop past lavapipe's limit (65,535 turns in all an invocation) ends early there: the bake is an error
+// naming the pattern, with or without a colour table, never a file of wrong values; a device without the
+// limit bakes the exact value. A loop within it bakes its value.
+TEST(CliSolid, LoopsPastTheDevicesLimitAreAnErrorNotWrongValues) {
+  TempDir dir;
+  std::ofstream(dir / "long.glsl") << "float pattern(vec3 p) {\n  float s = 0.0;\n  for (int i = 0; i < 70000; ++i) s += 1.0;\n"
+                                      "  return s;\n}\n";
+  std::ofstream(dir / "ok.glsl") << "float pattern(vec3 p) {\n  float s = 0.0;\n  for (int i = 0; i < 60000; ++i) s += 1.0;\n"
+                                    "  return s;\n}\n";
+  GltfBuilder::quad().write_gltf(dir / "quad.gltf");
+  const std::string v = (dir / "v.exr").string();
+  for (const std::vector<std::string>& extra :
+       {std::vector<std::string>{"--volume", v, "--volume-res", "4"},
+        std::vector<std::string>{"--volume", v, "--volume-res", "4", "--colors", "grey"},
+        std::vector<std::string>{"--mesh", (dir / "quad.gltf").string(), "--solid", v, "--size", "8"}}) {
+    std::vector<std::string> args = {"bake", "--force", "--quiet", "--format", "float", "--pattern", (dir / "long.glsl").string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const CommandResult r = run_kiln(args);
+    if (r.exit_code == 0) {  // a device that runs the loop as written
+      EXPECT_EQ(read_image(v).at(0, 0, 0), 70000.0f);
+    } else {
+      EXPECT_EQ(r.exit_code, 3) << r.err;
+      EXPECT_NE(r.err.find("long.glsl: ran its loops into lavapipe's limit at "), std::string::npos) << r.err;
+      EXPECT_FALSE(fs::exists(v));
+    }
+  }
+  const CommandResult ok = run_kiln({"bake", "--quiet", "--format", "float", "--volume", v, "--volume-res", "4",
+                                     "--pattern", (dir / "ok.glsl").string()});
+  ASSERT_EQ(ok.exit_code, 0) << ok.err;
+  EXPECT_EQ(read_image(v).at(3, 15, 0), 60000.0f);
+}
+
 TEST(CliSolid, HelpListsTheOptionsWithDefaults) {
   const CommandResult r = run_kiln({"bake", "--help"});
   EXPECT_EQ(r.exit_code, 0);

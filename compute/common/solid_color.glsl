@@ -26,6 +26,10 @@ vec4 kiln_color(float v) {
 // What the pattern stores: RGBA through the table, or the raw value in x.
 vec4 kiln_solid_output(vec4 raw) {
   if (kiln_rgba != 0) return raw;
+  // A user pattern's loop-limit NaN (common/solid_user_value.glsl) stays that NaN, which the table's
+  // clamp would turn into a colour.
+  if (kiln_pattern_id == KILN_PATTERN_USER && kiln_colors > 0 && floatBitsToUint(raw.x) == KILN_LOOP_LIMIT_NAN_BITS)
+    return raw;
   if (kiln_colors > 0) return kiln_color(raw.x);
   return vec4(raw.x, 0.0, 0.0, 0.0);
 }
