@@ -102,7 +102,16 @@ struct PreviewCommands {
   std::optional<double> check_scale;
   bool check_invert = false;
   bool json = false;
+  // --normal-os / --normal-ws of each command (--normal-ts goes into the request's normal_path).
+  std::filesystem::path preview_os, preview_ws, check_os, check_ws;
 };
+
+// The map of --normal-ts, --normal-os or --normal-ws (CLI11 excludes giving two) and its space.
+static void take_map(std::filesystem::path& path, kiln::NormalSpace& space, const std::filesystem::path& os,
+              const std::filesystem::path& ws) {
+  if (!os.empty()) path = os, space = kiln::NormalSpace::object;
+  if (!ws.empty()) path = ws, space = kiln::NormalSpace::world;
+}
 
 std::shared_ptr<PreviewCommands> add_preview_commands(CLI::App& app) {
   auto c = std::make_shared<PreviewCommands>();
@@ -110,8 +119,18 @@ std::shared_ptr<PreviewCommands> add_preview_commands(CLI::App& app) {
                                              "on the Vulkan device: PNG (8-bit sRGB) or EXR (linear)");
   kiln::PreviewRequest& p = c->preview_request;
   add_inputs(c->preview, p, c->preview_tangents, c->preview_scale, c->preview_invert);
-  c->preview->add_option("--normal-ts", p.normal_path, "Tangent-space normal map (EXR, PNG, ...); lit and normals")
-      ->group("Inputs");
+  CLI::Option* p_ts = c->preview->add_option("--normal-ts", p.normal_path,
+                                             "Tangent-space normal map (EXR, PNG, ...); lit, normals, parallax")
+                          ->group("Inputs");
+  CLI::Option* p_os = c->preview->add_option("--normal-os", c->preview_os,
+                                             "Object-space normal map (0.5 n + 0.5 in the primitive's own "
+                                             "coordinates, as kiln bake --normal-os writes it); lit, normals")
+                          ->group("Inputs");
+  CLI::Option* p_ws = c->preview->add_option("--normal-ws", c->preview_ws,
+                                             "World-space normal map (node transforms applied); lit, normals")
+                          ->group("Inputs");
+  p_ts->excludes(p_os)->excludes(p_ws);
+  p_os->excludes(p_ws);
   c->preview->add_option("--height", p.height_path, "Height map (EXR, PNG, ...); displaced, parallax")->group("Inputs");
   c->preview->add_option("--base-color", p.base_color_path,
                          "Colour texture multiplied into the diffuse term at each UV, e.g. a --solid bake: R G B "
@@ -141,11 +160,19 @@ std::shared_ptr<PreviewCommands> add_preview_commands(CLI::App& app) {
       ->check(CLI::Range(std::uint64_t(1), std::uint64_t(8'000'000)))
       ->capture_default_str();
 
-  c->check = app.add_subcommand("check", "Verdict on a tangent-space normal map against the displaced surface of its "
+  c->check = app.add_subcommand("check", "Verdict on a normal map (--normal-ts, -os or -ws) against the displaced surface of its "
                                          "height map: per texel and in rendered views (exit 7 when it fails)");
   kiln::CheckRequest& k = c->check_request;
   add_inputs(c->check, k, c->check_tangents, c->check_scale, c->check_invert);
-  c->check->add_option("--normal-ts", k.normal_path, "Tangent-space normal map (EXR, PNG, ...)")->required()->group("Inputs");
+  CLI::Option* k_ts = c->check->add_option("--normal-ts", k.normal_path, "Tangent-space normal map (EXR, PNG, ...)")
+                          ->group("Inputs");
+  CLI::Option* k_os = c->check->add_option("--normal-os", c->check_os,
+                                           "Object-space normal map (0.5 n + 0.5 in the primitive's own coordinates)")
+                          ->group("Inputs");
+  CLI::Option* k_ws = c->check->add_option("--normal-ws", c->check_ws, "World-space normal map (node transforms applied)")
+                          ->group("Inputs");
+  k_ts->excludes(k_os)->excludes(k_ws);
+  k_os->excludes(k_ws);
   c->check->add_option("--height", k.height_path, "The height map it was baked from")->required()->group("Inputs");
   c->check->add_option("--samples", k.samples,
                        "Sample points a texel of the truth (the bake's --samples grid: its normalized mean, as a "
@@ -185,6 +212,7 @@ namespace {
 
 int run_preview(PreviewCommands& c) {
   kiln::PreviewRequest& r = c.preview_request;
+  take_map(r.normal_path, r.space, c.preview_os, c.preview_ws);
   r.recompute_tangents = c.preview_tangents == "recompute";
   r.mode = c.mode == "normals" ? kiln::PreviewMode::normals
            : c.mode == "displaced" ? kiln::PreviewMode::displaced
@@ -242,6 +270,7 @@ int run_preview(PreviewCommands& c) {
 
 int run_check(PreviewCommands& c) {
   kiln::CheckRequest& r = c.check_request;
+  take_map(r.normal_path, r.space, c.check_os, c.check_ws);
   r.recompute_tangents = c.check_tangents == "recompute";
   if (c.check_scale) r.height_scale = c.check_scale;
   if (c.check_invert) r.invert_height = true;

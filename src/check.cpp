@@ -107,7 +107,7 @@ PreviewImage heatmap_image(const std::vector<float>& angles, int width, int heig
 CheckResult run(const CheckRequest& r) {
   const auto start = std::chrono::steady_clock::now();
   if (r.mesh_path.empty()) fail(ErrorCode::usage, "", "no mesh given; pass --mesh FILE");
-  if (r.normal_path.empty()) fail(ErrorCode::usage, "", "no normal map given; pass --normal-ts FILE");
+  if (r.normal_path.empty()) fail(ErrorCode::usage, "", "no normal map given; pass --normal-ts, --normal-os or --normal-ws FILE");
   if (r.height_path.empty()) fail(ErrorCode::usage, "", "no height map given; pass --height FILE");
   if (r.views < 0 || r.views > 16) fail(ErrorCode::usage, "", "--views must be within [0, 16]");
   if (r.view_size < 16 || r.view_size > 4096) fail(ErrorCode::usage, "", "--view-size must be within [16, 4096]");
@@ -125,7 +125,7 @@ CheckResult run(const CheckRequest& r) {
   result.map = r.normal_path.string();
   result.width = normal.width;
   result.map_height = normal.height;
-  result.decode = resolve_decode(header, result.map, r.normal_y, r.encoding, r.bitangent);
+  result.decode = resolve_decode(header, result.map, r.normal_y, r.encoding, r.bitangent, r.space);
   result.height_scale = 0.05;
   if (r.height_scale) {
     result.height_scale = *r.height_scale;

@@ -1,4 +1,4 @@
-// check: `kiln check`, a verdict on a tangent-space normal map baked from a height map on a mesh
+// check: `kiln check`, a verdict on a normal map (tangent, object or world space) baked from a height map on a mesh
 // (docs/conventions.md, "kiln check"). Two measures, both independent of the bake's code:
 //  - per texel: the map decoded the engine way (src/normal_eval.cpp's decoder and texel-to-triangle
 //    rule, in double) against the normal of the displaced surface from the bump formula with h_u, h_v
@@ -30,6 +30,7 @@ struct CheckRequest {
   std::string node;
   bool recompute_tangents = false;
   std::filesystem::path normal_path;
+  NormalSpace space = NormalSpace::tangent;  // the map's (--normal-ts, --normal-os, --normal-ws)
   std::filesystem::path height_path;
   std::optional<double> height_scale;    // unset: the map's kiln:heightScale, else 0.05
   std::optional<bool> invert_height;     // unset: the map's kiln:invertHeight, else off

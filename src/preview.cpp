@@ -56,6 +56,7 @@ void put(Vertex& out, const dvec3& p, const dvec3& n, const dvec3& t, double w, 
 struct WorldCorner {
   dvec3 p, n, t, b;
   double w = 1, u = 0, v = 0;
+  std::size_t primitive = 0;  // of the scene
 };
 
 template <class F>
@@ -83,6 +84,7 @@ void for_each_triangle(const Scene& scene, const std::vector<PrimitiveFrames>& f
         q.b = q.w * glm::cross(n, t);
         q.u = p.uvs[i].x;
         q.v = p.uvs[i].y;
+        q.primitive = pi;
       }
       body(corner);
     }
@@ -103,13 +105,24 @@ double sample_height(const HeightField& h, Wrap wrap, double u, double v) {
   return (1 - ay) * ((1 - ax) * at(x0, y0) + ax * at(x0 + 1, y0)) + ay * ((1 - ax) * at(x0, y0 + 1) + ax * at(x0 + 1, y0 + 1));
 }
 
-std::vector<Vertex> base_vertices(const Scene& scene, const std::vector<PrimitiveFrames>& frames) {
+// The mesh as drawn with a normal map of `space`. The fragment shader decodes n = normalize(t.x T + t.y B +
+// t.z N) with the vertex bitangent B: a tangent-space map in the corners' frames; an object-space one in
+// the primitive's normal matrix's columns (n = normalize(M^-T n_object), as for the mesh's own normals);
+// a world-space one in the world's axes.
+std::vector<Vertex> base_vertices(const Scene& scene, const std::vector<PrimitiveFrames>& frames, NormalSpace space) {
   std::vector<Vertex> out;
   out.reserve(std::size_t(scene.triangles) * 3);
+  std::vector<glm::dmat3> axes;  // per primitive: the normal matrix (object space) or the identity
+  for (const ScenePrimitive& p : scene.primitives)
+    axes.push_back(space == NormalSpace::object ? glm::transpose(glm::inverse(glm::dmat3(p.world))) : glm::dmat3(1.0));
   for_each_triangle(scene, frames, [&](const WorldCorner* c) {
+    const glm::dmat3& a = axes[c[0].primitive];
     for (int k = 0; k < 3; ++k) {
       Vertex v;
-      put(v, c[k].p, c[k].n, c[k].t, c[k].w, c[k].b, c[k].u, c[k].v);
+      if (space == NormalSpace::tangent)
+        put(v, c[k].p, c[k].n, c[k].t, c[k].w, c[k].b, c[k].u, c[k].v);
+      else
+        put(v, c[k].p, a[2], a[0], 1.0, a[1], c[k].u, c[k].v);
       out.push_back(v);
     }
   });
@@ -507,7 +520,9 @@ PreviewGeometry preview_geometry(const PreviewInput& input, PreviewMode mode, co
     g.vertices = displaced_vertices(*input.scene, *input.frames, *input.height, input.height_scale,
                                     input.height_offset, input.wrap, view.subdivision, view.max_triangles, g.subdivision);
   } else {
-    g.vertices = base_vertices(*input.scene, *input.frames);
+    if (mode == PreviewMode::parallax && input.decode.space != NormalSpace::tangent)
+      fail(ErrorCode::usage, "", "--mode parallax marches the height in tangent space; pass a tangent-space map (--normal-ts)");
+    g.vertices = base_vertices(*input.scene, *input.frames, input.decode.space);
   }
   return g;
 }
@@ -549,7 +564,7 @@ PreviewImage render_preview(VulkanContext& context, const PreviewInput& input, P
   const bool displaced = mode == PreviewMode::displaced;
   if (displaced && !input.height) fail(ErrorCode::usage, "", "--mode displaced needs a height map; pass --height FILE");
   if (!displaced && !input.normal_map)
-    fail(ErrorCode::usage, "", "--mode lit, normals and parallax need a normal map; pass --normal-ts FILE");
+    fail(ErrorCode::usage, "", "--mode lit, normals and parallax need a normal map; pass --normal-ts (or --normal-os, --normal-ws) FILE");
   const bool parallax = mode == PreviewMode::parallax;
   if (parallax && !input.height) fail(ErrorCode::usage, "", "--mode parallax needs a height map; pass --height FILE");
 
@@ -892,11 +907,19 @@ std::string attribute_text(const ImageHeader& spec, const char* name) {
 }  // namespace
 
 NormalDecode resolve_decode(const ImageHeader& header, const std::string& map_name, std::optional<NormalY> normal_y,
-                            std::optional<Encoding> encoding, std::optional<Bitangent> bitangent) {
+                            std::optional<Encoding> encoding, std::optional<Bitangent> bitangent, NormalSpace space) {
   NormalDecode d;
-  const std::string space = attribute_text(header, "kiln:space");
-  if (!space.empty() && space != "tangent")
-    fail(ErrorCode::input, map_name, "is a " + space + "-space map (kiln:space); pass a tangent-space map");
+  d.space = space;
+  static const char* const kOption[] = {"--normal-ts", "--normal-os", "--normal-ws"};
+  static const char* const kName[] = {"tangent", "object", "world"};
+  const std::string stored = attribute_text(header, "kiln:space");
+  if (!stored.empty() && stored != kName[int(space)]) {
+    const auto known = std::find(std::begin(kName), std::end(kName), stored);
+    auto a = [](const std::string& word) { return (word.starts_with("o") ? "an " : "a ") + word; };
+    fail(ErrorCode::input, map_name,
+         "is " + a(stored) + "-space map (kiln:space), not " + a(kName[int(space)]) + "-space one" +
+             (known != std::end(kName) ? "; pass it as " + std::string(kOption[known - std::begin(kName)]) : ""));
+  }
   auto bad = [&](const char* name, const std::string& text) {
     fail(ErrorCode::input, map_name, std::string("has an unknown ") + name + " \"" + text + "\"");
   };
@@ -917,6 +940,10 @@ NormalDecode resolve_decode(const ImageHeader& header, const std::string& map_na
   } else if (const std::string t = attribute_text(header, "kiln:bitangent"); !t.empty()) {
     if (t != "vertex" && t != "pixel") bad("kiln:bitangent", t);
     d.bitangent = t == "pixel" ? Bitangent::pixel : Bitangent::vertex;
+  }
+  if (space != NormalSpace::tangent) {  // the vector as it stands: no frame, no flipped green
+    d.normal_y = NormalY::up;
+    d.bitangent = Bitangent::vertex;
   }
   return d;
 }
@@ -998,9 +1025,9 @@ PreviewResult run(const PreviewRequest& r) {
   if (!r.normal_path.empty()) {
     normal = read_normal_image(r.normal_path, header);
     input.normal_map = &normal;
-    input.decode = resolve_decode(header, r.normal_path.string(), r.normal_y, r.encoding, r.bitangent);
+    input.decode = resolve_decode(header, r.normal_path.string(), r.normal_y, r.encoding, r.bitangent, r.space);
   } else if (!displaced) {
-    fail(ErrorCode::usage, "", "--mode " + std::string(to_string(r.mode)) + " needs a normal map; pass --normal-ts FILE");
+    fail(ErrorCode::usage, "", "--mode " + std::string(to_string(r.mode)) + " needs a normal map; pass --normal-ts, --normal-os or --normal-ws FILE");
   } else {
     input.decode.normal_y = r.normal_y.value_or(NormalY::up);
     input.decode.encoding = r.encoding.value_or(Encoding::unorm);

@@ -125,6 +125,7 @@ struct PreviewRequest {
   std::string node;
   bool recompute_tangents = false;
   std::filesystem::path normal_path;           // lit, normals
+  NormalSpace space = NormalSpace::tangent;    // the map's (--normal-ts, --normal-os, --normal-ws)
   std::filesystem::path height_path;           // displaced
   std::filesystem::path base_color_path;       // --base-color: a colour texture (8/16-bit PNG: sRGB; EXR: linear)
   std::optional<double> height_scale;          // unset: the normal map's kiln:heightScale, else 0.05
@@ -155,9 +156,11 @@ struct PreviewResult {
 std::expected<PreviewResult, Error> run_preview(const PreviewRequest& request);
 
 // Shared with `kiln check` (src/check.cpp): the decode of a normal map's header (each setting: the
-// option, else the kiln:* attribute, else the default), and the first channel of a height map.
+// option, else the kiln:* attribute, else the default), and the first channel of a height map. `space`
+// is the option's (--normal-ts, -os, -ws); a file whose kiln:space says another is refused. An object-
+// or world-space map is 0.5 n + 0.5 (or n) as it stands: --normal-y and the bitangent do not apply.
 NormalDecode resolve_decode(const ImageHeader& header, const std::string& map_name, std::optional<NormalY> normal_y,
-                            std::optional<Encoding> encoding, std::optional<Bitangent> bitangent);
+                            std::optional<Encoding> encoding, std::optional<Bitangent> bitangent, NormalSpace space = NormalSpace::tangent);
 HeightField read_height_map(const std::filesystem::path& path);
 
 }  // namespace kiln

@@ -187,6 +187,44 @@ TEST_F(Check, FailsTheWrongHeightScale) {
   expect_fails(check(map(), {"--height-scale", "0.2"}));
 }
 
+// Object- and world-space maps: checked against the truth in their space, previewed through the normal
+// matrix (the sphere's node has none: both equal the tangent-space map's picture), refused under another
+// space's option with the right one named.
+TEST_F(Check, ObjectAndWorldSpaceMapsAreCheckedAndPreviewed) {
+  const fs::path os = *dir_ / "n_os.exr", ws = *dir_ / "n_ws.exr";
+  ASSERT_EQ(run_kiln({"bake", "--mesh", mesh().string(), "--height", height().string(), "--height-scale", "0.1",
+                      "--normal-os", os.string(), "--normal-ws", ws.string(), "--quiet"})
+                .exit_code,
+            kOk);
+  for (const auto& [option, file] : {std::pair{"--normal-os", os}, std::pair{"--normal-ws", ws}}) {
+    const CommandResult r = run_kiln({"check", "--mesh", mesh().string(), option, file.string(), "--height",
+                                      height().string(), "--views", "2", "--view-size", "96"});
+    EXPECT_EQ(r.exit_code, kOk) << option << "\n" << r.out << r.err;
+  }
+  CommandResult wrong = check(os);  // as --normal-ts
+  EXPECT_EQ(wrong.exit_code, kInput) << wrong.out << wrong.err;
+  EXPECT_NE(wrong.err.find("is an object-space map (kiln:space), not a tangent-space one; pass it as --normal-os"),
+            std::string::npos)
+      << wrong.err;
+  const fs::path ts_png = *dir_ / "pv_ts.exr", os_png = *dir_ / "pv_os.exr";
+  ASSERT_EQ(run_kiln({"preview", "--mesh", mesh().string(), "--normal-ts", map().string(), "--mode", "normals", "--size",
+                      "64x64", "-o", ts_png.string()})
+                .exit_code,
+            kOk);
+  ASSERT_EQ(run_kiln({"preview", "--mesh", mesh().string(), "--normal-os", os.string(), "--mode", "normals", "--size",
+                      "64x64", "-o", os_png.string()})
+                .exit_code,
+            kOk);
+  const Image a = read_image(ts_png), b = read_image(os_png);
+  double worst = 0;
+  for (std::size_t k = 0; k < a.texels.size(); ++k) worst = std::max(worst, double(std::fabs(a.texels[k] - b.texels[k])));
+  EXPECT_LT(worst, 0.02);  // the frame interpolated per pixel against the vector as baked per texel
+  EXPECT_GT(worst, 0.0);   // not the same map read twice
+  const CommandResult parallax = run_kiln({"preview", "--mesh", mesh().string(), "--normal-os", os.string(), "--height",
+                                           height().string(), "--mode", "parallax", "-o", os_png.string()});
+  EXPECT_EQ(parallax.exit_code, kUsage) << parallax.err;
+}
+
 // A map baked on the unit quad (or for another mesh) fails, and the failure says why.
 TEST_F(Check, NamesAMapBakedWithoutTheMesh) {
   const fs::path quad = *dir_ / "quad_n.exr";

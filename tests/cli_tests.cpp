@@ -858,6 +858,33 @@ TEST(Cli, WorldSpaceNormalsAreObjectSpaceThroughTheNodesNormalMatrix) {
     }
   EXPECT_LT(worst, 1e-5);
   EXPECT_GT(tilted, 100);  // a test of the matrix, not of +z
+  // kiln preview draws the object-space map through the same normal matrix: its picture of the world
+  // normals is the world-space map's, but for the filtering of a vector against its transform's (the
+  // random height's normals change from texel to texel); the same vectors drawn as world-space ones (the
+  // file without kiln's attributes) are another picture.
+  write_exr(tmp / "os_plain.exr", os);
+  auto picture_of = [&](const char* option, const fs::path& map) {
+    const fs::path out = tmp / ("pv_" + map.stem().string() + ".exr");
+    const CommandResult p = run_kiln({"preview", "--mesh", (tmp / "q.glb").string(), option, map.string(), "--mode",
+                                      "normals", "--camera", "0,0,0", "--size", "48x48", "-o", out.string()});
+    EXPECT_EQ(p.exit_code, 0) << p.err;
+    return read_image(out);
+  };
+  const Image pv_os = picture_of("--normal-os", tmp / "os.exr"), pv_ws = picture_of("--normal-ws", tmp / "ws.exr");
+  const Image pv_plain = picture_of("--normal-ws", tmp / "os_plain.exr");
+  double picture = 0, untransformed = 0;  // mean |difference| a drawn pixel against the world-space map's
+  int drawn = 0;
+  for (std::size_t k = 0; k < pv_ws.texels.size(); k += 4) {
+    if (pv_ws.texels[k + 3] == 0.0f) continue;  // background
+    ++drawn;
+    for (int c = 0; c < 3; ++c) {
+      picture += std::fabs(pv_os.texels[k + c] - pv_ws.texels[k + c]);
+      untransformed += std::fabs(pv_plain.texels[k + c] - pv_ws.texels[k + c]);
+    }
+  }
+  ASSERT_GT(drawn, 500);
+  EXPECT_LT(picture / drawn, 0.02);
+  EXPECT_GT(untransformed / drawn, 10 * picture / drawn);
   const nlohmann::json report = nlohmann::json::parse(read_file(tmp / "r.json"));
   ASSERT_EQ(report["outputs"].size(), 2u);
   EXPECT_EQ(report["outputs"][1]["role"], "normal-ws");
