@@ -491,6 +491,7 @@ void warn_unused_options(const CLI::App& bake, const kiln::BakeRequest& r) {
   const bool texels = normals || atlas || frames;
   const bool mesh = !r.mesh_path.empty() && (texels || mesh_out);
   const bool solid = atlas || volume;
+  if (!texels && !volume && !mesh_out) return;  // no output at all: the bake's own error says so
   const std::string& pattern = r.solid.pattern;
   const bool user = kiln::lower_extension(pattern) == ".glsl";
   auto uses = [&](std::initializer_list<const char*> names) {

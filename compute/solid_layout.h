@@ -14,7 +14,8 @@
 #define KILN_PATTERN_USER 7
 
 // The bits of the NaN a user pattern's value becomes when its loops ran into lavapipe's limit (65,535
-// turns in all an invocation: compute/common/solid_user_value.glsl); the host names it (src/solid.cpp).
+// turns in all an invocation: kiln_loops_checked in compute/common/solid_color.glsl); the host names it
+// (src/solid.cpp).
 #define KILN_LOOP_LIMIT_NAN_BITS 0x7FC1100Du
 
 // Specialization constants (id 0 is the raster's samples per axis in the atlas pass). Doubles are two

@@ -246,8 +246,8 @@ OutputReport::ValueError solid_error_figure(std::vector<SolidCheck> checks, std:
   if (!written) {  // the file holds the device's floats, or their halves (rounded to nearest even)
     for (const SolidCheck& c : checks)
       for (std::size_t k = 0; k < channels; ++k) {
-        const float v = format == PixelFormat::half ? float(Imath::half(c.device[k])) : c.device[k];
-        file.add(v, c.cpu[k]);
+        const double stored = format == PixelFormat::half ? double(float(Imath::half(c.written[k]))) : c.written[k];
+        file.add(c.device[k] + (stored - c.written[k]), c.cpu[k]);
       }
   } else {  // read back, in bands of rows in increasing order
     e.stored += ", " + std::string(to_string(compression)) + " (read back)";
@@ -269,7 +269,7 @@ OutputReport::ValueError solid_error_figure(std::vector<SolidCheck> checks, std:
         image->read_rows(y, count, 0, int(channels), rows.data());
       }
       const float* t = &rows[(std::uint64_t(y - band_y0) * width + c.texel % width) * channels];
-      for (std::size_t k = 0; k < channels; ++k) file.add(t[k], c.cpu[k]);
+      for (std::size_t k = 0; k < channels; ++k) file.add(c.device[k] + (double(t[k]) - c.written[k]), c.cpu[k]);
     }
   }
   const OutputReport::ValueError f = file.figure();
@@ -618,7 +618,7 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
         check.texel = v;
         check.cpu = solid_value_cpu(solid, glm::dvec3(m * glm::dvec4(p, 1.0)));
         for (std::size_t c = 0; c < channels; ++c) {
-          check.device[c] = voxels[(v - first) * channels + c];
+          check.device[c] = check.written[c] = voxels[(v - first) * channels + c];
           error.add(check.device[c], check.cpu[c]);
         }
         stats.checks.push_back(check);
@@ -780,14 +780,21 @@ int solid_check_stride(int width, int height) {
 std::vector<SolidCheck> solid_atlas_checks(const ResolvedSolid& solid, const SolidAtlasResult& atlas, int width) {
   std::vector<SolidCheck> checks;
   checks.reserve(atlas.checks.size());
-  for (const SolidCheckPoint& c : atlas.checks)
-    checks.push_back({std::uint64_t(c.y) * std::uint64_t(width) + std::uint64_t(c.x), c.value, solid_value_cpu(solid, c.point)});
+  const std::size_t floats = std::size_t(atlas.map.floats_per_texel);
+  for (const SolidCheckPoint& c : atlas.checks) {
+    SolidCheck check{std::uint64_t(c.y) * std::uint64_t(width) + std::uint64_t(c.x), c.value, solid_value_cpu(solid, c.point),
+                     c.value};
+    const std::size_t at = std::size_t(check.texel) * floats + KILN_SOLID_VALUE_CHANNEL;
+    if (at + std::size_t(solid.channels) <= atlas.map.texels.size())  // the map's texel (width: the map's)
+      std::copy_n(atlas.map.texels.data() + at, std::size_t(solid.channels), check.written.begin());
+    checks.push_back(check);
+  }
   return checks;
 }
 
 std::optional<OutputReport::ValueError> solid_atlas_error(const ResolvedSolid& solid, const SolidAtlasResult& atlas) {
   if (!atlas.checked) return std::nullopt;
-  return solid_error_figure(solid_atlas_checks(solid, atlas, 1), std::size_t(solid.channels), PixelFormat::float32,
+  return solid_error_figure(solid_atlas_checks(solid, atlas, atlas.map.width), std::size_t(solid.channels), PixelFormat::float32,
                             Compression::none, nullptr);
 }
 

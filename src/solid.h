@@ -96,19 +96,22 @@ struct ValueErrorAccumulator {
 };
 
 // One checked texel (voxel) of a solid output: its index in the file's pixels (row-major), the device's
-// values and kiln's CPU evaluation.
+// values at the checked point, kiln's CPU evaluation there, and the values the file is written from (a
+// supersampled atlas texel's mean; a voxel's are `device`).
 struct SolidCheck {
   std::uint64_t texel = 0;
   std::array<float, 4> device{};
   std::array<double, 4> cpu{};
+  std::array<float, 4> written{};
 };
 
 // Whether `compression` may change a value of `format` (the file's values are then read back).
 bool lossy_compression(Compression compression, PixelFormat format);
 
 // The error figure of `checks` (their first `channels` values): the device's values and, as the file
-// stores them, the values rounded to `format`, or with `written` (the finished file of a lossy
-// `compression`) the values read back from it. Throws Failure.
+// stores them, the device's values plus what the file changes of the values it is written from (their
+// rounding to `format`, or with `written`, the finished file of a lossy `compression`, the values read
+// back from it minus them). Throws Failure.
 OutputReport::ValueError solid_error_figure(std::vector<SolidCheck> checks, std::size_t channels, PixelFormat format,
                                             Compression compression, const std::filesystem::path* written);
 
@@ -188,7 +191,8 @@ int solid_check_stride(int width, int height);
 // The device's values at `atlas.checks` against kiln's CPU evaluation in double; absent when the atlas
 // was not checked (a user pattern).
 std::optional<OutputReport::ValueError> solid_atlas_error(const ResolvedSolid& solid, const SolidAtlasResult& atlas);
-// `atlas.checks` with kiln's CPU evaluation, each at its texel of a `width`-wide file.
+// `atlas.checks` with kiln's CPU evaluation, each at its texel of a `width`-wide file, with the map's
+// values there (the mean over the texel's samples) as the values written.
 std::vector<SolidCheck> solid_atlas_checks(const ResolvedSolid& solid, const SolidAtlasResult& atlas, int width);
 
 // ---------------------------------------------------------------------------------------------

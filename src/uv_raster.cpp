@@ -389,6 +389,10 @@ class Rasterizer {
  private:
   void bin();
   void gather(RasterSlot& s, int band);
+  // The most list items (bin_triangles_[first, last)) a walk of tile `e` may try, or more than walk_limit_:
+  // the furthest, over the tile's samples, of the first triangle holding the sample strictly inside (its
+  // owner is that one or an earlier one), the whole list where a sample has none.
+  std::size_t walk_bound(std::size_t first, std::size_t last, const TileEntry& e) const;
   void write_sets(RasterSlot& s);
   void free_sets(RasterSlot& s);
   void record(RasterSlot& s, int band_rows);
@@ -496,6 +500,26 @@ bool grow_texel_buffer(VulkanContext& context, SharedBuffer& buffer, std::size_t
   return true;
 }
 
+std::size_t Rasterizer::walk_bound(std::size_t first, std::size_t last, const TileEntry& e) const {
+  const int per_axis = samples_per_axis(o_.samples);
+  const std::int64_t step = KILN_RASTER_SUBPIXELS / per_axis, first_sample = step / 2;
+  std::size_t needed = 0;
+  for (int y = e.y0; y < e.y0 + e.height; ++y)
+    for (int x = e.x0; x < e.x0 + e.width; ++x)
+      for (int b = 0; b < per_axis; ++b)
+        for (int a = 0; a < per_axis; ++a) {
+          const std::int64_t sx = std::int64_t(x) * KILN_RASTER_SUBPIXELS + first_sample + a * step;
+          const std::int64_t sy = std::int64_t(y) * KILN_RASTER_SUBPIXELS + first_sample + b * step;
+          std::size_t k = 0;  // items tried
+          while (first + k < last && k <= walk_limit_ &&
+                 !covers_all(list_item(setups_[bin_triangles_[first + k]], 0), sx, sx, sy, sy))
+            ++k;
+          needed = std::max(needed, first + k < last ? k + 1 : last - first);
+          if (needed > walk_limit_) return needed;
+        }
+  return needed;
+}
+
 // Writes band `band`'s dispatch entries, the setup of every triangle its tiles list (numbered locally,
 // in order of first use), the lists, and every pass's attributes and extra input.
 void Rasterizer::gather(RasterSlot& s, int band) {
@@ -516,20 +540,26 @@ void Rasterizer::gather(RasterSlot& s, int band) {
       e.height = std::min({y1, by * T + T, H}) - e.y0;
       e.list_first = std::int32_t(lists_.size());
       e.list_count = std::int32_t(last - first);
-      // lavapipe (gallivm) ends every loop of a shader invocation once its loops have taken 65,535 turns
-      // in all, whatever their conditions: a longer walk would leave the tile's last triangles untried,
-      // silently. Far below that, so that the pass's other loops (a user pattern's) keep their turns.
-      if (walk_limit_ > 0 && last - first > walk_limit_)
-        fail(ErrorCode::device, "",
-             std::to_string(last - first) + " triangles overlap the samples of the " + std::to_string(e.width) + "x" +
-                 std::to_string(e.height) + " texel tile at (" + std::to_string(e.x0) + ", " + std::to_string(e.y0) +
-                 ") of the " + std::to_string(W) + "x" + std::to_string(H) + " atlas; on " +
-                 context_.device_info().name + " a tile takes at most " + std::to_string(walk_limit_) +
-                 " (lavapipe ends a shader's loops after 65,535 turns in all): bake at a larger --size, or on a "
-                 "GPU (--device)");
       const auto [sx0, sx1] = sample_span(e.x0, e.x0 + e.width);
       const auto [sy0, sy1] = sample_span(e.y0, e.y0 + e.height);
       e.full = covers_all(list_item(setups_[bin_triangles_[first]], 0), sx0, sx1, sy0, sy1) ? 1 : 0;
+      // lavapipe (gallivm) ends every loop of a shader invocation once its loops have taken 65,535 turns
+      // in all, whatever their conditions: a walk longer than that would leave the tile's later triangles
+      // untried, silently. The walk stops once every sample has its owner, so a long list whose first
+      // triangles own the tile (stacked UV shells) is fine; one that needs more than walk_limit_ turns
+      // (far below 65,535, so that the pass's other loops, a user pattern's, keep theirs) is an error.
+      if (walk_limit_ > 0 && !e.full && last - first > walk_limit_) {
+        const std::size_t needed = walk_bound(first, last, e);
+        if (needed > walk_limit_)
+          fail(ErrorCode::device, "",
+               "the texel tile at (" + std::to_string(e.x0) + ", " + std::to_string(e.y0) + ") of the " +
+                   std::to_string(W) + "x" + std::to_string(H) + " atlas needs more than " +
+                   std::to_string(walk_limit_) + " of its " + std::to_string(last - first) +
+                   " triangles tried (they overlap its samples); on " + context_.device_info().name +
+                   " a tile's walk takes at most " + std::to_string(walk_limit_) +
+                   " (lavapipe ends a shader's loops after 65,535 turns in all): bake at a larger --size, or on a "
+                   "GPU (--device)");
+      }
       for (std::size_t k = first; k < last; ++k) {
         const std::int32_t tri = bin_triangles_[k];
         if (stamp_[tri] != band) {

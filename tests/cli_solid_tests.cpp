@@ -186,6 +186,25 @@ TEST(CliSolid, ErrorFiguresAreOfTheStoredValues) {
   EXPECT_EQ(d["stored"], "half, dwaa (read back)");
   EXPECT_GT(d["file_max_abs"].get<double>(), 4 * h["file_max_abs"].get<double>());
   EXPECT_EQ(d["max_abs"], h["max_abs"]);  // the device's values are the same
+  // A supersampled atlas stores each texel's mean over its samples; the file's figure counts what the
+  // file loses of that mean, not the mean's distance from one sample's value: half's rounding alone.
+  GltfBuilder::quad().write_gltf(dir / "quad.gltf");
+  auto atlas_error = [&](std::vector<std::string> extra) {
+    std::vector<std::string> args = {"bake", "--force", "--mesh", (dir / "quad.gltf").string(), "--solid", out,
+                                     "--size", "64", "--samples", "4", "--pattern", "marble", "--frequency", "8",
+                                     "--report", "-", "--quiet"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const CommandResult r = run_kiln(args);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return nlohmann::json::parse(r.out)["outputs"][0]["error"];
+  };
+  const nlohmann::json ah = atlas_error({"--format", "half"});
+  EXPECT_LT(ah["file_max_abs"].get<double>(), 5e-4);
+  const nlohmann::json af = atlas_error({"--format", "float"});
+  EXPECT_EQ(af["file_max_abs"], af["max_abs"]);
+  const nlohmann::json ad = atlas_error({"--format", "half", "--compression", "dwaa"});
+  EXPECT_GT(ad["file_max_abs"].get<double>(), ah["file_max_abs"].get<double>());
+  EXPECT_LT(ad["file_max_abs"].get<double>(), 0.05);  // the codec's loss: the mean differs from a sample by ~0.4
 }
 
 // `--report -` gives machines the failure too.

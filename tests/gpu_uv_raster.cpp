@@ -642,25 +642,45 @@ TEST_F(UvRaster, DenseMeshesAtLowSizesCoverEveryTexel) {
   }
 }
 
-// Triangles stacked on the same samples beyond what lavapipe's coverage walk may take in one tile
-// (its loop limit): a clear error naming the tile, not a silently uncovered one.
-TEST_F(UvRaster, TooManyTrianglesOnOneTileOnLavapipeIsAnError) {
+// A walk longer than lavapipe's coverage walk may take in one tile (its loop limit): slivers across the
+// tile between its sample points (0.6 <= y - x <= 0.65 in texels: every sample of 1 or 16 a texel has y - x
+// a multiple of 0.25), which every sample's walk must try, then one triangle that covers the texture. Past the limit,
+// a clear error naming the tile, not a silently uncovered one; within it, every texel owned by the last
+// triangle; and stacked triangles that own the tile at once (overlapping UV shells) bake whatever their
+// number, since the walk stops there.
+TEST_F(UvRaster, LongWalksOnLavapipeAreAnErrorNotUncoveredTexels) {
   if (context_->device_info().driver_name != "llvmpipe") GTEST_SKIP() << "a lavapipe limit";
-  const std::vector<RasterTriangle> stack(20000, triangle_on(wavy_surface(), {{-1, -1}, {3, -1}, {-1, 3}}));
+  const RasterTriangle near_miss = triangle_on(wavy_surface(), {{0, 0.6 / 8}, {0, 0.65 / 8}, {7.35 / 8, 1.0}});
+  const RasterTriangle whole = triangle_on(wavy_surface(), {{-1, -1}, {3, -1}, {-1, 3}});
+  for (int samples : {1, 16}) {
+    FrameOptions o;
+    o.width = 8;
+    o.height = 8;
+    o.samples = samples;
+    o.padding = 0;
+    const int limit = 16384;
+    std::vector<RasterTriangle> many(limit + 100, near_miss);
+    many.push_back(whole);
+    try {
+      bake_frames(*context_, many, o);
+      ADD_FAILURE() << "baked, samples " << samples;
+    } catch (const Failure& f) {
+      EXPECT_EQ(f.error().code, ErrorCode::device);
+      EXPECT_NE(f.error().message.find("the texel tile at (0, 0) of the 8x8 atlas needs more than 16384 of its 16485"),
+                std::string::npos)
+          << f.error().message;
+    }
+    std::vector<RasterTriangle> fewer(limit - 200, near_miss);
+    fewer.push_back(whole);
+    const FrameMap map = bake(fewer, o);
+    EXPECT_EQ(map.stats.covered_texels, 64u) << samples << " samples";
+    expect_matches(map, ref::rasterize(fewer, 8, 8, samples), 1e-4, "the last triangle owns every sample");
+  }
   FrameOptions o;
   o.width = 8;
   o.height = 8;
-  try {
-    bake_frames(*context_, stack, o);
-    FAIL() << "baked";
-  } catch (const Failure& f) {
-    EXPECT_EQ(f.error().code, ErrorCode::device);
-    EXPECT_NE(f.error().message.find("20000 triangles overlap the samples of the 8x8 texel tile at (0, 0)"),
-              std::string::npos)
-        << f.error().message;
-  }
-  const std::vector<RasterTriangle> fewer(stack.begin(), stack.begin() + 16000);  // within the limit
-  EXPECT_EQ(bake(fewer, o).stats.covered_texels, 64u);
+  const std::vector<RasterTriangle> stack(40000, triangle_on(wavy_surface(), {{-1, -1}, {3, -1}, {-1, 3}}));
+  EXPECT_EQ(bake(stack, o).stats.covered_texels, 64u);
 }
 
 TEST_F(UvRaster, DegenerateAndOutsideTrianglesCoverNothing) {

@@ -69,7 +69,7 @@ void main() {
     ++covered;
   }
   float mask = float(covered) / float(SAMPLES);
-  vec4 value = covered > 0 ? sum / float(covered) : vec4(0.0);
+  vec4 value = kiln_loops_checked(covered > 0 ? sum / float(covered) : vec4(0.0));
   if (floats == 2) {
     solid_pairs[index] = vec2(mask, value.x);
   } else if (floats == 4) {

@@ -26,12 +26,25 @@ vec4 kiln_color(float v) {
 // What the pattern stores: RGBA through the table, or the raw value in x.
 vec4 kiln_solid_output(vec4 raw) {
   if (kiln_rgba != 0) return raw;
-  // A user pattern's loop-limit NaN (common/solid_user_value.glsl) stays that NaN, which the table's
-  // clamp would turn into a colour.
-  if (kiln_pattern_id == KILN_PATTERN_USER && kiln_colors > 0 && floatBitsToUint(raw.x) == KILN_LOOP_LIMIT_NAN_BITS)
-    return raw;
   if (kiln_colors > 0) return kiln_color(raw.x);
   return vec4(raw.x, 0.0, 0.0, 0.0);
+}
+
+// What a user pattern's texel or voxel stores, `stored` (after every loop of the invocation): the NaN of
+// KILN_LOOP_LIMIT_NAN_BITS where the invocation's loops ran into lavapipe's limit. gallivm ends every loop
+// once an invocation's loops have taken 65,535 turns in all, whatever their conditions (docs/conventions.md,
+// "User patterns"); its counter only goes down, so a loop of two turns at the end takes only one when any
+// loop before it (the pattern's, the coverage walk, the sample loop, the colour table's) was cut short,
+// and the host reports that NaN as such (src/solid.cpp). A GPU takes both turns. Built-in patterns keep
+// their loops far below the limit: for them this is folded away.
+vec4 kiln_loops_checked(vec4 stored) {
+  if (kiln_pattern_id != KILN_PATTERN_USER) return stored;
+  // Two turns, from a value the compiler cannot know (at least one workgroup is dispatched), so that the
+  // loop stays a loop.
+  const int wanted = 1 + int(gl_NumWorkGroups.x != 0u);
+  int turns = 0;
+  for (int i = 0; i < wanted; ++i) ++turns;
+  return turns == wanted ? stored : vec4(uintBitsToFloat(KILN_LOOP_LIMIT_NAN_BITS));
 }
 
 #endif

@@ -102,7 +102,7 @@ void main() {
 #endif
   // One slice of the chunk per workgroup layer: no division per voxel.
   int slice = int(gl_GlobalInvocationID.z);
-  kiln_store_voxel(slice, j, i, kiln_solid_output(kiln_pattern_value(kiln_voxel_point(i, j, v.z0 + slice))));
+  kiln_store_voxel(slice, j, i, kiln_loops_checked(kiln_solid_output(kiln_pattern_value(kiln_voxel_point(i, j, v.z0 + slice)))));
 }
 
 #endif
