@@ -599,7 +599,6 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
   stats.block_octaves = block_octaves;
   stats.window_octaves = window_octaves;
   double device_seconds = 0.0;
-  ValueErrorAccumulator error;
   const std::uint64_t total = std::uint64_t(nx) * std::uint64_t(ny) * std::uint64_t(nz);
   const std::uint64_t check_step = std::max<std::uint64_t>(1, total / std::uint64_t(std::max(1, job.check_voxels)));
   // The slot's chunk: read back, checked on its lattice of voxels, handed on.
@@ -617,10 +616,7 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
         SolidCheck check;
         check.texel = v;
         check.cpu = solid_value_cpu(solid, glm::dvec3(m * glm::dvec4(p, 1.0)));
-        for (std::size_t c = 0; c < channels; ++c) {
-          check.device[c] = check.written[c] = voxels[(v - first) * channels + c];
-          error.add(check.device[c], check.cpu[c]);
-        }
+        for (std::size_t c = 0; c < channels; ++c) check.device[c] = check.written[c] = voxels[(v - first) * channels + c];
         stats.checks.push_back(check);
       }
     }
@@ -666,7 +662,7 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
   }
   context.destroy(pipeline);
   stats.device_seconds = context.has_timestamps() ? device_seconds : -1.0;
-  stats.error = error.figure();
+  stats.error = solid_error_figure(stats.checks, channels, PixelFormat::float32, Compression::none, nullptr);
   return stats;
 }
 

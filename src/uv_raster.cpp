@@ -75,7 +75,7 @@ namespace {
 
 constexpr int kMaxSide = 32768;  // docs/conventions.md: --max-size is at most 32768
 constexpr int kMaxTile = 4096;
-// The longest tile list lavapipe's coverage walk may take (Rasterizer::gather).
+// The most turns lavapipe's coverage walk of a tile may take (Rasterizer::gather, walk_bound).
 constexpr std::size_t kLavapipeWalkLimit = 16384;
 constexpr int kSlots = 2;
 // 512 Ki texels (24 MiB of frames) per raster band: large enough that per-band overhead is small,
@@ -417,7 +417,7 @@ class Rasterizer {
   std::span<const ShadingPass> passes_;
   bool staged_ = false;
   std::uint64_t texel_limit_ = 0;
-  std::size_t walk_limit_ = 0;  // the longest list a tile may have (0: any)
+  std::size_t walk_limit_ = 0;  // the most turns a tile's walk may take (0: any)
   ComputePipeline coverage_{}, jfa_{}, pad_columns_{}, pad_rows_{};
   std::vector<ComputePipeline> shading_;
   bool fused_ = false;  // one shading pass that finds its owners itself: no coverage pass

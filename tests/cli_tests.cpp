@@ -617,14 +617,19 @@ TEST(Cli, InterruptedBakeExits130AndLeavesNothing) {
   }
 }
 
+// A user pattern that runs for minutes a voxel chunk (20000 noises a voxel): work that reports no progress.
+void write_slow_pattern(const fs::path& path) {
+  std::ofstream(path) << "float pattern(vec3 p) {\n  float s = 0.0;\n"
+                         "  for (int i = 0; i < 20000; ++i) s += noise(p + vec3(float(i)));\n"
+                         "  return s;\n}\n";
+}
+
 // Work that reports no progress (a dispatch that runs for hours: 20000 noises a voxel over a chunk of 4M
 // voxels) does not outlive a SIGTERM: the watchdog stops the process two seconds on (cli/main.cpp), exit
 // 130, nothing written. (Before it, SIGTERM did nothing until the device was done.)
 TEST(Cli, TerminatedLongDispatchStopsWithinSeconds) {
   TempDir tmp;
-  std::ofstream(tmp / "slow.glsl") << "float pattern(vec3 p) {\n  float s = 0.0;\n"
-                                      "  for (int i = 0; i < 20000; ++i) s += noise(p + vec3(float(i)));\n"
-                                      "  return s;\n}\n";
+  write_slow_pattern(tmp / "slow.glsl");
   const auto before = tmp.entries();
   const pid_t pid = start_kiln({"bake", "--volume", (tmp / "v.exr").string(), "--volume-res", "256", "--pattern",
                                 (tmp / "slow.glsl").string()});
@@ -642,9 +647,7 @@ TEST(Cli, TerminatedLongDispatchStopsWithinSeconds) {
 // the limit plus the watchdog's two seconds; a bake that finishes in time is not touched.
 TEST(Cli, TimeLimitStopsALongDispatch) {
   TempDir tmp;
-  std::ofstream(tmp / "slow.glsl") << "float pattern(vec3 p) {\n  float s = 0.0;\n"
-                                      "  for (int i = 0; i < 20000; ++i) s += noise(p + vec3(float(i)));\n"
-                                      "  return s;\n}\n";
+  write_slow_pattern(tmp / "slow.glsl");
   const auto before = tmp.entries();
   const auto start = std::chrono::steady_clock::now();
   CommandResult r = run_kiln({"bake", "--volume", (tmp / "v.exr").string(), "--volume-res", "256", "--pattern",
@@ -667,9 +670,7 @@ TEST(Cli, TimeLimitStopsALongDispatch) {
 TEST(Cli, TerminatedRecipeStopsWithinSecondsAndKeepsFinishedBakes) {
   TempDir tmp;
   write_random_png(tmp / "h.png", 16, 16);
-  std::ofstream(tmp / "slow.glsl") << "float pattern(vec3 p) {\n  float s = 0.0;\n"
-                                      "  for (int i = 0; i < 20000; ++i) s += noise(p + vec3(float(i)));\n"
-                                      "  return s;\n}\n";
+  write_slow_pattern(tmp / "slow.glsl");
   std::ofstream(tmp / "r.toml") << "[[bake]]\nname = \"quick\"\nheight = \"h.png\"\nnormal-ts = \"quick.exr\"\n\n"
                                    "[[bake]]\nname = \"slow\"\nvolume = \"slow.exr\"\nvolume-res = \"256\"\n"
                                    "pattern = \"slow.glsl\"\n\n"

@@ -624,6 +624,16 @@ TEST_F(UvRaster, OneByOneTexture) {
   EXPECT_EQ(map.stats.covered_texels, 0u);
 }
 
+// An 8x8 atlas, one tile, no padding: what a dense or stacked mesh's tests bake.
+FrameOptions one_tile(int samples) {
+  FrameOptions o;
+  o.width = 8;
+  o.height = 8;
+  o.samples = samples;
+  o.padding = 0;
+  return o;
+}
+
 // A dense mesh at a low size: most of its triangles hold no sample point and go into no list (without
 // that cull, an 8x8 tile listed all 72k triangles, and lavapipe's loop limit left its last rows
 // uncovered); every texel is covered, as the reference says, at 1 and 4 samples.
@@ -631,12 +641,7 @@ TEST_F(UvRaster, DenseMeshesAtLowSizesCoverEveryTexel) {
   std::vector<RasterTriangle> dense;
   add_grid(dense, wavy_surface(), 0, 0, 1, 1, 190, 190);  // 72,200 triangles
   for (int samples : {1, 4}) {
-    FrameOptions o;
-    o.width = 8;
-    o.height = 8;
-    o.samples = samples;
-    o.padding = 0;
-    const FrameMap map = bake(dense, o);
+    const FrameMap map = bake(dense, one_tile(samples));
     EXPECT_EQ(map.stats.covered_texels, 64u) << samples << " samples";
     expect_matches(map, ref::rasterize(dense, 8, 8, samples), 1e-4, "dense 8x8 samples " + std::to_string(samples));
   }
@@ -653,11 +658,7 @@ TEST_F(UvRaster, LongWalksOnLavapipeAreAnErrorNotUncoveredTexels) {
   const RasterTriangle near_miss = triangle_on(wavy_surface(), {{0, 0.6 / 8}, {0, 0.65 / 8}, {7.35 / 8, 1.0}});
   const RasterTriangle whole = triangle_on(wavy_surface(), {{-1, -1}, {3, -1}, {-1, 3}});
   for (int samples : {1, 16}) {
-    FrameOptions o;
-    o.width = 8;
-    o.height = 8;
-    o.samples = samples;
-    o.padding = 0;
+    const FrameOptions o = one_tile(samples);
     const int limit = 16384;
     std::vector<RasterTriangle> many(limit + 100, near_miss);
     many.push_back(whole);
@@ -676,11 +677,8 @@ TEST_F(UvRaster, LongWalksOnLavapipeAreAnErrorNotUncoveredTexels) {
     EXPECT_EQ(map.stats.covered_texels, 64u) << samples << " samples";
     expect_matches(map, ref::rasterize(fewer, 8, 8, samples), 1e-4, "the last triangle owns every sample");
   }
-  FrameOptions o;
-  o.width = 8;
-  o.height = 8;
-  const std::vector<RasterTriangle> stack(40000, triangle_on(wavy_surface(), {{-1, -1}, {3, -1}, {-1, 3}}));
-  EXPECT_EQ(bake(stack, o).stats.covered_texels, 64u);
+  const std::vector<RasterTriangle> stack(40000, whole);
+  EXPECT_EQ(bake(stack, one_tile(1)).stats.covered_texels, 64u);
 }
 
 TEST_F(UvRaster, DegenerateAndOutsideTrianglesCoverNothing) {
