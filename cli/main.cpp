@@ -409,7 +409,7 @@ void add_solid_options(CLI::App* bake, kiln::BakeRequest& request, SolidTexts& t
   bake->add_option("--volume", request.volume_path,
                    "Solid texture of a volume (.exr): slices stacked top to bottom, width Nx, height Ny*Nz; no mesh")
       ->group(g);
-  bake->add_option("--volume-res", texts.volume_res, "Voxels N or NXxNYxNZ, each 1..16384")->default_str("64")->group(g);
+  bake->add_option("--volume-res", texts.volume_res, "Voxels N or NXxNYxNZ, each 1..16384, at most 1024^3 in all")->default_str("64")->group(g);
   bake->add_option("--bounds", texts.bounds, "The volume's box x0,y0,z0,x1,y1,z1 (world units, each within "
                                              "+-1e12, x1 != x0 ...; x1 < x0 mirrors); voxel centres x0 + (i + 0.5)(x1 - x0)/Nx")
       ->default_str("0,0,0,1,1,1")

@@ -534,10 +534,14 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     }
     if (!request.solid_path.empty()) {  // --solid: the pattern on the mesh's atlas (src/solid.cpp)
       // The map's first touch on this core while the device may still be starting on the other.
+      // So are the triangles and their tile lists (and a triangle that cannot be rasterized is found before
+      // the wait).
       TexelVector map = prepare_solid_map(request, *solid);
+      SolidAtlasInputs inputs = prepare_solid_atlas(solid_atlas_job(request, *solid, *scene));
       VulkanContext& vk = device();
       report_progress("solid", 0.0);
-      SolidOutcome out = write_solid_atlas(vk, request, *solid, *scene, result.inputs.front().hash, release_device, &map);
+      SolidOutcome out =
+          write_solid_atlas(vk, request, *solid, *scene, result.inputs.front().hash, release_device, &map, &inputs);
       StageReport& st = stage("solid");
       st.seconds = out.bake_seconds + out.write_seconds;
       st.device_seconds = out.device_seconds;

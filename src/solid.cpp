@@ -669,24 +669,33 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
 // ---------------------------------------------------------------------------------------------
 // Atlas
 
-SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& job) {
+namespace {
+// The raster's options of an atlas job (bake_solid_atlas; prepare_solid_atlas bins with the same).
+FrameOptions atlas_frame_options(const SolidAtlasJob& job) {
+  FrameOptions options;
+  options.width = job.width;
+  options.height = job.height;
+  options.samples = job.samples;
+  options.padding = job.padding;
+  options.max_band_texels = job.max_band_texels;
+  options.prepared_map = job.prepared_map;
+  options.bad_triangle = [scene = job.scene](std::size_t index, const std::string& what) {
+    fail_on_triangle(*scene, index, what);
+  };
+  return options;
+}
+}  // namespace
+
+SolidAtlasInputs prepare_solid_atlas(const SolidAtlasJob& job) {
   const ResolvedSolid& solid = *job.solid;
-  if (!context.device_info().shader_float64)
-    fail(ErrorCode::device, "",
-         context.device_info().name +
-             " lacks shaderFloat64, which solid textures need (the noise lattice is split in double); choose another "
-             "--device");
   const glm::dmat4 m = transform_matrix(solid.options);
   const bool object = solid.options.space == SolidSpace::object;
 
   // Per triangle: UVs for the coverage, and the pattern-space corners in double.
-  std::vector<RasterTriangle> triangles;
+  SolidAtlasInputs inputs;
+  std::vector<RasterTriangle>& triangles = inputs.triangles;
   triangles.reserve(job.scene->triangles);
-  struct Attributes {
-    float texels[KILN_SOLID_ATTRIBUTE_TEXELS][4];
-  };
-  std::vector<Attributes> attributes;
-  attributes.reserve(job.scene->triangles);
+  inputs.attributes.reserve(job.scene->triangles);
   for (const ScenePrimitive& p : job.scene->primitives) {
     const glm::dmat4 to_pattern = object ? m : m * p.world;
     for (std::size_t c = 0; c < p.indices.size(); c += 3) {
@@ -703,18 +712,34 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
         t.tangent[k][0] = 1.0f;
         t.tangent[k][3] = 1.0f;
       }
-      Attributes a{};
+      auto& a = inputs.attributes.emplace_back();
+      for (auto& texel : a) texel.fill(0.0f);
       for (int i = 0; i < 3; ++i) {
         const float hi = float(q[0][i]);
-        a.texels[KILN_SOLID_ATTR_ANCHOR_HI][i] = hi;
-        a.texels[KILN_SOLID_ATTR_ANCHOR_LO][i] = float(q[0][i] - double(hi));
-        a.texels[KILN_SOLID_ATTR_EDGE1][i] = float(q[1][i] - q[0][i]);
-        a.texels[KILN_SOLID_ATTR_EDGE2][i] = float(q[2][i] - q[0][i]);
+        a[KILN_SOLID_ATTR_ANCHOR_HI][i] = hi;
+        a[KILN_SOLID_ATTR_ANCHOR_LO][i] = float(q[0][i] - double(hi));
+        a[KILN_SOLID_ATTR_EDGE1][i] = float(q[1][i] - q[0][i]);
+        a[KILN_SOLID_ATTR_EDGE2][i] = float(q[2][i] - q[0][i]);
       }
       triangles.push_back(t);
-      attributes.push_back(a);
     }
   }
+  inputs.bins = bin_triangles(triangles, atlas_frame_options(job));
+  return inputs;
+}
+
+SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& job) {
+  const ResolvedSolid& solid = *job.solid;
+  if (!context.device_info().shader_float64)
+    fail(ErrorCode::device, "",
+         context.device_info().name +
+             " lacks shaderFloat64, which solid textures need (the noise lattice is split in double); choose another "
+             "--device");
+  SolidAtlasInputs own;
+  if (!job.inputs) own = prepare_solid_atlas(job);
+  SolidAtlasInputs& inputs = job.inputs ? *job.inputs : own;
+  const std::vector<RasterTriangle>& triangles = inputs.triangles;
+  const auto& attributes = inputs.attributes;
 
   const std::vector<float> table = table_texels(solid);
   ShadingPass pass = solid_atlas_shading(solid, job.samples, job.unroll_octaves);
@@ -722,7 +747,7 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
   pass.attribute_texels = KILN_SOLID_ATTRIBUTE_TEXELS;
   pass.inverse_area_float = KILN_SOLID_ATTR_INVERSE_AREA_FLOAT;
   pass.fill_attributes = [&attributes](std::size_t triangle, float (*texels)[4]) {
-    std::memcpy(texels, attributes[triangle].texels, sizeof(Attributes));
+    std::memcpy(texels, attributes[triangle].data(), sizeof(attributes[triangle]));
   };
   pass.extra_texels = [&table](int, int) { return table.size() / 4; };
   pass.fill_extra = [&table](int, int, float* texels) { std::memcpy(texels, table.data(), table.size() * sizeof(float)); };
@@ -752,14 +777,8 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
     }
   };
 
-  FrameOptions options;
-  options.width = job.width;
-  options.height = job.height;
-  options.samples = job.samples;
-  options.padding = job.padding;
-  options.max_band_texels = job.max_band_texels;
-  options.prepared_map = job.prepared_map;
-  options.bad_triangle = [&](std::size_t index, const std::string& what) { fail_on_triangle(*job.scene, index, what); };
+  FrameOptions options = atlas_frame_options(job);
+  options.bins = inputs.bins.get();
   std::vector<FrameMap> maps = rasterize_and_shade(context, triangles, options, {&pass, 1});
   result.map = std::move(maps.front());
   return result;
@@ -887,6 +906,15 @@ void validate_solid_request(const BakeRequest& r) {
         fail(ErrorCode::usage, "", "--volume-res must be N or NXxNYxNZ with each within [1, 16384]");
     rows = std::uint64_t(r.volume_resolution[1]) * std::uint64_t(r.volume_resolution[2]);
     if (rows > 0x7fffffffu) fail(ErrorCode::usage, "", "--volume-res: Ny x Nz (the file's height) must be below 2^31");
+    // Each axis alone may reach 16384 (a long thin volume), but not all three: 4096^3 is 68.7 G voxels,
+    // a 137 GB half file and hours of work from one typing slip.
+    const std::uint64_t voxels = rows * std::uint64_t(r.volume_resolution[0]);
+    if (voxels > kMaxVolumeVoxels)
+      fail(ErrorCode::usage, "",
+           "--volume-res " + std::to_string(r.volume_resolution[0]) + "x" + std::to_string(r.volume_resolution[1]) + "x" +
+               std::to_string(r.volume_resolution[2]) + " is " + std::to_string(voxels) +
+               " voxels; a volume holds at most " + std::to_string(kMaxVolumeVoxels) +
+               " (1024^3, the texels of a 32768^2 atlas): bake fewer, or split --bounds into several volumes");
     for (int a = 0; a < 3; ++a) {
       const double lo = r.volume_bounds[std::size_t(a)], hi = r.volume_bounds[std::size_t(a + 3)];
       if (!std::isfinite(lo) || !std::isfinite(hi) || std::fabs(lo) > 1e12 || std::fabs(hi) > 1e12 || !(hi != lo))
@@ -1017,19 +1045,26 @@ TexelVector prepare_solid_map(const BakeRequest& request, const ResolvedSolid& s
   return touched_texels(texels * std::size_t(1 + solid.channels));
 }
 
-SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& request, const ResolvedSolid& solid,
-                               const Scene& scene, const std::string& mesh_hash,
-                               const std::function<void()>& device_done, TexelVector* prepared_map) {
-  SolidOutcome outcome;
+SolidAtlasJob solid_atlas_job(const BakeRequest& request, const ResolvedSolid& solid, const Scene& scene) {
   SolidAtlasJob job;
   job.scene = &scene;
   job.solid = &solid;
   job.width = atlas_width(request);
   job.height = atlas_height(request);
-  job.prepared_map = prepared_map;
   job.samples = request.samples;
   job.padding = request.padding;
   job.max_band_texels = request.max_band_texels;
+  return job;
+}
+
+SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& request, const ResolvedSolid& solid,
+                               const Scene& scene, const std::string& mesh_hash,
+                               const std::function<void()>& device_done, TexelVector* prepared_map,
+                               SolidAtlasInputs* inputs) {
+  SolidOutcome outcome;
+  SolidAtlasJob job = solid_atlas_job(request, solid, scene);
+  job.prepared_map = prepared_map;
+  job.inputs = inputs;
   Clock::time_point t = Clock::now();
   const SolidAtlasResult result = bake_solid_atlas(context, job);
   if (device_done) device_done();

@@ -148,6 +148,8 @@ inline double voxel_centre(double a, double b, int n, int i) { return a + (doubl
 // ---------------------------------------------------------------------------------------------
 // Atlas of a mesh
 
+struct SolidAtlasInputs;
+
 struct SolidAtlasJob {
   const Scene* scene = nullptr;
   const ResolvedSolid* solid = nullptr;
@@ -158,7 +160,19 @@ struct SolidAtlasJob {
   bool check = true;  // texels on the KILN_SOLID_CHECK_EVERY lattice are checked against the CPU
   int unroll_octaves = -1;  // -1: solid_unrolls_octaves(octaves, samples); 0 or 1 forces it (tests)
   TexelVector* prepared_map = nullptr;  // FrameOptions::prepared_map (prepare_solid_map)
+  SolidAtlasInputs* inputs = nullptr;   // prepare_solid_atlas's for this job (consumed); made here when unset
 };
+
+// The host's half of an atlas bake, which needs no device: each triangle's UVs and pattern-space
+// corners (KILN_SOLID_ATTRIBUTE_TEXELS texels, compute/solid_layout.h), and the raster's tile lists, so
+// that a caller can make them on a core that would otherwise wait for the device to start.
+struct SolidAtlasInputs {
+  std::vector<RasterTriangle> triangles;
+  std::vector<std::array<std::array<float, 4>, KILN_SOLID_ATTRIBUTE_TEXELS>> attributes;
+  RasterBinsPtr bins;
+};
+// Throws Failure (a triangle that cannot be rasterized, named in the mesh's file).
+SolidAtlasInputs prepare_solid_atlas(const SolidAtlasJob& job);
 
 // The most check points an atlas keeps (SolidAtlasResult::checks): larger atlases check a sparser lattice.
 inline constexpr std::size_t kMaxSolidChecks = std::size_t(1) << 18;
@@ -198,6 +212,9 @@ std::vector<SolidCheck> solid_atlas_checks(const ResolvedSolid& solid, const Sol
 // ---------------------------------------------------------------------------------------------
 // The bake's outputs (--volume, --solid): validated in validate_solid_request, written here.
 
+// The most voxels of one --volume (1024^3): usage errors above it (validate_solid_request).
+inline constexpr std::uint64_t kMaxVolumeVoxels = std::uint64_t(1) << 30;
+
 void validate_solid_request(const BakeRequest& request);
 
 struct SolidOutcome {
@@ -209,9 +226,13 @@ struct SolidOutcome {
 SolidOutcome write_solid_volume(VulkanContext& context, const BakeRequest& request, const ResolvedSolid& solid);
 // `device_done`, when set, is called once the device work is over and before the file is written;
 // `prepared_map`, when set, is prepare_solid_map's memory for the atlas's map.
+// `inputs`, when set, is prepare_solid_atlas(solid_atlas_job(request, solid, scene))'s.
 SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& request, const ResolvedSolid& solid,
                                const Scene& scene, const std::string& mesh_hash,
-                               const std::function<void()>& device_done = {}, TexelVector* prepared_map = nullptr);
+                               const std::function<void()>& device_done = {}, TexelVector* prepared_map = nullptr,
+                               SolidAtlasInputs* inputs = nullptr);
+// The atlas job of a request (write_solid_atlas's).
+SolidAtlasJob solid_atlas_job(const BakeRequest& request, const ResolvedSolid& solid, const Scene& scene);
 
 // Zeroed, touched memory for the map of the request's atlas (FrameOptions::prepared_map): its page faults
 // taken while the device starts on another thread, not during the bands.

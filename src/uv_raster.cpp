@@ -239,6 +239,14 @@ std::pair<std::int64_t, std::int64_t> sampled_texels(std::int64_t lo, std::int64
 
 int samples_per_axis(int samples) { return samples == 16 ? 4 : samples == 9 ? 3 : samples == 4 ? 2 : 1; }
 
+// The first and last sample coordinate (1/768 texel) of texels [t0, t1) along an axis with `per_axis`
+// samples (shading_pass.glsl's sample_point).
+std::pair<std::int64_t, std::int64_t> sample_span(int t0, int t1, int per_axis) {
+  const std::int64_t step = KILN_RASTER_SUBPIXELS / per_axis, first = step / 2;
+  return {std::int64_t(t0) * KILN_RASTER_SUBPIXELS + first,
+          std::int64_t(t1 - 1) * KILN_RASTER_SUBPIXELS + first + (per_axis - 1) * step};
+}
+
 // Snaps triangle `index` (docs/conventions.md: corners to the nearest 1/768 texel, halves away from zero)
 // and derives its setup. Returns false when it covers no sample: outside the texture, or zero snapped
 // area; `box` is empty (box[0] > box[2] or box[1] > box[3]) when its extent holds no sample point.
@@ -403,12 +411,8 @@ class Rasterizer {
     const std::size_t texels = std::size_t(rows) * std::size_t(o_.width) * std::size_t(pass.output_floats);
     return pass.tail_floats ? shading_tail_start(texels) + pass.tail_floats(rows) : texels;
   }
-  // The first and last sample coordinate (1/768 texel) of texels [t0, t1) along an axis
-  // (shading_pass.glsl's sample_point).
   std::pair<std::int64_t, std::int64_t> sample_span(int t0, int t1) const {
-    const std::int64_t step = KILN_RASTER_SUBPIXELS / samples_per_axis_, first = step / 2;
-    return {std::int64_t(t0) * KILN_RASTER_SUBPIXELS + first,
-            std::int64_t(t1 - 1) * KILN_RASTER_SUBPIXELS + first + (samples_per_axis_ - 1) * step};
+    return kiln::sample_span(t0, t1, samples_per_axis_);
   }
 
   VulkanContext& context_;
@@ -446,24 +450,47 @@ class Rasterizer {
   VkFence jfa_fence_ = VK_NULL_HANDLE;
 };
 
-void Rasterizer::bin() {
-  const int W = o_.width, H = o_.height, T = o_.max_tile;
-  bins_x_ = (W + T - 1) / T;
-  bins_y_ = (H + T - 1) / T;
-  setups_.resize(triangles_.size());
-  boxes_.resize(triangles_.size());
-  bin_first_.assign(std::size_t(bins_x_) * bins_y_ + 1, 0);
+}  // namespace
+
+struct RasterBins {
+  int width = 0, height = 0, samples = 0, tile = 0;
+  std::size_t triangles = 0;
+  std::vector<TriangleSetup> setups;  // per triangle (valid or not)
+  std::vector<TexelBox> boxes;
+  std::vector<std::size_t> first;  // bins_x * bins_y + 1 offsets into `list`
+  std::vector<std::int32_t> list;
+  int bins_x = 0, bins_y = 0;
+  bool all_small = true;  // every triangle with a setup is KILN_RASTER_SMALL
+};
+
+void RasterBinsDeleter::operator()(RasterBins* bins) const noexcept { delete bins; }
+
+RasterBinsPtr bin_triangles(std::span<const RasterTriangle> triangles, const FrameOptions& o) {
+  RasterBinsPtr out(new RasterBins());
+  RasterBins& r = *out;
+  const int W = o.width, H = o.height, T = o.max_tile;
+  r.width = W;
+  r.height = H;
+  r.samples = o.samples;
+  r.tile = T;
+  r.triangles = triangles.size();
+  r.bins_x = (W + T - 1) / T;
+  r.bins_y = (H + T - 1) / T;
+  r.setups.resize(triangles.size());
+  r.boxes.resize(triangles.size());
+  r.first.assign(std::size_t(r.bins_x) * r.bins_y + 1, 0);
+  const int per_axis = samples_per_axis(o.samples);
   // A triangle goes to the tiles its box touches and it may cover (may_cover: a right triangle's box is
   // half empty), so that the shading pass walks shorter lists; the owners do not change, since a
   // triangle left out covers no sample of the tile.
   auto for_each_tile = [&](std::size_t i, auto&& visit) {
-    const TexelBox& b = boxes_[i];
-    const ListItem item = list_item(setups_[i], 0);
+    const TexelBox& b = r.boxes[i];
+    const ListItem item = list_item(r.setups[i], 0);
     for (int by = b[1] / T; by <= b[3] / T; ++by) {
-      const auto [y0, y1] = sample_span(by * T, std::min(H, by * T + T));
+      const auto [y0, y1] = sample_span(by * T, std::min(H, by * T + T), per_axis);
       for (int bx = b[0] / T; bx <= b[2] / T; ++bx) {
-        const auto [x0, x1] = sample_span(bx * T, std::min(W, bx * T + T));
-        if (may_cover(item, x0, x1, y0, y1)) visit(std::size_t(by) * bins_x_ + bx);
+        const auto [x0, x1] = sample_span(bx * T, std::min(W, bx * T + T), per_axis);
+        if (may_cover(item, x0, x1, y0, y1)) visit(std::size_t(by) * r.bins_x + bx);
       }
     }
   };
@@ -471,20 +498,44 @@ void Rasterizer::bin() {
   // every list is sorted: the order in which the shader tries them is the priority of
   // docs/conventions.md (the lowest index wins).
   std::vector<std::pair<std::int32_t, std::uint32_t>> pairs;
-  pairs.reserve(triangles_.size() * 4);
-  for (std::size_t i = 0; i < triangles_.size(); ++i) {
-    if (!setup_triangle(triangles_[i], i, o_, setups_[i], boxes_[i])) continue;
-    if (!(setups_[i].flags & KILN_RASTER_SMALL)) all_small_ = false;  // as uv_triangles_small predicts it
-    if (boxes_[i][0] > boxes_[i][2] || boxes_[i][1] > boxes_[i][3]) continue;  // no sample in its extent
+  pairs.reserve(triangles.size() * 4);
+  for (std::size_t i = 0; i < triangles.size(); ++i) {
+    if (!setup_triangle(triangles[i], i, o, r.setups[i], r.boxes[i])) continue;
+    if (!(r.setups[i].flags & KILN_RASTER_SMALL)) r.all_small = false;  // as uv_triangles_small predicts it
+    if (r.boxes[i][0] > r.boxes[i][2] || r.boxes[i][1] > r.boxes[i][3]) continue;  // no sample in its extent
     for_each_tile(i, [&](std::size_t bin) {
-      ++bin_first_[bin + 1];
+      ++r.first[bin + 1];
       pairs.emplace_back(std::int32_t(i), std::uint32_t(bin));
     });
   }
-  for (std::size_t k = 1; k < bin_first_.size(); ++k) bin_first_[k] += bin_first_[k - 1];
-  bin_triangles_.resize(bin_first_.back());
-  std::vector<std::size_t> fill(bin_first_.begin(), bin_first_.end() - 1);
-  for (const auto& [tri, bin] : pairs) bin_triangles_[fill[bin]++] = tri;
+  for (std::size_t k = 1; k < r.first.size(); ++k) r.first[k] += r.first[k - 1];
+  r.list.resize(r.first.back());
+  std::vector<std::size_t> fill(r.first.begin(), r.first.end() - 1);
+  for (const auto& [tri, bin] : pairs) r.list[fill[bin]++] = tri;
+  return out;
+}
+
+namespace {
+
+// The tile lists of the raster: bin_triangles' (FrameOptions::bins, when it matches), or made here.
+void Rasterizer::bin() {
+  RasterBinsPtr own;
+  RasterBins* r = o_.bins;
+  if (r && (r->width != o_.width || r->height != o_.height || r->samples != o_.samples || r->tile != o_.max_tile ||
+            r->triangles != triangles_.size() || r->setups.size() != triangles_.size()))
+    fail(ErrorCode::internal, "", "FrameOptions::bins was binned for other triangles or options");
+  if (!r) {
+    own = bin_triangles(triangles_, o_);
+    r = own.get();
+  }
+  bins_x_ = r->bins_x;
+  bins_y_ = r->bins_y;
+  all_small_ = r->all_small;
+  setups_ = std::move(r->setups);
+  boxes_ = std::move(r->boxes);
+  bin_first_ = std::move(r->first);
+  bin_triangles_ = std::move(r->list);
+  r->setups.clear();  // moved from: a second use fails the check above
   local_of_.assign(triangles_.size(), -1);
   stamp_.assign(triangles_.size(), -1);
 }

@@ -13,6 +13,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <new>
 #include <utility>
 #include <span>
@@ -82,11 +83,24 @@ struct FrameOptions {
   // becomes the first pass's map: a caller can allocate and touch it on another core while it reads its
   // inputs (fresh pages cost their first touch: 0.1 s for a 2048^2 normal map on the 2-core VMs).
   TexelVector* prepared_map = nullptr;
+  // When set, bin_triangles' result for the same triangles and options (width, height, samples and tile,
+  // checked): the raster takes its tile lists (moving them out) instead of binning again, so that a
+  // caller can bin on a core that would otherwise wait for the device to start.
+  struct RasterBins* bins = nullptr;
   // Throws the error for triangle `index` (of the triangles given) that cannot be rasterized, `what`
   // saying why: the caller names its file, mesh and primitive (triangle_failure in gltf_scene.h).
   // Unset: "triangle INDEX what".
   std::function<void(std::size_t index, const std::string& what)> bad_triangle;
 };
+
+// The host's half of a raster (each triangle's setup and texel box, each tile's list of the triangles
+// that may cover it, in index order), which needs no device: FrameOptions::bins. Throws Failure (a
+// triangle that cannot be rasterized: FrameOptions::bad_triangle).
+struct RasterBinsDeleter {
+  void operator()(RasterBins* bins) const noexcept;
+};
+using RasterBinsPtr = std::unique_ptr<RasterBins, RasterBinsDeleter>;
+RasterBinsPtr bin_triangles(std::span<const RasterTriangle> triangles, const FrameOptions& options);
 
 struct FrameStats {
   std::uint64_t covered_texels = 0;  // texels with mask > 0

@@ -497,6 +497,12 @@ TEST(Cli, SizesOutOfRangeAreRefusedNotWrapped) {
     EXPECT_EQ(r.exit_code, kUsage) << res << ": " << r.err;
     EXPECT_TRUE(contains(r.err, "within [1, 16384]")) << res << ": " << r.err;
   }
+  // Each axis within range, but not the whole: refused before any work (4096^3 once ran for 7 minutes).
+  for (const char* res : {"4096", "1025x1024x1024", "16384x16384x5"}) {
+    const CommandResult r = run_kiln({"bake", "--volume", (tmp / "v.exr").string(), "--volume-res", res});
+    EXPECT_EQ(r.exit_code, kUsage) << res << ": " << r.err;
+    EXPECT_TRUE(contains(r.err, "voxels; a volume holds at most 1073741824")) << res << ": " << r.err;
+  }
   EXPECT_EQ(run_kiln({"analytic", "sines", "--size", "4294967297", "-o", (tmp / "a.exr").string()}).exit_code, kUsage);
   EXPECT_EQ(tmp.entries(), before);
 }

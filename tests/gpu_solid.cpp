@@ -9,6 +9,7 @@
 #include <cstring>
 #include <fstream>
 
+#include "failure.h"
 #include "gltf_builder.h"
 #include "solid.h"
 #include "solid_layout.h"
@@ -375,6 +376,42 @@ TEST_F(SolidTest, AtlasOfAMeshFarFromTheOrigin) {
       EXPECT_LT(error->max_abs, tolerance);
       EXPECT_GT(error->count, 0u);
     }
+  }
+}
+
+// The host's half made ahead (prepare_solid_atlas, as a bake does while the device starts) gives the
+// same texels and checks as the one bake_solid_atlas makes itself; bins made for other options are
+// refused, not used.
+TEST_F(SolidTest, AtlasPreparedAheadGivesTheSameMap) {
+  test::TempDir dir;
+  const Scene scene = load_scene(quad_at(dir, 1e5), {});
+  const PatternParams k{9, 1, 1, {0, 0, 0}, 6, false};
+  const ResolvedSolid s = resolve("turbulence", k);
+  SolidAtlasJob job = atlas_job(scene, s, 40, 24);
+  job.samples = 4;
+  job.max_band_texels = 40 * 8;  // several bands
+  const SolidAtlasResult own = bake_solid_atlas(*context_, job);
+  SolidAtlasInputs inputs = prepare_solid_atlas(job);
+  ASSERT_EQ(inputs.triangles.size(), 2u);
+  job.inputs = &inputs;
+  const SolidAtlasResult prepared = bake_solid_atlas(*context_, job);
+  ASSERT_EQ(prepared.map.texels.size(), own.map.texels.size());
+  EXPECT_EQ(std::memcmp(prepared.map.texels.data(), own.map.texels.data(), own.map.texels.size() * sizeof(float)), 0);
+  EXPECT_EQ(prepared.map.stats.covered_texels, 40u * 24u);
+  ASSERT_EQ(prepared.checks.size(), own.checks.size());
+  ASSERT_FALSE(own.checks.empty());
+  EXPECT_EQ(prepared.checks.front().point, own.checks.front().point);
+
+  SolidAtlasJob other = atlas_job(scene, s, 40, 24);  // one sample: not what the bins were made for
+  SolidAtlasJob four = other;
+  four.samples = 4;
+  SolidAtlasInputs stale = prepare_solid_atlas(four);
+  other.inputs = &stale;
+  try {
+    (void)bake_solid_atlas(*context_, other);
+    ADD_FAILURE() << "bins of another sample count were used";
+  } catch (const Failure& f) {
+    EXPECT_EQ(f.error().code, ErrorCode::internal);
   }
 }
 
