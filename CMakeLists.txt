@@ -60,8 +60,12 @@ kiln_add_shader(preview_frag shaders/preview.frag)
 
 # Solid textures (src/solid.cpp): built-in patterns compiled here; the GLSL around a user pattern is
 # embedded as text for glslang at run time (src/solid_user.cpp).
-kiln_add_shader(solid compute/solid.comp)
-kiln_add_shader(solid_volume compute/solid_volume.comp)
+# One module a built-in pattern (KILN_PATTERN_* of compute/solid_layout.h: noise 0 ... ramp 6), for the
+# atlas and for the volume: src/shaders.cpp solid_shader_code.
+foreach(pattern IN ITEMS 0 1 2 3 4 5 6)
+  kiln_add_shader(solid_${pattern} compute/solid.comp DEFINES KILN_ONLY_PATTERN=${pattern})
+  kiln_add_shader(solid_volume_${pattern} compute/solid_volume.comp DEFINES KILN_ONLY_PATTERN=${pattern})
+endforeach()
 set(KILN_SOLID_GLSL ${CMAKE_BINARY_DIR}/generated/solid_glsl.h)
 add_custom_command(
   OUTPUT ${KILN_SOLID_GLSL}

@@ -6,7 +6,10 @@
 
 #include "solid_layout.h"
 #include "common/solid_params.glsl"
+// Columns of voxels (common/solid_pattern.glsl kiln_builtin_column) serve turbulence and marble only.
+#if !defined(KILN_ONLY_PATTERN) || KILN_ONLY_PATTERN == KILN_PATTERN_TURBULENCE || KILN_ONLY_PATTERN == KILN_PATTERN_MARBLE
 #define KILN_VOLUME_COLUMNS
+#endif
 #include "common/solid_volume_main.glsl"
 #include "common/solid_pattern.glsl"
 

@@ -10,8 +10,20 @@
 #include "mesh_normal.spv.h"
 #include "uv_raster_owners.spv.h"
 #include "uv_raster_jfa.spv.h"
-#include "solid.spv.h"
-#include "solid_volume.spv.h"
+#include "solid_0.spv.h"
+#include "solid_volume_0.spv.h"
+#include "solid_1.spv.h"
+#include "solid_volume_1.spv.h"
+#include "solid_2.spv.h"
+#include "solid_volume_2.spv.h"
+#include "solid_3.spv.h"
+#include "solid_volume_3.spv.h"
+#include "solid_4.spv.h"
+#include "solid_volume_4.spv.h"
+#include "solid_5.spv.h"
+#include "solid_volume_5.spv.h"
+#include "solid_6.spv.h"
+#include "solid_volume_6.spv.h"
 
 namespace kiln {
 
@@ -24,8 +36,19 @@ std::span<const std::uint32_t> shader_code(ShaderId id) {
     case ShaderId::mesh_normal: return kiln_spirv_mesh_normal;
     case ShaderId::uv_raster_owners: return kiln_spirv_uv_raster_owners;
     case ShaderId::uv_raster_jfa: return kiln_spirv_uv_raster_jfa;
-    case ShaderId::solid: return kiln_spirv_solid;
-    case ShaderId::solid_volume: return kiln_spirv_solid_volume;
+  }
+  return {};
+}
+
+std::span<const std::uint32_t> solid_shader_code(bool volume, int pattern) {
+  switch (pattern) {
+    case 0: return volume ? std::span<const std::uint32_t>(kiln_spirv_solid_volume_0) : kiln_spirv_solid_0;
+    case 1: return volume ? std::span<const std::uint32_t>(kiln_spirv_solid_volume_1) : kiln_spirv_solid_1;
+    case 2: return volume ? std::span<const std::uint32_t>(kiln_spirv_solid_volume_2) : kiln_spirv_solid_2;
+    case 3: return volume ? std::span<const std::uint32_t>(kiln_spirv_solid_volume_3) : kiln_spirv_solid_3;
+    case 4: return volume ? std::span<const std::uint32_t>(kiln_spirv_solid_volume_4) : kiln_spirv_solid_4;
+    case 5: return volume ? std::span<const std::uint32_t>(kiln_spirv_solid_volume_5) : kiln_spirv_solid_5;
+    case 6: return volume ? std::span<const std::uint32_t>(kiln_spirv_solid_volume_6) : kiln_spirv_solid_6;
   }
   return {};
 }

@@ -436,8 +436,9 @@ gpu::SolidParams solid_params(const ResolvedSolid& s, std::vector<Specialization
 
 ShadingPass solid_atlas_shading(const ResolvedSolid& s, int samples, int unroll_octaves) {
   ShadingPass pass;
-  pass.shader = ShaderId::solid;
-  if (s.pattern_id == KILN_PATTERN_USER) pass.spirv = s.user.atlas;
+  pass.spirv = s.pattern_id == KILN_PATTERN_USER ? std::span<const std::uint32_t>(s.user.atlas)
+                                                 : solid_shader_code(false, s.pattern_id);
+  if (pass.spirv.empty()) fail(ErrorCode::internal, "", "no solid module for pattern " + std::to_string(s.pattern_id));
   pass.constants = solid_constants(s, unroll_octaves < 0 ? solid_unrolls_octaves(s.options.octaves, samples) : unroll_octaves != 0);
   const gpu::SolidParams params = solid_params(s, pass.constants);
   pass.push_words.resize(sizeof params / 4);
@@ -565,7 +566,8 @@ SolidVolumeStats bake_solid_volume(VulkanContext& context, const SolidVolumeJob&
   const VkDescriptorType bindings[] = {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER};
   const std::span<const std::uint32_t> code =
       solid.pattern_id == KILN_PATTERN_USER ? std::span<const std::uint32_t>(solid.user.volume)
-                                            : shader_code(ShaderId::solid_volume);
+                                            : solid_shader_code(true, solid.pattern_id);
+  if (code.empty()) fail(ErrorCode::internal, "", "no solid module for pattern " + std::to_string(solid.pattern_id));
   ComputePipeline pipeline = context.create_compute_pipeline(code, bindings, sizeof(gpu::SolidVolumePushAll), constants);
 
   const std::vector<float> table = table_texels(solid);

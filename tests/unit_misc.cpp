@@ -26,6 +26,8 @@
 #include "kiln/kiln.h"
 #include "output_file.h"
 #include "plan.h"
+#include "shaders.h"
+#include "solid_layout.h"
 #include "test_support.h"
 
 namespace kiln {
@@ -108,6 +110,19 @@ TEST(HalfBits, MatchImathOnEveryKindOfValue) {
     for (std::size_t c = 0; c < 4; ++c)
       if (four[4 * i + c] != Imath::half(values[7 * i + c]).bits() && ++wrong <= 5) ADD_FAILURE() << "four " << values[7 * i + c];
   EXPECT_EQ(wrong, 0);
+}
+
+// One module a built-in pattern, atlas and volume, each smaller than one holding every pattern would be
+// (the turbulence atlas module has noise's code, the ramp's has none of it); none for user patterns.
+TEST(SolidShaders, OneModuleAPattern) {
+  for (bool volume : {false, true}) {
+    for (int pattern = KILN_PATTERN_NOISE; pattern <= KILN_PATTERN_RAMP; ++pattern)
+      EXPECT_FALSE(solid_shader_code(volume, pattern).empty()) << volume << " " << pattern;
+    EXPECT_TRUE(solid_shader_code(volume, KILN_PATTERN_USER).empty());
+    EXPECT_TRUE(solid_shader_code(volume, -1).empty());
+    EXPECT_LT(solid_shader_code(volume, KILN_PATTERN_RAMP).size(), solid_shader_code(volume, KILN_PATTERN_TURBULENCE).size());
+    EXPECT_NE(solid_shader_code(volume, KILN_PATTERN_RINGS).data(), solid_shader_code(volume, KILN_PATTERN_STRIPES).data());
+  }
 }
 
 TEST(Hash, FileAndBytesAgreeAndDiffer) {

@@ -57,23 +57,48 @@ float kiln_parity(double x) {
   return float(k - 2.0LF * floor(k * 0.5LF));
 }
 
-// The built-in pattern's raw value at p (docs/conventions.md).
+// The built-in pattern's raw value at p (docs/conventions.md). A module built with KILN_ONLY_PATTERN
+// (cmake: one per pattern, src/shaders.cpp solid_shader_code) holds that pattern's code alone: lavapipe
+// translates a module's SPIR-V at every pipeline creation, cache or not, and the other patterns' code
+// doubled it (docs/benchmarks.md, "One module a pattern"). The host picks the module of the pattern it
+// specializes kiln_pattern_id to.
+#ifdef KILN_ONLY_PATTERN
+#define KILN_HAS_PATTERN(id) (KILN_ONLY_PATTERN == (id))
+#else
+#define KILN_HAS_PATTERN(id) 1
+#endif
 float kiln_builtin_pattern(dvec3 p) {
   double f = kiln_frequency_d();
+#if KILN_HAS_PATTERN(KILN_PATTERN_NOISE)
   if (kiln_pattern_id == KILN_PATTERN_NOISE) return kiln_noise_d(f * p + kiln_phase_d());
+#endif
+#if KILN_HAS_PATTERN(KILN_PATTERN_TURBULENCE)
   if (kiln_pattern_id == KILN_PATTERN_TURBULENCE) return kiln_turbulence_d(p, f);
+#endif
+#if KILN_HAS_PATTERN(KILN_PATTERN_MARBLE)
   if (kiln_pattern_id == KILN_PATTERN_MARBLE)
     return sin(kiln_reduce_angle(f * p.x) + float(kiln_amplitude_d()) * kiln_turbulence_d(p, kiln_noise_frequency_d()));
+#endif
+#if KILN_HAS_PATTERN(KILN_PATTERN_WOOD)
   if (kiln_pattern_id == KILN_PATTERN_WOOD) {
     double r = f * (p.x * p.x + p.y * p.y);
     float n = kiln_noise_d(kiln_noise_frequency_d() * p + kiln_phase_d());
     return fract(float(r - floor(r)) + float(kiln_amplitude_d()) * n);
   }
+#endif
+#if KILN_HAS_PATTERN(KILN_PATTERN_STRIPES)
   if (kiln_pattern_id == KILN_PATTERN_STRIPES) return kiln_parity(f * p.z);
+#endif
+#if KILN_HAS_PATTERN(KILN_PATTERN_RINGS)
   if (kiln_pattern_id == KILN_PATTERN_RINGS) return kiln_parity(f * sqrt(p.x * p.x + p.y * p.y));
+#endif
+#if KILN_HAS_PATTERN(KILN_PATTERN_RAMP)
   // KILN_PATTERN_RAMP: mod(f x, 1)
   double s = f * p.x;
   return float(s - floor(s));
+#else
+  return 0.0;  // not reached: the host specializes kiln_pattern_id to the module's pattern
+#endif
 }
 
 #ifdef KILN_VOLUME_COLUMNS
