@@ -772,15 +772,18 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
       const float* t = row + std::size_t(x / E) * KILN_SOLID_CHECK_FLOATS;
       if (!(t[3] > 0.0f)) continue;
       const std::size_t channels = std::size_t(solid.channels);  // the record holds only these (t[7]...)
-      std::array<float, 4> value{};
+      std::array<float, 4> value{}, written{};
       std::copy_n(t + 7, channels, value.begin());
+      std::copy_n(span.texels + std::size_t(x - span.x0) * std::size_t(1 + solid.channels) + KILN_SOLID_VALUE_CHANNEL,
+                  channels, written.begin());
       result.checks.push_back(
-          {{double(t[0]) + double(t[4]), double(t[1]) + double(t[5]), double(t[2]) + double(t[6])}, value, x, span.y});
+          {{double(t[0]) + double(t[4]), double(t[1]) + double(t[5]), double(t[2]) + double(t[6])}, value, written, x, span.y});
     }
   };
 
   FrameOptions options = atlas_frame_options(job);
   options.bins = inputs.bins.get();
+  options.band_sink = job.band_sink;
   std::vector<FrameMap> maps = rasterize_and_shade(context, triangles, options, {&pass, 1});
   result.map = std::move(maps.front());
   return result;
@@ -797,14 +800,9 @@ int solid_check_stride(int width, int height) {
 std::vector<SolidCheck> solid_atlas_checks(const ResolvedSolid& solid, const SolidAtlasResult& atlas, int width) {
   std::vector<SolidCheck> checks;
   checks.reserve(atlas.checks.size());
-  const std::size_t floats = std::size_t(atlas.map.floats_per_texel);
   for (const SolidCheckPoint& c : atlas.checks) {
-    SolidCheck check{std::uint64_t(c.y) * std::uint64_t(width) + std::uint64_t(c.x), c.value, solid_value_cpu(solid, c.point),
-                     c.value};
-    const std::size_t at = std::size_t(check.texel) * floats + KILN_SOLID_VALUE_CHANNEL;
-    if (at + std::size_t(solid.channels) <= atlas.map.texels.size())  // the map's texel (width: the map's)
-      std::copy_n(atlas.map.texels.data() + at, std::size_t(solid.channels), check.written.begin());
-    checks.push_back(check);
+    checks.push_back({std::uint64_t(c.y) * std::uint64_t(width) + std::uint64_t(c.x), c.value, solid_value_cpu(solid, c.point),
+                      c.written});
   }
   return checks;
 }
@@ -1043,6 +1041,7 @@ int atlas_height(const BakeRequest& r) { return r.output_height ? r.output_heigh
 }  // namespace
 
 TexelVector prepare_solid_map(const BakeRequest& request, const ResolvedSolid& solid) {
+  if (request.padding == 0) return {};  // the rows go to the file as the bands finish: no map (write_solid_atlas)
   const std::size_t texels = std::size_t(atlas_width(request)) * std::size_t(atlas_height(request));
   return touched_texels(texels * std::size_t(1 + solid.channels));
 }
@@ -1067,12 +1066,6 @@ SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& reques
   SolidAtlasJob job = solid_atlas_job(request, solid, scene);
   job.prepared_map = prepared_map;
   job.inputs = inputs;
-  Clock::time_point t = Clock::now();
-  const SolidAtlasResult result = bake_solid_atlas(context, job);
-  if (device_done) device_done();
-  outcome.bake_seconds = seconds_since(t);
-  outcome.device_seconds = result.map.stats.device_seconds;
-  t = Clock::now();
 
   ExrLayout layout;
   layout.width = job.width;
@@ -1087,21 +1080,32 @@ SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& reques
   layout.attributes.push_back({ExrAttribute::Kind::int32, "kiln:padding", {}, 0.0f, request.padding});
   layout.attributes.push_back({ExrAttribute::Kind::int32, "kiln:uvSet", {}, 0.0f, request.uv_set});
   layout.attributes.push_back({ExrAttribute::Kind::string, "kiln:inputHash", mesh_hash, 0.0f, 0});
-  // Straight from the map (ExrWriter::write_float_rows: float rows copied by OpenEXR in its threads, half
-  // rows converted first).
+  ExrWriter writer(request.solid_path, layout);
+  // Each band's rows checked and written (ExrWriter::write_float_rows: float rows copied by OpenEXR,
+  // half rows converted first) from the map, or, without padding, as the bands finish (the raster's
+  // band sink: the file grows while the device computes the next band, and no map is kept).
+  const std::size_t width = std::size_t(job.width), floats = std::size_t(1 + solid.channels);
+  const std::size_t texel = floats * sizeof(float);
+  auto write_rows = [&](int y0, int rows, const float* texels) {
+    check_unbounded_values(request, solid, request.solid_path, texels + KILN_SOLID_VALUE_CHANNEL,
+                           width * std::size_t(rows), floats, [&](std::size_t k) {
+                             return "texel (" + std::to_string(k % width) + ", " + std::to_string(std::size_t(y0) + k / width) + ")";
+                           });
+    writer.write_float_rows(y0, rows, texels + KILN_SOLID_VALUE_CHANNEL, texel, texel * width);
+  };
+  if (request.padding == 0) job.band_sink = write_rows;
+
+  Clock::time_point t = Clock::now();
+  const SolidAtlasResult result = bake_solid_atlas(context, job);
+  if (device_done) device_done();
+  outcome.bake_seconds = seconds_since(t);
+  outcome.device_seconds = result.map.stats.device_seconds;
+  t = Clock::now();
   // The CPU check on the other core while this one writes (std::async's future waits in its
   // destructor, should the writer throw).
   std::future<std::vector<SolidCheck>> checks = std::async(
       std::launch::async, [&solid, &result, width = job.width] { return solid_atlas_checks(solid, result, width); });
-  const std::size_t width = std::size_t(job.width);
-  check_unbounded_values(request, solid, request.solid_path, result.map.texels.data() + KILN_SOLID_VALUE_CHANNEL,
-                         width * std::size_t(job.height), std::size_t(result.map.floats_per_texel), [&](std::size_t k) {
-                           return "texel (" + std::to_string(k % width) + ", " + std::to_string(k / width) + ")";
-                         });
-  ExrWriter writer(request.solid_path, layout);
-  const std::size_t texel = std::size_t(result.map.floats_per_texel) * sizeof(float);
-  writer.write_float_rows(0, job.height, result.map.texels.data() + KILN_SOLID_VALUE_CHANNEL, texel,
-                          texel * std::size_t(job.width));
+  if (!job.band_sink) write_rows(0, job.height, result.map.texels.data());
   // The error of the values as the file stores them: a lossy codec's read back before the file is placed.
   std::optional<OutputReport::ValueError> error;
   const std::uint64_t file_bytes = writer.finish([&](const std::filesystem::path& written) {

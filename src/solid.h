@@ -161,6 +161,8 @@ struct SolidAtlasJob {
   int unroll_octaves = -1;  // -1: solid_unrolls_octaves(octaves, samples); 0 or 1 forces it (tests)
   TexelVector* prepared_map = nullptr;  // FrameOptions::prepared_map (prepare_solid_map)
   SolidAtlasInputs* inputs = nullptr;   // prepare_solid_atlas's for this job (consumed); made here when unset
+  // FrameOptions::band_sink (padding 0): the rows, 1 + channels floats a texel, go there; the map stays empty.
+  std::function<void(int y0, int rows, const float* texels)> band_sink;
 };
 
 // The host's half of an atlas bake, which needs no device: each triangle's UVs and pattern-space
@@ -180,8 +182,9 @@ inline constexpr std::size_t kMaxSolidChecks = std::size_t(1) << 18;
 // A texel of the check lattice as the device wrote it: its first covered sample's point and value.
 struct SolidCheckPoint {
   glm::dvec3 point;
-  std::array<float, 4> value;
-  int x = 0, y = 0;  // the texel
+  std::array<float, 4> value;    // at `point`
+  std::array<float, 4> written;  // the texel's (the mean over its covered samples), as the map holds it
+  int x = 0, y = 0;              // the texel
 };
 
 struct SolidAtlasResult {
@@ -234,7 +237,8 @@ SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& reques
 // The atlas job of a request (write_solid_atlas's).
 SolidAtlasJob solid_atlas_job(const BakeRequest& request, const ResolvedSolid& solid, const Scene& scene);
 
-// Zeroed, touched memory for the map of the request's atlas (FrameOptions::prepared_map): its page faults
+// Zeroed, touched memory for the map of the request's atlas (FrameOptions::prepared_map; none without
+// padding, which writes the rows as they come and keeps no map): its page faults
 // taken while the device starts on another thread, not during the bands.
 TexelVector prepare_solid_map(const BakeRequest& request, const ResolvedSolid& solid);
 

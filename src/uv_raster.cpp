@@ -444,6 +444,10 @@ class Rasterizer {
   double device_seconds_ = 0.0, coverage_seconds_ = 0.0, shading_seconds_ = 0.0;
   std::uint64_t covered_ = 0;
   std::vector<char> partial_tiles_;  // dispatched tiles with a background texel (finish), for padding
+  // FrameOptions::band_sink: one band's rows as the sink gets them, and the rows it got so far.
+  std::vector<float> band_texels_;
+  int sunk_rows_ = 0, sink_floats_ = 0;
+  void sink_zero_rows(int until);
 
   std::array<VkDescriptorSet, 2> jfa_sets_{};
   VkCommandBuffer jfa_commands_ = VK_NULL_HANDLE;
@@ -771,6 +775,12 @@ void Rasterizer::finish(RasterSlot& s, std::vector<FrameMap>& maps) {
     const float* band = static_cast<const float*>(s.passes[k].output.host.mapped);
     const std::size_t mask = std::size_t(passes_[k].mask_channel);
     const int rows = std::min(o_.height, s.y0 + band_rows_) - s.y0;
+    // With a sink the band's rows are assembled in band_texels_ (zero where no tile was dispatched), after
+    // the rows of the bands before it that no triangle touches have gone out as zeros (through the same
+    // buffer).
+    const bool sunk = bool(o_.band_sink);
+    if (sunk) sink_zero_rows(s.y0);
+    if (sunk) std::memset(band_texels_.data(), 0, std::size_t(rows) * W * kept * sizeof(float));
     TexelSpan span;
     span.band_y0 = s.y0;
     span.band_rows = rows;
@@ -778,7 +788,8 @@ void Rasterizer::finish(RasterSlot& s, std::vector<FrameMap>& maps) {
     for (const TileEntry& e : s.entries)
       for (int y = e.y0; y < e.y0 + e.height; ++y) {
         const float* from = band + (std::size_t(y - s.y0) * W + std::size_t(e.x0)) * floats;
-        float* to = maps[k].texels.data() + (std::size_t(y) * W + std::size_t(e.x0)) * kept;
+        float* to = (sunk ? band_texels_.data() + std::size_t(y - s.y0) * W * kept : maps[k].texels.data() + std::size_t(y) * W * kept) +
+                    std::size_t(e.x0) * kept;
         if (!passes_[k].map_codes.empty()) {
           pack_codes(passes_[k].map_codes, from, floats, std::size_t(e.width), to, kept);
         } else if (kept == floats) {
@@ -816,7 +827,23 @@ void Rasterizer::finish(RasterSlot& s, std::vector<FrameMap>& maps) {
         }
       }
   }
+  if (o_.band_sink) {
+    const int rows = std::min(o_.height, s.y0 + band_rows_) - s.y0;
+    o_.band_sink(s.y0, rows, band_texels_.data());
+    sunk_rows_ = s.y0 + rows;
+  }
   s.band = -1;
+}
+
+// Hands FrameOptions::band_sink zero rows from the last it got up to row `until`.
+void Rasterizer::sink_zero_rows(int until) {
+  const std::size_t row_floats = std::size_t(o_.width) * std::size_t(sink_floats_);
+  while (sunk_rows_ < until) {
+    const int rows = std::min(band_rows_, until - sunk_rows_);
+    std::memset(band_texels_.data(), 0, std::size_t(rows) * row_floats * sizeof(float));
+    o_.band_sink(sunk_rows_, rows, band_texels_.data());
+    sunk_rows_ += rows;
+  }
 }
 
 std::vector<FrameMap> Rasterizer::run() {
@@ -832,7 +859,9 @@ std::vector<FrameMap> Rasterizer::run() {
     maps[k].floats_per_texel = map_texel_floats(kept, maps[k].codes);
     // Zero without a store (ZeroedAllocator): dispatched tiles are copied in, the rest stays zero.
     const std::size_t floats = std::size_t(W) * std::size_t(H) * std::size_t(maps[k].floats_per_texel);
-    if (k == 0 && o_.prepared_map && o_.prepared_map->size() == floats) {
+    if (o_.band_sink) {
+      if (o_.prepared_map) TexelVector().swap(*o_.prepared_map);  // no map to prepare for
+    } else if (k == 0 && o_.prepared_map && o_.prepared_map->size() == floats) {
       maps[k].texels = std::move(*o_.prepared_map);
     } else {
       if (k == 0 && o_.prepared_map) TexelVector().swap(*o_.prepared_map);  // not this size: freed now
@@ -857,6 +886,10 @@ std::vector<FrameMap> Rasterizer::run() {
   // Whole tiles per band where they fit, so that a tile's texels are written by one dispatch.
   band_rows_ = rows_fit >= T ? rows_fit / T * T : rows_fit;
   bands_ = (H + band_rows_ - 1) / band_rows_;
+  if (o_.band_sink) {
+    sink_floats_ = maps[0].floats_per_texel;
+    band_texels_.resize(std::size_t(band_rows_) * std::size_t(W) * std::size_t(sink_floats_));
+  }
 
   if (stats.tiles_dispatched > 0 && !passes_.empty()) {
     const VkDescriptorType coverage_bindings[] = {VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER,
@@ -908,6 +941,7 @@ std::vector<FrameMap> Rasterizer::run() {
       shading_seconds_ += clock_->seconds(b, 1, 2);
     }
   }
+  if (o_.band_sink) sink_zero_rows(H);  // the bands after the last dispatched one
   stats.covered_texels = covered_;
   // Tiles no triangle touches were never dispatched: their texels take each pass's background value,
   // the one the shader gives an uncovered texel of a dispatched tile.
@@ -1210,6 +1244,13 @@ void validate(const FrameOptions& o) {
   if (o.max_band_texels < 0) bad("max band texels must be 0 (default) or positive");
 }
 
+// FrameOptions::band_sink's conditions: nothing but the dispatched texels fills the map.
+void validate_sink(const FrameOptions& o, std::span<const ShadingPass> passes) {
+  if (!o.band_sink) return;
+  if (passes.size() != 1 || o.padding != 0 || !passes[0].background.empty() || !passes[0].map_codes.empty())
+    fail(ErrorCode::internal, "", "a band sink needs one shading pass of plain floats, no background and no padding");
+}
+
 void validate(std::span<const ShadingPass> passes) {
   for (std::size_t k = 0; k < passes.size(); ++k) {
     const ShadingPass& p = passes[k];
@@ -1245,6 +1286,7 @@ std::vector<FrameMap> rasterize_and_shade(VulkanContext& context, std::span<cons
   const Clock::time_point start = Clock::now();
   validate(options);
   validate(passes);
+  validate_sink(options, passes);
   std::vector<FrameMap> maps;
   {
     Rasterizer rasterizer(context, triangles, options, passes);

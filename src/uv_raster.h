@@ -87,6 +87,11 @@ struct FrameOptions {
   // checked): the raster takes its tile lists (moving them out) instead of binning again, so that a
   // caller can bin on a core that would otherwise wait for the device to start.
   struct RasterBins* bins = nullptr;
+  // When set (one shading pass keeping plain floats, no background, padding 0): the map is not kept;
+  // each band's rows, whole (the pass's map floats a texel, zero where no tile was dispatched), go to
+  // band_sink(y0, rows, texels) in increasing y, as the bands finish, while the device computes the next:
+  // a caller writes its file as the image grows, without the image's memory. The returned map is empty.
+  std::function<void(int y0, int rows, const float* texels)> band_sink;
   // Throws the error for triangle `index` (of the triangles given) that cannot be rasterized, `what`
   // saying why: the caller names its file, mesh and primitive (triangle_failure in gltf_scene.h).
   // Unset: "triangle INDEX what".

@@ -55,6 +55,7 @@ TEST(CliSolid, UnboundedValuesAreCheckedBeforeTheyAreWritten) {
     args.insert(args.begin(), {"bake", "--quiet"});
     return run_kiln(args);
   };
+  std::ofstream(dir / "late.glsl") << "";
   const auto before = dir.entries();
   CommandResult r = bake({"--volume", v, "--volume-res", "4", "--pattern", (dir / "nan.glsl").string()});
   EXPECT_EQ(r.exit_code, 3);
@@ -64,6 +65,14 @@ TEST(CliSolid, UnboundedValuesAreCheckedBeforeTheyAreWritten) {
             (dir / "nan.glsl").string()});
   EXPECT_EQ(r.exit_code, 3);
   EXPECT_NE(r.err.find("gave nan at texel ("), std::string::npos) << r.err;
+  // Without padding the rows go to the file band by band: a NaN in the last band, after three bands are in
+  // the unfinished file, still leaves nothing (the quad's position y is 1 - v: p.y < 0.1 is the bottom rows).
+  std::ofstream(dir / "late.glsl") << "float pattern(vec3 p) { return p.y < 0.1 ? 0.0 / 0.0 : 1.0; }\n";
+  r = bake({"--mesh", (dir / "quad.gltf").string(), "--solid", v, "--size", "32", "--padding", "0", "--band-texels",
+            "256", "--pattern", (dir / "late.glsl").string()});
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_NE(r.err.find("late.glsl: gave nan at texel (0, 29)"), std::string::npos) << r.err;
+  EXPECT_EQ(dir.entries(), before);
   r = bake({"--volume", v, "--volume-res", "4", "--pattern", (dir / "big.glsl").string()});
   EXPECT_EQ(r.exit_code, 3);
   EXPECT_EQ(r.err, "error: " + v +

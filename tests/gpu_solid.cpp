@@ -415,6 +415,55 @@ TEST_F(SolidTest, AtlasPreparedAheadGivesTheSameMap) {
   }
 }
 
+// Without padding an atlas's rows go to the band sink as the bands finish, whole and in order (the
+// bands no triangle touches as zeros): the texels, coverage and checks of the kept map, which the sink
+// leaves empty.
+TEST_F(SolidTest, AtlasRowsStreamedAsTheBandsFinish) {
+  test::TempDir dir;
+  test::GltfBuilder b = test::GltfBuilder::quad();
+  const std::vector<float> island = {0.25f, 0.375f, 0.75f, 0.375f, 0.75f, 0.625f, 0.25f, 0.625f};  // rows 24..39 of 64
+  b.primitive()["attributes"]["TEXCOORD_1"] = b.add_accessor(b.add_view(island), 5126, 4, "VEC2");
+  b.write_gltf(dir / "island.gltf");
+  SceneOptions options;
+  options.uv_set = 1;
+  const Scene scene = load_scene(dir / "island.gltf", options);
+  const ResolvedSolid s = resolve("marble", {3, 1, 2, {0, 0, 0}, 4, false}, "marble");
+  const int W = 48, H = 64;
+  SolidAtlasJob job = atlas_job(scene, s, W, H);
+  job.samples = 4;
+  job.max_band_texels = W * 8;  // bands of 8 rows: six of the eight touch no triangle
+  const SolidAtlasResult kept = bake_solid_atlas(*context_, job);
+  const std::size_t floats = std::size_t(kept.map.floats_per_texel);
+  ASSERT_EQ(floats, 4u);  // the mask and RGB
+  std::vector<float> rows(kept.map.texels.size(), NAN);
+  int next = 0;
+  job.band_sink = [&](int y0, int n, const float* texels) {
+    EXPECT_EQ(y0, next);
+    ASSERT_LE(y0 + n, H);
+    std::memcpy(rows.data() + std::size_t(y0) * W * floats, texels, std::size_t(n) * W * floats * sizeof(float));
+    next = y0 + n;
+  };
+  const SolidAtlasResult sunk = bake_solid_atlas(*context_, job);
+  EXPECT_EQ(next, H);
+  EXPECT_TRUE(sunk.map.texels.empty());
+  EXPECT_EQ(std::memcmp(rows.data(), kept.map.texels.data(), rows.size() * sizeof(float)), 0);
+  EXPECT_EQ(sunk.map.stats.covered_texels, kept.map.stats.covered_texels);
+  EXPECT_EQ(kept.map.stats.covered_texels, std::uint64_t(24 * 16));
+  EXPECT_EQ(rows[(std::size_t(30) * W + 24) * floats + KILN_SOLID_MASK_CHANNEL], 1.0f);
+  EXPECT_EQ(rows[(std::size_t(2) * W + 24) * floats + KILN_SOLID_MASK_CHANNEL], 0.0f);
+  ASSERT_EQ(sunk.checks.size(), kept.checks.size());
+  ASSERT_FALSE(kept.checks.empty());
+  for (std::size_t i = 0; i < kept.checks.size(); ++i) {
+    EXPECT_EQ(sunk.checks[i].written, kept.checks[i].written);
+    const std::size_t at = (std::size_t(kept.checks[i].y) * W + std::size_t(kept.checks[i].x)) * floats;
+    EXPECT_EQ(kept.checks[i].written[0], kept.map.texels[at + KILN_SOLID_VALUE_CHANNEL]) << "the texel's mean";
+  }
+  const auto a = solid_atlas_error(s, kept), c = solid_atlas_error(s, sunk);
+  ASSERT_TRUE(a && c);
+  EXPECT_EQ(a->max_abs, c->max_abs);
+  EXPECT_LT(c->max_abs, 2e-4);
+}
+
 TEST_F(SolidTest, AtlasSamplesAverageThePattern) {
   test::TempDir dir;
   const Scene scene = load_scene(quad_at(dir, 1e5), {});
