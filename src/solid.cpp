@@ -13,7 +13,6 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
-#include <future>
 #include <numbers>
 #include <sstream>
 
@@ -776,8 +775,8 @@ SolidAtlasResult bake_solid_atlas(VulkanContext& context, const SolidAtlasJob& j
       std::copy_n(t + 7, channels, value.begin());
       std::copy_n(span.texels + std::size_t(x - span.x0) * std::size_t(1 + solid.channels) + KILN_SOLID_VALUE_CHANNEL,
                   channels, written.begin());
-      result.checks.push_back(
-          {{double(t[0]) + double(t[4]), double(t[1]) + double(t[5]), double(t[2]) + double(t[6])}, value, written, x, span.y});
+      const glm::dvec3 point{double(t[0]) + double(t[4]), double(t[1]) + double(t[5]), double(t[2]) + double(t[6])};
+      result.checks.push_back({point, value, written, x, span.y, solid_value_cpu(solid, point)});
     }
   };
 
@@ -797,19 +796,18 @@ int solid_check_stride(int width, int height) {
   return int(E * step);
 }
 
-std::vector<SolidCheck> solid_atlas_checks(const ResolvedSolid& solid, const SolidAtlasResult& atlas, int width) {
+std::vector<SolidCheck> solid_atlas_checks(const SolidAtlasResult& atlas, int width) {
   std::vector<SolidCheck> checks;
   checks.reserve(atlas.checks.size());
   for (const SolidCheckPoint& c : atlas.checks) {
-    checks.push_back({std::uint64_t(c.y) * std::uint64_t(width) + std::uint64_t(c.x), c.value, solid_value_cpu(solid, c.point),
-                      c.written});
+    checks.push_back({std::uint64_t(c.y) * std::uint64_t(width) + std::uint64_t(c.x), c.value, c.cpu, c.written});
   }
   return checks;
 }
 
 std::optional<OutputReport::ValueError> solid_atlas_error(const ResolvedSolid& solid, const SolidAtlasResult& atlas) {
   if (!atlas.checked) return std::nullopt;
-  return solid_error_figure(solid_atlas_checks(solid, atlas, atlas.map.width), std::size_t(solid.channels), PixelFormat::float32,
+  return solid_error_figure(solid_atlas_checks(atlas, atlas.map.width), std::size_t(solid.channels), PixelFormat::float32,
                             Compression::none, nullptr);
 }
 
@@ -1101,18 +1099,14 @@ SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& reques
   outcome.bake_seconds = seconds_since(t);
   outcome.device_seconds = result.map.stats.device_seconds;
   t = Clock::now();
-  // The CPU check on the other core while this one writes (std::async's future waits in its
-  // destructor, should the writer throw).
-  std::future<std::vector<SolidCheck>> checks = std::async(
-      std::launch::async, [&solid, &result, width = job.width] { return solid_atlas_checks(solid, result, width); });
   if (!job.band_sink) write_rows(0, job.height, result.map.texels.data());
   // The error of the values as the file stores them: a lossy codec's read back before the file is placed.
   std::optional<OutputReport::ValueError> error;
   const std::uint64_t file_bytes = writer.finish([&](const std::filesystem::path& written) {
     if (!result.checked) return;
     const bool lossy = lossy_compression(request.compression, request.format);
-    error = solid_error_figure(checks.get(), std::size_t(solid.channels), request.format, request.compression,
-                               lossy ? &written : nullptr);
+    error = solid_error_figure(solid_atlas_checks(result, job.width), std::size_t(solid.channels), request.format,
+                               request.compression, lossy ? &written : nullptr);
   });
   outcome.write_seconds = seconds_since(t);
   outcome.output = solid_report("solid", request.solid_path, job.width, job.height, solid, request, file_bytes);

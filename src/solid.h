@@ -185,14 +185,16 @@ struct SolidCheckPoint {
   std::array<float, 4> value;    // at `point`
   std::array<float, 4> written;  // the texel's (the mean over its covered samples), as the map holds it
   int x = 0, y = 0;              // the texel
+  std::array<double, 4> cpu{};   // solid_value_cpu at `point`, worked out as the band came in
 };
 
 struct SolidAtlasResult {
   FrameMap map;  // 1 + channels floats a texel: the mask, then the output's channels (compute/solid_layout.h)
   // The covered texels of the KILN_SOLID_CHECK_EVERY lattice, or of every k-th of its rows and columns
   // where it has more than kMaxSolidChecks texels (none for user patterns or without job.check), for
-  // solid_atlas_error: collected while the bands run, checked after them (on another
-  // core while the file is written), so that the device never waits for the CPU reference.
+  // solid_atlas_error: collected with kiln's CPU evaluation as each band comes in, on the host while the
+  // device computes the next band (the device never waits for it, and nothing is left of it after the
+  // last band: 20 ms of a 2048^2 turbulence atlas).
   std::vector<SolidCheckPoint> checks;
   bool checked = false;  // the pattern has a CPU reference and job.check was set
 };
@@ -210,7 +212,7 @@ int solid_check_stride(int width, int height);
 std::optional<OutputReport::ValueError> solid_atlas_error(const ResolvedSolid& solid, const SolidAtlasResult& atlas);
 // `atlas.checks` with kiln's CPU evaluation, each at its texel of a `width`-wide file, with the map's
 // values there (the mean over the texel's samples) as the values written.
-std::vector<SolidCheck> solid_atlas_checks(const ResolvedSolid& solid, const SolidAtlasResult& atlas, int width);
+std::vector<SolidCheck> solid_atlas_checks(const SolidAtlasResult& atlas, int width);
 
 // ---------------------------------------------------------------------------------------------
 // The bake's outputs (--volume, --solid): validated in validate_solid_request, written here.
