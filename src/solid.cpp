@@ -903,9 +903,9 @@ void validate_solid_request(const BakeRequest& r) {
       if (r.volume_resolution[std::size_t(a)] < 1 || r.volume_resolution[std::size_t(a)] > 16384)
         fail(ErrorCode::usage, "", "--volume-res must be N or NXxNYxNZ with each within [1, 16384]");
     rows = std::uint64_t(r.volume_resolution[1]) * std::uint64_t(r.volume_resolution[2]);
-    if (rows > 0x7fffffffu) fail(ErrorCode::usage, "", "--volume-res: Ny x Nz (the file's height) must be below 2^31");
     // Each axis alone may reach 16384 (a long thin volume), but not all three: 4096^3 is 68.7 G voxels,
-    // a 137 GB half file and hours of work from one typing slip.
+    // a 137 GB half file and hours of work from one typing slip. (The cap also keeps Ny x Nz, the file's
+    // height, below 2^31.)
     const std::uint64_t voxels = rows * std::uint64_t(r.volume_resolution[0]);
     if (voxels > kMaxVolumeVoxels)
       fail(ErrorCode::usage, "",

@@ -193,8 +193,8 @@ struct SolidAtlasResult {
   // The covered texels of the KILN_SOLID_CHECK_EVERY lattice, or of every k-th of its rows and columns
   // where it has more than kMaxSolidChecks texels (none for user patterns or without job.check), for
   // solid_atlas_error: collected with kiln's CPU evaluation as each band comes in, on the host while the
-  // device computes the next band (the device never waits for it, and nothing is left of it after the
-  // last band: 20 ms of a 2048^2 turbulence atlas).
+  // device computes the next band (nothing is left of it after the last band: it was 20 ms of a 2048^2
+  // turbulence atlas there).
   std::vector<SolidCheckPoint> checks;
   bool checked = false;  // the pattern has a CPU reference and job.check was set
 };
@@ -229,7 +229,8 @@ struct SolidOutcome {
 };
 
 SolidOutcome write_solid_volume(VulkanContext& context, const BakeRequest& request, const ResolvedSolid& solid);
-// `device_done`, when set, is called once the device work is over and before the file is written;
+// `device_done`, when set, is called once the device work is over: before the file is written, or, for
+// an atlas without padding (its rows written as the bands finish), before the file is finished;
 // `prepared_map`, when set, is prepare_solid_map's memory for the atlas's map.
 // `inputs`, when set, is prepare_solid_atlas(solid_atlas_job(request, solid, scene))'s.
 SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& request, const ResolvedSolid& solid,

@@ -239,6 +239,8 @@ std::pair<std::int64_t, std::int64_t> sampled_texels(std::int64_t lo, std::int64
 
 int samples_per_axis(int samples) { return samples == 16 ? 4 : samples == 9 ? 3 : samples == 4 ? 2 : 1; }
 
+void validate(const FrameOptions& o);  // below: throws a usage error for options out of range
+
 // The first and last sample coordinate (1/768 texel) of texels [t0, t1) along an axis with `per_axis`
 // samples (shading_pass.glsl's sample_point).
 std::pair<std::int64_t, std::int64_t> sample_span(int t0, int t1, int per_axis) {
@@ -470,6 +472,7 @@ struct RasterBins {
 void RasterBinsDeleter::operator()(RasterBins* bins) const noexcept { delete bins; }
 
 RasterBinsPtr bin_triangles(std::span<const RasterTriangle> triangles, const FrameOptions& o) {
+  validate(o);
   RasterBinsPtr out(new RasterBins());
   RasterBins& r = *out;
   const int W = o.width, H = o.height, T = o.max_tile;
@@ -521,12 +524,14 @@ RasterBinsPtr bin_triangles(std::span<const RasterTriangle> triangles, const Fra
 
 namespace {
 
-// The tile lists of the raster: bin_triangles' (FrameOptions::bins, when it matches), or made here.
+// The tile lists of the raster: bin_triangles' (FrameOptions::bins; bins made for other triangles or
+// options, or already used, are an internal error), or made here.
 void Rasterizer::bin() {
   RasterBinsPtr own;
   RasterBins* r = o_.bins;
   if (r && (r->width != o_.width || r->height != o_.height || r->samples != o_.samples || r->tile != o_.max_tile ||
-            r->triangles != triangles_.size() || r->setups.size() != triangles_.size()))
+            r->triangles != triangles_.size() || r->setups.size() != triangles_.size() ||
+            r->first.size() != std::size_t(r->bins_x) * std::size_t(r->bins_y) + 1))
     fail(ErrorCode::internal, "", "FrameOptions::bins was binned for other triangles or options");
   if (!r) {
     own = bin_triangles(triangles_, o_);
@@ -540,6 +545,7 @@ void Rasterizer::bin() {
   bin_first_ = std::move(r->first);
   bin_triangles_ = std::move(r->list);
   r->setups.clear();  // moved from: a second use fails the check above
+  r->first.clear();
   local_of_.assign(triangles_.size(), -1);
   stamp_.assign(triangles_.size(), -1);
 }

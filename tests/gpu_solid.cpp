@@ -400,7 +400,12 @@ TEST_F(SolidTest, AtlasPreparedAheadGivesTheSameMap) {
   EXPECT_EQ(prepared.map.stats.covered_texels, 40u * 24u);
   ASSERT_EQ(prepared.checks.size(), own.checks.size());
   ASSERT_FALSE(own.checks.empty());
-  EXPECT_EQ(prepared.checks.front().point, own.checks.front().point);
+  for (std::size_t i = 0; i < own.checks.size(); ++i) {
+    EXPECT_EQ(prepared.checks[i].point, own.checks[i].point);
+    EXPECT_EQ(prepared.checks[i].value, own.checks[i].value);
+    EXPECT_EQ(prepared.checks[i].written, own.checks[i].written);
+    EXPECT_EQ(prepared.checks[i].cpu, own.checks[i].cpu);
+  }
 
   SolidAtlasJob other = atlas_job(scene, s, 40, 24);  // one sample: not what the bins were made for
   SolidAtlasJob four = other;
