@@ -60,8 +60,8 @@ float kiln_parity(double x) {
 // The built-in pattern's raw value at p (docs/conventions.md). A module built with KILN_ONLY_PATTERN
 // (cmake: one per pattern, src/shaders.cpp solid_shader_code) holds that pattern's code alone: lavapipe
 // translates a module's SPIR-V at every pipeline creation, cache or not, and the other patterns' code
-// doubled it (docs/benchmarks.md, "One module a pattern"). The host picks the module of the pattern it
-// specializes kiln_pattern_id to.
+// doubled it (docs/benchmarks.md, "A third session on the Zen 5 VM"). The host picks the module of the
+// pattern it specializes kiln_pattern_id to.
 #ifdef KILN_ONLY_PATTERN
 #define KILN_HAS_PATTERN(id) (KILN_ONLY_PATTERN == (id))
 #else
