@@ -785,8 +785,10 @@ void Rasterizer::finish(RasterSlot& s, std::vector<FrameMap>& maps) {
     // the rows of the bands before it that no triangle touches have gone out as zeros (through the same
     // buffer).
     const bool sunk = bool(o_.band_sink);
-    if (sunk) sink_zero_rows(s.y0);
-    if (sunk) std::memset(band_texels_.data(), 0, std::size_t(rows) * W * kept * sizeof(float));
+    if (sunk) {
+      sink_zero_rows(s.y0);
+      std::memset(band_texels_.data(), 0, std::size_t(rows) * W * kept * sizeof(float));
+    }
     TexelSpan span;
     span.band_y0 = s.y0;
     span.band_rows = rows;

@@ -175,13 +175,16 @@ TEST(CliSolid, UnusedOptionsAreWarnedAbout) {
 TEST(CliSolid, ErrorFiguresAreOfTheStoredValues) {
   TempDir dir;
   const std::string out = (dir / "v.exr").string();
-  auto error_of = [&](std::vector<std::string> extra) {
-    std::vector<std::string> args = {"bake", "--force", "--volume", out, "--volume-res", "32", "--pattern", "marble",
-                                     "--report", "-", "--quiet"};
+  // The report's error figure of a bake with `args` then `extra` (on stdout: --report -).
+  auto reported_error = [&](std::vector<std::string> args, const std::vector<std::string>& extra) {
+    args.insert(args.begin(), {"bake", "--force", "--report", "-", "--quiet"});
     args.insert(args.end(), extra.begin(), extra.end());
     const CommandResult r = run_kiln(args);
     EXPECT_EQ(r.exit_code, 0) << r.err;
     return nlohmann::json::parse(r.out)["outputs"][0]["error"];
+  };
+  auto error_of = [&](const std::vector<std::string>& extra) {
+    return reported_error({"--volume", out, "--volume-res", "32", "--pattern", "marble"}, extra);
   };
   const nlohmann::json f = error_of({"--format", "float"});
   EXPECT_EQ(f["stored"], "float");
@@ -198,14 +201,10 @@ TEST(CliSolid, ErrorFiguresAreOfTheStoredValues) {
   // A supersampled atlas stores each texel's mean over its samples; the file's figure counts what the
   // file loses of that mean, not the mean's distance from one sample's value: half's rounding alone.
   GltfBuilder::quad().write_gltf(dir / "quad.gltf");
-  auto atlas_error = [&](std::vector<std::string> extra) {
-    std::vector<std::string> args = {"bake", "--force", "--mesh", (dir / "quad.gltf").string(), "--solid", out,
-                                     "--size", "64", "--samples", "4", "--pattern", "marble", "--frequency", "8",
-                                     "--report", "-", "--quiet"};
-    args.insert(args.end(), extra.begin(), extra.end());
-    const CommandResult r = run_kiln(args);
-    EXPECT_EQ(r.exit_code, 0) << r.err;
-    return nlohmann::json::parse(r.out)["outputs"][0]["error"];
+  auto atlas_error = [&](const std::vector<std::string>& extra) {
+    return reported_error({"--mesh", (dir / "quad.gltf").string(), "--solid", out, "--size", "64", "--samples", "4",
+                           "--pattern", "marble", "--frequency", "8"},
+                          extra);
   };
   const nlohmann::json ah = atlas_error({"--format", "half"});
   EXPECT_LT(ah["file_max_abs"].get<double>(), 5e-4);
