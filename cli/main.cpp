@@ -19,6 +19,7 @@
 #include <regex>
 #include <set>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -58,6 +59,21 @@ int exit_code(kiln::ErrorCode code) {
 int report_error(const kiln::Error& e) {
   std::fprintf(stderr, "error: %s\n", e.describe().c_str());
   return exit_code(e.code);
+}
+
+// The command line as one string, and whether it asks for its report on stdout (`--report -` or
+// `--report=-`): set first in main(), from argv itself, since a parse error can stop CLI11 before it sets
+// the option.
+std::string g_command_line;
+bool g_report_to_stdout = false;
+
+// A refused command line (exit 2): `message` on stderr, and for `--report -` the error report on stdout,
+// as for a request the library refuses.
+int refuse(const std::string& message) {
+  std::fprintf(stderr, "error: %s\n", message.c_str());
+  if (g_report_to_stdout)
+    std::printf("%s", kiln::error_report_json(kiln::Error{kiln::ErrorCode::usage, "", message}, g_command_line).c_str());
+  return kExitUsage;
 }
 
 // Cancellation (SIGINT, SIGTERM): the bake stops at its next progress report, leaving no output (exit
@@ -444,40 +460,27 @@ void add_solid_options(CLI::App* bake, kiln::BakeRequest& request, SolidTexts& t
       ->group(g);
 }
 
-// False (after printing why) when a text is malformed.
-bool apply_solid_texts(const SolidTexts& texts, kiln::BakeRequest& request) {
+// What is wrong with a malformed text, or "" when every one parses.
+std::string apply_solid_texts(const SolidTexts& texts, kiln::BakeRequest& request) {
   std::vector<double> v;
   if (!texts.volume_res.empty()) {
     std::vector<int> n = parse_sides(texts.volume_res);
     if (n.size() == 1) n = {n[0], n[0], n[0]};
-    if (n.size() != 3) {
-      std::fprintf(stderr, "error: --volume-res %s: expected N or NXxNYxNZ, e.g. 128 or 128x128x64\n", texts.volume_res.c_str());
-      return false;
-    }
+    if (n.size() != 3) return "--volume-res " + texts.volume_res + ": expected N or NXxNYxNZ, e.g. 128 or 128x128x64";
     request.volume_resolution = {n[0], n[1], n[2]};
   }
   if (!texts.bounds.empty()) {
-    if (!parse_numbers(texts.bounds, 6, v)) {
-      std::fprintf(stderr, "error: --bounds %s: expected six finite numbers x0,y0,z0,x1,y1,z1\n", texts.bounds.c_str());
-      return false;
-    }
+    if (!parse_numbers(texts.bounds, 6, v)) return "--bounds " + texts.bounds + ": expected six finite numbers x0,y0,z0,x1,y1,z1";
     std::copy(v.begin(), v.end(), request.volume_bounds.begin());
   }
   if (!texts.phase.empty()) {
-    if (!parse_numbers(texts.phase, 3, v)) {
-      std::fprintf(stderr, "error: --phase %s: expected three finite numbers x,y,z\n", texts.phase.c_str());
-      return false;
-    }
+    if (!parse_numbers(texts.phase, 3, v)) return "--phase " + texts.phase + ": expected three finite numbers x,y,z";
     std::copy(v.begin(), v.end(), request.solid.phase.begin());
   }
   std::string bad;
-  if (!parse_transforms(texts.transforms, request.solid.transform, bad)) {
-    std::fprintf(stderr,
-                 "error: --transform %s: expected 16 finite numbers (row-major 4x4), translate:X,Y,Z, scale:S or scale:X,Y,Z\n",
-                 bad.c_str());
-    return false;
-  }
-  return true;
+  if (!parse_transforms(texts.transforms, request.solid.transform, bad))
+    return "--transform " + bad + ": expected 16 finite numbers (row-major 4x4), translate:X,Y,Z, scale:S or scale:X,Y,Z";
+  return "";
 }
 
 // A warning for each option given that no output of this bake uses (a typo'd output option, a volume
@@ -552,10 +555,21 @@ std::string subcommand_named(const CLI::App& app, int argc, char** argv) {
   return "";
 }
 
+// `--report -` or `--report=-` anywhere on the command line (g_report_to_stdout).
+bool report_to_stdout(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string_view a = argv[i];
+    if (a == "--report=-" || (a == "--report" && i + 1 < argc && std::string_view(argv[i + 1]) == "-")) return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   kiln::skip_vulkan_drivers_without_devices();  // first: before any thread
+  g_command_line = join_args(argc, argv);
+  g_report_to_stdout = report_to_stdout(argc, argv);
   CLI::App app{"kiln: bakes normal maps, tangent frames and solid textures from glTF meshes and height maps with Vulkan "
                 "compute (docs/cli.md)", "kiln"};
   app.require_subcommand(0, 1);
@@ -752,7 +766,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForAllHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "error: %s\n", parse_error_text(e.what()).c_str());
+    refuse(parse_error_text(e.what()));
     std::fprintf(stderr, "       run `kiln%s --help` for the options\n", subcommand_named(app, argc, argv).c_str());
     return kExitUsage;
   }
@@ -829,9 +843,7 @@ int main(int argc, char** argv) {
                                                     "--depfile", "--report", "--device",     "--validate",
                                                     "--quiet",  "--help",   "--time-limit"};
       if (o->count() && !process.count(o->get_name()))
-        return std::fprintf(stderr, "error: %s: with --recipe, bake options go into the recipe (docs/pipeline.md)\n",
-                            o->get_name().c_str()),
-               kExitUsage;
+        return refuse(o->get_name() + ": with --recipe, bake options go into the recipe (docs/pipeline.md)");
     }
     recipe_command.force = force;
     recipe_command.quiet = quiet;
@@ -857,15 +869,10 @@ int main(int argc, char** argv) {
 
   if (!size_text.empty()) {
     int w = 0, h = 0;  // --size N: square
-    if (!parse_size(size_text, w, h)) {
-      std::fprintf(stderr, "error: --size %s: expected N or WxH, e.g. --size 2048 or --size 2048x1024\n",
-                   size_text.c_str());
-      return kExitUsage;
-    }
-    if (w < 1 || h < 1) {  // 0 would read as "not given" (the height map's size) further on
-      std::fprintf(stderr, "error: --size %s: each side must be within [1, 32768]\n", size_text.c_str());
-      return kExitUsage;
-    }
+    if (!parse_size(size_text, w, h))
+      return refuse("--size " + size_text + ": expected N or WxH, e.g. --size 2048 or --size 2048x1024");
+    if (w < 1 || h < 1)  // 0 would read as "not given" (the height map's size) further on
+      return refuse("--size " + size_text + ": each side must be within [1, 32768]");
     request.output_width = w;
     request.output_height = h;
   }
@@ -881,14 +888,12 @@ int main(int argc, char** argv) {
   } else {
     char* end = nullptr;
     const long k = std::strtol(padding_text.c_str(), &end, 10);
-    if (padding_text.empty() || *end != '\0' || k < 0 || k > 4096) {
-      std::fprintf(stderr, "error: --padding %s: expected a number of texels 0..4096, or all\n", padding_text.c_str());
-      return kExitUsage;
-    }
+    if (padding_text.empty() || *end != '\0' || k < 0 || k > 4096)
+      return refuse("--padding " + padding_text + ": expected a number of texels 0..4096, or all");
     request.padding = int(k);
   }
-  request.command_line = join_args(argc, argv);
-  if (!apply_solid_texts(solid_texts, request)) return kExitUsage;
+  request.command_line = g_command_line;
+  if (const std::string bad = apply_solid_texts(solid_texts, request); !bad.empty()) return refuse(bad);
   if (!quiet) warn_unused_options(*bake, request);
 
   start_cancel_watchdog();

@@ -708,6 +708,33 @@ TEST(Cli, ReportOnFailure) {
   EXPECT_TRUE(contains(report, "does not exist")) << report;
 }
 
+// A command line refused before the bake starts (CLI11's unknown option, kiln's own checks of --size and
+// --phase) still gives `--report -` its JSON account on stdout, whether --report comes before the bad
+// option or after it; no file is written.
+TEST(Cli, ReportOnStdoutForParseErrors) {
+  TempDir tmp;
+  const std::string h = (tmp / "h.png").string(), n = (tmp / "n.exr").string();
+  const std::vector<std::vector<std::string>> cases = {
+      {"bake", "--report", "-", "--height", h, "--normal-ts", n, "--no-such-option"},
+      {"bake", "--height", h, "--normal-ts", n, "--no-such-option", "--report=-"},
+      {"bake", "--height", h, "--normal-ts", n, "--size", "0", "--report", "-"},
+      {"bake", "--volume", n, "--phase", "1,2", "--report", "-", "--quiet"},
+  };
+  for (const auto& args : cases) {
+    CommandResult r = run_kiln(args);
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    const nlohmann::json j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["status"], "error");
+    EXPECT_EQ(j["error"]["kind"], "usage");
+    EXPECT_FALSE(j["error"]["message"].get<std::string>().empty()) << r.out;
+    EXPECT_TRUE(contains(r.err, j["error"]["message"].get<std::string>())) << r.err;
+    EXPECT_TRUE(contains(j["command"].get<std::string>(), args[1] + " " + args[2])) << r.out;
+  }
+  // Without `--report -` nothing goes to stdout.
+  EXPECT_EQ(run_kiln({"bake", "--height", h, "--normal-ts", n, "--no-such-option"}).out, "");
+  EXPECT_TRUE(tmp.entries().empty());
+}
+
 }  // namespace
 
 // `kiln inspect`: a valid asset is listed; a hostile one is one error line naming the file, exit 3.
