@@ -9,14 +9,17 @@
 #include "bake_record.h"
 
 #include <ImfChannelList.h>
+#include <ImfDoubleAttribute.h>
 #include <ImfFloatAttribute.h>
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
 #include <ImfIO.h>
 #include <ImfIntAttribute.h>
+#include <ImfMatrixAttribute.h>
 #include <ImfOutputFile.h>
 #include <ImfStringAttribute.h>
 #include <ImfThreading.h>
+#include <ImfVecAttribute.h>
 #include <libdeflate.h>
 #include <openexr.h>
 
@@ -34,6 +37,12 @@
 
 namespace kiln {
 namespace {
+
+// Value i of a numeric attribute (ExrAttribute::values); too few values is kiln's bug.
+double attribute_value(const ExrAttribute& a, std::size_t i) {
+  if (i >= a.values.size()) fail(ErrorCode::internal, "", "the attribute " + a.name + " has too few values");
+  return a.values[i];
+}
 
 Imf::Compression to_imf(Compression c) {
   switch (c) {
@@ -265,6 +274,23 @@ void ExrWriter::start_core(const std::filesystem::path& destination, const std::
       case ExrAttribute::Kind::string: r = exr_attr_set_string(s.core, part, a.name.c_str(), a.text.c_str()); break;
       case ExrAttribute::Kind::float32: r = exr_attr_set_float(s.core, part, a.name.c_str(), a.number); break;
       case ExrAttribute::Kind::int32: r = exr_attr_set_int(s.core, part, a.name.c_str(), a.integer); break;
+      case ExrAttribute::Kind::float64: r = exr_attr_set_double(s.core, part, a.name.c_str(), attribute_value(a, 0)); break;
+      case ExrAttribute::Kind::v3i: {
+        const exr_attr_v3i_t v{{{int(attribute_value(a, 0)), int(attribute_value(a, 1)), int(attribute_value(a, 2))}}};
+        r = exr_attr_set_v3i(s.core, part, a.name.c_str(), &v);
+        break;
+      }
+      case ExrAttribute::Kind::v3d: {
+        const exr_attr_v3d_t v{{{attribute_value(a, 0), attribute_value(a, 1), attribute_value(a, 2)}}};
+        r = exr_attr_set_v3d(s.core, part, a.name.c_str(), &v);
+        break;
+      }
+      case ExrAttribute::Kind::m44d: {
+        exr_attr_m44d_t m{};
+        for (int i = 0; i < 16; ++i) m.m[i] = attribute_value(a, i);
+        r = exr_attr_set_m44d(s.core, part, a.name.c_str(), &m);
+        break;
+      }
     }
     check(r, ("cannot add the attribute " + a.name).c_str());
   }
@@ -361,6 +387,20 @@ ExrWriter::ExrWriter(const std::filesystem::path& destination, const ExrLayout& 
       case ExrAttribute::Kind::string: header.insert(a.name, Imf::StringAttribute(a.text)); break;
       case ExrAttribute::Kind::float32: header.insert(a.name, Imf::FloatAttribute(a.number)); break;
       case ExrAttribute::Kind::int32: header.insert(a.name, Imf::IntAttribute(a.integer)); break;
+      case ExrAttribute::Kind::float64: header.insert(a.name, Imf::DoubleAttribute(attribute_value(a, 0))); break;
+      case ExrAttribute::Kind::v3i:
+        header.insert(a.name, Imf::V3iAttribute(Imath::V3i(int(attribute_value(a, 0)), int(attribute_value(a, 1)),
+                                                           int(attribute_value(a, 2)))));
+        break;
+      case ExrAttribute::Kind::v3d:
+        header.insert(a.name, Imf::V3dAttribute(Imath::V3d(attribute_value(a, 0), attribute_value(a, 1), attribute_value(a, 2))));
+        break;
+      case ExrAttribute::Kind::m44d: {
+        Imath::M44d m;
+        for (int i = 0; i < 16; ++i) m[i / 4][i % 4] = attribute_value(a, i);
+        header.insert(a.name, Imf::M44dAttribute(m));
+        break;
+      }
     }
   }
   try {

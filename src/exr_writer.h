@@ -16,12 +16,16 @@
 
 namespace kiln {
 
+// One header attribute: `text` for string, `number` for float32, `integer` for int32, and `values` for the
+// rest: float64 one, v3i and v3d three (v3i's exact integers), m44d sixteen in Imath's order (row-major,
+// row vectors: the translation is the last row).
 struct ExrAttribute {
-  enum class Kind { string, float32, int32 } kind = Kind::string;
+  enum class Kind { string, float32, int32, float64, v3i, v3d, m44d } kind = Kind::string;
   std::string name;
   std::string text;
   float number = 0.0f;
   int integer = 0;
+  std::vector<double> values;
 };
 
 struct ExrLayout {

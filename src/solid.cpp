@@ -830,20 +830,25 @@ std::vector<ExrAttribute> solid_attributes(const BakeRequest& r, const ResolvedS
   auto integer = [](std::string name, int value) {
     return ExrAttribute{ExrAttribute::Kind::int32, std::move(name), {}, 0.0f, value};
   };
-  std::string transform;
-  for (std::size_t i = 0; i < 16; ++i) transform += (i ? "," : "") + number_text(o.transform[i]);
+  auto numbers = [](ExrAttribute::Kind kind, std::string name, std::vector<double> values) {
+    return ExrAttribute{kind, std::move(name), {}, 0.0f, 0, std::move(values)};
+  };
+  // The transform in Imath's order (M44d multiplies row vectors): the transpose of --transform's row-major
+  // matrix, whose translation is its last column.
+  std::vector<double> transform(16);
+  for (std::size_t i = 0; i < 16; ++i) transform[i] = o.transform[(i % 4) * 4 + i / 4];
   std::vector<ExrAttribute> a = {
       text("kiln:version", KILN_VERSION_STRING),
       text("kiln:map", map),
       text("kiln:pattern", s.pattern_name),
-      text("kiln:frequency", number_text(o.frequency)),
-      text("kiln:noiseFrequency", number_text(o.noise_frequency)),
-      text("kiln:phase", number_text(o.phase[0]) + "," + number_text(o.phase[1]) + "," + number_text(o.phase[2])),
-      text("kiln:amplitude", number_text(o.amplitude)),
+      numbers(ExrAttribute::Kind::float64, "kiln:frequency", {o.frequency}),
+      numbers(ExrAttribute::Kind::float64, "kiln:noiseFrequency", {o.noise_frequency}),
+      numbers(ExrAttribute::Kind::v3d, "kiln:phase", {o.phase[0], o.phase[1], o.phase[2]}),
+      numbers(ExrAttribute::Kind::float64, "kiln:amplitude", {o.amplitude}),
       integer("kiln:octaves", o.octaves),
       integer("kiln:abs", o.absolute ? 1 : 0),
       text("kiln:colors", s.colors_name.empty() ? "none" : s.colors_name),
-      text("kiln:transform", transform),
+      numbers(ExrAttribute::Kind::m44d, "kiln:transform", transform),
       text("kiln:noise", "perlin-improved-2002"),
   };
   std::string inputs;
@@ -971,11 +976,9 @@ SolidOutcome write_solid_volume(VulkanContext& context, const BakeRequest& reque
   layout.zip_level = request.zip_level;
   layout.attributes = solid_attributes(request, solid, "volume");
   const auto& b = request.volume_bounds;
-  layout.attributes.push_back({ExrAttribute::Kind::string, "kiln:resolution",
-                               std::to_string(nx) + "x" + std::to_string(ny) + "x" + std::to_string(nz), 0.0f, 0});
-  std::string bounds;
-  for (std::size_t i = 0; i < 6; ++i) bounds += (i ? "," : "") + number_text(b[i]);
-  layout.attributes.push_back({ExrAttribute::Kind::string, "kiln:bounds", bounds, 0.0f, 0});
+  layout.attributes.push_back({ExrAttribute::Kind::v3i, "kiln:resolution", {}, 0.0f, 0, {double(nx), double(ny), double(nz)}});
+  layout.attributes.push_back({ExrAttribute::Kind::v3d, "kiln:boundsMin", {}, 0.0f, 0, {b[0], b[1], b[2]}});
+  layout.attributes.push_back({ExrAttribute::Kind::v3d, "kiln:boundsMax", {}, 0.0f, 0, {b[3], b[4], b[5]}});
   layout.attributes.push_back({ExrAttribute::Kind::string, "kiln:slices",
                                "z slices stacked top to bottom: slice z is rows [z Ny, (z + 1) Ny); row j = y index j, "
                                "column i = x index i; voxel centres x0 + (i + 0.5)(x1 - x0) / Nx",

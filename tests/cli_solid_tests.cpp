@@ -272,7 +272,8 @@ TEST(CliSolid, VolumeHeaderAndReport) {
   TempDir dir;
   const std::string out = (dir / "fog.exr").string(), report = (dir / "r.json").string();
   const CommandResult r = run_kiln({"bake", "--volume", out, "--volume-res", "16x8x4", "--bounds", "0,0,0,4,4,2",
-                                    "--pattern", "turbulence", "--octaves", "5", "--abs", "--report", report});
+                                    "--pattern", "turbulence", "--octaves", "5", "--abs", "--frequency", "2.5",
+                                    "--phase", "0.25,-1,1e6", "--transform", "translate:1,2,3", "--report", report});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto in = OIIO::ImageInput::open(out);
   ASSERT_TRUE(in);
@@ -285,8 +286,27 @@ TEST(CliSolid, VolumeHeaderAndReport) {
   EXPECT_EQ(spec.get_string_attribute("kiln:pattern"), "turbulence");
   EXPECT_EQ(spec.get_int_attribute("kiln:octaves"), 5);
   EXPECT_EQ(spec.get_int_attribute("kiln:abs"), 1);
-  EXPECT_EQ(spec.get_string_attribute("kiln:resolution"), "16x8x4");
-  EXPECT_EQ(spec.get_string_attribute("kiln:bounds"), "0,0,0,4,4,2");
+  // Numbers as typed attributes (docs/conventions.md, "Stored values"), doubles exactly as given.
+  auto values = [&](const char* name, OIIO::TypeDesc type) {
+    const OIIO::ParamValue* p = spec.find_attribute(name, type);
+    if (!p) return std::vector<double>{};
+    std::vector<double> v(type.numelements() * type.aggregate);
+    for (std::size_t i = 0; i < v.size(); ++i)
+      v[i] = type.basetype == OIIO::TypeDesc::INT ? double(static_cast<const int*>(p->data())[i])
+                                                  : static_cast<const double*>(p->data())[i];
+    return v;
+  };
+  const OIIO::TypeDesc v3d(OIIO::TypeDesc::DOUBLE, OIIO::TypeDesc::VEC3, OIIO::TypeDesc::VECTOR);
+  EXPECT_EQ(values("kiln:resolution", OIIO::TypeDesc(OIIO::TypeDesc::INT, OIIO::TypeDesc::VEC3, OIIO::TypeDesc::VECTOR)),
+            (std::vector<double>{16, 8, 4}));
+  EXPECT_EQ(values("kiln:boundsMin", v3d), (std::vector<double>{0, 0, 0}));
+  EXPECT_EQ(values("kiln:boundsMax", v3d), (std::vector<double>{4, 4, 2}));
+  EXPECT_EQ(values("kiln:phase", v3d), (std::vector<double>{0.25, -1, 1e6}));
+  EXPECT_EQ(values("kiln:frequency", OIIO::TypeDesc::DOUBLE), std::vector<double>{2.5});
+  EXPECT_EQ(values("kiln:amplitude", OIIO::TypeDesc::DOUBLE), std::vector<double>{1.0});
+  // Imath's order: row vectors, the translation in the last row.
+  EXPECT_EQ(values("kiln:transform", OIIO::TypeDesc(OIIO::TypeDesc::DOUBLE, OIIO::TypeDesc::MATRIX44)),
+            (std::vector<double>{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 1, 2, 3, 1}));
   const nlohmann::json j = nlohmann::json::parse(read_file(report));
   const auto& o = j["outputs"][0];
   EXPECT_EQ(o["role"], "volume");
