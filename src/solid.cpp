@@ -1039,12 +1039,24 @@ SolidOutcome write_solid_volume(VulkanContext& context, const BakeRequest& reque
 namespace {
 int atlas_width(const BakeRequest& r) { return r.output_width ? r.output_width : 1024; }
 int atlas_height(const BakeRequest& r) { return r.output_height ? r.output_height : 1024; }
+// Whether the atlas's rows go to the file as they become final (FrameOptions::band_sink: no map), or
+// from the whole map (a padding the sink does not take: all, or beyond the exact search's).
+bool streams_rows(const BakeRequest& r) { return r.padding >= 0 && r.padding <= kMaxStreamedPadding; }
 }  // namespace
 
 TexelVector prepare_solid_map(const BakeRequest& request, const ResolvedSolid& solid) {
-  if (request.padding == 0) return {};  // the rows go to the file as the bands finish: no map (write_solid_atlas)
+  const int floats = 1 + solid.channels;
+  if (streams_rows(request)) {  // no map (write_solid_atlas): with padding, the ring of rows the raster pads in
+    FrameOptions options;
+    options.width = atlas_width(request);
+    options.height = atlas_height(request);
+    options.padding = request.padding;
+    options.max_band_texels = request.max_band_texels;
+    const std::size_t ring = streamed_ring_floats(options, floats);
+    return ring ? touched_texels(ring) : TexelVector();
+  }
   const std::size_t texels = std::size_t(atlas_width(request)) * std::size_t(atlas_height(request));
-  return touched_texels(texels * std::size_t(1 + solid.channels));
+  return touched_texels(texels * std::size_t(floats));
 }
 
 SolidAtlasJob solid_atlas_job(const BakeRequest& request, const ResolvedSolid& solid, const Scene& scene) {
@@ -1083,8 +1095,9 @@ SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& reques
   layout.attributes.push_back({ExrAttribute::Kind::string, "kiln:inputHash", mesh_hash, 0.0f, 0});
   ExrWriter writer(request.solid_path, layout);
   // Each band's rows checked and written (ExrWriter::write_float_rows: float rows copied by OpenEXR,
-  // half rows converted first) from the map, or, without padding, as the bands finish (the raster's
-  // band sink: the file grows while the device computes the next band, and no map is kept).
+  // half rows converted first) as they become final (the raster's band sink, for a padding up to
+  // kMaxStreamedPadding: the file grows while the device computes the next band, and no map is kept), or
+  // from the map.
   const std::size_t width = std::size_t(job.width), floats = std::size_t(1 + solid.channels);
   const std::size_t texel = floats * sizeof(float);
   auto write_rows = [&](int y0, int rows, const float* texels) {
@@ -1094,7 +1107,7 @@ SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& reques
                            });
     writer.write_float_rows(y0, rows, texels + KILN_SOLID_VALUE_CHANNEL, texel, texel * width);
   };
-  if (request.padding == 0) job.band_sink = write_rows;
+  if (streams_rows(request)) job.band_sink = write_rows;
 
   Clock::time_point t = Clock::now();
   const SolidAtlasResult result = bake_solid_atlas(context, job);

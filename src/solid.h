@@ -161,7 +161,8 @@ struct SolidAtlasJob {
   int unroll_octaves = -1;  // -1: solid_unrolls_octaves(octaves, samples); 0 or 1 forces it (tests)
   TexelVector* prepared_map = nullptr;  // FrameOptions::prepared_map (prepare_solid_map)
   SolidAtlasInputs* inputs = nullptr;   // prepare_solid_atlas's for this job (consumed); made here when unset
-  // FrameOptions::band_sink (padding 0): the rows, 1 + channels floats a texel, go there; the map stays empty.
+  // FrameOptions::band_sink (padding 0..kMaxStreamedPadding): the rows, 1 + channels floats a texel, go there
+  // as they become final; the map stays empty.
   std::function<void(int y0, int rows, const float* texels)> band_sink;
 };
 
@@ -240,9 +241,10 @@ SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& reques
 // The atlas job of a request (write_solid_atlas's).
 SolidAtlasJob solid_atlas_job(const BakeRequest& request, const ResolvedSolid& solid, const Scene& scene);
 
-// Zeroed, touched memory for the map of the request's atlas (FrameOptions::prepared_map; none without
-// padding, which writes the rows as they come and keeps no map): its page faults
-// taken while the device starts on another thread, not during the bands.
+// Zeroed, touched memory for the map of the request's atlas (FrameOptions::prepared_map), or with a
+// padding the raster streams (up to kMaxStreamedPadding) for its ring of rows (none without padding,
+// which keeps no rows): its page faults taken while the device starts on another thread, not during the
+// bands.
 TexelVector prepare_solid_map(const BakeRequest& request, const ResolvedSolid& solid);
 
 // A user pattern compiled with glslang for `target`, once proven to read nothing but its argument

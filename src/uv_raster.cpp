@@ -85,6 +85,7 @@ constexpr std::int64_t kDefaultBandTexels = std::int64_t(1) << 19;
 constexpr std::int64_t kDefaultPaddingTexels = std::int64_t(1) << 22;
 constexpr std::size_t kTexelBytes = 16;  // one rgba32 texel of a texel buffer
 static_assert(KILN_FRAME_TEXELS * kTexelBytes == kFrameFloats * sizeof(float));
+static_assert(kMaxStreamedPadding == KILN_PAD_SEPARABLE_MAX);
 constexpr int kMaxPassFloats = 64;
 
 // What the device needs of one triangle, derived once on the host (layouts.h: two ivec4).
@@ -407,7 +408,24 @@ class Rasterizer {
   void free_sets(RasterSlot& s);
   void record(RasterSlot& s, int band_rows);
   void finish(RasterSlot& s, std::vector<FrameMap>& maps);
+
+  // Padding (below): one window of rows, its halo and the rectangles of its near tiles to compute.
+  struct PadWindow {
+    int y0, y1, wy0, wy1;  // the rows it pads, [y0, y1), and the rows its flood reads, [wy0, wy1)
+    std::vector<std::array<std::int32_t, 4>> rects;  // x0, window row r0, width, height
+    int max_width = 0, max_height = 0;
+  };
   void pad(std::vector<FrameMap>& maps);
+  void mark_near_tiles(int end);
+  bool tile_row_near(int by) const;
+  void add_window_rects(PadWindow& w) const;
+  void prepare_padding(std::int64_t window_rows, std::size_t max_rects);
+  void pad_window(const PadWindow& w, std::vector<FrameMap>& maps);
+  float* map_texel(std::vector<FrameMap>& maps, std::size_t k, int y, int x);
+  void start_streamed_padding();
+  void reserve_ring_rows(int y_end) const;
+  void ring_zero_rows(std::vector<FrameMap>& maps, int until);
+  void run_ready_windows(std::vector<FrameMap>& maps);
   // The floats of `pass`'s output buffer for a band of `rows` rows: its texels, then its tail.
   std::size_t output_floats(const ShadingPass& pass, int rows) const {
     const std::size_t texels = std::size_t(rows) * std::size_t(o_.width) * std::size_t(pass.output_floats);
@@ -451,6 +469,21 @@ class Rasterizer {
   int sunk_rows_ = 0, sink_floats_ = 0;
   void sink_zero_rows(int until);
 
+  // Padding: the flood's passes and buffers (prepare_padding), the near tiles (mark_near_tiles: rows
+  // [0, near_rows_) known), and with a band sink the ring of rows and how far the bands and windows got.
+  struct FloodPass {
+    const ComputePipeline* pipeline;
+    int step;
+  };
+  std::vector<FloodPass> flood_;
+  Buffer pad_a_, pad_b_, pad_upload_, pad_readback_, pad_rects_;
+  VkQueryPool pad_queries_ = VK_NULL_HANDLE;
+  std::size_t pad_max_rects_ = 0;
+  std::int64_t pad_window_rows_ = 0;  // 0 until prepare_padding
+  std::vector<char> near_tiles_, rows_near_;
+  int near_rows_ = 0, rows_near_done_ = 0, spread_ = 0, halo_ = 0;
+  TexelVector ring_;
+  int ring_rows_ = 0, stream_rows_ = 0, finished_rows_ = 0;
   std::array<VkDescriptorSet, 2> jfa_sets_{};
   VkCommandBuffer jfa_commands_ = VK_NULL_HANDLE;
   VkFence jfa_fence_ = VK_NULL_HANDLE;
@@ -783,9 +816,14 @@ void Rasterizer::finish(RasterSlot& s, std::vector<FrameMap>& maps) {
     const int rows = std::min(o_.height, s.y0 + band_rows_) - s.y0;
     // With a sink the band's rows are assembled in band_texels_ (zero where no tile was dispatched), after
     // the rows of the bands before it that no triangle touches have gone out as zeros (through the same
-    // buffer).
+    // buffer); with a streamed padding in the ring, after those rows (zero) and the windows they complete.
     const bool sunk = bool(o_.band_sink);
-    if (sunk) {
+    const bool ring = ring_rows_ > 0;
+    if (ring) {
+      ring_zero_rows(maps, s.y0);
+      reserve_ring_rows(s.y0 + rows);
+      for (int y = s.y0; y < s.y0 + rows; ++y) std::memset(map_texel(maps, k, y, 0), 0, W * kept * sizeof(float));
+    } else if (sunk) {
       sink_zero_rows(s.y0);
       std::memset(band_texels_.data(), 0, std::size_t(rows) * W * kept * sizeof(float));
     }
@@ -796,8 +834,9 @@ void Rasterizer::finish(RasterSlot& s, std::vector<FrameMap>& maps) {
     for (const TileEntry& e : s.entries)
       for (int y = e.y0; y < e.y0 + e.height; ++y) {
         const float* from = band + (std::size_t(y - s.y0) * W + std::size_t(e.x0)) * floats;
-        float* to = (sunk ? band_texels_.data() + std::size_t(y - s.y0) * W * kept : maps[k].texels.data() + std::size_t(y) * W * kept) +
-                    std::size_t(e.x0) * kept;
+        float* to = ring ? map_texel(maps, k, y, e.x0)
+                    : (sunk ? band_texels_.data() + std::size_t(y - s.y0) * W * kept : maps[k].texels.data() + std::size_t(y) * W * kept) +
+                          std::size_t(e.x0) * kept;
         if (!passes_[k].map_codes.empty()) {
           pack_codes(passes_[k].map_codes, from, floats, std::size_t(e.width), to, kept);
         } else if (kept == floats) {
@@ -835,7 +874,10 @@ void Rasterizer::finish(RasterSlot& s, std::vector<FrameMap>& maps) {
         }
       }
   }
-  if (o_.band_sink) {
+  if (ring_rows_ > 0) {
+    finished_rows_ = std::min(o_.height, s.y0 + band_rows_);
+    run_ready_windows(maps);
+  } else if (o_.band_sink) {
     const int rows = std::min(o_.height, s.y0 + band_rows_) - s.y0;
     o_.band_sink(s.y0, rows, band_texels_.data());
     sunk_rows_ = s.y0 + rows;
@@ -868,7 +910,8 @@ std::vector<FrameMap> Rasterizer::run() {
     // Zero without a store (ZeroedAllocator): dispatched tiles are copied in, the rest stays zero.
     const std::size_t floats = std::size_t(W) * std::size_t(H) * std::size_t(maps[k].floats_per_texel);
     if (o_.band_sink) {
-      if (o_.prepared_map) TexelVector().swap(*o_.prepared_map);  // no map to prepare for
+      // No map: the prepared memory is the streamed padding's ring, if any (start_streamed_padding).
+      if (o_.prepared_map && o_.padding == 0) TexelVector().swap(*o_.prepared_map);
     } else if (k == 0 && o_.prepared_map && o_.prepared_map->size() == floats) {
       maps[k].texels = std::move(*o_.prepared_map);
     } else {
@@ -896,7 +939,10 @@ std::vector<FrameMap> Rasterizer::run() {
   bands_ = (H + band_rows_ - 1) / band_rows_;
   if (o_.band_sink) {
     sink_floats_ = maps[0].floats_per_texel;
-    band_texels_.resize(std::size_t(band_rows_) * std::size_t(W) * std::size_t(sink_floats_));
+    if (o_.padding > 0)
+      start_streamed_padding();
+    else
+      band_texels_.resize(std::size_t(band_rows_) * std::size_t(W) * std::size_t(sink_floats_));
   }
 
   if (stats.tiles_dispatched > 0 && !passes_.empty()) {
@@ -949,7 +995,10 @@ std::vector<FrameMap> Rasterizer::run() {
       shading_seconds_ += clock_->seconds(b, 1, 2);
     }
   }
-  if (o_.band_sink) sink_zero_rows(H);  // the bands after the last dispatched one
+  if (ring_rows_ > 0)  // the bands after the last dispatched one, and the windows left
+    ring_zero_rows(maps, H);
+  else if (o_.band_sink)
+    sink_zero_rows(H);
   stats.covered_texels = covered_;
   // Tiles no triangle touches were never dispatched: their texels take each pass's background value,
   // the one the shader gives an uncovered texel of a dispatched tile.
@@ -973,7 +1022,7 @@ std::vector<FrameMap> Rasterizer::run() {
         }
       }
   }
-  if (o_.padding != 0 && covered_ > 0 && covered_ < std::uint64_t(W) * std::uint64_t(H)) pad(maps);
+  if (!o_.band_sink && o_.padding != 0 && covered_ > 0 && covered_ < std::uint64_t(W) * std::uint64_t(H)) pad(maps);
   device_seconds_ += coverage_seconds_ + shading_seconds_;
   const bool timed = context_.has_timestamps();
   stats.device_seconds = timed ? device_seconds_ : -1.0;
@@ -989,99 +1038,81 @@ std::vector<FrameMap> Rasterizer::run() {
 // two-pass search, over windows of whole rows, each a band of rows plus `padding` rows above and below
 // (the nearest covered texel within `padding` of a band texel lies in its window, and so does every
 // texel on the way between them); padding = all is one window, the image.
-// With a finite padding, the windows cover only the tile rows that hold a tile near background.
-void Rasterizer::pad(std::vector<FrameMap>& maps) {
-  const int W = o_.width, H = o_.height, T = o_.max_tile;
+//
+// With a finite padding only background texels change, and the seed a background texel takes lies
+// within `padding` of it, as does every texel on a jump-flooding path between them (it lies between the
+// two along each axis): so only tiles within ceil(padding / tile) tiles of a tile that holds a background
+// texel (a tile no triangle touches, or one finish() saw a background texel in) run, and no path leaves
+// them. A well-packed atlas has few such tiles.
+
+// near_tiles_ of tile rows [near_rows_, end): within spread_ tiles, along both axes, of a background tile.
+// Needs finish() to have seen every tile row up to end - 1 + spread_.
+void Rasterizer::mark_near_tiles(int end) {
+  const std::size_t bx_count = std::size_t(bins_x_);
+  if (near_tiles_.empty()) {
+    near_tiles_.assign(bx_count * std::size_t(bins_y_), 0);
+    rows_near_.assign(bx_count * std::size_t(bins_y_), 0);
+  }
+  // rows_near_: tiles within spread_ columns of a background tile of their own tile row.
+  const int rows_end = std::min(bins_y_, end + spread_);
+  for (; rows_near_done_ < rows_end; ++rows_near_done_) {
+    const int by = rows_near_done_;
+    for (int bx = 0; bx < bins_x_; ++bx) {
+      const std::size_t bin = std::size_t(by) * bx_count + std::size_t(bx);
+      if (bin_first_[bin] != bin_first_[bin + 1] && !partial_tiles_[bin]) continue;  // all covered
+      for (int x = std::max(0, bx - spread_); x <= std::min(bins_x_ - 1, bx + spread_); ++x)
+        rows_near_[std::size_t(by) * bx_count + std::size_t(x)] = 1;
+    }
+  }
+  for (; near_rows_ < std::min(bins_y_, end); ++near_rows_) {
+    const int by = near_rows_;
+    for (int y = std::max(0, by - spread_); y <= std::min(bins_y_ - 1, by + spread_); ++y)
+      for (std::size_t bx = 0; bx < bx_count; ++bx)
+        near_tiles_[std::size_t(by) * bx_count + bx] |= rows_near_[std::size_t(y) * bx_count + bx];
+  }
+}
+
+// Whether tile row `by` holds a near tile (mark_near_tiles made its flags).
+bool Rasterizer::tile_row_near(int by) const {
+  const auto row = near_tiles_.begin() + std::ptrdiff_t(by) * bins_x_;
+  return std::any_of(row, row + bins_x_, [](char c) { return c != 0; });
+}
+
+// The rectangles of `w` to compute: its near tiles (all of it with padding = all), runs of them along a
+// tile row merged up to a dispatch's width.
+void Rasterizer::add_window_rects(PadWindow& w) const {
+  const int W = o_.width, T = o_.max_tile;
+  const int max_run = std::max(KILN_JFA_GROUP_X, (T + KILN_JFA_GROUP_X - 1) / KILN_JFA_GROUP_X * KILN_JFA_GROUP_X);
+  if (o_.padding < 0) {
+    w.rects.push_back({0, 0, W, w.wy1 - w.wy0});
+  } else {
+    for (int by = w.wy0 / T; by <= (w.wy1 - 1) / T; ++by) {
+      const int t0 = std::max(w.wy0, by * T), t1 = std::min(w.wy1, by * T + T);
+      for (int bx = 0; bx < bins_x_;) {
+        if (!near_tiles_[std::size_t(by) * bins_x_ + bx]) {
+          ++bx;
+          continue;
+        }
+        const int x0 = bx * T;
+        int x1 = std::min(W, x0 + T);
+        while (++bx < bins_x_ && near_tiles_[std::size_t(by) * bins_x_ + bx] && std::min(W, (bx + 1) * T) - x0 <= max_run)
+          x1 = std::min(W, (bx + 1) * T);
+        w.rects.push_back({x0, t0 - w.wy0, x1 - x0, t1 - t0});
+      }
+    }
+  }
+  for (const auto& r : w.rects) {
+    w.max_width = std::max(w.max_width, r[2]);
+    w.max_height = std::max(w.max_height, r[3]);
+  }
+}
+
+// The flood's pipelines and buffers for windows of up to `window_rows` rows and `max_rects` rectangles.
+void Rasterizer::prepare_padding(std::int64_t window_rows, std::size_t max_rects) {
+  const int W = o_.width, H = o_.height;
   const bool all = o_.padding < 0;
   const std::int64_t reach = all ? std::max(W, H) - 1 : o_.padding;  // the largest offset along an axis
-  const std::int64_t budget = o_.max_band_texels > 0 ? o_.max_band_texels : kDefaultPaddingTexels;
-
-  // The tiles to compute. With a finite padding, only background texels change, and the seed a
-  // background texel takes lies within `padding` of it, as does every texel on a jump-flooding path
-  // between them (it lies between the two along each axis): so only tiles within ceil(padding / tile)
-  // tiles of a tile that holds a background texel (a tile no triangle touches, or one finish() saw a
-  // background texel in) run, and no path leaves them. A well-packed atlas has few such tiles.
-  std::vector<char> near_tiles;
-  std::vector<std::array<int, 2>> spans;  // row ranges [r0, r1) that hold the tiles to compute
-  if (all) {
-    spans.push_back({0, H});
-  } else {
-    const int spread = int((reach + T - 1) / T);
-    std::vector<char> rows_near(std::size_t(bins_x_) * bins_y_, 0);
-    for (int by = 0; by < bins_y_; ++by)
-      for (int bx = 0; bx < bins_x_; ++bx) {
-        const std::size_t bin = std::size_t(by) * bins_x_ + bx;
-        if (bin_first_[bin] != bin_first_[bin + 1] && !partial_tiles_[bin]) continue;  // all covered
-        for (int x = std::max(0, bx - spread); x <= std::min(bins_x_ - 1, bx + spread); ++x)
-          rows_near[std::size_t(by) * bins_x_ + x] = 1;
-      }
-    near_tiles.assign(rows_near.size(), 0);
-    std::vector<char> tile_row_near(std::size_t(bins_y_), 0);
-    for (int by = 0; by < bins_y_; ++by)
-      for (int bx = 0; bx < bins_x_; ++bx)
-        if (rows_near[std::size_t(by) * bins_x_ + bx])
-          for (int y = std::max(0, by - spread); y <= std::min(bins_y_ - 1, by + spread); ++y) {
-            near_tiles[std::size_t(y) * bins_x_ + bx] = 1;
-            tile_row_near[std::size_t(y)] = 1;
-          }
-    for (int by = 0; by < bins_y_;) {
-      if (!tile_row_near[std::size_t(by)]) {
-        ++by;
-        continue;
-      }
-      const int first = by;
-      while (by < bins_y_ && tile_row_near[std::size_t(by)]) ++by;
-      spans.push_back({first * T, std::min(H, by * T)});
-    }
-  }
-
-  // Windows: each span cut into bands of rows that fit the budget with their halo, the halo cut to the
-  // span (no path leaves it).
-  const int halo = all ? 0 : int(std::min<std::int64_t>(reach, H));
-  // At least 2 * halo rows a band, so that a small --band-texels does not redo each row many times.
-  const std::int64_t fitting = budget / W - 2 * std::int64_t(halo);
-  const int band_rows = all ? H : int(std::min<std::int64_t>(std::max<std::int64_t>(fitting, std::max(1, 2 * halo)), H));
-  const int max_run = std::max(KILN_JFA_GROUP_X, (T + KILN_JFA_GROUP_X - 1) / KILN_JFA_GROUP_X * KILN_JFA_GROUP_X);
-  struct Window {
-    int y0, y1, wy0, wy1;
-    std::vector<std::array<std::int32_t, 4>> rects;  // x0, window row r0, width, height
-    int max_width = 0, max_height = 0;
-  };
-  std::vector<Window> windows;
-  std::size_t max_rects = 1;
-  std::int64_t max_window_rows = 1;
-  for (const auto& [r0, r1] : spans) {
-    const int rows = band_rows + 2 * std::int64_t(halo) >= r1 - r0 ? r1 - r0 : band_rows;  // one window: the span
-    for (int y0 = r0; y0 < r1; y0 += rows) {
-      Window w{y0, std::min(r1, y0 + rows), std::max(r0, y0 - halo), std::min(r1, y0 + rows + halo), {}, 0, 0};
-      if (all) {
-        w.rects.push_back({0, 0, W, w.wy1 - w.wy0});
-      } else {
-        for (int by = w.wy0 / T; by <= (w.wy1 - 1) / T; ++by) {
-          const int t0 = std::max(w.wy0, by * T), t1 = std::min(w.wy1, by * T + T);
-          for (int bx = 0; bx < bins_x_;) {
-            if (!near_tiles[std::size_t(by) * bins_x_ + bx]) {
-              ++bx;
-              continue;
-            }
-            const int x0 = bx * T;
-            int x1 = std::min(W, x0 + T);
-            while (++bx < bins_x_ && near_tiles[std::size_t(by) * bins_x_ + bx] && std::min(W, (bx + 1) * T) - x0 <= max_run)
-              x1 = std::min(W, (bx + 1) * T);
-            w.rects.push_back({x0, t0 - w.wy0, x1 - x0, t1 - t0});
-          }
-        }
-      }
-      for (const auto& r : w.rects) {
-        w.max_width = std::max(w.max_width, r[2]);
-        w.max_height = std::max(w.max_height, r[3]);
-      }
-      max_rects = std::max(max_rects, w.rects.size());
-      max_window_rows = std::max<std::int64_t>(max_window_rows, w.wy1 - w.wy0);
-      windows.push_back(std::move(w));
-    }
-  }
-  const std::uint64_t window_texels = std::uint64_t(W) * std::uint64_t(max_window_rows);
+  const std::uint64_t window_texels = std::uint64_t(W) * std::uint64_t(window_rows);
   if (window_texels > texel_limit_)
     fail(ErrorCode::device, "",
          "padding " + (all ? std::string("all") : std::to_string(o_.padding)) + " at " + std::to_string(W) + "x" +
@@ -1093,19 +1124,13 @@ void Rasterizer::pad(std::vector<FrameMap>& maps) {
                                        VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER};
   // A small finite padding: the exact two-pass search (columns, then rows; uv_raster_jfa.comp), fewer
   // loads than jump flooding's passes; else jump flooding.
-  const bool separable = !all && reach <= KILN_PAD_SEPARABLE_MAX;
-  struct FloodPass {
-    const ComputePipeline* pipeline;
-    int step;
-  };
-  std::vector<FloodPass> flood;
-  if (separable) {
+  if (!all && reach <= KILN_PAD_SEPARABLE_MAX) {
     const SpecializationConstant columns{0, KILN_JFA_MODE_COLUMNS}, rows{0, KILN_JFA_MODE_ROWS};
     pad_columns_ = context_.create_compute_pipeline(shader_code(ShaderId::uv_raster_jfa), bindings,
                                                     sizeof(gpu::UvJfaPush), {&columns, 1});
     pad_rows_ = context_.create_compute_pipeline(shader_code(ShaderId::uv_raster_jfa), bindings, sizeof(gpu::UvJfaPush),
                                                  {&rows, 1});
-    flood = {{&pad_columns_, int(reach)}, {&pad_rows_, int(reach)}};
+    flood_ = {{&pad_columns_, int(reach)}, {&pad_rows_, int(reach)}};
   } else {
     // Steps 2^k .. 1 with 2^(k + 1) - 1 >= reach, then a second round of steps min(2^k, 16) .. 1. Plain JFA
     // leaves a few texels with a seed that is not the nearest (near Voronoi edges, where a nearer seed's
@@ -1115,8 +1140,8 @@ void Rasterizer::pad(std::vector<FrameMap>& maps) {
     jfa_ = context_.create_compute_pipeline(shader_code(ShaderId::uv_raster_jfa), bindings, sizeof(gpu::UvJfaPush), {});
     int largest = 1;
     while (2 * std::int64_t(largest) <= reach) largest *= 2;
-    for (int step = largest; step >= 1; step /= 2) flood.push_back({&jfa_, step});
-    for (int step = std::min(largest, 16); step >= 1; step /= 2) flood.push_back({&jfa_, step});
+    for (int step = largest; step >= 1; step /= 2) flood_.push_back({&jfa_, step});
+    for (int step = std::min(largest, 16); step >= 1; step /= 2) flood_.push_back({&jfa_, step});
   }
   // Seeds ping-pong between a and b, both starting as the host's seeds (b by a copy); on a staged device
   // the host fills `upload` and reads `readback`. The rectangles are few: the device reads them where the
@@ -1124,118 +1149,283 @@ void Rasterizer::pad(std::vector<FrameMap>& maps) {
   const VkDeviceSize bytes = window_texels * sizeof(std::int32_t);
   const VkBufferUsageFlags seed_usage = VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
                                         VK_BUFFER_USAGE_TRANSFER_DST_BIT;
-  Buffer a, b, upload, readback;
   if (staged_) {
-    upload = context_.create_buffer(bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true, false);
-    readback = context_.create_buffer(bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true, true);
-    a = context_.create_buffer(bytes, seed_usage, false, false);
-    b = context_.create_buffer(bytes, seed_usage, false, false);
+    pad_upload_ = context_.create_buffer(bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true, false);
+    pad_readback_ = context_.create_buffer(bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true, true);
+    pad_a_ = context_.create_buffer(bytes, seed_usage, false, false);
+    pad_b_ = context_.create_buffer(bytes, seed_usage, false, false);
   } else {
-    a = context_.create_buffer(bytes, seed_usage, true, true);
-    b = context_.create_buffer(bytes, seed_usage, true, true);
+    pad_a_ = context_.create_buffer(bytes, seed_usage, true, true);
+    pad_b_ = context_.create_buffer(bytes, seed_usage, true, true);
   }
-  Buffer rects = context_.create_buffer(max_rects * kTexelBytes, VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT, true, false);
-  context_.create_texel_view(a, VK_FORMAT_R32_SINT);
-  context_.create_texel_view(b, VK_FORMAT_R32_SINT);
-  context_.create_texel_view(rects, VK_FORMAT_R32G32B32A32_SINT);
-  const DescriptorResource ab[] = {{a.view, VK_NULL_HANDLE}, {b.view, VK_NULL_HANDLE}, {rects.view, VK_NULL_HANDLE}};
-  const DescriptorResource ba[] = {{b.view, VK_NULL_HANDLE}, {a.view, VK_NULL_HANDLE}, {rects.view, VK_NULL_HANDLE}};
+  pad_max_rects_ = std::max<std::size_t>(1, max_rects);
+  pad_rects_ = context_.create_buffer(pad_max_rects_ * kTexelBytes, VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT, true, false);
+  context_.create_texel_view(pad_a_, VK_FORMAT_R32_SINT);
+  context_.create_texel_view(pad_b_, VK_FORMAT_R32_SINT);
+  context_.create_texel_view(pad_rects_, VK_FORMAT_R32G32B32A32_SINT);
+  const DescriptorResource ab[] = {{pad_a_.view, VK_NULL_HANDLE}, {pad_b_.view, VK_NULL_HANDLE}, {pad_rects_.view, VK_NULL_HANDLE}};
+  const DescriptorResource ba[] = {{pad_b_.view, VK_NULL_HANDLE}, {pad_a_.view, VK_NULL_HANDLE}, {pad_rects_.view, VK_NULL_HANDLE}};
   // Pass k reads jfa_sets_[k % 2]'s first buffer and writes its second: a -> b, b -> a, ...
-  jfa_sets_[0] = context_.allocate_descriptor_set(*flood[0].pipeline, ab);
-  jfa_sets_[1] = context_.allocate_descriptor_set(*flood[flood.size() > 1 ? 1 : 0].pipeline, ba);
+  jfa_sets_[0] = context_.allocate_descriptor_set(*flood_[0].pipeline, ab);
+  jfa_sets_[1] = context_.allocate_descriptor_set(*flood_[flood_.size() > 1 ? 1 : 0].pipeline, ba);
   jfa_commands_ = context_.allocate_command_buffer();
   jfa_fence_ = context_.create_fence(false);
-  VkQueryPool queries = context_.create_timestamp_pool(2);
-  const Buffer& last = flood.size() % 2 ? b : a;  // the buffer the final pass writes
-  Buffer& fill = staged_ ? upload : a;
-  const Buffer& result = staged_ ? readback : last;
+  pad_queries_ = context_.create_timestamp_pool(2);
+  pad_window_rows_ = window_rows;
+}
 
+// Texel (x, y) of pass k's map: the map's, or with a streamed padding (a band sink) the ring's.
+float* Rasterizer::map_texel(std::vector<FrameMap>& maps, std::size_t k, int y, int x) {
+  const std::size_t floats = std::size_t(maps[k].floats_per_texel), W = std::size_t(o_.width);
+  if (ring_rows_ > 0) return ring_.data() + (std::size_t(y % ring_rows_) * W + std::size_t(x)) * floats;
+  return maps[k].texels.data() + (std::size_t(y) * W + std::size_t(x)) * floats;
+}
+
+// Pads the band rows [w.y0, w.y1) of every pass's map: the flood over the window's rectangles, then each
+// background texel within `padding` of its seed takes all floats of the seed, with its mask 0.
+void Rasterizer::pad_window(const PadWindow& w, std::vector<FrameMap>& maps) {
+  const int W = o_.width;
+  const int y0 = w.y0, y1 = w.y1, wy0 = w.wy0, wy1 = w.wy1;
+  if (w.rects.size() > pad_max_rects_ || std::int64_t(wy1 - wy0) > pad_window_rows_)
+    fail(ErrorCode::internal, "", "a padding window is larger than its buffers");
+  const std::size_t count = std::size_t(W) * std::size_t(wy1 - wy0);
+  const Buffer& last = flood_.size() % 2 ? pad_b_ : pad_a_;  // the buffer the final pass writes
+  Buffer& fill = staged_ ? pad_upload_ : pad_a_;
+  const Buffer& result = staged_ ? pad_readback_ : last;
+  const bool all = o_.padding < 0;
   const std::int64_t limit2 = all ? std::numeric_limits<std::int64_t>::max() : std::int64_t(o_.padding) * o_.padding;
-  const float* seed_texels = maps[0].texels.data();
-  const std::size_t seed_floats = std::size_t(maps[0].floats_per_texel), seed_mask = std::size_t(passes_[0].mask_channel);
-  for (const Window& window : windows) {
-    if (window.rects.empty()) continue;  // no covered texel within reach: the rows stay background
-    const int y0 = window.y0, y1 = window.y1, wy0 = window.wy0, wy1 = window.wy1;
-    const std::size_t count = std::size_t(W) * std::size_t(wy1 - wy0);
-    if (!window.rects.empty()) std::memcpy(rects.mapped, window.rects.data(), window.rects.size() * kTexelBytes);
-    context_.flush(rects);
-    std::int32_t* seeds = static_cast<std::int32_t*>(fill.mapped);
-    for (int y = wy0; y < wy1; ++y)
-      for (int x = 0; x < W; ++x) {
-        const bool covered = texel_covered(maps[0], seed_texels + (std::size_t(y) * W + x) * seed_floats, seed_mask);
-        *seeds++ = covered ? (y << 16) | x : -1;
-      }
-    context_.flush(fill);
+  const std::size_t seed_mask = std::size_t(passes_[0].mask_channel);
 
-    VkCommandBuffer cb = jfa_commands_;
-    begin_commands(cb);
-    if (queries) vkCmdResetQueryPool(cb, queries, 0, 2);
-    if (staged_) {
-      record_copy(cb, upload, a, count * sizeof(std::int32_t));
-      record_memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT,
-                     VK_ACCESS_TRANSFER_READ_BIT);
-    }
-    if (!all) {  // texels outside the rectangles are read from both buffers, never written
-      record_copy(cb, a, b, count * sizeof(std::int32_t));
-      record_memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
-                     VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
-    } else if (staged_) {
-      record_memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
-                     VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
-    }
-    if (queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, queries, 0);
-    for (std::size_t k = 0; k < flood.size(); ++k) {
-      if (k > 0)  // the previous pass's output is this pass's input, and its input this pass's output
-        record_memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT,
-                       VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
-      const ComputePipeline& pipeline = *flood[k].pipeline;
-      if (k == 0 || flood[k - 1].pipeline != flood[k].pipeline)
-        vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.pipeline);
-      vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout, 0, 1, &jfa_sets_[k % 2], 0, nullptr);
-      for (std::size_t first = 0; first < window.rects.size(); first += KILN_JFA_MAX_RECTS_PER_DISPATCH) {
-        gpu::UvJfaPush push{W, wy1 - wy0, wy0, flood[k].step, std::int32_t(first)};
-        vkCmdPushConstants(cb, pipeline.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof push, &push);
-        vkCmdDispatch(cb, std::uint32_t((window.max_width + KILN_JFA_GROUP_X - 1) / KILN_JFA_GROUP_X),
-                      std::uint32_t(window.max_height),
-                      std::uint32_t(std::min<std::size_t>(KILN_JFA_MAX_RECTS_PER_DISPATCH, window.rects.size() - first)));
-      }
-    }
-    if (queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, queries, 1);
-    if (staged_) {
-      record_memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
-                     VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_READ_BIT);
-      record_copy(cb, last, readback, count * sizeof(std::int32_t));
-      record_memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_HOST_BIT,
-                     VK_ACCESS_HOST_READ_BIT);
-    } else {
-      record_memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT, VK_PIPELINE_STAGE_HOST_BIT,
-                     VK_ACCESS_HOST_READ_BIT);
-    }
-    VulkanContext::check(vkEndCommandBuffer(cb), "vkEndCommandBuffer");
-    context_.submit(cb, jfa_fence_);
-    context_.wait(jfa_fence_);
-    if (queries) device_seconds_ += context_.timestamp_seconds(queries, 0, 1);
-    context_.invalidate(result);
+  std::memcpy(pad_rects_.mapped, w.rects.data(), w.rects.size() * kTexelBytes);
+  context_.flush(pad_rects_);
+  std::int32_t* seeds = static_cast<std::int32_t*>(fill.mapped);
+  for (int y = wy0; y < wy1; ++y) {
+    const float* texel = map_texel(maps, 0, y, 0);
+    const std::size_t seed_floats = std::size_t(maps[0].floats_per_texel);
+    for (int x = 0; x < W; ++x, texel += seed_floats) *seeds++ = texel_covered(maps[0], texel, seed_mask) ? (y << 16) | x : -1;
+  }
+  context_.flush(fill);
 
-    // Background texels of the band take the values of their seed, within `padding`, in every pass's map;
-    // the mask stays 0. Seeds are covered texels, never written here, so the order of the copies does
-    // not matter.
-    const std::int32_t* nearest = static_cast<const std::int32_t*>(result.mapped) + std::size_t(y0 - wy0) * W;
-    for (int y = y0; y < y1; ++y)
-      for (int x = 0; x < W; ++x, ++nearest) {
-        const std::int32_t seed = *nearest;
-        if (seed < 0 || texel_covered(maps[0], seed_texels + (std::size_t(y) * W + x) * seed_floats, seed_mask)) continue;
-        const int sx = seed & 0xffff, sy = seed >> 16;
-        const std::int64_t d2 = std::int64_t(sx - x) * (sx - x) + std::int64_t(sy - y) * (sy - y);
-        if (d2 > limit2) continue;
-        for (std::size_t k = 0; k < maps.size(); ++k) {
-          const std::size_t floats = std::size_t(maps[k].floats_per_texel);
-          float* texels = maps[k].texels.data();
-          float* texel = texels + (std::size_t(y) * W + x) * floats;
-          std::memcpy(texel, texels + (std::size_t(sy) * W + sx) * floats, floats * sizeof(float));
-          clear_mask(maps[k], texel, std::size_t(passes_[k].mask_channel));
-        }
+  VkCommandBuffer cb = jfa_commands_;
+  begin_commands(cb);
+  VkQueryPool queries = pad_queries_;
+  if (queries) vkCmdResetQueryPool(cb, queries, 0, 2);
+  if (staged_) {
+    record_copy(cb, pad_upload_, pad_a_, count * sizeof(std::int32_t));
+    record_memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT,
+                          VK_ACCESS_TRANSFER_READ_BIT);
+  }
+  if (!all) {  // texels outside the rectangles are read from both buffers, never written
+    record_copy(cb, pad_a_, pad_b_, count * sizeof(std::int32_t));
+    record_memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                          VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
+  } else if (staged_) {
+    record_memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                          VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
+  }
+  if (queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, queries, 0);
+  for (std::size_t k = 0; k < flood_.size(); ++k) {
+    if (k > 0)  // the previous pass's output is this pass's input, and its input this pass's output
+      record_memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT,
+                            VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
+    const ComputePipeline& pipeline = *flood_[k].pipeline;
+    if (k == 0 || flood_[k - 1].pipeline != flood_[k].pipeline)
+      vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.pipeline);
+    vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout, 0, 1, &jfa_sets_[k % 2], 0, nullptr);
+    for (std::size_t first = 0; first < w.rects.size(); first += KILN_JFA_MAX_RECTS_PER_DISPATCH) {
+      gpu::UvJfaPush push{W, wy1 - wy0, wy0, flood_[k].step, std::int32_t(first)};
+      vkCmdPushConstants(cb, pipeline.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof push, &push);
+      vkCmdDispatch(cb, std::uint32_t((w.max_width + KILN_JFA_GROUP_X - 1) / KILN_JFA_GROUP_X), std::uint32_t(w.max_height),
+                    std::uint32_t(std::min<std::size_t>(KILN_JFA_MAX_RECTS_PER_DISPATCH, w.rects.size() - first)));
+    }
+  }
+  if (queries) vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, queries, 1);
+  if (staged_) {
+    record_memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT,
+                          VK_ACCESS_TRANSFER_READ_BIT);
+    record_copy(cb, last, pad_readback_, count * sizeof(std::int32_t));
+    record_memory_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_HOST_BIT,
+                          VK_ACCESS_HOST_READ_BIT);
+  } else {
+    record_memory_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT, VK_PIPELINE_STAGE_HOST_BIT,
+                          VK_ACCESS_HOST_READ_BIT);
+  }
+  VulkanContext::check(vkEndCommandBuffer(cb), "vkEndCommandBuffer");
+  context_.submit(cb, jfa_fence_);
+  context_.wait(jfa_fence_);
+  if (queries) device_seconds_ += context_.timestamp_seconds(queries, 0, 1);
+  context_.invalidate(result);
+
+  // Background texels of the band take the values of their seed, within `padding`, in every pass's map;
+  // the mask stays 0. Seeds are covered texels, never written here, so the order of the copies does
+  // not matter.
+  const std::int32_t* nearest = static_cast<const std::int32_t*>(result.mapped) + std::size_t(y0 - wy0) * W;
+  for (int y = y0; y < y1; ++y)
+    for (int x = 0; x < W; ++x, ++nearest) {
+      const std::int32_t seed = *nearest;
+      if (seed < 0 || texel_covered(maps[0], map_texel(maps, 0, y, x), seed_mask)) continue;
+      const int sx = seed & 0xffff, sy = seed >> 16;
+      const std::int64_t d2 = std::int64_t(sx - x) * (sx - x) + std::int64_t(sy - y) * (sy - y);
+      if (d2 > limit2) continue;
+      for (std::size_t k = 0; k < maps.size(); ++k) {
+        float* texel = map_texel(maps, k, y, x);
+        std::memcpy(texel, map_texel(maps, k, sy, sx), std::size_t(maps[k].floats_per_texel) * sizeof(float));
+        clear_mask(maps[k], texel, std::size_t(passes_[k].mask_channel));
       }
+    }
+}
+
+// The whole map padded at once (after every band): windows over just the tile rows that hold a near tile.
+void Rasterizer::pad(std::vector<FrameMap>& maps) {
+  const int W = o_.width, H = o_.height, T = o_.max_tile;
+  const bool all = o_.padding < 0;
+  const std::int64_t reach = all ? std::max(W, H) - 1 : o_.padding;
+  const std::int64_t budget = o_.max_band_texels > 0 ? o_.max_band_texels : kDefaultPaddingTexels;
+
+  std::vector<std::array<int, 2>> spans;  // row ranges [r0, r1) that hold the tiles to compute
+  if (all) {
+    spans.push_back({0, H});
+  } else {
+    spread_ = int((reach + T - 1) / T);
+    mark_near_tiles(bins_y_);
+    for (int by = 0; by < bins_y_;) {
+      if (!tile_row_near(by)) {
+        ++by;
+        continue;
+      }
+      const int first = by;
+      while (by < bins_y_ && tile_row_near(by)) ++by;
+      spans.push_back({first * T, std::min(H, by * T)});
+    }
+  }
+
+  // Windows: each span cut into bands of rows that fit the budget with their halo, the halo cut to the
+  // span (no path leaves it).
+  const int halo = all ? 0 : int(std::min<std::int64_t>(reach, H));
+  // At least 2 * halo rows a band, so that a small --band-texels does not redo each row many times.
+  const std::int64_t fitting = budget / W - 2 * std::int64_t(halo);
+  const int band_rows = all ? H : int(std::min<std::int64_t>(std::max<std::int64_t>(fitting, std::max(1, 2 * halo)), H));
+  std::vector<PadWindow> windows;
+  std::size_t max_rects = 1;
+  std::int64_t max_window_rows = 1;
+  for (const auto& [r0, r1] : spans) {
+    const int rows = band_rows + 2 * std::int64_t(halo) >= r1 - r0 ? r1 - r0 : band_rows;  // one window: the span
+    for (int y0 = r0; y0 < r1; y0 += rows) {
+      PadWindow w{y0, std::min(r1, y0 + rows), std::max(r0, y0 - halo), std::min(r1, y0 + rows + halo), {}, 0, 0};
+      add_window_rects(w);
+      max_rects = std::max(max_rects, w.rects.size());
+      max_window_rows = std::max<std::int64_t>(max_window_rows, w.wy1 - w.wy0);
+      windows.push_back(std::move(w));
+    }
+  }
+  prepare_padding(max_window_rows, max_rects);
+  for (const PadWindow& window : windows)
+    if (!window.rects.empty()) pad_window(window, maps);  // else no covered texel within reach: background stays
+}
+
+// A streamed padding's window rows and ring rows for bands of `band_rows` rows (start_streamed_padding).
+struct RingRows {
+  int window = 0, ring = 0;
+};
+RingRows ring_rows_for(const FrameOptions& o, int band_rows) {
+  const int H = o.height, T = o.max_tile;
+  const int halo = std::min(o.padding, H), spread = (o.padding + T - 1) / T;
+  const std::int64_t budget = o.max_band_texels > 0 ? o.max_band_texels : kDefaultPaddingTexels;
+  RingRows r;
+  // Windows as long as the whole-map padding's (fewer submissions), at least a band and twice the halo.
+  r.window = int(std::clamp<std::int64_t>(budget / o.width - 2 * std::int64_t(halo), std::max(band_rows, 2 * halo), H));
+  // The rows a window needs (its halo above and below) and those finished before it can run: up to its
+  // last near tile row's spread, then a band more (bands finish whole).
+  r.ring = std::min(H, r.window + 2 * halo + (spread + 2) * T + band_rows);
+  return r;
+}
+
+// Rows a band of the raster has: at most `budget` texels (the device may allow fewer), whole tiles where
+// they fit.
+int band_rows_for(const FrameOptions& o, std::int64_t budget) {
+  const int rows_fit = int(std::clamp<std::int64_t>(budget / o.width, 1, o.height));
+  return rows_fit >= o.max_tile ? rows_fit / o.max_tile * o.max_tile : rows_fit;
+}
+
+// Streamed padding (a band sink with 0 < padding <= KILN_PAD_SEPARABLE_MAX): the rows live in a ring of
+// ring_rows_ rows; windows of stream_rows_ rows run, in order, as soon as the rows their flood and their
+// near tiles depend on are finished, and their rows then go to the sink. The exact search's result does
+// not depend on where a window starts (each background texel's seeds within `padding` lie in its
+// window), so the files are those of the whole-map padding.
+void Rasterizer::start_streamed_padding() {
+  const int H = o_.height, T = o_.max_tile;
+  halo_ = std::min(o_.padding, H);
+  spread_ = (o_.padding + T - 1) / T;
+  const RingRows rows = ring_rows_for(o_, band_rows_);
+  stream_rows_ = rows.window;
+  ring_rows_ = rows.ring;
+  // The ring's rows are cleared before each band is copied in: no zeroing here. The caller's prepared
+  // memory (streamed_ring_floats) when it is large enough, whose pages are touched already.
+  const std::size_t floats = std::size_t(ring_rows_) * std::size_t(o_.width) * std::size_t(sink_floats_);
+  if (o_.prepared_map && o_.prepared_map->size() >= floats) {
+    ring_ = std::move(*o_.prepared_map);
+  } else {
+    if (o_.prepared_map) TexelVector().swap(*o_.prepared_map);
+    ring_.resize(floats);
+  }
+}
+
+// Rows [y0, y_end) are about to be written into the ring: none of the rows they replace may still be
+// needed (the next window's, from its halo up).
+void Rasterizer::reserve_ring_rows(int y_end) const {
+  const int needed = sunk_rows_ < o_.height ? std::max(0, sunk_rows_ - halo_) : o_.height;
+  if (y_end - ring_rows_ > needed) fail(ErrorCode::internal, "", "the padding ring would overwrite rows it still needs");
+}
+
+// Rows [finished_rows_, until) that no dispatched tile touches: zero in the ring, a band at a time, each
+// step letting the windows it completes run.
+void Rasterizer::ring_zero_rows(std::vector<FrameMap>& maps, int until) {
+  const std::size_t row_floats = std::size_t(o_.width) * std::size_t(sink_floats_);
+  while (finished_rows_ < until) {
+    const int end = std::min(until, finished_rows_ + band_rows_);
+    reserve_ring_rows(end);
+    for (int y = finished_rows_; y < end; ++y) std::memset(map_texel(maps, 0, y, 0), 0, row_floats * sizeof(float));
+    finished_rows_ = end;
+    run_ready_windows(maps);
+  }
+}
+
+// Every window, in order, whose rows are finished: padded (where a near tile needs it) and sunk.
+void Rasterizer::run_ready_windows(std::vector<FrameMap>& maps) {
+  const int H = o_.height, T = o_.max_tile;
+  while (sunk_rows_ < H) {
+    PadWindow w{sunk_rows_, std::min(H, sunk_rows_ + stream_rows_), 0, 0, {}, 0, 0};
+    w.wy0 = std::max(0, w.y0 - halo_);
+    w.wy1 = std::min(H, w.y1 + halo_);
+    const int last_tile_row = (w.wy1 - 1) / T;
+    if (finished_rows_ < std::min(H, (last_tile_row + spread_ + 1) * T)) return;
+    mark_near_tiles(last_tile_row + 1);
+    // Each run of the window's tile rows that hold a near tile is padded on its own, with its halo (as
+    // the whole-map padding's spans): rows without one keep their texels. No covered texel yet means none
+    // among the window's finished rows: nothing to pad from.
+    for (int by = w.y0 / T; by <= (w.y1 - 1) / T && covered_ > 0;) {
+      if (!tile_row_near(by)) {
+        ++by;
+        continue;
+      }
+      const int first = by;
+      while (by <= (w.y1 - 1) / T && tile_row_near(by)) ++by;
+      PadWindow run{std::max(w.y0, first * T), std::min(w.y1, by * T), 0, 0, {}, 0, 0};
+      run.wy0 = std::max(0, run.y0 - halo_);
+      run.wy1 = std::min(H, run.y1 + halo_);
+      add_window_rects(run);
+      if (pad_window_rows_ == 0) {  // the first run that pads: the flood's pipelines and buffers
+        const int window_tile_rows = (stream_rows_ + 2 * halo_ + T - 1) / T + 1;
+        prepare_padding(stream_rows_ + 2 * halo_, std::size_t(window_tile_rows) * std::size_t(bins_x_));
+      }
+      pad_window(run, maps);
+    }
+    for (int y = w.y0; y < w.y1;) {  // the ring's rows in pieces that do not wrap
+      const int rows = std::min(w.y1 - y, ring_rows_ - y % ring_rows_);
+      o_.band_sink(y, rows, map_texel(maps, 0, y, 0));
+      y += rows;
+    }
+    sunk_rows_ = w.y1;
   }
 }
 
@@ -1255,8 +1445,11 @@ void validate(const FrameOptions& o) {
 // FrameOptions::band_sink's conditions: nothing but the dispatched texels fills the map.
 void validate_sink(const FrameOptions& o, std::span<const ShadingPass> passes) {
   if (!o.band_sink) return;
-  if (passes.size() != 1 || o.padding != 0 || !passes[0].background.empty() || !passes[0].map_codes.empty())
-    fail(ErrorCode::internal, "", "a band sink needs one shading pass of plain floats, no background and no padding");
+  if (passes.size() != 1 || o.padding < 0 || o.padding > kMaxStreamedPadding || !passes[0].background.empty() ||
+      !passes[0].map_codes.empty())
+    fail(ErrorCode::internal, "",
+         "a band sink needs one shading pass of plain floats, no background and a padding of 0.." +
+             std::to_string(kMaxStreamedPadding));
 }
 
 void validate(std::span<const ShadingPass> passes) {
@@ -1303,6 +1496,14 @@ std::vector<FrameMap> rasterize_and_shade(VulkanContext& context, std::span<cons
   const double seconds = seconds_since(start);
   for (FrameMap& map : maps) map.stats.host_seconds = seconds;
   return maps;
+}
+
+std::size_t streamed_ring_floats(const FrameOptions& options, int floats_per_texel) {
+  if (options.padding <= 0 || options.padding > kMaxStreamedPadding) return 0;
+  // The device can only make bands shorter than the default budget's, and a shorter band a smaller ring.
+  const std::int64_t budget = options.max_band_texels > 0 ? options.max_band_texels : kDefaultBandTexels;
+  const int ring = ring_rows_for(options, band_rows_for(options, budget)).ring;
+  return std::size_t(ring) * std::size_t(options.width) * std::size_t(floats_per_texel);
 }
 
 ShadingPass frames_pass(std::span<const RasterTriangle> triangles) {

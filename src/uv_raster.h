@@ -67,6 +67,10 @@ using TexelVector = std::vector<float, ZeroedAllocator<float>>;
 // FrameOptions::prepared_map, made on a thread that would otherwise wait.
 TexelVector touched_texels(std::size_t count);
 
+// The largest padding a FrameOptions::band_sink takes: the exact search's (docs/conventions.md), whose
+// result does not depend on how the image is cut into windows.
+inline constexpr int kMaxStreamedPadding = 32;
+
 struct FrameOptions {
   int width = 1024, height = 1024;  // texels, 1..32768 each
   int samples = 1;                  // 1, 4, 9, 16: a sqrt(N) x sqrt(N) grid of sub-texel points
@@ -81,22 +85,29 @@ struct FrameOptions {
   bool fuse_coverage = true;
   // When set and of the first pass's map size (width x height x its map floats), zeroed, that memory
   // becomes the first pass's map: a caller can allocate and touch it on another core while it reads its
-  // inputs (fresh pages cost their first touch: 0.1 s for a 2048^2 normal map on the 2-core VMs).
+  // inputs (fresh pages cost their first touch: 0.1 s for a 2048^2 normal map on the 2-core VMs). With a
+  // band sink and a padding: the ring's memory, when at least streamed_ring_floats.
   TexelVector* prepared_map = nullptr;
   // When set, bin_triangles' result for the same triangles and options (width, height, samples and tile,
   // checked): the raster takes its tile lists (moving them out) instead of binning again, so that a
   // caller can bin on a core that would otherwise wait for the device to start.
   struct RasterBins* bins = nullptr;
-  // When set (one shading pass keeping plain floats, no background, padding 0): the map is not kept;
-  // each band's rows, whole (the pass's map floats a texel, zero where no tile was dispatched), go to
-  // band_sink(y0, rows, texels) in increasing y, as the bands finish, while the device computes the next:
-  // a caller writes its file as the image grows, without the image's memory. The returned map is empty.
+  // When set (one shading pass keeping plain floats, no background, padding 0..kMaxStreamedPadding): the
+  // map is not kept; the rows, whole (the pass's map floats a texel, zero where no tile was dispatched),
+  // go to band_sink(y0, rows, texels) in increasing y as they become final, while the device computes the
+  // next band: without padding each band as it finishes, with padding each window of rows once the bands
+  // below it have finished and its padding ran, the rows kept meanwhile in a ring a few bands tall. A
+  // caller writes its file as the image grows, without the image's memory. The returned map is empty.
   std::function<void(int y0, int rows, const float* texels)> band_sink;
   // Throws the error for triangle `index` (of the triangles given) that cannot be rasterized, `what`
   // saying why: the caller names its file, mesh and primitive (triangle_failure in gltf_scene.h).
   // Unset: "triangle INDEX what".
   std::function<void(std::size_t index, const std::string& what)> bad_triangle;
 };
+
+// The floats a band sink's ring of rows holds at most (FrameOptions::band_sink with a padding; 0 without
+// one), at `floats_per_texel`: a caller's FrameOptions::prepared_map of at least this size is the ring.
+std::size_t streamed_ring_floats(const FrameOptions& options, int floats_per_texel);
 
 // The host's half of a raster (each triangle's setup and texel box, each tile's list of the triangles
 // that may cover it, in index order), which needs no device: FrameOptions::bins. Throws Failure (a

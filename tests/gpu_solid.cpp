@@ -469,6 +469,76 @@ TEST_F(SolidTest, AtlasRowsStreamedAsTheBandsFinish) {
   EXPECT_LT(c->max_abs, 2e-4);
 }
 
+// A padded atlas streams too (padding up to kMaxStreamedPadding): its rows wait in a ring until the bands
+// below them have finished and their window's padding ran. The rows the sink gets are the whole-map
+// padding's, bit for bit, whether the ring wraps (a tall image in short bands) or holds the image (one
+// band), for paddings of a few texels up to the largest the sink takes.
+TEST_F(SolidTest, AtlasPaddedRowsStreamedMatchTheWholeMap) {
+  test::TempDir dir;
+  test::GltfBuilder b = test::GltfBuilder::quad();
+  // A slanted quad (background along every side, edges at every angle), and a band across the whole width
+  // whose middle rows no padding reaches (the windows' runs of rows to pad split around them).
+  const std::vector<float> slanted = {0.15f, 0.1f, 0.85f, 0.3f, 0.7f, 0.85f, 0.3f, 0.7f};
+  const std::vector<float> band = {0.0f, 0.2f, 1.0f, 0.2f, 1.0f, 0.8f, 0.0f, 0.8f};
+  b.primitive()["attributes"]["TEXCOORD_1"] = b.add_accessor(b.add_view(slanted), 5126, 4, "VEC2");
+  b.primitive()["attributes"]["TEXCOORD_2"] = b.add_accessor(b.add_view(band), 5126, 4, "VEC2");
+  b.write_gltf(dir / "island.gltf");
+  const ResolvedSolid s = resolve("turbulence", {3, 1, 1, {0, 0, 0}, 4, false});
+  struct Case {
+    int uv_set, padding, height, band_rows;
+  };
+  for (const Case c : {Case{1, 3, 256, 8}, Case{1, 16, 256, 8}, Case{1, kMaxStreamedPadding, 200, 16}, Case{1, 16, 64, 64},
+                       Case{1, 1, 96, 3}, Case{2, 3, 256, 8}, Case{2, 5, 512, 16}}) {
+    SCOPED_TRACE("UV set " + std::to_string(c.uv_set) + ", padding " + std::to_string(c.padding) + ", " +
+                 std::to_string(c.height) + " rows in bands of " + std::to_string(c.band_rows));
+    SceneOptions options;
+    options.uv_set = c.uv_set;
+    const Scene scene = load_scene(dir / "island.gltf", options);
+    const int W = 40, H = c.height;
+    SolidAtlasJob job = atlas_job(scene, s, W, H);
+    job.padding = c.padding;
+    job.max_band_texels = std::int64_t(W) * c.band_rows;
+    const SolidAtlasResult kept = bake_solid_atlas(*context_, job);
+    const std::size_t floats = std::size_t(kept.map.floats_per_texel);
+    ASSERT_EQ(kept.map.texels.size(), std::size_t(W) * H * floats);
+    std::vector<float> rows(kept.map.texels.size(), NAN);
+    int next = 0;
+    job.band_sink = [&](int y0, int n, const float* texels) {
+      EXPECT_EQ(y0, next);
+      ASSERT_LE(y0 + n, H);
+      std::memcpy(rows.data() + std::size_t(y0) * W * floats, texels, std::size_t(n) * W * floats * sizeof(float));
+      next = y0 + n;
+    };
+    const SolidAtlasResult sunk = bake_solid_atlas(*context_, job);
+    EXPECT_EQ(next, H);
+    EXPECT_TRUE(sunk.map.texels.empty());
+    EXPECT_EQ(std::memcmp(rows.data(), kept.map.texels.data(), rows.size() * sizeof(float)), 0);
+    EXPECT_EQ(sunk.map.stats.covered_texels, kept.map.stats.covered_texels);
+    // The padding as the conventions have it: a background texel takes a value (mask 0, value not 0)
+    // exactly where a covered texel lies within `padding` of it (between texel centres).
+    std::vector<std::array<int, 2>> covered;
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x)
+        if (rows[(std::size_t(y) * W + x) * floats + KILN_SOLID_MASK_CHANNEL] > 0.0f) covered.push_back({x, y});
+    ASSERT_FALSE(covered.empty());
+    std::size_t padded = 0, background = 0;
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        const float* t = rows.data() + (std::size_t(y) * W + x) * floats;
+        if (t[KILN_SOLID_MASK_CHANNEL] > 0.0f) continue;
+        bool near = false;
+        for (const auto& [cx, cy] : covered)
+          near = near || (cx - x) * (cx - x) + (cy - y) * (cy - y) <= c.padding * c.padding;
+        const bool took = t[KILN_SOLID_VALUE_CHANNEL] != 0.0f;
+        EXPECT_EQ(took, near) << "texel (" << x << ", " << y << ")";
+        padded += took;
+        background += !took;
+      }
+    EXPECT_GT(padded, 0u);
+    EXPECT_GT(background, 0u);
+  }
+}
+
 TEST_F(SolidTest, AtlasSamplesAverageThePattern) {
   test::TempDir dir;
   const Scene scene = load_scene(quad_at(dir, 1e5), {});
