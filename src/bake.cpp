@@ -367,7 +367,7 @@ void prepare_pipelines(VulkanContext& context, const BakeRequest& request, const
 BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, SharedDevice* shared) {
   // The shared device's turn: taken by the first stage that needs the device, given back (release_device)
   // as soon as that stage's device work is over (before its file is written, but for a --solid atlas
-  // whose rows are written as they become final: a padding up to kMaxStreamedPadding), taken again by a later
+  // whose rows are written as they become final: src/solid.cpp streams_rows), taken again by a later
   // stage that needs the device. Released at the end in any case, after every device object is gone.
   std::unique_lock<std::mutex> turn;
   const Clock::time_point start = Clock::now();

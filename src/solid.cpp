@@ -1039,35 +1039,48 @@ SolidOutcome write_solid_volume(VulkanContext& context, const BakeRequest& reque
 namespace {
 int atlas_width(const BakeRequest& r) { return r.output_width ? r.output_width : 1024; }
 int atlas_height(const BakeRequest& r) { return r.output_height ? r.output_height : 1024; }
-// Whether the atlas's rows go to the file as they become final (FrameOptions::band_sink: no map), or
-// from the whole map (a padding the sink does not take: all, or beyond the exact search's).
-bool streams_rows(const BakeRequest& r) { return r.padding >= 0 && r.padding <= kMaxStreamedPadding; }
-}  // namespace
 
-TexelVector prepare_solid_map(const BakeRequest& request, const ResolvedSolid& solid) {
-  const int floats = 1 + solid.channels;
-  if (streams_rows(request)) {  // no map (write_solid_atlas): with padding, the ring of rows the raster pads in
-    FrameOptions options;
-    options.width = atlas_width(request);
-    options.height = atlas_height(request);
-    options.padding = request.padding;
-    options.max_band_texels = request.max_band_texels;
-    const std::size_t ring = streamed_ring_floats(options, floats);
-    return ring ? touched_texels(ring) : TexelVector();
-  }
-  const std::size_t texels = std::size_t(atlas_width(request)) * std::size_t(atlas_height(request));
-  return touched_texels(texels * std::size_t(floats));
-}
-
-SolidAtlasJob solid_atlas_job(const BakeRequest& request, const ResolvedSolid& solid, const Scene& scene) {
+// The atlas job of a request but its scene (solid_atlas_job's).
+SolidAtlasJob request_atlas_job(const BakeRequest& request, const ResolvedSolid& solid) {
   SolidAtlasJob job;
-  job.scene = &scene;
   job.solid = &solid;
   job.width = atlas_width(request);
   job.height = atlas_height(request);
   job.samples = request.samples;
   job.padding = request.padding;
   job.max_band_texels = request.max_band_texels;
+  return job;
+}
+
+// The floats of the ring of rows the raster streams a padded atlas through (0 when it keeps the map or
+// has no padding), from the raster options the bake will use.
+std::size_t atlas_ring_floats(const BakeRequest& request, const ResolvedSolid& solid) {
+  return streamed_ring_floats(atlas_frame_options(request_atlas_job(request, solid)), 1 + solid.channels);
+}
+
+// Whether the atlas's rows go to the file as they become final (FrameOptions::band_sink: no map): without
+// padding, or with a padding the sink takes whose ring of rows is shorter than the image (from about
+// 4096^2 at the default options). Otherwise they go from the whole map, written once the device is given
+// back (a padding of all or beyond the exact search's, or an atlas whose one padding window is the image).
+bool streams_rows(const BakeRequest& request, const ResolvedSolid& solid) {
+  if (request.padding == 0) return true;
+  const std::size_t ring = atlas_ring_floats(request, solid);
+  return ring > 0 && ring < std::size_t(atlas_width(request)) * std::size_t(atlas_height(request)) * std::size_t(1 + solid.channels);
+}
+}  // namespace
+
+TexelVector prepare_solid_map(const BakeRequest& request, const ResolvedSolid& solid) {
+  if (streams_rows(request, solid)) {  // no map (write_solid_atlas): with padding, the ring of rows the raster pads in
+    const std::size_t ring = atlas_ring_floats(request, solid);
+    return ring ? touched_texels(ring) : TexelVector();
+  }
+  const std::size_t texels = std::size_t(atlas_width(request)) * std::size_t(atlas_height(request));
+  return touched_texels(texels * std::size_t(1 + solid.channels));
+}
+
+SolidAtlasJob solid_atlas_job(const BakeRequest& request, const ResolvedSolid& solid, const Scene& scene) {
+  SolidAtlasJob job = request_atlas_job(request, solid);
+  job.scene = &scene;
   return job;
 }
 
@@ -1095,9 +1108,8 @@ SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& reques
   layout.attributes.push_back({ExrAttribute::Kind::string, "kiln:inputHash", mesh_hash, 0.0f, 0});
   ExrWriter writer(request.solid_path, layout);
   // Each band's rows checked and written (ExrWriter::write_float_rows: float rows copied by OpenEXR,
-  // half rows converted first) as they become final (the raster's band sink, for a padding up to
-  // kMaxStreamedPadding: the file grows while the device computes the next band, and no map is kept), or
-  // from the map.
+  // half rows converted first) as they become final (the raster's band sink, streams_rows: the file grows
+  // while the device computes the next band, and no map is kept), or from the map.
   const std::size_t width = std::size_t(job.width), floats = std::size_t(1 + solid.channels);
   const std::size_t texel = floats * sizeof(float);
   auto write_rows = [&](int y0, int rows, const float* texels) {
@@ -1107,7 +1119,7 @@ SolidOutcome write_solid_atlas(VulkanContext& context, const BakeRequest& reques
                            });
     writer.write_float_rows(y0, rows, texels + KILN_SOLID_VALUE_CHANNEL, texel, texel * width);
   };
-  if (streams_rows(request)) job.band_sink = write_rows;
+  if (streams_rows(request, solid)) job.band_sink = write_rows;
 
   Clock::time_point t = Clock::now();
   const SolidAtlasResult result = bake_solid_atlas(context, job);

@@ -1333,7 +1333,8 @@ RingRows ring_rows_for(const FrameOptions& o, int band_rows) {
   const std::int64_t budget = o.max_band_texels > 0 ? o.max_band_texels : kDefaultPaddingTexels;
   RingRows r;
   // Windows as long as the whole-map padding's (fewer submissions), at least a band and twice the halo.
-  r.window = int(std::clamp<std::int64_t>(budget / o.width - 2 * std::int64_t(halo), std::max(band_rows, 2 * halo), H));
+  r.window = int(std::min<std::int64_t>(
+      std::max<std::int64_t>(budget / o.width - 2 * std::int64_t(halo), std::max(band_rows, 2 * halo)), H));
   // The rows a window needs (its halo above and below) and those finished before it can run: up to its
   // last near tile row's spread, then a band more (bands finish whole).
   r.ring = std::min(H, r.window + 2 * halo + (spread + 2) * T + band_rows);
@@ -1415,8 +1416,9 @@ void Rasterizer::run_ready_windows(std::vector<FrameMap>& maps) {
       run.wy1 = std::min(H, run.y1 + halo_);
       add_window_rects(run);
       if (pad_window_rows_ == 0) {  // the first run that pads: the flood's pipelines and buffers
-        const int window_tile_rows = (stream_rows_ + 2 * halo_ + T - 1) / T + 1;
-        prepare_padding(stream_rows_ + 2 * halo_, std::size_t(window_tile_rows) * std::size_t(bins_x_));
+        const int window_rows = std::min(H, stream_rows_ + 2 * halo_);  // a run's rows and halo, within the image
+        const int window_tile_rows = (window_rows + T - 1) / T + 1;
+        prepare_padding(window_rows, std::size_t(window_tile_rows) * std::size_t(bins_x_));
       }
       pad_window(run, maps);
     }

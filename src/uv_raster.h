@@ -95,9 +95,11 @@ struct FrameOptions {
   // When set (one shading pass keeping plain floats, no background, padding 0..kMaxStreamedPadding): the
   // map is not kept; the rows, whole (the pass's map floats a texel, zero where no tile was dispatched),
   // go to band_sink(y0, rows, texels) in increasing y as they become final, while the device computes the
-  // next band: without padding each band as it finishes, with padding each window of rows once the bands
-  // below it have finished and its padding ran, the rows kept meanwhile in a ring a few bands tall. A
-  // caller writes its file as the image grows, without the image's memory. The returned map is empty.
+  // next band: without padding each band as it finishes, with padding each window of rows (as tall as
+  // the whole-map padding's windows) once the bands below it have finished and its padding ran, the rows
+  // kept meanwhile in a ring of a window, its halo and a band or two (streamed_ring_floats: the whole
+  // image up to about 2048^2). A caller writes its file as the image grows, without the image's memory.
+  // The returned map is empty.
   std::function<void(int y0, int rows, const float* texels)> band_sink;
   // Throws the error for triangle `index` (of the triangles given) that cannot be rasterized, `what`
   // saying why: the caller names its file, mesh and primitive (triangle_failure in gltf_scene.h).

@@ -471,71 +471,122 @@ TEST_F(SolidTest, AtlasRowsStreamedAsTheBandsFinish) {
 
 // A padded atlas streams too (padding up to kMaxStreamedPadding): its rows wait in a ring until the bands
 // below them have finished and their window's padding ran. The rows the sink gets are the whole-map
-// padding's, bit for bit, whether the ring wraps (a tall image in short bands) or holds the image (one
-// band), for paddings of a few texels up to the largest the sink takes.
+// padding's, bit for bit, and the padding is the conventions' (a background texel takes a value exactly
+// where a covered texel lies within `padding`), whether the ring wraps (a tall image in short bands) or
+// holds the image (one band), for paddings of a texel up to the largest the sink takes, sides that are no
+// multiple of the tile, bands shorter than a tile, 4 samples, images with nothing or everything covered,
+// and a caller's prepared memory as the ring.
 TEST_F(SolidTest, AtlasPaddedRowsStreamedMatchTheWholeMap) {
   test::TempDir dir;
   test::GltfBuilder b = test::GltfBuilder::quad();
-  // A slanted quad (background along every side, edges at every angle), and a band across the whole width
-  // whose middle rows no padding reaches (the windows' runs of rows to pad split around them).
+  // UV set 1: a slanted quad (background along every side, edges at every angle); 2: a band across the
+  // whole width whose middle rows no padding reaches (the windows' runs of rows to pad split around
+  // them); 3: the whole texture; 4: outside it (nothing covered).
   const std::vector<float> slanted = {0.15f, 0.1f, 0.85f, 0.3f, 0.7f, 0.85f, 0.3f, 0.7f};
   const std::vector<float> band = {0.0f, 0.2f, 1.0f, 0.2f, 1.0f, 0.8f, 0.0f, 0.8f};
+  const std::vector<float> whole = {0.0f, 0.0f, 1.0f, 0.0f, 1.0f, 1.0f, 0.0f, 1.0f};
+  const std::vector<float> outside = {2.0f, 2.0f, 3.0f, 2.0f, 3.0f, 3.0f, 2.0f, 3.0f};
   b.primitive()["attributes"]["TEXCOORD_1"] = b.add_accessor(b.add_view(slanted), 5126, 4, "VEC2");
   b.primitive()["attributes"]["TEXCOORD_2"] = b.add_accessor(b.add_view(band), 5126, 4, "VEC2");
+  b.primitive()["attributes"]["TEXCOORD_3"] = b.add_accessor(b.add_view(whole), 5126, 4, "VEC2");
+  b.primitive()["attributes"]["TEXCOORD_4"] = b.add_accessor(b.add_view(outside), 5126, 4, "VEC2");
   b.write_gltf(dir / "island.gltf");
   const ResolvedSolid s = resolve("turbulence", {3, 1, 1, {0, 0, 0}, 4, false});
   struct Case {
-    int uv_set, padding, height, band_rows;
+    int uv_set, padding, width, height, band_rows, samples = 1;
+    bool wraps = true, prepared = false;
   };
-  for (const Case c : {Case{1, 3, 256, 8}, Case{1, 16, 256, 8}, Case{1, kMaxStreamedPadding, 200, 16}, Case{1, 16, 64, 64},
-                       Case{1, 1, 96, 3}, Case{2, 3, 256, 8}, Case{2, 5, 512, 16}}) {
+  const Case cases[] = {
+      {1, 3, 40, 256, 8},
+      {1, 16, 40, 256, 8, 1, true, true},
+      {1, kMaxStreamedPadding, 40, 200, 16},
+      {1, 16, 40, 64, 64, 1, false},  // one band: the ring is the image
+      {1, 1, 40, 96, 3},              // bands shorter than a tile
+      {1, 16, 37, 203, 3, 4},         // and a spread of 2 tiles, 4 samples, sides no multiple of 8
+      {1, 16, 40, 20, 8, 1, false},   // shorter than twice the padding
+      {2, 3, 40, 256, 8},
+      {2, 5, 33, 509, 16, 1, true, true},
+      {3, 8, 40, 256, 8},  // everything covered: nothing to pad
+      {4, 8, 40, 256, 8},  // nothing covered
+  };
+  for (const Case& c : cases) {
     SCOPED_TRACE("UV set " + std::to_string(c.uv_set) + ", padding " + std::to_string(c.padding) + ", " +
-                 std::to_string(c.height) + " rows in bands of " + std::to_string(c.band_rows));
+                 std::to_string(c.width) + "x" + std::to_string(c.height) + " in bands of " + std::to_string(c.band_rows) +
+                 " rows, " + std::to_string(c.samples) + " samples");
     SceneOptions options;
     options.uv_set = c.uv_set;
     const Scene scene = load_scene(dir / "island.gltf", options);
-    const int W = 40, H = c.height;
+    const int W = c.width, H = c.height;
     SolidAtlasJob job = atlas_job(scene, s, W, H);
     job.padding = c.padding;
+    job.samples = c.samples;
     job.max_band_texels = std::int64_t(W) * c.band_rows;
     const SolidAtlasResult kept = bake_solid_atlas(*context_, job);
     const std::size_t floats = std::size_t(kept.map.floats_per_texel);
     ASSERT_EQ(kept.map.texels.size(), std::size_t(W) * H * floats);
+
+    FrameOptions frame;
+    frame.width = W;
+    frame.height = H;
+    frame.padding = c.padding;
+    frame.max_band_texels = job.max_band_texels;
+    const std::size_t ring = streamed_ring_floats(frame, int(floats));
+    EXPECT_EQ(ring < kept.map.texels.size(), c.wraps) << ring;
+    TexelVector prepared;
+    const float* prepared_data = nullptr;
+    if (c.prepared) {
+      prepared = touched_texels(ring);
+      prepared_data = prepared.data();
+      job.prepared_map = &prepared;
+    }
     std::vector<float> rows(kept.map.texels.size(), NAN);
     int next = 0;
     job.band_sink = [&](int y0, int n, const float* texels) {
       EXPECT_EQ(y0, next);
       ASSERT_LE(y0 + n, H);
+      if (prepared_data) {  // the rows come from the prepared memory
+        EXPECT_GE(texels, prepared_data);
+        EXPECT_LE(texels + std::size_t(n) * W * floats, prepared_data + ring);
+      }
       std::memcpy(rows.data() + std::size_t(y0) * W * floats, texels, std::size_t(n) * W * floats * sizeof(float));
       next = y0 + n;
     };
     const SolidAtlasResult sunk = bake_solid_atlas(*context_, job);
     EXPECT_EQ(next, H);
     EXPECT_TRUE(sunk.map.texels.empty());
+    if (c.prepared) EXPECT_TRUE(prepared.empty()) << "the prepared memory became the ring";
     EXPECT_EQ(std::memcmp(rows.data(), kept.map.texels.data(), rows.size() * sizeof(float)), 0);
     EXPECT_EQ(sunk.map.stats.covered_texels, kept.map.stats.covered_texels);
+
     // The padding as the conventions have it: a background texel takes a value (mask 0, value not 0)
     // exactly where a covered texel lies within `padding` of it (between texel centres).
-    std::vector<std::array<int, 2>> covered;
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x)
-        if (rows[(std::size_t(y) * W + x) * floats + KILN_SOLID_MASK_CHANNEL] > 0.0f) covered.push_back({x, y});
-    ASSERT_FALSE(covered.empty());
-    std::size_t padded = 0, background = 0;
+    auto covered = [&](int x, int y) { return rows[(std::size_t(y) * W + x) * floats + KILN_SOLID_MASK_CHANNEL] > 0.0f; };
+    std::size_t padded = 0, background = 0, inside = 0;
     for (int y = 0; y < H; ++y)
       for (int x = 0; x < W; ++x) {
-        const float* t = rows.data() + (std::size_t(y) * W + x) * floats;
-        if (t[KILN_SOLID_MASK_CHANNEL] > 0.0f) continue;
+        if (covered(x, y)) {
+          ++inside;
+          continue;
+        }
         bool near = false;
-        for (const auto& [cx, cy] : covered)
-          near = near || (cx - x) * (cx - x) + (cy - y) * (cy - y) <= c.padding * c.padding;
-        const bool took = t[KILN_SOLID_VALUE_CHANNEL] != 0.0f;
+        for (int dy = -c.padding; dy <= c.padding && !near; ++dy)
+          for (int dx = -c.padding; dx <= c.padding && !near; ++dx)
+            near = dx * dx + dy * dy <= c.padding * c.padding && x + dx >= 0 && x + dx < W && y + dy >= 0 && y + dy < H &&
+                   covered(x + dx, y + dy);
+        const bool took = rows[(std::size_t(y) * W + x) * floats + KILN_SOLID_VALUE_CHANNEL] != 0.0f;
         EXPECT_EQ(took, near) << "texel (" << x << ", " << y << ")";
         padded += took;
         background += !took;
       }
-    EXPECT_GT(padded, 0u);
-    EXPECT_GT(background, 0u);
+    if (c.uv_set == 3) {
+      EXPECT_EQ(inside, std::size_t(W) * H);
+    } else if (c.uv_set == 4) {
+      EXPECT_EQ(inside, 0u);
+      EXPECT_EQ(padded, 0u);
+    } else {
+      EXPECT_GT(padded, 0u);
+      EXPECT_GT(inside, 0u);
+    }
   }
 }
 
