@@ -7,10 +7,13 @@
 #   3. a 2048^2 atlas of 6-octave turbulence on a UV sphere vs Blender 3.4's Emit bake of a Noise Texture
 #      (detail 6), both float uncompressed EXR, whole processes (wall and CPU seconds), and the same atlas
 #      bake with the cheapest pattern (ramp): the floor under any pattern
+#   4. the issue's marble atlas (--colors marble --samples 4) with kiln's default options (padding 16, half
+#      zip) at 2048^2, with --big at 8192^2 too: whole process, its largest memory (max RSS) and the
+#      file's error against kiln's double CPU evaluation
 # Each kiln figure is the fastest of 3 runs after one that fills Mesa's shader cache (wall, CPU and
-# device time each their own minimum); Blender's the fastest of 2.
+# device time each their own minimum; 4 at 8192^2: one run); Blender's the fastest of 2.
 #
-#   bench/solid.sh [--quick] [--no-blender] [--out DIR] [--kiln PATH]
+#   bench/solid.sh [--quick] [--big] [--no-blender] [--out DIR] [--kiln PATH]
 set -euo pipefail
 shopt -s inherit_errexit  # a failed run inside $(...) stops the script too
 
@@ -22,13 +25,15 @@ blender="${BLENDER:-blender}"
 size=2048
 res=256
 with_blender=1
+big=0
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --quick) size=512; res=128; shift ;;
+    --big) big=1; shift ;;
     --no-blender) with_blender=0; shift ;;
     --out) out="$2"; shift 2 ;;
     --kiln) kiln="$2"; shift 2 ;;
-    -h|--help) sed -n '2,11p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,14p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "error: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -123,3 +128,25 @@ if [[ $with_blender == 1 ]]; then
     printf "kiln is %.1fx faster (wall), %.1fx (CPU); 20x would be %.3f s wall, the ramp floor is %.1fx\n",
            c[1] / a[1], c[2] / a[2], c[1] / 20, c[1] / r[1] }'
 fi
+
+# 4: the issue's marble atlas with the default options: "WALL CPU MAXRSS_MB" of the fastest of `n` runs
+# at size $1 (after a cold one), and the file's error.
+issue_atlas() {
+  local n="$2" best="" run t
+  for run in cold $(seq "$n"); do
+    rm -f "$out/kiln_marble_$1.exr"
+    /usr/bin/time -f "%e %U %S %M" -o "$out/.time" "$kiln" bake --force --mesh "$sphere" --solid "$out/kiln_marble_$1.exr" \
+      --pattern marble --frequency 4 --amplitude 3 --octaves 6 --colors marble --samples 4 --size "$1" \
+      --report "$out/marble_atlas.json" --quiet >> "$log" 2>&1 || { echo "error: the ${1}^2 marble atlas failed (see $log)" >&2; return 1; }
+    [[ $run == cold ]] && continue
+    t=$(awk '{ printf "%.2f %.2f %.0f", $1, $2 + $3, $4 / 1024 }' "$out/.time")
+    best+="$t"$'\n'
+  done
+  printf '%s' "$best" | sort -g | head -n 1
+}
+for s in "$size" $([[ $big == 1 ]] && echo 8192); do
+  k=$([[ $s == 8192 ]] && echo 1 || echo "$runs")
+  t=$(issue_atlas "$s" "$k")
+  e=$(json "$out/marble_atlas.json" "r['outputs'][0]['error']['file_max_abs']")
+  echo "kiln atlas ${s}^2 marble, --colors marble --samples 4, default options (fastest of $k): $t (wall CPU seconds, max RSS MB); file max |err| $e"
+done
