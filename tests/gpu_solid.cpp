@@ -554,7 +554,9 @@ TEST_F(SolidTest, AtlasPaddedRowsStreamedMatchTheWholeMap) {
     const SolidAtlasResult sunk = bake_solid_atlas(*context_, job);
     EXPECT_EQ(next, H);
     EXPECT_TRUE(sunk.map.texels.empty());
-    if (c.prepared) EXPECT_TRUE(prepared.empty()) << "the prepared memory became the ring";
+    if (c.prepared) {
+      EXPECT_TRUE(prepared.empty()) << "the prepared memory became the ring";
+    }
     EXPECT_EQ(std::memcmp(rows.data(), kept.map.texels.data(), rows.size() * sizeof(float)), 0);
     EXPECT_EQ(sunk.map.stats.covered_texels, kept.map.stats.covered_texels);
 
