@@ -604,6 +604,11 @@ Scene load_scene(const fs::path& path, const SceneOptions& options) {
           continue;
         }
         const int mode = prim.mode == -1 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
+        // --mesh-out points this material at the normal map: an index past the list is refused here, as
+        // the glTF validator does, rather than written through.
+        if (prim.material >= int(model.materials.size()) || prim.material < -1)
+          reader.fail_at(where, "names material " + std::to_string(prim.material) + ", which does not exist (" +
+                                    std::to_string(model.materials.size()) + " materials)");
         ScenePrimitive out;
         out.mesh = node.mesh;
         out.primitive = int(p);

@@ -228,13 +228,17 @@ NormalOutcome write_mesh_normal_maps(VulkanContext& context, const BakeRequest& 
     const float* in = result.map.texels.data();
     for (std::size_t i = 0; i < n; ++i, in += result.map.floats_per_texel)
       for (int c = 0; c < 3; ++c) {
-        float value = in[c];
+        // A texel of 16-bit codes is floats_per_texel floats holding the codes, not 3 floats: only the
+        // code is read (the last texel's in[2] lies past the map).
+        float value;
         if (result.map.codes) {
           std::uint16_t code;
           std::memcpy(&code, reinterpret_cast<const char*>(in) + 2 * c, sizeof code);
           Imath::half h;
           h.setBits(code);
           value = bake.ts_format == StoredFormat::unorm16 ? float(code) : float(h);
+        } else {
+          value = in[c];
         }
         outcome.gltf_normal_texels[3 * i + std::size_t(c)] =
             bake.ts_format == StoredFormat::unorm16

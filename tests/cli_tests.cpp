@@ -857,6 +857,34 @@ TEST(Cli, MeshNormalBakeMatchesTheUnitQuadAndRecordsTheNormalTexture) {
   EXPECT_EQ(gltf["images"][0]["mimeType"], "image/png");
 }
 
+// The normalTexture of a half EXR bake (kiln's default format, whose map holds 16-bit codes, fewer floats
+// a texel than the 3 channels: reading them as floats ran past the map's end, which the asan preset
+// catches) is the EXR's values as 16-bit unorm, in a PNG beside a .gltf.
+TEST(Cli, MeshOutNormalTextureOfAHalfMapIsItsValues) {
+  TempDir tmp;
+  write_random_png(tmp / "h.png", 40, 24, 5);
+  kiln::test::GltfBuilder::quad().write_glb(tmp / "q.glb");
+  CommandResult r = run_kiln({"bake", "--mesh", (tmp / "q.glb").string(), "--height", (tmp / "h.png").string(),
+                              "--height-scale", "0.05", "--normal-ts", (tmp / "n.exr").string(), "--mesh-out",
+                              (tmp / "out.gltf").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json gltf = nlohmann::json::parse(read_file(tmp / "out.gltf"));
+  ASSERT_EQ(gltf["materials"][0]["normalTexture"]["index"], 0);
+  const std::string uri = gltf["images"][0]["uri"];
+  const Image exr = read_image(tmp / "n.exr"), png = read_image(tmp / uri);
+  ASSERT_EQ(png.width, 40);
+  ASSERT_EQ(png.height, 24);
+  ASSERT_EQ(png.channels, 3);
+  double worst = 0;
+  for (int j = 0; j < 24; ++j)
+    for (int i = 0; i < 40; ++i)
+      for (int c = 0; c < 3; ++c) {
+        const double want = std::lround(std::clamp(double(exr.at(i, j, c)), 0.0, 1.0) * 65535.0) / 65535.0;
+        worst = std::max(worst, std::fabs(double(png.at(i, j, c)) - want));
+      }
+  EXPECT_LT(worst, 1e-7);
+}
+
 // World space (--normal-ws): the object-space normal through the node's normal matrix. On the quad in a
 // node rotated 90 degrees about z and scaled (2, 1, 1), n_world ~ R S^-1 n_object = (-n.y, n.x / 2, n.z)
 // (one sample a texel: the mean of several is normalized after the map). Alone or beside --normal-os (a

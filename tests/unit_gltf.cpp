@@ -301,6 +301,14 @@ TEST(GltfCorpus, WrongTypesAndMissingObjects) {
   b.json["bufferViews"][0]["byteStride"] = 6;
   b.write_glb(dir / "s.glb");
   expect_refused(dir / "s.glb", {"byteStride", "6"});
+  // A material past the list (found by mutation fuzzing: --mesh-out wrote the normal map into it).
+  b = GltfBuilder::quad();
+  b.primitive()["material"] = 0;
+  b.write_glb(dir / "mat.glb");
+  expect_refused(dir / "mat.glb", {"mesh 0 primitive 0", "names material 0, which does not exist (0 materials)"});
+  b.json["materials"] = {{{"name", "one"}}};
+  b.write_glb(dir / "mat1.glb");
+  EXPECT_EQ(load(dir / "mat1.glb").primitives.size(), 1u);
 }
 
 TEST(GltfCorpus, NodeCycle) {
