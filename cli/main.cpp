@@ -727,7 +727,7 @@ int main(int argc, char** argv) {
   kiln::MeshOptions mesh_options;
   bool inspect_json = false;
   CLI::App* inspect = app.add_subcommand("inspect", "Read a glTF asset as kiln will and list its triangle meshes");
-  inspect->add_option("--mesh", inspect_mesh_path, "glTF 2.0 asset (.gltf or .glb)")->required();
+  inspect->add_option("--mesh,mesh", inspect_mesh_path, "glTF 2.0 asset (.gltf or .glb), as --mesh FILE or just FILE")->required();
   inspect->add_option("--uv", mesh_options.uv_set, "UV set: TEXCOORD_N")->check(CLI::Range(0, 7))->capture_default_str();
   inspect->add_option("--node", mesh_options.node, "Only the subtree of the node of this name");
   inspect->add_flag("--json", inspect_json, "Print JSON");
@@ -804,8 +804,9 @@ int main(int argc, char** argv) {
       std::printf("%s", kiln::mesh_info_json(*info).c_str());
       return kExitOk;
     }
-    std::printf("%s: %llu triangles in %zu primitives\n", info->file.c_str(),
-                static_cast<unsigned long long>(info->triangles), info->primitives.size());
+    std::printf("%s: %llu triangles in %zu primitive%s\n", info->file.c_str(),
+                static_cast<unsigned long long>(info->triangles), info->primitives.size(),
+                info->primitives.size() == 1 ? "" : "s");
     for (const kiln::PrimitiveInfo& p : info->primitives)
       std::printf("  mesh %d primitive %d (node %d %s): %s, %llu vertices, %llu triangles%s%s\n", p.mesh, p.primitive,
                   p.node, p.node_name.c_str(), p.mode.c_str(), static_cast<unsigned long long>(p.vertices),

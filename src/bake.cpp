@@ -488,6 +488,7 @@ BakeResult run_bake(const BakeRequest& request, const ProgressFn& progress, Shar
     SceneOptions scene_options;
     scene_options.uv_set = request.uv_set;
     scene_options.node = request.node;
+    scene_options.check_all_attributes = !request.mesh_out_path.empty();  // the writer copies them
     scene = load_scene(request.mesh_path, scene_options);
     handoff.give(&*scene);
     stage("mesh").seconds = seconds_since(t);

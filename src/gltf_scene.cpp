@@ -640,6 +640,22 @@ Scene load_scene(const fs::path& path, const SceneOptions& options) {
         if (out.uvs.size() != vertices || (!out.normals.empty() && out.normals.size() != vertices) ||
             (!out.tangents.empty() && out.tangents.size() != vertices))
           reader.fail_at(where, "its attributes have different counts");
+        if (options.check_all_attributes) {
+          auto check = [&](const std::string& semantic, int accessor) {
+            const std::size_t count =
+                reader.read(where, accessor, semantic.c_str(),
+                            {TINYGLTF_TYPE_SCALAR, TINYGLTF_TYPE_VEC2, TINYGLTF_TYPE_VEC3, TINYGLTF_TYPE_VEC4}, true)
+                    .size();
+            if (count != vertices)
+              reader.fail_at(where, "accessor " + std::to_string(accessor) + " (" + semantic + ") has " +
+                                        std::to_string(count) + " elements, POSITION " + std::to_string(vertices));
+          };
+          for (const auto& [semantic, accessor] : prim.attributes)
+            if (semantic != "POSITION" && semantic != uv_name && semantic != "NORMAL" && semantic != "TANGENT")
+              check(semantic, accessor);
+          for (std::size_t t = 0; t < prim.targets.size(); ++t)
+            for (const auto& [semantic, accessor] : prim.targets[t]) check("target " + std::to_string(t) + " " + semantic, accessor);
+        }
         std::vector<std::uint32_t> sequence;
         if (prim.indices >= 0) {
           sequence = reader.read_indices(where, prim.indices);

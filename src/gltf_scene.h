@@ -25,6 +25,9 @@ struct SceneOptions {
   std::uint64_t max_triangles = 50'000'000;         // over the whole scene
   std::uint64_t max_accessor_elements = 100'000'000;
   int max_node_depth = 256;
+  // Also read and check every other attribute and morph target of the primitives loaded (--mesh-out
+  // copies them into its output), each with POSITION's count.
+  bool check_all_attributes = false;
 };
 
 // One glTF primitive as a triangle list, in its mesh's own (object) space.

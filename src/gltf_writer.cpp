@@ -37,10 +37,12 @@ int component_bytes(int component_type) {
 }
 
 // Every element of an accessor as tightly packed bytes, stride removed and sparse values substituted.
-// The loader has already bounds-checked this document; the checks here only guard against misuse.
+// The loader has already checked this document's accessors (SceneOptions::check_all_attributes); the
+// checks here only guard against misuse.
 std::vector<unsigned char> packed_elements(const tinygltf::Model& m, const tinygltf::Accessor& a) {
-  const std::size_t element = std::size_t(tinygltf::GetNumComponentsInType(std::uint32_t(a.type))) *
-                              std::size_t(component_bytes(a.componentType));
+  const int components = tinygltf::GetNumComponentsInType(std::uint32_t(a.type));
+  if (components <= 0 || a.count == 0) fail(ErrorCode::internal, "", "an accessor of no elements while writing");
+  const std::size_t element = std::size_t(components) * std::size_t(component_bytes(a.componentType));
   std::vector<unsigned char> out(a.count * element, 0);
   if (a.bufferView >= 0) {
     const tinygltf::BufferView& v = m.bufferViews.at(std::size_t(a.bufferView));
@@ -59,12 +61,14 @@ std::vector<unsigned char> packed_elements(const tinygltf::Model& m, const tinyg
     const auto& vdata = m.buffers.at(std::size_t(sv.buffer)).data;
     const int isize = component_bytes(a.sparse.indices.componentType);
     for (int k = 0; k < a.sparse.count; ++k) {
+      const std::size_t index_at = si.byteOffset + std::size_t(a.sparse.indices.byteOffset) + std::size_t(k) * isize;
+      const std::size_t value_at = sv.byteOffset + std::size_t(a.sparse.values.byteOffset) + std::size_t(k) * element;
+      if (isize <= 0 || index_at + std::size_t(isize) > idata.size() || value_at + element > vdata.size())
+        fail(ErrorCode::internal, "", "sparse accessor outside its buffer while writing");
       std::uint32_t index = 0;
-      std::memcpy(&index, idata.data() + si.byteOffset + std::size_t(a.sparse.indices.byteOffset) + std::size_t(k) * isize,
-                  std::size_t(isize));
-      std::memcpy(out.data() + std::size_t(index) * element,
-                  vdata.data() + sv.byteOffset + std::size_t(a.sparse.values.byteOffset) + std::size_t(k) * element,
-                  element);
+      std::memcpy(&index, idata.data() + index_at, std::size_t(isize));
+      if (index >= a.count) fail(ErrorCode::internal, "", "sparse index outside its accessor while writing");
+      std::memcpy(out.data() + std::size_t(index) * element, vdata.data() + value_at, element);
     }
   }
   return out;
@@ -76,8 +80,10 @@ int gather_accessor(tinygltf::Model& m, int source, const std::vector<std::uint3
   const std::vector<unsigned char> packed = packed_elements(m, a);
   const std::size_t element = packed.size() / a.count;
   std::vector<unsigned char> out(original.size() * element);
-  for (std::size_t k = 0; k < original.size(); ++k)
+  for (std::size_t k = 0; k < original.size(); ++k) {
+    if (original[k] >= a.count) fail(ErrorCode::internal, "", "a vertex outside an accessor while writing");
     std::memcpy(out.data() + k * element, packed.data() + std::size_t(original[k]) * element, element);
+  }
   const int view = append_view(m, out.data(), out.size(), TINYGLTF_TARGET_ARRAY_BUFFER);
   const int index = append_accessor(m, view, a.componentType, a.normalized, a.type, original.size());
   if (bounds || !a.minValues.empty() || !a.maxValues.empty()) {

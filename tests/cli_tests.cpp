@@ -744,7 +744,9 @@ TEST(Cli, InspectListsPrimitivesAndRefusesBrokenAssets) {
   b.write_glb(tmp / "q.glb");
   CommandResult ok = run_kiln({"inspect", "--mesh", (tmp / "q.glb").string()});
   EXPECT_EQ(ok.exit_code, 0) << ok.err;
-  EXPECT_TRUE(contains(ok.out, "2 triangles in 1 primitives")) << ok.out;
+  EXPECT_TRUE(contains(ok.out, "2 triangles in 1 primitive\n")) << ok.out;
+  // The asset as the positional argument, as `kiln inspect rock.glb`.
+  EXPECT_EQ(run_kiln({"inspect", (tmp / "q.glb").string()}).out, ok.out);
   CommandResult json = run_kiln({"inspect", "--mesh", (tmp / "q.glb").string(), "--json"});
   EXPECT_TRUE(contains(json.out, "\"has_normals\": true")) << json.out;
 

@@ -309,6 +309,29 @@ TEST(GltfCorpus, WrongTypesAndMissingObjects) {
   b.json["materials"] = {{{"name", "one"}}};
   b.write_glb(dir / "mat1.glb");
   EXPECT_EQ(load(dir / "mat1.glb").primitives.size(), 1u);
+  // An attribute kiln does not bake from (COLOR_0) or a morph target, shorter than POSITION: a bake that
+  // only reads the mesh ignores it; --mesh-out copies it, so it is checked then.
+  SceneOptions all;
+  all.check_all_attributes = true;
+  for (bool target : {false, true}) {
+    b = GltfBuilder::quad();
+    const std::vector<float> colour = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    const int a = b.add_accessor(b.add_view(colour), 5126, 3, "VEC3");
+    if (target) {
+      b.primitive()["targets"] = {{{"POSITION", a}}};
+    } else {
+      b.primitive()["attributes"]["COLOR_0"] = a;
+    }
+    b.write_glb(dir / "c.glb");
+    EXPECT_EQ(load(dir / "c.glb").primitives.size(), 1u);
+    expect_refused(dir / "c.glb",
+                   {"mesh 0 primitive 0", "accessor 4 (" + std::string(target ? "target 0 POSITION" : "COLOR_0") +
+                                              ") has 3 elements, POSITION 4"},
+                   all);
+  }
+  b.primitive()["targets"] = {{{"POSITION", 77}}};
+  b.write_glb(dir / "c.glb");
+  expect_refused(dir / "c.glb", {"target 0 POSITION names accessor 77, which does not exist"}, all);
 }
 
 TEST(GltfCorpus, NodeCycle) {

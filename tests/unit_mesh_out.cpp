@@ -2,9 +2,12 @@
 // kept, everything else passed through, and accepted by the Khronos glTF-Validator.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <random>
 #include <set>
+#include <fstream>
 
 #include <nlohmann/json.hpp>
 
@@ -299,6 +302,7 @@ void write_with_normal_map(const std::filesystem::path& in, const std::filesyste
                            const NormalTexture& texture) {
   SceneOptions options;
   options.uv_set = texture.tex_coord;
+  options.check_all_attributes = true;  // as the bake's --mesh-out
   const Scene scene = load_scene(in, options);
   write_mesh_with_tangents(scene, corner_frames(scene, false), out, &texture);
 }
@@ -437,6 +441,73 @@ TEST(MeshOutNormalTexture, ASiblingNameThatIsTakenWritesNothing) {
   texture.file_name.clear();
   EXPECT_THROW(write_with_normal_map(dir / "in.gltf", dir / "missing" / "out.gltf", texture), Failure);
   EXPECT_EQ(dir.entries(), before);
+}
+
+// Seeded mutations of a textured asset (its JSON's values replaced by edge values or removed, or the
+// .glb's bytes overwritten or cut short): each is read and written back with a normal map, or refused
+// with an input error naming it, and what was written reads again. Mutation fuzzing found two crashes
+// here (a material index past the list; see also Cli.MeshOutNormalTextureOfAHalfMapIsItsValues); the
+// asan preset runs this test too, where a bad read or write fails it.
+TEST(MeshOutNormalTexture, SeededMutationsAreWrittenOrRefusedCleanly) {
+  TempDir dir;
+  GltfBuilder original = textured_quad(dir.path());
+  original.write_glb(dir / "original.glb");
+  const std::string original_bytes = test::read_file(dir / "original.glb");
+  const NormalTexture texture = flat_normal_map(0);
+  std::mt19937 random(20261225);  // the same mutations on every run
+  auto pick = [&](std::size_t n) { return n == 0 ? std::size_t(0) : std::size_t(random() % n); };
+  const std::vector<nlohmann::json> edges = {-1, 0, 1, 2, 3, 5, 255, 5121, 5123, 5125, 5126, 65535, 2147483647,
+                                             -2147483648LL, 4294967295LL, 9007199254740992LL, 1e300, -0.0, "",
+                                             "VEC4", "MAT4", "../x.bin", nullptr, nlohmann::json::array()};
+  int written = 0, refused = 0;
+  for (int it = 0; it < 400; ++it) {
+    const std::filesystem::path in = dir / ("in" + std::to_string(it) + ".glb"), out = dir / "out.glb";
+    if (it % 2 == 0) {
+      GltfBuilder b = original;
+      nlohmann::json flat = b.json.flatten();
+      for (std::size_t m = 0, count = 1 + pick(3); m < count; ++m) {
+        auto at = std::next(flat.begin(), std::ptrdiff_t(pick(flat.size())));
+        if (pick(4) == 0) {
+          flat.erase(at);
+        } else {
+          at.value() = edges[pick(edges.size())];
+        }
+      }
+      try {
+        b.json = flat.unflatten();
+      } catch (const nlohmann::json::exception&) {
+        continue;  // a mutation nlohmann cannot turn back into a document (not kiln's input)
+      }
+      b.write_glb(in);
+    } else {
+      std::string bytes = original_bytes;
+      for (std::size_t m = 0, count = 1 + pick(6); m < count; ++m) {
+        if (pick(8) == 0) {
+          bytes.resize(pick(bytes.size()));
+        } else if (!bytes.empty()) {
+          bytes[pick(std::min<std::size_t>(bytes.size(), pick(3) ? 600 : bytes.size()))] = char(pick(256));
+        }
+      }
+      std::ofstream(in, std::ios::binary) << bytes;
+    }
+    std::filesystem::remove(out);
+    try {
+      write_with_normal_map(in, out, texture);
+      ++written;
+      EXPECT_NO_THROW(load_scene(out, {})) << in;
+    } catch (const Failure& f) {
+      ++refused;
+      EXPECT_EQ(f.error().code, ErrorCode::input) << in << ": " << f.error().describe();
+      EXPECT_EQ(f.error().file, in.string());
+      EXPECT_FALSE(f.error().message.empty());
+      EXPECT_FALSE(std::filesystem::exists(out)) << in;
+    }
+    std::filesystem::remove(in);
+  }
+  // Both outcomes occur (the mutations are neither all harmless nor all fatal).
+  EXPECT_GT(written, 20);
+  EXPECT_GT(refused, 100);
+  std::printf("mutations: %d written, %d refused\n", written, refused);
 }
 
 }  // namespace
