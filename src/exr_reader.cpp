@@ -1,8 +1,10 @@
 // exr_reader: OpenEXR images as data through the OpenEXR library (scanline or tiled, the first part,
 // its top level), channels in OpenImageIO 2.4's order so that `--height-channel first` and error
-// messages list them as they did when OpenImageIO read EXR for kiln. Uncompressed, zip and zips
+// messages list them as they did when OpenImageIO read EXR for kiln. Uncompressed, RLE, zip and zips
 // scanlines are read as their line blocks (OpenEXR's rawPixelData), zip blocks decompressed here by
-// libdeflate on every core; the rest through OpenEXR's readPixels.
+// libdeflate on every core, each block checked to hold exactly its lines (OpenEXR 3.1's readPixels
+// takes a short uncompressed or RLE block and fills the rest of its lines from memory it never wrote);
+// the rest through OpenEXR's readPixels.
 #include <ImfChannelList.h>
 #include <ImfFloatAttribute.h>
 #include <ImfFrameBuffer.h>
@@ -98,6 +100,24 @@ const char* type_name(Imf::PixelType t) {
     case Imf::HALF: return "half";
     case Imf::FLOAT: return "float";
     default: return "unknown";
+  }
+}
+
+// How many times a compression can expand the bytes a file stores, at most: deflate's 1032 (zip, zips,
+// piz's Huffman code with its runs is below it; pxr24 packs 32-bit floats into 24 bits before deflate),
+// RLE's 64 (a 2-byte run of 128), B44's 32 / 3 (a flat 4x4 block in 3 bytes); 0: not bounded here
+// (DWAA, DWAB).
+double max_expansion(Imf::Compression c) {
+  switch (c) {
+    case Imf::NO_COMPRESSION: return 1.0;
+    case Imf::RLE_COMPRESSION: return 64.0;
+    case Imf::ZIPS_COMPRESSION:
+    case Imf::ZIP_COMPRESSION:
+    case Imf::PIZ_COMPRESSION: return 1032.0;
+    case Imf::PXR24_COMPRESSION: return 1032.0 * 4.0 / 3.0;
+    case Imf::B44_COMPRESSION:
+    case Imf::B44A_COMPRESSION: return 32.0 / 3.0;
+    default: return 0.0;
   }
 }
 
@@ -217,8 +237,11 @@ class ExrImageReader final : public ImageReader {
     raw_lines_ = h.compression() == Imf::NO_COMPRESSION && !header_.tiled && std::endian::native == std::endian::little;
     // Zip and zips scanlines: the line blocks decompressed here by libdeflate on every core (OpenEXR 3.1
     // inflates with zlib: a 4096^2 float height's read 0.36-0.49 -> 0.21-0.27 s), then read as
-    // uncompressed ones.
-    chunk_lines_ = h.compression() == Imf::ZIP_COMPRESSION ? 16 : h.compression() == Imf::ZIPS_COMPRESSION ? 1 : 0;
+    // uncompressed ones; RLE blocks (one line each) likewise, by rle_unpack.
+    rle_ = h.compression() == Imf::RLE_COMPRESSION;
+    chunk_lines_ = h.compression() == Imf::ZIP_COMPRESSION                                        ? 16
+                   : h.compression() == Imf::ZIPS_COMPRESSION || h.compression() == Imf::RLE_COMPRESSION ? 1
+                                                                                                   : 0;
     if (header_.tiled || std::endian::native != std::endian::little) chunk_lines_ = 0;
     for (const std::string& n : header_.channels) {
       std::size_t offset = 0;
@@ -228,6 +251,20 @@ class ExrImageReader final : public ImageReader {
     }
     for (auto c = h.channels().begin(); c != h.channels().end(); ++c)
       line_bytes_ += (c.channel().type == Imf::HALF ? 2 : 4) * std::size_t(header_.width);
+    // A file too small to hold the pixels it declares, even at its compression's largest expansion, is
+    // refused before anything is allocated for them (a few KB declaring 16384^2 pixels, or thousands of
+    // channels, would cost gigabytes first): as the PNG reader does.
+    const double declared = double(line_bytes_) * double(header_.height);
+    std::error_code size_error;
+    const double file_bytes = double(fs::file_size(path, size_error));
+    if (const double expansion = max_expansion(h.compression());
+        !size_error && expansion > 0.0 && declared > double(1 << 20) && file_bytes * expansion < declared)
+      fail(ErrorCode::input, name_,
+           "is truncated or corrupt: its " + std::to_string(std::uint64_t(file_bytes)) + " bytes cannot hold " +
+               std::to_string(header_.width) + "x" + std::to_string(header_.height) + " pixels of " +
+               std::to_string(names.size()) + " channels (" + std::to_string(std::uint64_t(declared)) +
+               " bytes; its compression expands at most " + std::to_string(int(expansion)) + " times); re-export the " +
+               role_);
     // OpenImageIO's spec.format: the common type, or float for a mix (TypeDesc::basetype_merge).
     header_.pixel_type = types_.empty() ? "unknown" : uniform ? type_name(types_.front()) : "float";
 
@@ -263,14 +300,13 @@ class ExrImageReader final : public ImageReader {
                    Imf::Slice::Make(type, out + (c - first), Imath::V2i(window_.min.x, window_.min.y + y0),
                                     header_.width, rows, x_stride, y_stride));
     }
-    const bool raw = raw_lines_ && std::all_of(types_.begin() + first, types_.begin() + last,
-                                               [](Imf::PixelType t) { return t != Imf::HALF; });
+    const bool raw = raw_lines_;
     try {
       if (chunk_lines_ > 0) {
         read_zip_rows(y0, rows, first, last, out);
       } else if (raw) {
-        // Uncompressed 32-bit channels: each line's bytes as stored (OpenEXR's rawPixelData finds and
-        // checks the block), copied out. OpenEXR's readPixels takes 4-6x as long for the same copy here
+        // Uncompressed: each line's bytes as stored (OpenEXR's rawPixelData finds the block; its size is
+        // checked here), copied out. OpenEXR's readPixels takes 4-6x as long for the same copy here
         // (39 ms for a 2048^2 float height map, 70-120 ms with its thread pool; this: 6-12 ms).
         for (int y = 0; y < rows; ++y) {
           const char* data = nullptr;
@@ -279,16 +315,7 @@ class ExrImageReader final : public ImageReader {
           if (size < 0 || std::size_t(size) != line_bytes_)
             throw std::runtime_error("line " + std::to_string(y0 + y) + " holds " + std::to_string(size) + " bytes, not " +
                                      std::to_string(line_bytes_));
-          float* row = out + std::size_t(y) * (y_stride / sizeof(float));
-          for (int c = first; c < last; ++c) {
-            const char* from = data + line_offsets_[std::size_t(c)];
-            float* to = row + (c - first);
-            if (n == 1) {
-              std::memcpy(to, from, std::size_t(header_.width) * sizeof(float));
-            } else {
-              for (int x = 0; x < header_.width; ++x) std::memcpy(to + std::size_t(x) * n, from + 4 * std::size_t(x), 4);
-            }
-          }
+          copy_line(reinterpret_cast<const unsigned char*>(data), first, last, out + std::size_t(y) * (y_stride / sizeof(float)));
         }
       } else {
         file_->setFrameBuffer(frame);
@@ -345,13 +372,16 @@ class ExrImageReader final : public ImageReader {
                                    " bytes");
         stored[std::size_t(k)].assign(data, data + size);
       }
-      for (std::size_t t = 0; t < threads; ++t) unzippers_[t]->scratch.resize(chunk_bytes);
       const std::size_t used = std::min<std::size_t>(threads, std::size_t(count));
+      for (std::size_t t = 0; t < used; ++t) unzippers_[t]->scratch.resize(chunk_bytes);
       run_on_threads(used, [&](std::size_t t) {
         Unzipper& u = *unzippers_[t];
-        for (std::size_t k = t; k < std::size_t(count); k += used)
-          ok[k] = (carried && k == 0) || zip_unpack(u.decompressor, stored[k].data(), stored[k].size(), u.scratch.data(),
-                                                    lines.data() + k * chunk_bytes, sizes[k]);
+        for (std::size_t k = t; k < std::size_t(count); k += used) {
+          unsigned char* to = lines.data() + k * chunk_bytes;
+          ok[k] = (carried && k == 0) ||
+                  (rle_ ? rle_unpack(stored[k].data(), stored[k].size(), u.scratch.data(), to, sizes[k])
+                        : zip_unpack(u.decompressor, stored[k].data(), stored[k].size(), u.scratch.data(), to, sizes[k]));
+        }
       });
       for (int k = 0; k < count; ++k)
         if (!ok[std::size_t(k)])
@@ -364,26 +394,31 @@ class ExrImageReader final : public ImageReader {
                       lines.begin() + std::ptrdiff_t(std::size_t(count) * chunk_bytes));
         carry_chunk_ = end_chunk - 1;
       }
-      for (int y = line_first; y < line_end; ++y) {
-        const unsigned char* line = lines.data() + std::size_t(y - c0 * chunk_lines_) * line_bytes_;
-        float* row = out + std::size_t(y - y0) * width * n;
-        for (int c = first; c < last; ++c) {
-          const unsigned char* from = line + line_offsets_[std::size_t(c)];
-          float* to = row + (c - first);
-          if (types_[std::size_t(c)] == Imf::HALF) {
-            for (std::size_t x = 0; x < width; ++x) {
-              std::uint16_t bits;
-              std::memcpy(&bits, from + 2 * x, 2);
-              Imath::half h;
-              h.setBits(bits);
-              to[x * n] = float(h);
-            }
-          } else if (n == 1) {
-            std::memcpy(to, from, width * sizeof(float));
-          } else {
-            for (std::size_t x = 0; x < width; ++x) std::memcpy(to + x * n, from + 4 * x, 4);
-          }
+      for (int y = line_first; y < line_end; ++y)
+        copy_line(lines.data() + std::size_t(y - c0 * chunk_lines_) * line_bytes_, first, last,
+                  out + std::size_t(y - y0) * width * n);
+    }
+  }
+
+  // Channels [first, last) of one uncompressed line block into `row` (interleaved floats; half
+  // converted, uint as its bits).
+  void copy_line(const unsigned char* line, int first, int last, float* row) const {
+    const std::size_t n = std::size_t(last - first), width = std::size_t(header_.width);
+    for (int c = first; c < last; ++c) {
+      const unsigned char* from = line + line_offsets_[std::size_t(c)];
+      float* to = row + (c - first);
+      if (types_[std::size_t(c)] == Imf::HALF) {
+        for (std::size_t x = 0; x < width; ++x) {
+          std::uint16_t bits;
+          std::memcpy(&bits, from + 2 * x, 2);
+          Imath::half h;
+          h.setBits(bits);
+          to[x * n] = float(h);
         }
+      } else if (n == 1) {
+        std::memcpy(to, from, width * sizeof(float));
+      } else {
+        for (std::size_t x = 0; x < width; ++x) std::memcpy(to + x * n, from + 4 * x, 4);
       }
     }
   }
@@ -396,7 +431,8 @@ class ExrImageReader final : public ImageReader {
   bool raw_lines_ = false;             // uncompressed scanlines on a little-endian host: read_rows copies
   std::vector<std::size_t> line_offsets_;  // per channel (header_.channels' order): its bytes in a line block
   std::size_t line_bytes_ = 0;             // a line block's pixel bytes
-  int chunk_lines_ = 0;                    // zip 16, zips 1 (read_zip_rows), else 0
+  int chunk_lines_ = 0;                    // zip 16, zips and RLE 1 (read_zip_rows), else 0
+  bool rle_ = false;                       // RLE blocks (rle_unpack), else zip
   std::vector<std::unique_ptr<Unzipper>> unzippers_;
   std::vector<std::vector<char>> zip_stored_;  // a batch's line blocks as the file stores them
   std::vector<unsigned char> zip_lines_;       // the batch's lines decompressed

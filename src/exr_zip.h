@@ -23,6 +23,11 @@ void zip_predict(const unsigned char* in, std::size_t n, unsigned char* out);
 bool zip_unpack(libdeflate_decompressor* d, const void* stored, std::size_t stored_size, unsigned char* scratch,
                 unsigned char* out, std::size_t size);
 
+// The same for an RLE chunk (OpenEXR's run-length code in place of the zlib stream, the same reorder and
+// differences). False unless the runs give exactly `size` bytes.
+bool rle_unpack(const void* stored, std::size_t stored_size, unsigned char* scratch, unsigned char* out,
+                std::size_t size);
+
 // How many threads compress or decompress a batch of chunks: the machine's, 1..16.
 std::size_t zip_threads();
 

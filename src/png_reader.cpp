@@ -73,6 +73,12 @@ void open_stream(PngReadStream& s, const std::string& name) {
   if (!s.file) fail(ErrorCode::input, name, "cannot be opened (" + std::string(std::strerror(errno)) + ")");
   s.png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &s, on_png_error, on_png_warning);
   if (!s.png) fail(ErrorCode::input, name, "cannot be read: libpng could not start (out of memory?)");
+  // libpng keeps up to 1000 text and unknown chunks of up to 8 MB each (decompressed zTXt and iTXt
+  // among them: a 312 KB file held 640 MB, and kiln copies the texts as attributes): 64 chunks of
+  // 1 MB at most here, far more than kiln's own headers (a few KB). A larger or further chunk is
+  // skipped with a warning (libpng's benign errors on read).
+  png_set_chunk_cache_max(s.png, 64);
+  png_set_chunk_malloc_max(s.png, 1u << 20);
 }
 
 // Reads the signature and the chunks before the image data; inside a guarded call (libpng's longjmp).

@@ -399,6 +399,30 @@ TEST(ImageRead, PngTextChunksAreStringAttributes) {
   EXPECT_FALSE(in->header().find("kiln:inputs", kiln::ImageAttribute::Kind::float32));
 }
 
+// Text is bounded: 64 chunks of 1 MB at most are kept (libpng's defaults, 1000 of 8 MB, let a 312 KB
+// file of zTXt bombs hold 640 MB); the first ones, where kiln writes its own, come through.
+TEST(ImageRead, PngTextIsBounded) {
+  TempDir tmp;
+  RawPng p;
+  for (int k = 0; k < 100; ++k) p.texts.push_back({"kiln:t" + std::to_string(k), "text " + std::to_string(k)});
+  p.ztexts = {{"kiln:bomb", std::string(3u << 20, 'x')}};  // 3 MB inflated from a few KB
+  write_raw_png(tmp / "t.png", p, 3);
+  EXPECT_LT(fs::file_size(tmp / "t.png"), 100000u);
+  const auto in = kiln::open_image(tmp / "t.png", "test image");
+  std::size_t texts = 0;
+  for (const kiln::ImageAttribute& a : in->header().attributes) texts += a.kind == kiln::ImageAttribute::Kind::string;
+  EXPECT_GE(texts, 50u);
+  EXPECT_LE(texts, 64u);
+  EXPECT_TRUE(in->header().find("kiln:t0", kiln::ImageAttribute::Kind::string));
+  RawPng bomb;  // alone: skipped for its size
+  bomb.texts = {{"kiln:map", "normal"}};
+  bomb.ztexts = p.ztexts;
+  write_raw_png(tmp / "b.png", bomb, 3);
+  const auto b = kiln::open_image(tmp / "b.png", "test image");
+  EXPECT_TRUE(b->header().find("kiln:map", kiln::ImageAttribute::Kind::string));
+  EXPECT_FALSE(b->header().find("kiln:bomb", kiln::ImageAttribute::Kind::string));
+}
+
 TEST(ImageRead, KilnsOwnPngsRoundTrip) {
   TempDir tmp;
   kiln::test::Image image;
@@ -447,8 +471,8 @@ TEST(ImageRead, ExrScanlineAndTiledHalfFloatUintAsOpenImageIO) {
   write_raw_exr(tmp / "mixed.exr", mixed, seed++);
   expect_same_as_oiio(tmp / "mixed.exr", "openexr");
 
-  // Uncompressed scanlines: read_rows copies 32-bit channels out of the line blocks itself (each
-  // channel at its offset in the file's sorted order, half channels before it counted at 2 bytes).
+  // Uncompressed scanlines: read_rows copies the channels out of the line blocks itself (each at its
+  // offset in the file's sorted order, half channels 2 bytes a texel, converted).
   std::vector<RawExr> plain(5);
   plain[0].channels = {{"Y", Imf::FLOAT}};
   plain[1].channels = {{"R", Imf::FLOAT}, {"G", Imf::FLOAT}, {"B", Imf::FLOAT}, {"A", Imf::FLOAT}};
@@ -462,9 +486,9 @@ TEST(ImageRead, ExrScanlineAndTiledHalfFloatUintAsOpenImageIO) {
     write_raw_exr(path, plain[k], seed++);
     expect_same_as_oiio(path, "openexr");
   }
-  // Zip and zips scanlines: kiln decompresses the line blocks itself (libdeflate), several blocks of 16
+  // Zip, zips and RLE scanlines: kiln decompresses the line blocks itself (libdeflate), several blocks of 16
   // lines and a partial last one, every channel type, read whole and in bands of 3 rows (across blocks).
-  for (Imf::Compression compression : {Imf::ZIP_COMPRESSION, Imf::ZIPS_COMPRESSION}) {
+  for (Imf::Compression compression : {Imf::ZIP_COMPRESSION, Imf::ZIPS_COMPRESSION, Imf::RLE_COMPRESSION}) {
     RawExr tall;
     tall.channels = {{"A", Imf::HALF}, {"B", Imf::FLOAT}, {"G", Imf::HALF}, {"R", Imf::UINT}, {"Z", Imf::FLOAT}};
     tall.window = Imath::Box2i(Imath::V2i(-3, 7), Imath::V2i(33, 77));  // 37 x 71
@@ -488,6 +512,76 @@ TEST(ImageRead, ExrScanlineAndTiledHalfFloatUintAsOpenImageIO) {
     ++single_channels;
   }
   EXPECT_EQ(single_channels, 3);  // B, R, Z
+}
+
+// The byte offset just past an EXR's header (its attributes, ended by an empty name), where the offset
+// table starts; and the offset of `attribute`'s value (0: none).
+std::size_t exr_header_end(const std::string& bytes, const std::string& attribute = "", std::size_t* value = nullptr) {
+  std::size_t at = 8;
+  while (at < bytes.size() && bytes[at] != '\0') {
+    const std::size_t name_end = bytes.find('\0', at), type_end = bytes.find('\0', name_end + 1);
+    std::uint32_t size = 0;
+    std::memcpy(&size, bytes.data() + type_end + 1, 4);
+    if (value && bytes.compare(at, name_end - at, attribute) == 0) *value = type_end + 5;
+    at = type_end + 5 + size;
+  }
+  return at + 1;
+}
+
+// A line block that holds fewer bytes than its lines (its size field lowered, the offset table as it
+// was), uncompressed with a half channel or RLE: refused. OpenEXR 3.1's readPixels takes both and fills
+// the rest of the lines from memory it never wrote (mutation fuzzing found texels that changed from run
+// to run).
+TEST(ImageRead, ExrShortLineBlocksAreRefused) {
+  TempDir tmp;
+  for (Imf::Compression compression : {Imf::NO_COMPRESSION, Imf::RLE_COMPRESSION}) {
+    RawExr e;
+    e.channels = {{"Y", Imf::HALF}};
+    e.compression = compression;
+    const fs::path path = tmp / "short.exr";
+    write_raw_exr(path, e, 5);
+    std::string bytes = kiln::test::read_file(path);
+    // The last line's block (OpenEXR reads the blocks after a short one from where it ended).
+    std::uint64_t block = 0;
+    std::memcpy(&block, bytes.data() + exr_header_end(bytes) + 8 * 10, 8);
+    std::int32_t size = 0;  // the block: its line (int32), its size (int32), its bytes
+    std::memcpy(&size, bytes.data() + block + 4, 4);
+    ASSERT_EQ(size, 42);  // 21 half texels (the random texels leave RLE nothing to shorten: stored as they are)
+    // Uncompressed: 2 bytes short. RLE: 4 runs of one zero byte, a valid stream of 4 bytes, not 42.
+    size = compression == Imf::NO_COMPRESSION ? 40 : 8;
+    std::memcpy(bytes.data() + block + 4, &size, 4);
+    if (compression == Imf::RLE_COMPRESSION) std::memset(bytes.data() + block + 8, 0, 8);
+    std::ofstream(path, std::ios::binary) << bytes;
+    const std::unique_ptr<kiln::ImageReader> reader = kiln::open_image(path, "test image");
+    std::vector<float> texels(21 * 11);
+    const std::string message = error_of([&] { reader->read_rows(0, 11, 0, 1, texels.data()); });
+    EXPECT_TRUE(contains(message, compression == Imf::NO_COMPRESSION ? "line 10 holds 40 bytes, not 42"
+                                                                      : "line block 10 does not decompress"))
+        << message;
+  }
+}
+
+// A file far too small for the pixels it declares (a zips file's data window widened in its header) is
+// refused when it is opened, before anything is allocated for them.
+TEST(ImageRead, ExrTooSmallForItsDataWindowIsRefusedAtOpen) {
+  TempDir tmp;
+  RawExr e;
+  e.channels = {{"Y", Imf::FLOAT}};
+  e.window = Imath::Box2i(Imath::V2i(0, 0), Imath::V2i(3, 63));
+  e.compression = Imf::ZIPS_COMPRESSION;
+  const fs::path path = tmp / "wide.exr";
+  write_raw_exr(path, e, 9);
+  std::string bytes = kiln::test::read_file(path);
+  std::size_t window = 0;
+  exr_header_end(bytes, "dataWindow", &window);
+  ASSERT_GT(window, 0u);
+  const std::int32_t max_x = 65535;  // box2i: min x, min y, max x, max y
+  std::memcpy(bytes.data() + window + 8, &max_x, 4);
+  std::ofstream(path, std::ios::binary) << bytes;
+  const std::string message = error_of([&] { kiln::open_image(path, "test image"); });
+  EXPECT_TRUE(contains(message, "bytes cannot hold 65536x64 pixels of 1 channels (16777216 bytes; its compression "
+                                "expands at most 1032 times)"))
+      << message;
 }
 
 TEST(ImageRead, ExrChannelOrderIsOpenImageIOs) {
