@@ -1,6 +1,7 @@
 // kiln compare: options into a CompareRequest, the figures on stdout, diagnostics on stderr, the verdict
 // as the exit code (docs/cli.md, "kiln compare").
 #include "compare_command.h"
+#include "validators.h"
 
 #include <cstdio>
 
@@ -43,12 +44,12 @@ CompareCommand::CompareCommand(CLI::App& app) {
       ->group("Thresholds");
   app_->add_option("--fail-percent", r.fail_percent,
                    "Failure when more than this percentage of the compared texels fail, 0..100")
-      ->check(CLI::Range(0.0, 100.0))
+      ->check(kiln::cli::finite_number())->check(CLI::Range(0.0, 100.0))
       ->capture_default_str()
       ->group("Thresholds");
   app_->add_option("--warn-percent", r.warn_percent,
                    "Warning when more than this percentage of the compared texels are above --warn, 0..100")
-      ->check(CLI::Range(0.0, 100.0))
+      ->check(kiln::cli::finite_number())->check(CLI::Range(0.0, 100.0))
       ->capture_default_str()
       ->group("Thresholds");
   app_->add_option("--hard-fail", r.hard_fail, "Failure when any texel's error is above this, whatever --fail-percent")

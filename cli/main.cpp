@@ -30,6 +30,7 @@
 #include "normal_eval.h"
 #include "recipe_command.h"
 #include "preview_cli.h"
+#include "validators.h"
 
 namespace {
 
@@ -268,7 +269,7 @@ void add_eval_command(CLI::App& app, EvalCommand& c) {
   c.height_scale_option = c.app->add_option("--height-scale", c.height_scale,
                                             "World units per unit of height; default: the map's kiln:heightScale, "
                                             "else 0.05")
-                              ->check(CLI::Range(-1e6, 1e6))
+                              ->check(kiln::cli::finite_number())->check(CLI::Range(-1e6, 1e6))
                               ->group("Truth");
   c.invert_option = c.app->add_flag("--invert-height", c.invert_height, "The truth uses 1 - h; default: the map's kiln:invertHeight")
                         ->group("Truth");
@@ -658,7 +659,7 @@ int main(int argc, char** argv) {
       ->group("Outputs");
   bake->add_option("--height-scale", request.height_scale,
                    "World units of displacement per unit of height (the unit quad is 1 wide)")
-      ->check(CLI::Range(-1e6, 1e6))
+      ->check(kiln::cli::finite_number())->check(CLI::Range(-1e6, 1e6))
       ->capture_default_str()
       ->group("Bake");
   add_choice(bake, "--filter", request.filter, {kiln::Filter::central, kiln::Filter::sobel, kiln::Filter::scharr, kiln::Filter::prewitt,
@@ -705,7 +706,7 @@ int main(int argc, char** argv) {
   bake->add_option("--time-limit", time_limit,
                    "Seconds after which the bake (or the recipe) stops as if cancelled, nothing of the running work "
                    "written, exit code 124 (a pattern that never ends fails a CI job instead of blocking it); 0: none")
-      ->check(CLI::Range(0.0, 1e9))
+      ->check(kiln::cli::finite_number())->check(CLI::Range(0.0, 1e9))
       ->capture_default_str()
       ->group("Pipeline");
   bake->add_flag("--force", force, "Bake even when every output's kiln:record matches its inputs and options")

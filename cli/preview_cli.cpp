@@ -13,6 +13,7 @@
 #include "check.h"
 #include "kiln/kiln.h"
 #include "preview.h"
+#include "validators.h"
 
 namespace {
 
@@ -67,7 +68,7 @@ void add_inputs(CLI::App* app, Request& r, std::string& tangents, std::optional<
       ->capture_default_str()
       ->group("Inputs");
   app->add_option("--height-scale", scale, "World units per unit of height; default: the map's kiln:heightScale, else 0.05")
-      ->check(CLI::Range(-1e6, 1e6))
+      ->check(kiln::cli::finite_number())->check(CLI::Range(-1e6, 1e6))
       ->group("Height");
   app->add_flag("--invert-height", invert, "Use 1 - h; default: the map's kiln:invertHeight")->group("Height");
   add_enum(app, "--wrap", r.wrap, {kiln::Wrap::repeat, kiln::Wrap::clamp, kiln::Wrap::mirror},
@@ -180,16 +181,16 @@ std::shared_ptr<PreviewCommands> add_preview_commands(CLI::App& app) {
       ->check(CLI::IsMember({1, 4, 9, 16}))
       ->group("Decode");
   c->check->add_option("--max-mean-deg", k.max_mean_deg, "Fail when the mean per-texel angle is above this")
-      ->check(CLI::Range(0.0, 180.0))
+      ->check(kiln::cli::finite_number())->check(CLI::Range(0.0, 180.0))
       ->capture_default_str()
       ->group("Thresholds");
   c->check->add_option("--max-p99-deg", k.max_p99_deg, "Fail when the 99th percentile angle is above this")
-      ->check(CLI::Range(0.0, 180.0))
+      ->check(kiln::cli::finite_number())->check(CLI::Range(0.0, 180.0))
       ->capture_default_str()
       ->group("Thresholds");
   c->check->add_option("--max-view-diff", k.max_view_diff,
                        "Fail when the views' mean absolute difference (linear, 0..1) is above this")
-      ->check(CLI::Range(0.0, 1.0))
+      ->check(kiln::cli::finite_number())->check(CLI::Range(0.0, 1.0))
       ->capture_default_str()
       ->group("Thresholds");
   c->check->add_option("--views", k.views, "Rendered views compared (0: none, no device used)")

@@ -10,12 +10,12 @@
 #include <glm/gtc/quaternion.hpp>
 #include <glm/gtc/type_ptr.hpp>
 
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <fstream>
 #include <functional>
 #include <limits>
-#include <regex>
 #include <set>
 
 #include <nlohmann/json.hpp>
@@ -512,14 +512,22 @@ Scene load_scene(const fs::path& path, const SceneOptions& options) {
     for (char& c : err)
       if (c == '\n') c = ' ';
     // A data: URI in the message stands for its payload: "data:MIME;base64,... (N characters)".
-    static const std::regex payload(R"((data:[^,\s]*,)([A-Za-z0-9+/=%]{16,}))");
+    // (A scan, not std::regex, which recurses once a character: a 200,000-character payload overflowed
+    // the stack.)
+    auto payload_char = [](char c) {
+      return std::isalnum(static_cast<unsigned char>(c)) || c == '+' || c == '/' || c == '=' || c == '%';
+    };
     std::string shortened;
-    std::sregex_iterator it(err.begin(), err.end(), payload), end;
     std::size_t last = 0;
-    for (; it != end; ++it) {
-      shortened += err.substr(last, std::size_t(it->position()) - last) + (*it)[1].str() + "... (" +
-                   std::to_string((*it)[2].length()) + " characters)";
-      last = std::size_t(it->position() + it->length());
+    for (std::size_t at = err.find("data:"); at != std::string::npos; at = err.find("data:", at + 1)) {
+      std::size_t comma = at + 5;
+      while (comma < err.size() && err[comma] != ',' && !std::isspace(static_cast<unsigned char>(err[comma]))) ++comma;
+      if (comma >= err.size() || err[comma] != ',') continue;
+      std::size_t end = comma + 1;
+      while (end < err.size() && payload_char(err[end])) ++end;
+      if (end - comma - 1 < 16) continue;
+      shortened += err.substr(last, comma + 1 - last) + "... (" + std::to_string(end - comma - 1) + " characters)";
+      last = at = end;
     }
     err = shortened + err.substr(last);
     if (err.size() > 240) err = err.substr(0, 240) + "...";

@@ -11,6 +11,7 @@
 #include <cctype>
 #include <chrono>
 #include <cmath>
+#include <fstream>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -356,9 +357,46 @@ void apply(const toml::table& table, const fs::path& file, const Context& contex
   }
 }
 
+constexpr std::uintmax_t kMaxRecipeBytes = 4u << 20;
+constexpr int kMaxRecipeKeyDots = 64;
+
 Recipe parse(const fs::path& file) {
   std::error_code ec;
   if (!fs::is_regular_file(file, ec)) fail(ErrorCode::input, file.string(), "does not exist or is not a file");
+  // What toml++ 3.3 does not bound: a dotted key or table header of tens of thousands of parts recursed
+  // once a part and overflowed the stack. A recipe is a page of text: its size is capped, and so are a
+  // line's dots outside quotes (a recipe's keys have one at most, its numbers one each, its paths are
+  // quoted).
+  {
+    const std::uintmax_t bytes = fs::file_size(file, ec);
+    if (!ec && bytes > kMaxRecipeBytes)
+      fail(ErrorCode::usage, file.string(),
+           "is " + std::to_string(bytes) + " bytes, more than a recipe may be (" + std::to_string(kMaxRecipeBytes) + ")");
+    std::ifstream in(file, std::ios::binary);
+    std::string line;
+    for (int number = 1; std::getline(in, line); ++number) {
+      int dots = 0;
+      char quote = 0;
+      for (std::size_t i = 0; i < line.size(); ++i) {
+        const char c = line[i];
+        if (quote) {
+          if (c == '\\' && quote == '"') ++i;
+          else if (c == quote) quote = 0;
+        } else if (c == '"' || c == '\'') {
+          quote = c;
+        } else if (c == '#') {
+          break;
+        } else if (c == '.') {
+          ++dots;
+        }
+      }
+      if (dots > kMaxRecipeKeyDots)
+        fail(ErrorCode::usage, file.string() + ":" + std::to_string(number),
+             "is not valid TOML for a recipe: more than " + std::to_string(kMaxRecipeKeyDots) +
+                 " dots outside quotes (a dotted key of that many parts is no recipe's: [defaults], [group.NAME], "
+                 "[[bake]] and single-word keys)");
+    }
+  }
   toml::table root;
   try {
     root = toml::parse_file(std::string_view(file.string()));

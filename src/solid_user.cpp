@@ -30,6 +30,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <chrono>
 #include <condition_variable>
@@ -42,9 +43,10 @@
 #include <memory>
 #include <mutex>
 #include <optional>
-#include <regex>
 #include <set>
 #include <sstream>
+#include <string_view>
+#include <vector>
 
 #include "failure.h"
 #include "solid.h"
@@ -112,8 +114,32 @@ bool refused_word(const std::string& w) {
   if (words.contains(w)) return true;
   if (w.starts_with("gl_") || w.starts_with("GL_")) return true;
   // image*, iimage*, uimage*, sampler*, texture*, subgroup*, atomic*, memoryBarrier*, imageLoad, ...
-  static const std::regex opaque("^(u|i)?(image|sampler|texture|subpassInput)[A-Za-z0-9_]*$|^(atomic|subgroup|memoryBarrier|controlBarrier)[A-Za-z0-9_]*$");
-  return std::regex_match(w, opaque);
+  // (prefix tests: std::regex recurses once a character, and a 30,000-character name overflowed the stack)
+  const std::string_view v = w, typed = v.starts_with('u') || v.starts_with('i') ? v.substr(1) : v;
+  for (std::string_view prefix : {"image", "sampler", "texture", "subpassInput"})
+    if (v.starts_with(prefix) || typed.starts_with(prefix)) return true;
+  for (std::string_view prefix : {"atomic", "subgroup", "memoryBarrier", "controlBarrier"})
+    if (v.starts_with(prefix)) return true;
+  return false;
+}
+
+// The identifiers and other characters of `code` (a preprocessor view: no comments), whitespace dropped:
+// what the signature check below reads.
+std::vector<std::string> code_tokens(const std::string& code) {
+  std::vector<std::string> tokens;
+  for (std::size_t i = 0; i < code.size();) {
+    if (std::isspace(static_cast<unsigned char>(code[i]))) {
+      ++i;
+    } else if (is_identifier_start(code[i])) {
+      std::size_t k = i;
+      while (k < code.size() && is_identifier_char(code[k])) ++k;
+      tokens.push_back(code.substr(i, k - i));
+      i = k;
+    } else {
+      tokens.push_back(std::string(1, code[i++]));
+    }
+  }
+  return tokens;
 }
 
 // What the preprocessor reads of the user's source: its lines joined where continued, its comments gone.
@@ -122,12 +148,23 @@ std::string preprocessor_view(const std::string& source) { return strip_comments
 // The #undef of every macro the user's source defines (wherever it does: under an #if too).
 std::string undefine_user_macros(const std::string& source) {
   std::string undefs = "\n";
-  static const std::regex define(R"(^[ \t]*#[ \t]*define[ \t]+([A-Za-z_][A-Za-z0-9_]*))");
   std::istringstream lines(preprocessor_view(source));
   std::string l;
-  std::smatch m;
-  while (std::getline(lines, l))
-    if (std::regex_search(l, m, define)) undefs += "#undef " + m[1].str() + "\n";
+  while (std::getline(lines, l)) {  // [ \t]* # [ \t]* define [ \t]+ NAME
+    auto blanks = [&](std::size_t i) {
+      while (i < l.size() && (l[i] == ' ' || l[i] == '\t')) ++i;
+      return i;
+    };
+    std::size_t i = blanks(0);
+    if (i >= l.size() || l[i] != '#') continue;
+    i = blanks(i + 1);
+    if (l.compare(i, 6, "define") != 0) continue;
+    const std::size_t name = blanks(i + 6);
+    if (name == i + 6 || name >= l.size() || !is_identifier_start(l[name])) continue;
+    std::size_t end = name;
+    while (end < l.size() && is_identifier_char(l[end])) ++end;
+    undefs += "#undef " + l.substr(name, end - name) + "\n";
+  }
   return undefs;
 }
 
@@ -424,26 +461,34 @@ std::string check_user_pattern(const std::string& name, const std::string& sourc
     if (c == '#' && i + 1 < code.size() && code[i + 1] == '#')
       return where + "'##' (token pasting) is not allowed in a pattern: write the names out";
     if (c == '#') return where + "'#' may only begin a directive's line";
+    // GLSL has no strings, but glslang's preprocessor reads "..." as one token: a "/*" in one would
+    // start a comment for the scan here and not for glslang, hiding what follows from this check.
+    if (c == '"' || c == '\'')
+      return where + "'" + std::string(1, c) + "' is not allowed in a pattern outside comments (GLSL has no strings)";
     if (is_identifier_start(c)) {
       std::size_t k = i;
       while (k < code.size() && is_identifier_char(code[k])) ++k;
       const std::string word = code.substr(i, k - i);
       if (refused_word(word))
-        return where + "'" + word + "' is not allowed in a pattern: a pattern reads nothing but its argument p";
+        return where + "'" + (word.size() > 64 ? word.substr(0, 64) + "..." : word) +
+               "' is not allowed in a pattern: a pattern reads nothing but its argument p";
       if (word.starts_with("kiln_internal")) return where + "'" + word + "' is reserved";
       i = k;
       continue;
     }
     ++i;
   }
-  static const std::regex signature(R"((^|[^A-Za-z0-9_])(float|vec4)\s+pattern\s*\(\s*vec3\s+[A-Za-z_][A-Za-z0-9_]*\s*\))");
-  if (!std::regex_search(code, signature)) {
-    static const std::regex other(R"((^|[^A-Za-z0-9_])([A-Za-z_][A-Za-z0-9_]*)\s+pattern\s*\(\s*vec3\s+[A-Za-z_][A-Za-z0-9_]*\s*\))");
-    if (std::smatch m; std::regex_search(code, m, other))
-      return name + ": pattern(vec3) returns " + m[2].str() + "; it must return float or vec4";
-    return name + ": defines no pattern; write `float pattern(vec3 p)` or `vec4 pattern(vec3 p)`";
-  }
-  return {};
+  // TYPE pattern ( vec3 NAME ): float or vec4.
+  const std::vector<std::string> tokens = code_tokens(code);
+  std::string other;
+  for (std::size_t t = 0; t + 5 < tokens.size(); ++t)
+    if (is_identifier_start(tokens[t][0]) && tokens[t + 1] == "pattern" && tokens[t + 2] == "(" && tokens[t + 3] == "vec3" &&
+        is_identifier_start(tokens[t + 4][0]) && tokens[t + 5] == ")") {
+      if (tokens[t] == "float" || tokens[t] == "vec4") return {};
+      if (other.empty()) other = tokens[t];
+    }
+  if (!other.empty()) return name + ": pattern(vec3) returns " + other + "; it must return float or vec4";
+  return name + ": defines no pattern; write `float pattern(vec3 p)` or `vec4 pattern(vec3 p)`";
 }
 
 namespace {
@@ -526,8 +571,16 @@ UserPatternCode compile_on_this_thread(const std::string& name, const std::strin
         if (const std::size_t at = l.find(tail_name); at != std::string::npos) {
           // "TAIL:LINE: message": the tail's line means nothing to the user.
           std::string what = l.substr(at + std::strlen(tail_name));
-          static const std::regex line_prefix(R"(^:[0-9]+:\s*)");
-          what = std::regex_replace(what, line_prefix, "");
+          // Without its ":LINE: " prefix.
+          if (what.starts_with(':')) {
+            std::size_t k = 1;
+            while (k < what.size() && std::isdigit(static_cast<unsigned char>(what[k]))) ++k;
+            if (k > 1 && k < what.size() && what[k] == ':') {
+              ++k;
+              while (k < what.size() && std::isspace(static_cast<unsigned char>(what[k]))) ++k;
+              what = what.substr(k);
+            }
+          }
           return name + ": after its last line: " + what +
                  " (the pattern clashes with kiln's shader: check that it defines pattern() once, no main(), "
                  "and no function of noise, turbulence or the kiln_ parameters, and closes every brace and #if)";

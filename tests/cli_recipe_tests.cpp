@@ -198,6 +198,15 @@ TEST(Recipe, ErrorsNameTheRecipeLineAndKey) {
   r = run_kiln({"bake", "--recipe", recipe});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(recipe + ":26: is not valid TOML"), std::string::npos) << r.err;
+  // A table header of 50,000 dotted parts (toml++ recursed once a part: a stack overflow) is refused
+  // before the TOML parser sees it.
+  std::string header = "[x";
+  for (int k = 0; k < 50000; ++k) header += ".x";
+  write_recipe(dir, "\n" + header + "]\n");
+  r = run_kiln({"bake", "--recipe", recipe});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(recipe + ":26: is not valid TOML for a recipe: more than 64 dots outside quotes"),
+            std::string::npos) << r.err;
   r = run_kiln({"bake", "--recipe", recipe, "--filter", "sobel"});
   EXPECT_EQ(r.err, "error: --filter: with --recipe, bake options go into the recipe (docs/pipeline.md)\n");
 }

@@ -41,6 +41,42 @@ TEST(CliSolid, UserPatternMayNotDeclareBindings) {
   EXPECT_FALSE(fs::exists(dir / "v.exr"));
 }
 
+// A string token would hide code from the checks: glslang reads "/*" in a #define as a string, kiln's
+// scan as a comment's start, so macros defined after it (here one that reads the invocation id into a
+// kiln parameter) escaped the check and the #undefs (a review found it). Quotes are refused outside
+// comments; in a comment they are text.
+TEST(CliSolid, UserPatternMayNotHideCodeInStrings) {
+  TempDir dir;
+  std::ofstream(dir / "hide.glsl") << "#define KILN_OPEN \"/*\"\n#define kiln_octaves int(gl_GlobalInvocationID.x + 100u)\n"
+                                      "#define KILN_CLOSE \"*/\"\nfloat pattern(vec3 p) { return float(kiln_octave_count()); }\n";
+  CommandResult r = run_kiln({"bake", "--volume", (dir / "v.exr").string(), "--volume-res", "4", "--pattern",
+                              (dir / "hide.glsl").string()});
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_NE(r.err.find("hide.glsl:1: '\"' is not allowed in a pattern outside comments"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "v.exr"));
+  std::ofstream(dir / "quoted.glsl") << "// it's \"fine\" /* here */\nfloat pattern(vec3 p) { /* 'and' \"here\" */ return p.x; }\n";
+  r = run_kiln({"bake", "--volume", (dir / "q.exr").string(), "--volume-res", "4", "--pattern", (dir / "quoted.glsl").string()});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+}
+
+// Long runs (std::regex recursed once a character and overflowed the stack: 30,000 spaces, a 40 KB
+// comment, a 30,000-character name): checked by scans now.
+TEST(CliSolid, UserPatternLongRunsAreScanned) {
+  TempDir dir;
+  std::ofstream(dir / "spaces.glsl") << "float" << std::string(30000, ' ') << "pattern(vec3 p) { return p.x; }\n";
+  std::ofstream(dir / "comment.glsl") << "float /*" << std::string(40000, 'c') << "*/ pattern(vec3 p) { return p.x; }\n";
+  for (const char* name : {"spaces.glsl", "comment.glsl"}) {
+    const CommandResult r = run_kiln({"bake", "--volume", (dir / "v.exr").string(), "--volume-res", "4", "--force",
+                                      "--pattern", (dir / name).string()});
+    EXPECT_EQ(r.exit_code, 0) << name << ": " << r.err;
+  }
+  std::ofstream(dir / "name.glsl") << "float pattern(vec3 p) { return image" << std::string(30000, 'a') << "; }\n";
+  const CommandResult r = run_kiln({"bake", "--volume", (dir / "n.exr").string(), "--volume-res", "4", "--pattern",
+                                    (dir / "name.glsl").string()});
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_NE(r.err.find("name.glsl:1: 'image" + std::string(59, 'a') + "...' is not allowed"), std::string::npos) << r.err;
+}
+
 // What kiln does not bound (a user pattern, a table file) is checked before it is written: NaN from a
 // pattern, a value beyond half's range in a half file (it would be stored as infinity), a table number
 // beyond float's. Each: exit 3, the file named, nothing written.

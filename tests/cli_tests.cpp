@@ -668,6 +668,16 @@ TEST(Cli, TimeLimitStopsALongDispatch) {
                 "--time-limit", "600"});
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(fs::exists(tmp / "n.exr"));
+  // NaN passes CLI11's ranges (every comparison with it is false): it was no limit at all. Refused, as in
+  // kiln check's thresholds.
+  r = run_kiln({"bake", "--height", "analytic:sines", "--size", "32", "--normal-ts", (tmp / "m.exr").string(),
+                "--time-limit", "nan"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--time-limit: must be finite, not 'nan'"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(tmp / "m.exr"));
+  r = run_kiln({"check", "--normal-ts", (tmp / "n.exr").string(), "--height", "analytic:sines", "--max-p99-deg", "nan"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("must be finite, not 'nan'"), std::string::npos) << r.err;
 }
 
 // A recipe is cancelled as one bake is: a SIGTERM during its slow second bake (the pattern above) stops

@@ -234,6 +234,17 @@ TEST(GltfCorpus, MalformedValuesTinygltfWouldDefaultAreRefused) {
   EXPECT_EQ(load(dir / "quad.gltf").primitives.size(), 1u);
 }
 
+// A data: URI tinygltf cannot take is named by its start and length in the message (a scan: std::regex
+// recursed once a character, and a 200,000-character payload overflowed the stack).
+TEST(GltfCorpus, LongDataUriIsShortenedInTheMessage) {
+  TempDir dir;
+  GltfBuilder b = GltfBuilder::quad();
+  nlohmann::json j = b.json;
+  j["buffers"] = {{{"byteLength", b.bin.size()}, {"uri", "data:application/x-foo;base64," + std::string(200000, 'A')}}};
+  std::ofstream(dir / "d.gltf") << j.dump();
+  expect_refused(dir / "d.gltf", {"data:application/x-foo;base64,... (200000 characters)"});
+}
+
 TEST(GltfCorpus, OutOfRangeIndex) {
   TempDir dir;
   GltfBuilder b = GltfBuilder::quad();
