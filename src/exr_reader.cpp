@@ -23,6 +23,7 @@
 #include <cctype>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <stdexcept>
 #include <vector>
 
@@ -195,10 +196,53 @@ std::string truncated_offset_table(const fs::path& path) {
   return why;
 }
 
+// The first attribute of the file's headers whose declared size runs past the end of the file, as
+// "NAME (N bytes)", or empty. OpenEXR 3.1 allocates an attribute's declared size before reading it (a
+// 293-byte file declaring a 2 GB string cost 2 GB), so the sizes are checked against the file first.
+// Headers: the magic and version (8 bytes), then attributes (name, type name, int32 size, value), each
+// header ended by an empty name (a multi-part file: headers until an empty one).
+std::string oversized_attribute(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::error_code error;
+  const std::uintmax_t bytes = fs::file_size(path, error);
+  unsigned char start[8] = {};
+  if (error || !in.read(reinterpret_cast<char*>(start), 8)) return {};
+  const bool multipart = (start[5] & 0x10) != 0;
+  auto read_name = [&](std::string& name) {  // false at the end of the file or past 255 characters
+    name.clear();
+    for (char c; in.get(c);) {
+      if (c == '\0') return true;
+      if (name.size() == 255) return false;
+      name += c;
+    }
+    return false;
+  };
+  for (int header = 0; header < 1 << 16; ++header) {
+    std::string name, type;
+    if (!read_name(name) || name.empty()) return {};  // the end of the headers (or of a damaged file)
+    do {
+      std::int32_t size = 0;
+      if (!read_name(type) || !in.read(reinterpret_cast<char*>(&size), 4)) return {};
+      const std::uintmax_t at = std::uintmax_t(in.tellg());
+      if (size < 0 || std::uintmax_t(size) > bytes - std::min(bytes, at))
+        return name + " (" + std::to_string(size) + " bytes)";
+      in.seekg(size, std::ios::cur);
+      if (!read_name(name)) return {};
+    } while (!name.empty());
+    if (!multipart) return {};
+  }
+  return {};
+}
+
 class ExrImageReader final : public ImageReader {
  public:
   ExrImageReader(const fs::path& path, std::string_view role) : name_(path.string()), role_(role) {
     configure_exr_threads();
+    if (has_openexr_magic(path))
+      if (const std::string attribute = oversized_attribute(path); !attribute.empty())
+        fail(ErrorCode::input, name_,
+             "is truncated or corrupt: its header's attribute " + attribute + " runs past the end of the file; re-export the " +
+                 role_);
     try {
       file_ = std::make_unique<Imf::InputFile>(name_.c_str(), Imf::globalThreadCount());
     } catch (const std::exception& e) {

@@ -41,14 +41,21 @@ std::string lower(std::string s) {
   return s;
 }
 
+// A number as a message shows it: 6 significant digits (std::to_string printed 1e301's 300 digits).
+std::string number_text(double x) {
+  std::ostringstream out;
+  out << x;
+  return out.str();
+}
+
 std::string describe(const toml::node& v) {
   if (auto s = v.as_string()) return "'" + s->get() + "'";
   if (auto i = v.as_integer()) return std::to_string(i->get());
   if (auto b = v.as_boolean()) return b->get() ? "true" : "false";
   if (auto f = v.as_floating_point()) {
-    std::ostringstream out;
-    out << f->get();
-    return out.str();
+    // As written where it is a whole number: 4.0, not 4 (which would read as an integer).
+    const std::string shown = number_text(f->get());
+    return std::isfinite(f->get()) && shown.find_first_of(".en") == std::string::npos ? shown + ".0" : shown;
   }
   return v.is_array() ? "an array" : v.is_table() ? "a table" : "a date or time";
 }
@@ -95,7 +102,7 @@ double number(const toml::node& v, double lo, double hi) {
   } else {
     throw BadValue{describe(v) + " is not a number"};
   }
-  if (!std::isfinite(x) || x < lo || x > hi) throw BadValue{describe(v) + " is outside [" + std::to_string(lo) + ", " + std::to_string(hi) + "]"};
+  if (!std::isfinite(x) || x < lo || x > hi) throw BadValue{describe(v) + " is outside [" + number_text(lo) + ", " + number_text(hi) + "]"};
   return x;
 }
 

@@ -207,6 +207,13 @@ TEST(Recipe, ErrorsNameTheRecipeLineAndKey) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(recipe + ":26: is not valid TOML for a recipe: more than 64 dots outside quotes"),
             std::string::npos) << r.err;
+  // Numbers in messages as they read (std::to_string wrote 1e300's 300 digits), a float as a float.
+  write_recipe(dir, "\n[[bake]]\nvolume = \"v.exr\"\nvolume-res = 4.0\n");
+  r = run_kiln({"bake", "--recipe", recipe});
+  EXPECT_NE(r.err.find(":28: volume-res: 4.0 is not a string"), std::string::npos) << r.err;
+  write_recipe(dir, "\n[[bake]]\nvolume = \"v.exr\"\nbounds = [0, 0, 0, 1, 1, 1e301]\n");
+  r = run_kiln({"bake", "--recipe", recipe});
+  EXPECT_NE(r.err.find(":28: bounds: 1e+301 is outside [-1e+300, 1e+300]"), std::string::npos) << r.err;
   r = run_kiln({"bake", "--recipe", recipe, "--filter", "sobel"});
   EXPECT_EQ(r.err, "error: --filter: with --recipe, bake options go into the recipe (docs/pipeline.md)\n");
 }

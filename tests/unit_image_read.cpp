@@ -584,6 +584,27 @@ TEST(ImageRead, ExrTooSmallForItsDataWindowIsRefusedAtOpen) {
       << message;
 }
 
+// An attribute declaring more bytes than the file has is refused before OpenEXR allocates them (it
+// allocated 2 GB for a 293-byte file's string).
+TEST(ImageRead, ExrAttributePastTheEndOfTheFileIsRefusedAtOpen) {
+  TempDir tmp;
+  RawExr e;
+  e.channels = {{"Y", Imf::FLOAT}};
+  e.attributes = {{kiln::ImageAttribute::Kind::string, "kiln:map", "normal", 0, 0}};
+  const fs::path path = tmp / "attr.exr";
+  write_raw_exr(path, e, 4);
+  std::string bytes = kiln::test::read_file(path);
+  std::size_t value = 0;
+  exr_header_end(bytes, "kiln:map", &value);
+  ASSERT_GT(value, 4u);
+  const std::int32_t size = 0x7ffffff0;
+  std::memcpy(bytes.data() + value - 4, &size, 4);
+  std::ofstream(path, std::ios::binary) << bytes;
+  const std::string message = error_of([&] { kiln::open_image(path, "test image"); });
+  EXPECT_TRUE(contains(message, "its header's attribute kiln:map (2147483632 bytes) runs past the end of the file"))
+      << message;
+}
+
 TEST(ImageRead, ExrChannelOrderIsOpenImageIOs) {
   TempDir tmp;
   const std::vector<std::vector<std::string>> sets = {
@@ -748,10 +769,13 @@ TEST(ImageRead, BrokenFilesGiveCleanErrors) {
     fs::resize_file(tmp / "t.exr", fs::file_size(tmp / "t.exr") * 2 / 3);
     const std::string m = error_of([&] { load(tmp / "t.exr"); });
     EXPECT_TRUE(contains(m, "is truncated or corrupt")) << m;
-    fs::resize_file(tmp / "t.exr", 40);  // inside the header
+    fs::resize_file(tmp / "t.exr", 40);  // inside the header: its first attribute's value is cut short
     const std::string h = error_of([&] { load(tmp / "t.exr"); });
-    EXPECT_TRUE(contains(h, "is truncated or corrupt (its OpenEXR header: ")) << h;
-    EXPECT_FALSE(contains(h, "\"" + (tmp / "t.exr").string() + "\"")) << "OpenEXR's sentences naming the file: " << h;
+    EXPECT_TRUE(contains(h, "is truncated or corrupt: its header's attribute channels (19 bytes) runs past the end")) << h;
+    fs::resize_file(tmp / "t.exr", 12);  // inside an attribute's name: OpenEXR's own message
+    const std::string n = error_of([&] { load(tmp / "t.exr"); });
+    EXPECT_TRUE(contains(n, "is truncated or corrupt (its OpenEXR header: ")) << n;
+    EXPECT_FALSE(contains(n, "\"" + (tmp / "t.exr").string() + "\"")) << "OpenEXR's sentences naming the file: " << n;
   }
   {  // an EXR whose header claims 99999^2 pixels (zip: 16 lines a block): its offset table alone is longer than the file
     RawExr e;
