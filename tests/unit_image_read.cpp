@@ -528,6 +528,16 @@ std::size_t exr_header_end(const std::string& bytes, const std::string& attribut
   return at + 1;
 }
 
+// Overwrites the int32 at byte `at` of `attribute`'s value (-4: its size) in the EXR at `path`.
+void patch_exr_attribute(const fs::path& path, const std::string& attribute, int at, std::int32_t value) {
+  std::string bytes = kiln::test::read_file(path);
+  std::size_t start = 0;
+  exr_header_end(bytes, attribute, &start);
+  ASSERT_GT(start, 4u) << attribute;
+  std::memcpy(bytes.data() + std::ptrdiff_t(start) + at, &value, 4);
+  std::ofstream(path, std::ios::binary) << bytes;
+}
+
 // A line block that holds fewer bytes than its lines (its size field lowered, the offset table as it
 // was), uncompressed with a half channel or RLE: refused. OpenEXR 3.1's readPixels takes both and fills
 // the rest of the lines from memory it never wrote (mutation fuzzing found texels that changed from run
@@ -571,13 +581,7 @@ TEST(ImageRead, ExrTooSmallForItsDataWindowIsRefusedAtOpen) {
   e.compression = Imf::ZIPS_COMPRESSION;
   const fs::path path = tmp / "wide.exr";
   write_raw_exr(path, e, 9);
-  std::string bytes = kiln::test::read_file(path);
-  std::size_t window = 0;
-  exr_header_end(bytes, "dataWindow", &window);
-  ASSERT_GT(window, 0u);
-  const std::int32_t max_x = 65535;  // box2i: min x, min y, max x, max y
-  std::memcpy(bytes.data() + window + 8, &max_x, 4);
-  std::ofstream(path, std::ios::binary) << bytes;
+  patch_exr_attribute(path, "dataWindow", 8, 65535);  // box2i: min x, min y, max x, max y
   const std::string message = error_of([&] { kiln::open_image(path, "test image"); });
   EXPECT_TRUE(contains(message, "bytes cannot hold 65536x64 pixels of 1 channels (16777216 bytes; its compression "
                                 "expands at most 1032 times)"))
@@ -593,13 +597,7 @@ TEST(ImageRead, ExrAttributePastTheEndOfTheFileIsRefusedAtOpen) {
   e.attributes = {{kiln::ImageAttribute::Kind::string, "kiln:map", "normal", 0, 0}};
   const fs::path path = tmp / "attr.exr";
   write_raw_exr(path, e, 4);
-  std::string bytes = kiln::test::read_file(path);
-  std::size_t value = 0;
-  exr_header_end(bytes, "kiln:map", &value);
-  ASSERT_GT(value, 4u);
-  const std::int32_t size = 0x7ffffff0;
-  std::memcpy(bytes.data() + value - 4, &size, 4);
-  std::ofstream(path, std::ios::binary) << bytes;
+  patch_exr_attribute(path, "kiln:map", -4, 0x7ffffff0);  // its size, before its value
   const std::string message = error_of([&] { kiln::open_image(path, "test image"); });
   EXPECT_TRUE(contains(message, "its header's attribute kiln:map (2147483632 bytes) runs past the end of the file"))
       << message;
