@@ -12,8 +12,8 @@ bake (a normal map with --mesh-out, a solid atlas, or a height map). Run it with
 (build/asan/kiln) to catch memory errors. A run counts as bad when kiln dies of a signal, a sanitizer
 reports, an error has no message, a refusal does not name the mutated file, or a temporary is left
 behind; each bad input is kept in the work folder as bad<N>.<ext>. Exit status 1 when any was bad.
-The campaign that found the crashes fixed at stop 29 (docs/meshes.md, "What is refused"): 1,500 glTF
-mutations and 750 image mutations under asan.
+The campaigns of stop 29 (over 2,500 glTF and 1,000 image mutations, most under asan) found the crashes
+docs/meshes.md lists under "Mutation fuzzing".
 """
 import argparse
 import glob
