@@ -345,12 +345,15 @@ void target_vulkan_1_2(glslang::TShader& shader) {
 }
 
 // glslang's preprocessor expands without bound (ten lines of macros that repeat each other make
-// gigabytes), and a glslang left running on a thread corrupts the next compile of the process: the text
-// is measured in a child process (fork: the same glslang, nothing of the parent's to share), at most
-// kExpandSeconds and kExpandMemoryBytes, and killed past them. The size of the text once expanded (0
-// where glslang cannot preprocess it: its compile gives the error), or nothing past a limit.
+// gigabytes), its parser folds constants without bound (const arrays of const arrays: 2 KB of text
+// parsed in 2.3 s and 1.6 GB, then took 24 s to compile; twice the sizes would need 26 GB), and a glslang
+// left running on a thread corrupts the next compile of the process: the text is preprocessed, then
+// parsed, in a child process (fork: the same glslang, nothing of the parent's to share), at most
+// kExpandSeconds and kExpandMemoryBytes for both (a pattern's parse takes a few MB), and killed past
+// them. The size of the text once expanded (0 where glslang cannot preprocess it: its compile gives the
+// error), or nothing past a limit.
 constexpr int kExpandSeconds = 3;
-constexpr rlim_t kExpandMemoryBytes = rlim_t(4) << 30;
+constexpr rlim_t kExpandMemoryBytes = rlim_t(1) << 30;
 
 std::optional<std::size_t> expanded_bytes(const std::string& version, const std::string& preamble,
                                           const std::string& user, const std::string& name) {
@@ -364,6 +367,9 @@ std::optional<std::size_t> expanded_bytes(const std::string& version, const std:
   }
   if (child == 0) {
     close(pipe_ends[0]);
+    // The child answers through the pipe alone: a sanitizer's out-of-memory report (the limit below,
+    // reached) is not the user's to read.
+    if (const int null = open("/dev/null", O_WRONLY); null >= 0) dup2(null, STDERR_FILENO);
     // kExpandMemoryBytes beyond what the process already maps (its threads' stacks, the driver; under
     // AddressSanitizer terabytes of shadow): a limit on the growth, not on the total.
     rlim_t mapped = 0;
@@ -385,9 +391,16 @@ std::optional<std::size_t> expanded_bytes(const std::string& version, const std:
       target_vulkan_1_2(shader);
       glslang::TShader::ForbidIncluder includer;
       std::string expanded;
-      if (shader.preprocess(GetDefaultResources(), 460, ENoProfile, false, false,
-                            EShMessages(EShMsgSpvRules | EShMsgVulkanRules), &expanded, includer))
+      const EShMessages rules = EShMessages(EShMsgSpvRules | EShMsgVulkanRules);
+      if (shader.preprocess(GetDefaultResources(), 460, ENoProfile, false, false, rules, &expanded, includer))
         bytes = expanded.size();
+      if (bytes > 0 && bytes <= kMaxExpandedBytes) {  // the parse the compiles will make, errors or not
+        glslang::TShader parsed(EShLangCompute);
+        parsed.setPreamble(preamble.c_str());
+        parsed.setStringsWithLengthsAndNames(strings, lengths, names, 2);
+        target_vulkan_1_2(parsed);
+        (void)parsed.parse(GetDefaultResources(), 460, false, rules);
+      }
     } catch (...) {
       _exit(3);  // out of memory
     }
@@ -528,12 +541,13 @@ UserPatternCode compile_on_this_thread(const std::string& name, const std::strin
     target_vulkan_1_2(shader);
     (void)shader.parse(GetDefaultResources(), 460, false, messages);
   });
-  // A few lines of macros can expand to megabytes: measured, before glslang parses them, with the same
-  // head (its macros decide what an #ifdef keeps).
+  // A few lines of macros can expand to megabytes, and a few const arrays fold to gigabytes: measured,
+  // before glslang parses them here, with the same head (its macros decide what an #ifdef keeps).
   if (const std::optional<std::size_t> bytes = expanded_bytes(version, preamble, user, name); !bytes)
     fail(ErrorCode::input, "",
-         name + ": its macros expand for more than " + std::to_string(kExpandSeconds) +
-             " s or 4 GiB (macros that repeat other macros grow exponentially); at most " +
+         name + ": its macros or constants take more than " + std::to_string(kExpandSeconds) +
+             " s or 1 GiB to expand (macros that repeat other macros, or const arrays built of const arrays, grow "
+             "exponentially); at most " +
              std::to_string(kMaxExpandedBytes) + " bytes once expanded");
   else if (*bytes > kMaxExpandedBytes)
     fail(ErrorCode::input, "",

@@ -236,7 +236,19 @@ TEST(UserPattern, TheProofRefusesMemoryInvocationsAndKilnsFunctions) {
     bomb += "#define M" + std::to_string(k) + " M" + std::to_string(k - 1) + " M" + std::to_string(k - 1) + " M" +
             std::to_string(k - 1) + " M" + std::to_string(k - 1) + " M" + std::to_string(k - 1) + "\n";
   EXPECT_NE(refusal("#define M0 +p.x\n" + bomb + "float pattern(vec3 p) { return 0.0 M10 M10 M10 M10; }\n")
-                .find("its macros expand for more than 3 s"),
+                .find("its macros or constants take more than 3 s or 1 GiB to expand"),
+            std::string::npos);
+  // Const arrays of const arrays: 2 KB that glslang's parser folds into 10^8 floats (1.6 GB, then 24 s
+  // of compiling, when it ran in the process), refused at the memory limit.
+  std::string arrays;
+  for (int k = 0; k < 4; ++k) {
+    std::string dims, parts;
+    for (int d = 0; d <= k; ++d) dims += "[100]";
+    for (int e = 0; e < 100; ++e) parts += std::string(e ? ", " : "") + (k == 0 ? "0.5" : "a" + std::to_string(k - 1));
+    arrays += "const float a" + std::to_string(k) + dims + " = float" + dims + "(" + parts + ");\n";
+  }
+  EXPECT_NE(refusal(arrays + "float pattern(vec3 p) { return a3[0][0][0][int(p.x)]; }\n")
+                .find("its macros or constants take more than 3 s or 1 GiB to expand"),
             std::string::npos);
   // A function no call of the user's reaches is in the proof too (kiln's code might reach it).
   EXPECT_EQ(refusal("float helper() { return float(gl_GlobalInvocationID.x); }\nfloat pattern(vec3 p) { return p.x; }\n"),
