@@ -207,6 +207,7 @@ std::string oversized_attribute(const fs::path& path) {
   const std::uintmax_t bytes = fs::file_size(path, error);
   unsigned char start[8] = {};
   if (error || !in.read(reinterpret_cast<char*>(start), 8)) return {};
+  if (start[0] != 0x76 || start[1] != 0x2f || start[2] != 0x31 || start[3] != 0x01) return {};  // not OpenEXR's magic
   const bool multipart = (start[5] & 0x10) != 0;
   auto read_name = [&](std::string& name) {  // false at the end of the file or past 255 characters
     name.clear();
@@ -238,8 +239,7 @@ class ExrImageReader final : public ImageReader {
  public:
   ExrImageReader(const fs::path& path, std::string_view role) : name_(path.string()), role_(role) {
     configure_exr_threads();
-    if (has_openexr_magic(path))
-      if (const std::string attribute = oversized_attribute(path); !attribute.empty())
+    if (const std::string attribute = oversized_attribute(path); !attribute.empty())
         fail(ErrorCode::input, name_,
              "is truncated or corrupt: its header's attribute " + attribute + " runs past the end of the file; re-export the " +
                  role_);

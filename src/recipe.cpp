@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -374,14 +375,17 @@ Recipe parse(const fs::path& file) {
   // once a part and overflowed the stack. A recipe is a page of text: its size is capped, and so are a
   // line's dots outside quotes (a recipe's keys have one at most, its numbers one each, its paths are
   // quoted).
+  std::string text;  // read once: scanned here, then parsed
   {
     const std::uintmax_t bytes = fs::file_size(file, ec);
     if (!ec && bytes > kMaxRecipeBytes)
       fail(ErrorCode::usage, file.string(),
            "is " + std::to_string(bytes) + " bytes, more than a recipe may be (" + std::to_string(kMaxRecipeBytes) + ")");
     std::ifstream in(file, std::ios::binary);
+    text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    std::istringstream lines(text);
     std::string line;
-    for (int number = 1; std::getline(in, line); ++number) {
+    for (int number = 1; std::getline(lines, line); ++number) {
       int dots = 0;
       char quote = 0;
       for (std::size_t i = 0; i < line.size(); ++i) {
@@ -406,7 +410,7 @@ Recipe parse(const fs::path& file) {
   }
   toml::table root;
   try {
-    root = toml::parse_file(std::string_view(file.string()));
+    root = toml::parse(text, file.string());
   } catch (const toml::parse_error& e) {
     bad(file, e.source(), "", "is not valid TOML: " + std::string(e.description()));
   }
